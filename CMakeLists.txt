@@ -1,0 +1,46 @@
+cmake_minimum_required(VERSION 3.18...3.31)
+project(mavcore VERSION 0.1.0 DESCRIPTION "Vision-based autonomy for micro aerial vehicles" LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(MAVCORE_BUILD_PYTHON "Build the mavcore._core Python extension" ON)
+option(MAVCORE_BUILD_TESTS "Build the GoogleTest tests (run by ctest)" OFF)
+option(MAVCORE_BUILD_BENCHMARKS "Build the Google Benchmark programs in benchmarks/" OFF)
+option(MAVCORE_INPLACE "Copy the built extension into python/mavcore (developer builds)" OFF)
+option(MAVCORE_TSAN "Build with ThreadSanitizer (race-detector test target)" OFF)
+
+if(MAVCORE_TSAN)
+  add_compile_options(-fsanitize=thread -g -O1)
+  add_link_options(-fsanitize=thread)
+endif()
+
+list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/cpp/cmake")
+include(MavcoreDependencies)
+include(MavcoreTargets)
+
+if(MAVCORE_BUILD_TESTS)
+  enable_testing()
+endif()
+
+add_subdirectory(cpp)
+
+if(MAVCORE_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()
+
+if(MAVCORE_BUILD_PYTHON)
+  find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 2.10 CONFIG QUIET)
+  if(NOT pybind11_FOUND)
+    message(FATAL_ERROR "pybind11 not found: 'pip install pybind11' (or Debian 'pybind11-dev') "
+                        "and pass -Dpybind11_DIR=$(python -m pybind11 --cmakedir)")
+  endif()
+  add_subdirectory(cpp/bindings)
+endif()

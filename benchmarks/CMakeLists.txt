@@ -1,0 +1,7 @@
+# Google Benchmark programs for the C++ hot paths; each prints a table.
+function(mavcore_add_benchmark name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE mavcore::core benchmark::benchmark)
+endfunction()
+
+mavcore_add_benchmark(bench_corners bench_corners.cc)

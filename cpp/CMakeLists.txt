@@ -1,0 +1,3 @@
+# One sub-library per capability folder. Add new areas here, one line each.
+add_subdirectory(common)
+add_subdirectory(features)

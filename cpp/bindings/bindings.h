@@ -1,0 +1,10 @@
+// One Bind<Area>(m) per C++ area, called in order by module.cc.
+#pragma once
+
+#include <pybind11/pybind11.h>
+
+namespace mavcore::bindings {
+
+void BindFeatures(pybind11::module_& m);
+
+}  // namespace mavcore::bindings

@@ -1,0 +1,3 @@
+from mavcore.cli.main import main
+
+main()

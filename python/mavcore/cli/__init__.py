@@ -1,0 +1,1 @@
+"""The ``mavcore`` command line (typer)."""

@@ -1,0 +1,61 @@
+"""``mavcore`` command line. Each capability registers its commands here, one line each.
+
+Errors from bad input end the program with a non-zero exit code and a one-line reason.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+
+from mavcore.errors import DataFormatError
+
+app = typer.Typer(
+    name="mavcore",
+    help="Vision-based autonomy for micro aerial vehicles (RGB-D SLAM, maps, flow navigation, "
+    "visual servoing, visual-inertial fusion).",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+)
+scenario_app = typer.Typer(help="Simulated scenarios of the thesis (plots and metrics).", no_args_is_help=True)
+app.add_typer(scenario_app, name="scenario")
+
+
+def _register() -> None:
+    # One line per capability; each module defines register(app, scenario_app).
+    from mavcore.cli import data_commands
+
+    data_commands.register(app, scenario_app)
+
+
+_register()
+
+
+def main() -> None:
+    """Console entry point: clean one-line errors instead of tracebacks for bad input."""
+    try:
+        app(standalone_mode=False)
+    except (DataFormatError, ValueError, FileNotFoundError) as exc:
+        typer.secho(f"mavcore: error: {exc}", err=True, fg=typer.colors.RED)
+        sys.exit(2)
+    except typer.Exit as exc:
+        sys.exit(exc.exit_code)
+    except typer.Abort:
+        typer.secho("mavcore: aborted", err=True)
+        sys.exit(130)
+    except KeyboardInterrupt:
+        typer.secho("mavcore: interrupted", err=True)
+        sys.exit(130)
+    except Exception as exc:  # click usage errors and the like
+        import click
+
+        if isinstance(exc, click.ClickException):
+            exc.show()
+            sys.exit(exc.exit_code)
+        raise
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,48 @@
+"""One configuration system for every capability: pydantic models read from and
+written to YAML. Each area defines its own ``...Config(ConfigModel)``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TypeVar
+
+import yaml
+from pydantic import BaseModel, ConfigDict, ValidationError
+
+from mavcore.errors import DataFormatError
+
+C = TypeVar("C", bound="ConfigModel")
+
+
+class ConfigModel(BaseModel):
+    """Base of mavcore's configuration models: unknown keys are errors, not ignored."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+    @classmethod
+    def from_yaml(cls: type[C], path: str | Path) -> C:
+        """Load from a YAML file; errors name the file (and the line for YAML syntax)."""
+        path = Path(path)
+        try:
+            data = yaml.safe_load(path.read_text()) or {}
+        except FileNotFoundError:
+            raise DataFormatError(path, "configuration file not found") from None
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, "problem_mark", None)
+            raise DataFormatError(path, f"invalid YAML: {exc}", None if mark is None else mark.line + 1)
+        if not isinstance(data, dict):
+            raise DataFormatError(path, "configuration must be a YAML mapping")
+        try:
+            return cls.model_validate(data)
+        except ValidationError as exc:
+            problems = "; ".join(
+                f"{'.'.join(str(p) for p in err['loc'])}: {err['msg']}" for err in exc.errors()
+            )
+            raise DataFormatError(path, f"invalid configuration: {problems}") from None
+
+    def to_yaml(self, path: str | Path | None = None) -> str:
+        """YAML text of this configuration (written to ``path`` when given)."""
+        text = yaml.safe_dump(self.model_dump(mode="json"), sort_keys=False)
+        if path is not None:
+            Path(path).write_text(text)
+        return text

@@ -1,0 +1,82 @@
+"""Rigid-body helpers shared by every capability.
+
+Conventions (used everywhere in mavcore):
+- A pose ``T_a_b`` is a 4x4 homogeneous matrix mapping coordinates in frame b to
+  frame a: ``p_a = T_a_b @ p_b``. ``T_world_cam`` is the camera pose in the world.
+- Quaternions are ``(qx, qy, qz, qw)`` as in the TUM format, unit norm, qw >= 0
+  not enforced.
+- Camera frame: x right, y down, z forward (optical axis), as OpenCV.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
+
+FloatArray = NDArray[np.float64]
+
+
+def make_pose(R: ArrayLike, t: ArrayLike) -> FloatArray:
+    """4x4 pose from a 3x3 rotation and a translation."""
+    T = np.eye(4)
+    T[:3, :3] = np.asarray(R, dtype=float)
+    T[:3, 3] = np.asarray(t, dtype=float).reshape(3)
+    return T
+
+
+def invert_pose(T: ArrayLike) -> FloatArray:
+    """Inverse of a rigid 4x4 pose (or an (N, 4, 4) stack) without a general inverse."""
+    T = np.asarray(T, dtype=float)
+    R = T[..., :3, :3]
+    t = T[..., :3, 3]
+    out = np.zeros_like(T)
+    Rt = np.swapaxes(R, -1, -2)
+    out[..., :3, :3] = Rt
+    out[..., :3, 3] = -np.einsum("...ij,...j->...i", Rt, t)
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def quat_to_rotation(q_xyzw: ArrayLike) -> FloatArray:
+    """Rotation matrix (or stack) from quaternion(s) (qx, qy, qz, qw)."""
+    return Rotation.from_quat(np.asarray(q_xyzw, dtype=float)).as_matrix()
+
+
+def rotation_to_quat(R: ArrayLike) -> FloatArray:
+    """Quaternion(s) (qx, qy, qz, qw) of rotation matrix (or stack) R."""
+    return Rotation.from_matrix(np.asarray(R, dtype=float)).as_quat()
+
+
+def pose_from_tum(row: ArrayLike) -> FloatArray:
+    """Pose from (tx, ty, tz, qx, qy, qz, qw)."""
+    row = np.asarray(row, dtype=float)
+    return make_pose(quat_to_rotation(row[3:7]), row[:3])
+
+
+def pose_to_tum(T: ArrayLike) -> FloatArray:
+    """(tx, ty, tz, qx, qy, qz, qw) of a 4x4 pose."""
+    T = np.asarray(T, dtype=float)
+    return np.concatenate([T[:3, 3], rotation_to_quat(T[:3, :3])])
+
+
+def skew(v: ArrayLike) -> FloatArray:
+    """Cross-product matrix [v]x, so that skew(a) @ b == cross(a, b)."""
+    x, y, z = np.asarray(v, dtype=float).reshape(3)
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def euler_zyx_to_rotation(roll: float, pitch: float, yaw: float) -> FloatArray:
+    """R = Rz(yaw) Ry(pitch) Rx(roll): the standard yaw-pitch-roll matrix (thesis 4.1)."""
+    return Rotation.from_euler("ZYX", [yaw, pitch, roll]).as_matrix()
+
+
+def rotation_to_euler_zyx(R: ArrayLike) -> FloatArray:
+    """(roll, pitch, yaw) of R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    yaw, pitch, roll = Rotation.from_matrix(np.asarray(R, dtype=float)).as_euler("ZYX")
+    return np.array([roll, pitch, yaw])
+
+
+def rotation_angle(R: ArrayLike) -> float:
+    """Angle (rad) of a rotation matrix, robust near 0 and pi."""
+    return float(Rotation.from_matrix(np.asarray(R, dtype=float)).magnitude())
