@@ -16,18 +16,26 @@ _NANOSECOND_LIMIT = 1e12
 
 
 def iter_rows(path: Path, comment: str = "#", delimiter: str | None = None) -> Iterator[tuple[int, list[str]]]:
-    """(line number, fields) of each non-empty, non-comment line."""
+    """(line number, fields) of each non-empty, non-comment line.
+
+    A first data line that is a column header (``timestamp filename``, as in some
+    copies of the TUM lists) is recognised by its first word and passed over."""
     try:
         text = path.read_text()
     except FileNotFoundError:
         raise DataFormatError(path, "file not found") from None
     except OSError as exc:
         raise DataFormatError(path, f"cannot read: {exc.strerror}") from exc
+    first = True
     for number, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()
         if not line or line.startswith(comment):
             continue
         fields = line.split(delimiter) if delimiter else line.replace(",", " ").split()
+        if first and fields and fields[0].lower().startswith(("timestamp", "time")):
+            first = False
+            continue
+        first = False
         yield number, [f.strip() for f in fields]
 
 

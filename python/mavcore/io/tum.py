@@ -1,0 +1,185 @@
+"""TUM RGB-D benchmark folders: ``rgb.txt``, ``depth.txt``, ``groundtruth.txt``,
+``accelerometer.txt`` (and mavcore's ``imu.txt``, ``camera.yaml``).
+
+RGB and depth images are associated by nearest timestamp within ``max_dt`` after
+adding ``offset`` to the depth stamps, each depth image used at most once, as the
+benchmark's ``associate.py`` does (greedy on the smallest differences).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mavcore.camera import CAMERA_PRESETS, PinholeCamera
+from mavcore.errors import DataFormatError
+from mavcore.io.images import read_depth_png, read_gray, read_rgb
+from mavcore.io.textfiles import check_timestamps, iter_rows, read_numeric_table
+from mavcore.io.trajectory import Trajectory, read_tum_trajectory
+
+
+@dataclass(frozen=True)
+class RgbdFrame:
+    """One associated RGB-D pair."""
+
+    index: int
+    t_rgb: float
+    rgb_path: Path
+    t_depth: float
+    depth_path: Path
+
+
+def read_file_list(path: str | Path) -> tuple[np.ndarray, list[Path]]:
+    """``timestamp filename`` rows of rgb.txt / depth.txt: (stamps, absolute paths).
+
+    Every listed file must exist; timestamps must increase strictly and be in seconds."""
+    path = Path(path)
+    stamps: list[float] = []
+    files: list[Path] = []
+    lines: list[int] = []
+    for number, fields in iter_rows(path):
+        if len(fields) != 2:
+            raise DataFormatError(path, f"expected 'timestamp filename', found {' '.join(fields)!r}", number)
+        try:
+            stamp = float(fields[0])
+        except ValueError:
+            raise DataFormatError(path, f"timestamp {fields[0]!r} is not a number", number) from None
+        image = path.parent / fields[1]
+        if not image.is_file():
+            raise DataFormatError(path, f"listed image {fields[1]} does not exist", number)
+        stamps.append(stamp)
+        files.append(image)
+        lines.append(number)
+    arr = np.array(stamps, dtype=float)
+    check_timestamps(path, arr, np.array(lines))
+    return arr, files
+
+
+def associate(
+    first: np.ndarray, second: np.ndarray, max_dt: float = 0.02, offset: float = 0.0
+) -> list[tuple[int, int]]:
+    """Index pairs (i, j) matching ``first[i]`` with ``second[j] + offset``.
+
+    Greedy on increasing |difference|, each index used once, differences above
+    ``max_dt`` rejected; pairs sorted by i."""
+    if max_dt <= 0:
+        raise ValueError(f"max_dt must be positive, got {max_dt}")
+    a = np.asarray(first, dtype=float)
+    b = np.asarray(second, dtype=float) + offset
+    if len(a) == 0 or len(b) == 0:
+        return []
+    # Only neighbours in sorted order can be nearest: candidate pairs from searchsorted.
+    pos = np.searchsorted(b, a)
+    candidates: list[tuple[float, int, int]] = []
+    for i, p in enumerate(pos):
+        for j in range(max(p - 2, 0), min(p + 2, len(b))):
+            d = abs(a[i] - b[j])
+            if d < max_dt:
+                candidates.append((d, i, j))
+    candidates.sort()
+    used_a: set[int] = set()
+    used_b: set[int] = set()
+    pairs = []
+    for _, i, j in candidates:
+        if i in used_a or j in used_b:
+            continue
+        used_a.add(i)
+        used_b.add(j)
+        pairs.append((i, j))
+    return sorted(pairs)
+
+
+def _camera_for(folder: Path) -> PinholeCamera:
+    calib = folder / "camera.yaml"
+    if calib.is_file():
+        return PinholeCamera.from_yaml(calib)
+    name = folder.name.lower()
+    for preset in ("freiburg1", "freiburg2", "freiburg3"):
+        if preset in name:
+            return CAMERA_PRESETS[preset]
+    return CAMERA_PRESETS["ros_default"]
+
+
+class TumSequence:
+    """A TUM RGB-D sequence folder.
+
+    Parameters
+    ----------
+    path: the folder with ``rgb.txt`` and ``depth.txt``.
+    max_dt: largest RGB/depth stamp difference accepted when associating (s).
+    offset: added to depth stamps before associating (s).
+    camera: intrinsics; default: ``camera.yaml`` in the folder, else the freiburg
+        preset named by the folder, else the ROS default (525, 525, 319.5, 239.5).
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        max_dt: float = 0.02,
+        offset: float = 0.0,
+        camera: PinholeCamera | None = None,
+    ):
+        self.path = Path(path)
+        if not self.path.is_dir():
+            raise DataFormatError(self.path, "sequence folder not found")
+        self.rgb_stamps, self.rgb_files = read_file_list(self.path / "rgb.txt")
+        depth_list = self.path / "depth.txt"
+        if depth_list.is_file():
+            self.depth_stamps, self.depth_files = read_file_list(depth_list)
+        else:
+            self.depth_stamps, self.depth_files = np.zeros(0), []
+        self.camera = camera or _camera_for(self.path)
+        pairs = associate(self.rgb_stamps, self.depth_stamps, max_dt, offset)
+        self.frames = [
+            RgbdFrame(k, float(self.rgb_stamps[i]), self.rgb_files[i], float(self.depth_stamps[j]), self.depth_files[j])
+            for k, (i, j) in enumerate(pairs)
+        ]
+        #: RGB images without a depth partner within max_dt (kept, reported by `info`).
+        self.unpaired_rgb = len(self.rgb_stamps) - len(pairs)
+        gt = self.path / "groundtruth.txt"
+        self.groundtruth: Trajectory | None = read_tum_trajectory(gt) if gt.is_file() else None
+        self.accelerometer = self._read_stamped(self.path / "accelerometer.txt", 4)
+        self.imu = self._read_stamped(self.path / "imu.txt", 7)
+
+    @staticmethod
+    def _read_stamped(path: Path, columns: int) -> np.ndarray | None:
+        if not path.is_file():
+            return None
+        table, lines = read_numeric_table(path, columns)
+        check_timestamps(path, table[:, 0], lines)
+        return table
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+    def load_rgb(self, i: int) -> np.ndarray:
+        """RGB uint8 (H, W, 3) of associated frame i."""
+        return read_rgb(self.frames[i].rgb_path)
+
+    def load_gray(self, i: int) -> np.ndarray:
+        """Grey uint8 (H, W) of associated frame i."""
+        return read_gray(self.frames[i].rgb_path)
+
+    def load_depth(self, i: int) -> np.ndarray:
+        """Depth in metres, float32 (H, W), 0 where there is no reading."""
+        return read_depth_png(self.frames[i].depth_path, self.camera.depth_factor)
+
+    @property
+    def timestamps(self) -> np.ndarray:
+        """RGB timestamps of the associated frames."""
+        return np.array([f.t_rgb for f in self.frames])
+
+    @property
+    def duration(self) -> float:
+        t = self.timestamps
+        return float(t[-1] - t[0]) if len(t) > 1 else 0.0
+
+    def groundtruth_coverage(self) -> float:
+        """Fraction of associated frames whose time lies inside the ground truth."""
+        if self.groundtruth is None or not self.frames:
+            return 0.0
+        t = self.timestamps
+        g = self.groundtruth.timestamps
+        return float(np.mean((t >= g[0]) & (t <= g[-1])))
