@@ -1,7 +1,6 @@
 import cv2
 import numpy as np
 import pytest
-
 from mavcore.features import CornerOptions, detect_corners
 
 
@@ -15,7 +14,9 @@ def _squares(size: int = 40) -> np.ndarray:
 
 @pytest.mark.parametrize("detector", ["agast", "fast"])
 def test_corners_lie_on_square_corners(detector: str) -> None:
-    corners = detect_corners(_squares(), CornerOptions(detector=detector, num_levels=1, max_per_cell=0))
+    corners = detect_corners(
+        _squares(), CornerOptions(detector=detector, num_levels=1, max_per_cell=0)
+    )
     assert corners.shape[1] == 4 and len(corners) > 100
     edge = corners[:, :2] + 0.5
     dist = np.abs(edge - 20 * np.round(edge / 20))

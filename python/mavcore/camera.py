@@ -9,6 +9,7 @@ import numpy as np
 import yaml
 from numpy.typing import ArrayLike, NDArray
 
+from mavcore.config import read_yaml
 from mavcore.errors import DataFormatError
 
 
@@ -100,13 +101,7 @@ class PinholeCamera:
         """Read a calibration file: a ``camera:`` mapping with fx, fy, cx, cy, width,
         height and optional distortion, depth_factor, name."""
         path = Path(path)
-        try:
-            data = yaml.safe_load(path.read_text())
-        except yaml.YAMLError as exc:
-            line = getattr(getattr(exc, "problem_mark", None), "line", None)
-            raise DataFormatError(path, f"invalid YAML: {exc}", None if line is None else line + 1)
-        except OSError as exc:
-            raise DataFormatError(path, f"cannot read calibration: {exc.strerror}") from exc
+        data = read_yaml(path, "calibration file")
         if not isinstance(data, dict) or not isinstance(data.get("camera"), dict):
             raise DataFormatError(path, "expected a top-level 'camera:' mapping")
         cam = data["camera"]
@@ -142,11 +137,19 @@ class PinholeCamera:
 # Calibrations published with the TUM RGB-D benchmark (RGB camera, 640x480).
 CAMERA_PRESETS: dict[str, PinholeCamera] = {
     "freiburg1": PinholeCamera(
-        517.3, 516.5, 318.6, 255.3, distortion=(0.2624, -0.9531, -0.0054, 0.0026, 1.1633),
+        517.3,
+        516.5,
+        318.6,
+        255.3,
+        distortion=(0.2624, -0.9531, -0.0054, 0.0026, 1.1633),
         name="freiburg1",
     ),
     "freiburg2": PinholeCamera(
-        520.9, 521.0, 325.1, 249.7, distortion=(0.2312, -0.7849, -0.0033, -0.0001, 0.9172),
+        520.9,
+        521.0,
+        325.1,
+        249.7,
+        distortion=(0.2312, -0.7849, -0.0033, -0.0001, 0.9172),
         name="freiburg2",
     ),
     "freiburg3": PinholeCamera(535.4, 539.2, 320.1, 247.6, name="freiburg3"),

@@ -14,6 +14,27 @@ from mavcore.errors import DataFormatError
 C = TypeVar("C", bound="ConfigModel")
 
 
+def read_yaml(path: str | Path, what: str = "file") -> object:
+    """Parse a YAML file; errors name the file (and the line of a syntax error).
+
+    OpenCV-style ``%YAML:1.0`` directives (EuRoC sensor files) are tolerated."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise DataFormatError(path, f"{what} not found") from None
+    except OSError as exc:
+        raise DataFormatError(path, f"cannot read {what}: {exc.strerror}") from None
+    if text.startswith("%YAML:"):
+        text = "#" + text  # keeps line numbers
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        line = None if mark is None else mark.line + 1
+        raise DataFormatError(path, f"invalid YAML: {exc}", line) from None
+
+
 class ConfigModel(BaseModel):
     """Base of mavcore's configuration models: unknown keys are errors, not ignored."""
 
@@ -23,13 +44,7 @@ class ConfigModel(BaseModel):
     def from_yaml(cls: type[C], path: str | Path) -> C:
         """Load from a YAML file; errors name the file (and the line for YAML syntax)."""
         path = Path(path)
-        try:
-            data = yaml.safe_load(path.read_text()) or {}
-        except FileNotFoundError:
-            raise DataFormatError(path, "configuration file not found") from None
-        except yaml.YAMLError as exc:
-            mark = getattr(exc, "problem_mark", None)
-            raise DataFormatError(path, f"invalid YAML: {exc}", None if mark is None else mark.line + 1)
+        data = read_yaml(path, "configuration file") or {}
         if not isinstance(data, dict):
             raise DataFormatError(path, "configuration must be a YAML mapping")
         try:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from mavcore.eval import ate, evaluate, rpe
 from mavcore.geometry import euler_zyx_to_rotation, make_pose
 from mavcore.io.trajectory import Trajectory
@@ -13,8 +12,13 @@ from mavcore.io.trajectory import Trajectory
 def _ground_truth() -> Trajectory:
     t = np.arange(0.0, 20.0, 0.02)
     poses = np.stack(
-        [make_pose(euler_zyx_to_rotation(0.1 * np.sin(x), 0.2 * np.cos(x), 0.3 * x),
-                   [np.sin(0.5 * x), np.cos(0.3 * x), 0.05 * x]) for x in t]
+        [
+            make_pose(
+                euler_zyx_to_rotation(0.1 * np.sin(x), 0.2 * np.cos(x), 0.3 * x),
+                [np.sin(0.5 * x), np.cos(0.3 * x), 0.05 * x],
+            )
+            for x in t
+        ]
     )
     return Trajectory(t, poses)
 

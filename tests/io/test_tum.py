@@ -7,7 +7,6 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-
 from mavcore.camera import PinholeCamera
 from mavcore.errors import DataFormatError
 from mavcore.geometry import euler_zyx_to_rotation, make_pose
@@ -18,7 +17,12 @@ from mavcore.io.tum import TumSequence, associate, read_file_list
 def _trajectory(n: int = 50) -> Trajectory:
     t = 1000.0 + np.arange(n) * 0.033
     poses = np.stack(
-        [make_pose(euler_zyx_to_rotation(0.1 * k, -0.05 * k, 0.02 * k), [0.1 * k, np.sin(k), 2.0]) for k in range(n)]
+        [
+            make_pose(
+                euler_zyx_to_rotation(0.1 * k, -0.05 * k, 0.02 * k), [0.1 * k, np.sin(k), 2.0]
+            )
+            for k in range(n)
+        ]
     )
     return Trajectory(t, poses)
 
@@ -26,7 +30,10 @@ def _trajectory(n: int = 50) -> Trajectory:
 def _write_sequence(folder: Path, n: int = 5, depth_offset: float = 0.004) -> None:
     (folder / "rgb").mkdir(parents=True)
     (folder / "depth").mkdir()
-    rgb_lines, depth_lines = ["# color images", "# timestamp filename"], ["# depth maps", "# timestamp filename"]
+    rgb_lines, depth_lines = (
+        ["# color images", "# timestamp filename"],
+        ["# depth maps", "# timestamp filename"],
+    )
     for k in range(n):
         t = 100.0 + k / 30.0
         td = t + depth_offset
@@ -50,7 +57,9 @@ def test_trajectory_interpolation_is_exact_at_samples_and_between() -> None:
     traj = _trajectory()
     np.testing.assert_allclose(traj.interpolate(traj.timestamps[3]), traj.poses[3:4], atol=1e-12)
     mid = traj.interpolate(0.5 * (traj.timestamps[3] + traj.timestamps[4]))[0]
-    np.testing.assert_allclose(mid[:3, 3], 0.5 * (traj.positions[3] + traj.positions[4]), atol=1e-12)
+    np.testing.assert_allclose(
+        mid[:3, 3], 0.5 * (traj.positions[3] + traj.positions[4]), atol=1e-12
+    )
     with pytest.raises(ValueError, match="outside"):
         traj.interpolate(traj.timestamps[-1] + 1.0)
 

@@ -20,7 +20,9 @@ Alignment = Literal["se3", "sim3", "none"]
 
 def to_evo(trajectory: Trajectory) -> PoseTrajectory3D:
     """An evo trajectory with the same timestamps and poses."""
-    return PoseTrajectory3D(poses_se3=list(trajectory.poses), timestamps=trajectory.timestamps.copy())
+    return PoseTrajectory3D(
+        poses_se3=list(trajectory.poses), timestamps=trajectory.timestamps.copy()
+    )
 
 
 def from_evo(trajectory: PoseTrajectory3D) -> Trajectory:
@@ -43,8 +45,15 @@ class ErrorStatistics:
     def from_metric(cls, metric: metrics.PE) -> ErrorStatistics:
         s = metric.get_all_statistics()
         err = np.asarray(metric.error)
-        return cls(float(s["rmse"]), float(s["mean"]), float(s["median"]), float(s["std"]),
-                   float(s["max"]), int(len(err)), err)
+        return cls(
+            float(s["rmse"]),
+            float(s["mean"]),
+            float(s["median"]),
+            float(s["std"]),
+            float(s["max"]),
+            int(len(err)),
+            err,
+        )
 
 
 @dataclass
@@ -56,7 +65,9 @@ class AteResult(ErrorStatistics):
     scale: float = 1.0
 
 
-def _associate(gt: Trajectory, est: Trajectory, max_dt: float) -> tuple[PoseTrajectory3D, PoseTrajectory3D]:
+def _associate(
+    gt: Trajectory, est: Trajectory, max_dt: float
+) -> tuple[PoseTrajectory3D, PoseTrajectory3D]:
     try:
         ref, estimate = sync.associate_trajectories(to_evo(gt), to_evo(est), max_diff=max_dt)
     except sync.SyncException:
@@ -81,7 +92,9 @@ def _align(estimate: PoseTrajectory3D, ref: PoseTrajectory3D, with_scale: bool) 
     return float(scale)
 
 
-def ate(gt: Trajectory, est: Trajectory, align: Alignment = "se3", max_dt: float = 0.02) -> AteResult:
+def ate(
+    gt: Trajectory, est: Trajectory, align: Alignment = "se3", max_dt: float = 0.02
+) -> AteResult:
     """Absolute trajectory error of the translation after aligning ``est`` to ``gt``:
     rigid (``se3``), similarity for scale-free monocular estimates (``sim3``), or none."""
     if align not in ("se3", "sim3", "none"):
@@ -94,8 +107,12 @@ def ate(gt: Trajectory, est: Trajectory, align: Alignment = "se3", max_dt: float
     ape = metrics.APE(metrics.PoseRelation.translation_part)
     ape.process_data((ref, estimate))
     stats = ErrorStatistics.from_metric(ape)
-    return AteResult(**vars(stats), aligned=from_evo(estimate), timestamps=np.asarray(ref.timestamps),
-                     scale=float(scale))
+    return AteResult(
+        **vars(stats),
+        aligned=from_evo(estimate),
+        timestamps=np.asarray(ref.timestamps),
+        scale=float(scale),
+    )
 
 
 def rpe(
@@ -124,8 +141,12 @@ def rpe(
         frames = int(delta)
     if frames >= ref.num_poses:
         raise ValueError(f"RPE delta of {delta} {unit} spans more than the {ref.num_poses} poses")
-    rel = metrics.RPE(metrics.PoseRelation.translation_part, delta=frames,
-                      delta_unit=metrics.Unit.frames, all_pairs=True)
+    rel = metrics.RPE(
+        metrics.PoseRelation.translation_part,
+        delta=frames,
+        delta_unit=metrics.Unit.frames,
+        all_pairs=True,
+    )
     rel.process_data((ref, estimate))
     return ErrorStatistics.from_metric(rel)
 
@@ -138,16 +159,26 @@ class Evaluation:
     alignment: Alignment
 
     def rows(self) -> list[tuple[str, float, float, float, float, int]]:
-        out = [("ATE", self.ate.rmse, self.ate.mean, self.ate.median, self.ate.max, self.ate.count),
-               ("RPE / frame", self.rpe_frame.rmse, self.rpe_frame.mean, self.rpe_frame.median,
-                self.rpe_frame.max, self.rpe_frame.count)]
+        out = [
+            ("ATE", self.ate.rmse, self.ate.mean, self.ate.median, self.ate.max, self.ate.count),
+            (
+                "RPE / frame",
+                self.rpe_frame.rmse,
+                self.rpe_frame.mean,
+                self.rpe_frame.median,
+                self.rpe_frame.max,
+                self.rpe_frame.count,
+            ),
+        ]
         if self.rpe_second is not None:
             r = self.rpe_second
             out.append(("RPE / second", r.rmse, r.mean, r.median, r.max, r.count))
         return out
 
 
-def evaluate(gt: Trajectory, est: Trajectory, align: Alignment = "se3", max_dt: float = 0.02) -> Evaluation:
+def evaluate(
+    gt: Trajectory, est: Trajectory, align: Alignment = "se3", max_dt: float = 0.02
+) -> Evaluation:
     """ATE and RPE (per frame, and per second when the estimate spans more than 1 s)."""
     a = ate(gt, est, align, max_dt)
     scale = align == "sim3"
@@ -194,5 +225,14 @@ def plot_evaluation(gt: Trajectory, result: AteResult, path: str | Path, title: 
     return path
 
 
-__all__ = ["ate", "rpe", "evaluate", "Evaluation", "AteResult", "ErrorStatistics", "plot_evaluation",
-           "to_evo", "from_evo"]
+__all__ = [
+    "ate",
+    "rpe",
+    "evaluate",
+    "Evaluation",
+    "AteResult",
+    "ErrorStatistics",
+    "plot_evaluation",
+    "to_evo",
+    "from_evo",
+]

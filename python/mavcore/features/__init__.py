@@ -27,7 +27,9 @@ class CornerOptions:
         if self.detector not in ("agast", "fast"):
             raise ValueError(f"detector must be 'agast' or 'fast', got {self.detector!r}")
         o = _core.CornerOptions()
-        o.detector = _core.CornerDetector.AGAST if self.detector == "agast" else _core.CornerDetector.FAST
+        o.detector = (
+            _core.CornerDetector.AGAST if self.detector == "agast" else _core.CornerDetector.FAST
+        )
         o.num_levels = self.num_levels
         o.threshold = self.threshold
         o.nonmax_suppression = self.nonmax_suppression
@@ -37,12 +39,16 @@ class CornerOptions:
         return o
 
 
-def detect_corners(image: NDArray[np.uint8], options: CornerOptions | None = None) -> NDArray[np.float32]:
+def detect_corners(
+    image: NDArray[np.uint8], options: CornerOptions | None = None
+) -> NDArray[np.float32]:
     """Corners of a grey uint8 (H, W) image: float32 (N, 4) array of x, y (level-0 pixels),
     pyramid level and detector score. Colour images are rejected, not converted."""
     image = np.asarray(image)
     if image.dtype != np.uint8 or image.ndim != 2:
-        raise ValueError(f"image must be a 2-D uint8 array, got {image.dtype} with shape {image.shape}")
+        raise ValueError(
+            f"image must be a 2-D uint8 array, got {image.dtype} with shape {image.shape}"
+        )
     return _core.detect_corners(np.ascontiguousarray(image), (options or CornerOptions()).to_core())
 
 

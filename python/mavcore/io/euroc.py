@@ -13,9 +13,9 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import yaml
 
 from mavcore.camera import PinholeCamera
+from mavcore.config import read_yaml
 from mavcore.errors import DataFormatError
 from mavcore.geometry import quat_to_rotation
 from mavcore.io.images import read_gray
@@ -27,16 +27,7 @@ NS = 1e-9
 
 def read_sensor_yaml(path: Path) -> dict:
     """An ASL ``sensor.yaml`` (OpenCV's ``%YAML:1.0`` header tolerated)."""
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise DataFormatError(path, "sensor.yaml not found") from None
-    lines = [ln for ln in text.splitlines() if not ln.startswith("%YAML")]
-    try:
-        data = yaml.safe_load("\n".join(lines)) or {}
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        raise DataFormatError(path, f"invalid YAML: {exc}", None if mark is None else mark.line + 2)
+    data = read_yaml(path, "sensor.yaml")
     if not isinstance(data, dict):
         raise DataFormatError(path, "expected a YAML mapping")
     return data
@@ -73,7 +64,7 @@ class CameraStream:
 
 @dataclass
 class ImuStream:
-    """IMU samples: times (s), angular rates (rad/s) and specific forces (m/s^2) in the IMU frame."""
+    """IMU samples: times (s), angular rates (rad/s), specific forces (m/s^2), IMU frame."""
 
     timestamps: np.ndarray
     gyro: np.ndarray
@@ -97,7 +88,12 @@ def _read_camera(folder: Path) -> CameraStream:
     if model not in ("radial-tangential", "radtan"):
         raise DataFormatError(yaml_path, f"unsupported distortion model {model!r}")
     camera = PinholeCamera(
-        fx, fy, cx, cy, width=width, height=height,
+        fx,
+        fy,
+        cx,
+        cy,
+        width=width,
+        height=height,
         distortion=tuple(float(d) for d in data.get("distortion_coefficients", [])),
         name=folder.name,
     )
@@ -107,11 +103,15 @@ def _read_camera(folder: Path) -> CameraStream:
     lines: list[int] = []
     for number, fields in iter_rows(csv):
         if len(fields) != 2:
-            raise DataFormatError(csv, f"expected 'timestamp,filename', found {','.join(fields)!r}", number)
+            raise DataFormatError(
+                csv, f"expected 'timestamp,filename', found {','.join(fields)!r}", number
+            )
         try:
             stamps.append(float(int(fields[0])))
         except ValueError:
-            raise DataFormatError(csv, f"timestamp {fields[0]!r} is not an integer (ns)", number) from None
+            raise DataFormatError(
+                csv, f"timestamp {fields[0]!r} is not an integer (ns)", number
+            ) from None
         image = folder / "data" / fields[1]
         if not image.is_file():
             raise DataFormatError(csv, f"listed image data/{fields[1]} does not exist", number)
@@ -138,7 +138,9 @@ def _read_imu(folder: Path) -> ImuStream:
         )
         if k in data
     }
-    return ImuStream(table[:, 0] * NS, table[:, 1:4], table[:, 4:7], _matrix(yaml_path, data, "T_BS"), noise)
+    return ImuStream(
+        table[:, 0] * NS, table[:, 1:4], table[:, 4:7], _matrix(yaml_path, data, "T_BS"), noise
+    )
 
 
 def _read_asl_groundtruth(csv: Path) -> tuple[Trajectory, np.ndarray]:
@@ -147,7 +149,9 @@ def _read_asl_groundtruth(csv: Path) -> tuple[Trajectory, np.ndarray]:
     lines: list[int] = []
     for number, fields in iter_rows(csv):
         if len(fields) < 11:
-            raise DataFormatError(csv, f"expected >= 11 columns (t, p, q_wxyz, v), found {len(fields)}", number)
+            raise DataFormatError(
+                csv, f"expected >= 11 columns (t, p, q_wxyz, v), found {len(fields)}", number
+            )
         try:
             rows.append([float(f) for f in fields[:11]])
         except ValueError:
@@ -224,7 +228,15 @@ class StereoRectifier:
         d0 = np.array(left.camera.distortion, dtype=float)
         d1 = np.array(right.camera.distortion, dtype=float)
         R1, R2, P1, P2, _, _, _ = cv2.stereoRectify(
-            left.camera.K, d0, right.camera.K, d1, size, R, T, flags=cv2.CALIB_ZERO_DISPARITY, alpha=0
+            left.camera.K,
+            d0,
+            right.camera.K,
+            d1,
+            size,
+            R,
+            T,
+            flags=cv2.CALIB_ZERO_DISPARITY,
+            alpha=0,
         )
         maps_left = cv2.initUndistortRectifyMap(left.camera.K, d0, R1, P1, size, cv2.CV_32FC1)
         maps_right = cv2.initUndistortRectifyMap(right.camera.K, d1, R2, P2, size, cv2.CV_32FC1)
@@ -243,7 +255,11 @@ class StereoRectifier:
         )
 
     def depth(
-        self, left_rect: np.ndarray, right_rect: np.ndarray, num_disparities: int = 64, block_size: int = 5
+        self,
+        left_rect: np.ndarray,
+        right_rect: np.ndarray,
+        num_disparities: int = 64,
+        block_size: int = 5,
     ) -> np.ndarray:
         """Depth (float32 m, 0 = none) of the rectified left image by OpenCV's StereoSGBM."""
         sgbm = cv2.StereoSGBM_create(

@@ -29,7 +29,9 @@ def read_gray(path: Path) -> np.ndarray:
     """(H, W) uint8 grey; colour files are converted with OpenCV's weights."""
     image = read_image(path, cv2.IMREAD_UNCHANGED)
     if image.ndim == 3:
-        image = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY if image.shape[2] == 3 else cv2.COLOR_BGRA2GRAY)
+        image = cv2.cvtColor(
+            image, cv2.COLOR_BGR2GRAY if image.shape[2] == 3 else cv2.COLOR_BGRA2GRAY
+        )
     if image.dtype != np.uint8:
         raise DataFormatError(path, f"expected an 8-bit image, got {image.dtype}")
     return image
@@ -40,7 +42,8 @@ def read_depth_png(path: Path, depth_factor: float) -> np.ndarray:
     image = read_image(path, cv2.IMREAD_UNCHANGED)
     if image.dtype != np.uint16 or image.ndim != 2:
         raise DataFormatError(
-            path, f"depth PNG must be 16-bit single-channel, got {image.dtype} with shape {image.shape}"
+            path,
+            f"depth PNG must be 16-bit single-channel, got {image.dtype} with shape {image.shape}",
         )
     return image.astype(np.float32) / np.float32(depth_factor)
 
@@ -49,6 +52,8 @@ def write_depth_png(path: Path, depth_m: np.ndarray, depth_factor: float) -> Non
     """Write metres as a 16-bit PNG (rounded; values beyond 65535 units are an error)."""
     units = np.round(np.asarray(depth_m, dtype=np.float64) * depth_factor)
     if np.any(units > 65535) or np.any(units < 0):
-        raise ValueError(f"depth outside [0, {65535 / depth_factor:.3f}] m cannot be stored in 16 bits")
+        raise ValueError(
+            f"depth outside [0, {65535 / depth_factor:.3f}] m cannot be stored in 16 bits"
+        )
     if not cv2.imwrite(str(path), units.astype(np.uint16)):
         raise DataFormatError(path, "could not write depth PNG")

@@ -15,7 +15,9 @@ from mavcore.errors import DataFormatError
 _NANOSECOND_LIMIT = 1e12
 
 
-def iter_rows(path: Path, comment: str = "#", delimiter: str | None = None) -> Iterator[tuple[int, list[str]]]:
+def iter_rows(
+    path: Path, comment: str = "#", delimiter: str | None = None
+) -> Iterator[tuple[int, list[str]]]:
     """(line number, fields) of each non-empty, non-comment line.
 
     A first data line that is a column header (``timestamp filename``, as in some
@@ -49,12 +51,16 @@ def read_numeric_table(
     for number, fields in iter_rows(path, comment, delimiter):
         if len(fields) != columns:
             raise DataFormatError(
-                path, f"expected {columns} values, found {len(fields)}: {' '.join(fields)!r}", number
+                path,
+                f"expected {columns} values, found {len(fields)}: {' '.join(fields)!r}",
+                number,
             )
         try:
             rows.append([float(f) for f in fields])
         except ValueError:
-            raise DataFormatError(path, f"non-numeric value in {' '.join(fields)!r}", number) from None
+            raise DataFormatError(
+                path, f"non-numeric value in {' '.join(fields)!r}", number
+            ) from None
         lines.append(number)
     table = np.array(rows, dtype=float).reshape(-1, columns)
     if not np.all(np.isfinite(table)):

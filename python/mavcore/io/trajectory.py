@@ -26,9 +26,7 @@ class Trajectory:
         self.timestamps = np.asarray(self.timestamps, dtype=float).reshape(-1)
         self.poses = np.asarray(self.poses, dtype=float).reshape(-1, 4, 4)
         if len(self.timestamps) != len(self.poses):
-            raise ValueError(
-                f"{len(self.timestamps)} timestamps for {len(self.poses)} poses"
-            )
+            raise ValueError(f"{len(self.timestamps)} timestamps for {len(self.poses)} poses")
         if len(self.timestamps) > 1 and np.any(np.diff(self.timestamps) <= 0):
             raise ValueError("trajectory timestamps must be strictly increasing")
 
@@ -68,7 +66,7 @@ class Trajectory:
         return Trajectory(self.timestamps.copy(), np.asarray(T_new_old) @ self.poses)
 
     def with_body_to_sensor(self, T_body_sensor: NDArray) -> Trajectory:
-        """Poses of a sensor rigidly attached to the body: T_world_sensor = T_world_body T_body_sensor."""
+        """Poses of a sensor rigidly attached to the body: T_world_body @ T_body_sensor."""
         return Trajectory(self.timestamps.copy(), self.poses @ np.asarray(T_body_sensor))
 
 
@@ -90,7 +88,9 @@ def read_tum_trajectory(path: str | Path) -> Trajectory:
     return Trajectory(table[:, 0], poses)
 
 
-def write_tum_trajectory(path: str | Path, trajectory: Trajectory, header: str | None = None) -> None:
+def write_tum_trajectory(
+    path: str | Path, trajectory: Trajectory, header: str | None = None
+) -> None:
     """Write ``timestamp tx ty tz qx qy qz qw`` rows (atomic: temp file then rename)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -41,11 +41,15 @@ def read_file_list(path: str | Path) -> tuple[np.ndarray, list[Path]]:
     lines: list[int] = []
     for number, fields in iter_rows(path):
         if len(fields) != 2:
-            raise DataFormatError(path, f"expected 'timestamp filename', found {' '.join(fields)!r}", number)
+            raise DataFormatError(
+                path, f"expected 'timestamp filename', found {' '.join(fields)!r}", number
+            )
         try:
             stamp = float(fields[0])
         except ValueError:
-            raise DataFormatError(path, f"timestamp {fields[0]!r} is not a number", number) from None
+            raise DataFormatError(
+                path, f"timestamp {fields[0]!r} is not a number", number
+            ) from None
         image = path.parent / fields[1]
         if not image.is_file():
             raise DataFormatError(path, f"listed image {fields[1]} does not exist", number)
@@ -133,7 +137,13 @@ class TumSequence:
         self.camera = camera or _camera_for(self.path)
         pairs = associate(self.rgb_stamps, self.depth_stamps, max_dt, offset)
         self.frames = [
-            RgbdFrame(k, float(self.rgb_stamps[i]), self.rgb_files[i], float(self.depth_stamps[j]), self.depth_files[j])
+            RgbdFrame(
+                k,
+                float(self.rgb_stamps[i]),
+                self.rgb_files[i],
+                float(self.depth_stamps[j]),
+                self.depth_files[j],
+            )
             for k, (i, j) in enumerate(pairs)
         ]
         #: RGB images without a depth partner within max_dt (kept, reported by `info`).

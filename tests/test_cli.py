@@ -1,0 +1,67 @@
+"""CLI smoke tests: help everywhere, real commands, one-line errors with non-zero exit."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+from mavcore.geometry import euler_zyx_to_rotation, make_pose
+from mavcore.io.trajectory import Trajectory, write_tum_trajectory
+
+
+def run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "mavcore", *args], capture_output=True, text=True, timeout=120
+    )
+
+
+def test_help_lists_commands() -> None:
+    out = run("--help")
+    assert out.returncode == 0
+    for command in ("info", "eval", "scenario"):
+        assert command in out.stdout
+    for command in ("info", "eval"):
+        assert run(command, "--help").returncode == 0
+
+
+def test_eval_prints_table_and_plot(tmp_path: Path) -> None:
+    t = np.arange(0, 5, 0.05)
+    poses = np.stack(
+        [
+            make_pose(euler_zyx_to_rotation(0, 0, 0.2 * x), [np.sin(x), np.cos(x), 0.1 * x])
+            for x in t
+        ]
+    )
+    write_tum_trajectory(tmp_path / "gt.txt", Trajectory(t, poses))
+    noisy = poses.copy()
+    noisy[:, :3, 3] += np.random.default_rng(0).normal(0, 0.01, (len(t), 3))
+    write_tum_trajectory(tmp_path / "est.txt", Trajectory(t, noisy))
+    out = run(
+        "eval",
+        str(tmp_path / "gt.txt"),
+        str(tmp_path / "est.txt"),
+        "--plot",
+        str(tmp_path / "p.png"),
+    )
+    assert out.returncode == 0, out.stderr
+    assert "ATE" in out.stdout and "RPE / frame" in out.stdout
+    assert (tmp_path / "p.png").stat().st_size > 10_000
+
+
+def test_bad_input_gives_one_line_error(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.txt"
+    bad.write_text("1.0 0 0 0 0 0 0 1\n0.5 0 0 0 0 0 0 1\n")
+    out = run("eval", str(bad), str(bad))
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and f"{bad}:2" in lines[0] and "increasing" in lines[0]
+    missing = run("info", str(tmp_path / "nothing"))
+    assert missing.returncode == 2 and "not found" in missing.stderr
+
+
+def test_info_on_real_euroc(euroc_v101: Path) -> None:
+    out = run("info", str(euroc_v101))
+    assert out.returncode == 0, out.stderr
+    assert "95 frames" in out.stdout and "29120 samples" in out.stdout
