@@ -1,3 +1,4 @@
 # One sub-library per capability folder. Add new areas here, one line each.
 add_subdirectory(common)
 add_subdirectory(features)
+add_subdirectory(mapping)

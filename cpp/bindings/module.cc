@@ -17,4 +17,5 @@ PYBIND11_MODULE(_core, m) {
   m.attr("linked_libraries") = versions;
 
   mavcore::bindings::BindFeatures(m);
+  mavcore::bindings::BindMapping(m);
 }

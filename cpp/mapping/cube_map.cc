@@ -1,0 +1,183 @@
+#include "mapping/cube_map.h"
+
+#include <cmath>
+
+#include "common/check.h"
+
+namespace mavcore::mapping {
+
+CubeMap::CubeMap(const CubeMapOptions& options) : options_(options), grid_(options.cube_size) {
+  MAVCORE_CHECK(options.cube_size > 0.0, "cube_size must be positive, got " << options.cube_size);
+  MAVCORE_CHECK(options.obstacle_threshold >= 1, "obstacle_threshold must be >= 1");
+  MAVCORE_CHECK(options.vanish_distance >= 0.0 && options.vanish_time >= 0.0,
+                "vanishing distance and time must be >= 0 (0 = off)");
+}
+
+void CubeMap::UpdatePose(const Eigen::Vector3d& camera, double time) {
+  MAVCORE_CHECK(camera.allFinite() && std::isfinite(time), "camera position and time must be finite");
+  MAVCORE_CHECK(!has_pose_ || time >= time_,
+                "time must not decrease: " << time << " after " << time_);
+  if (has_pose_) odometer_ += (camera - last_camera_).norm();
+  last_camera_ = camera;
+  time_ = time;
+  has_pose_ = true;
+}
+
+void CubeMap::SetClock(double odometer, double time) {
+  odometer_ = odometer;
+  time_ = time;
+}
+
+CubeMap::Key CubeMap::KeyOf(const Eigen::Vector3d& p) const {
+  Key key;
+  MAVCORE_CHECK(grid_.coordToKeyChecked(p.x(), p.y(), p.z(), key),
+                "point (" << p.transpose() << ") outside the cube map's range");
+  return key;
+}
+
+Eigen::Vector3d CubeMap::Centre(const Key& key) const {
+  const octomap::point3d c = grid_.keyToCoord(key);
+  return {c.x(), c.y(), c.z()};
+}
+
+void CubeMap::Refresh(Cube& cube) const {
+  cube.last_time = time_;
+  cube.last_odometer = odometer_;
+}
+
+Cube& CubeMap::Touch(const Key& key) {
+  auto [it, inserted] = cubes_.try_emplace(key);
+  if (inserted) it->second.state = CubeState::kFree;  // 3.5.3: a new cube starts free
+  Refresh(it->second);
+  return it->second;
+}
+
+void CubeMap::Rays(const float* xyz, size_t n, const Eigen::Vector3d& camera,
+                   octomap::KeySet& crossed, octomap::KeySet& ends) const {
+  const octomap::point3d origin(camera.x(), camera.y(), camera.z());
+  octomap::KeyRay ray;
+  for (size_t i = 0; i < n; ++i) {
+    const octomap::point3d end(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
+    if (options_.max_range > 0.0 && (end - origin).norm() > options_.max_range) continue;
+    Key end_key;
+    if (!grid_.coordToKeyChecked(end, end_key)) continue;
+    ends.insert(end_key);
+    if (grid_.computeRayKeys(origin, end, ray)) crossed.insert(ray.begin(), ray.end());
+  }
+}
+
+void CubeMap::Insert(const float* xyz, size_t n, const Eigen::Vector3d& camera, double time) {
+  UpdatePose(camera, time);
+  const Eigen::Vector3f cam = camera.cast<float>();
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d p(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
+    MAVCORE_CHECK(p.allFinite(), "point " << i << " is not finite");
+    if (options_.max_range > 0.0 && (p - camera).norm() > options_.max_range) continue;
+    Cube& cube = Touch(KeyOf(p));
+    ++cube.inliers;
+    cube.last_camera = cam;
+    if (cube.state == CubeState::kFree) cube.state = CubeState::kOccupied;  // a point
+    if (cube.state == CubeState::kOccupied && cube.inliers >= options_.obstacle_threshold) {
+      cube.state = CubeState::kObstacle;  // enough inliers: not an outlier
+    }
+  }
+  if (options_.mark_free) {
+    octomap::KeySet crossed, ends;
+    Rays(xyz, n, camera, crossed, ends);
+    for (const Key& key : crossed) {
+      if (ends.count(key)) continue;  // a point fell in it in this very cloud
+      auto it = cubes_.find(key);
+      if (it == cubes_.end()) {
+        Touch(key);
+      } else if (it->second.state == CubeState::kFree) {
+        Refresh(it->second);
+      }
+    }
+  }
+  Vanish();
+}
+
+void CubeMap::MarkTarget(const float* xyz, size_t n, const Eigen::Vector3d& camera, double time) {
+  UpdatePose(camera, time);
+  octomap::KeySet crossed, ends;
+  Rays(xyz, n, camera, crossed, ends);
+  for (const Key& key : crossed) {
+    if (!ends.count(key)) Touch(key).state = CubeState::kIgnored;  // on an optical ray
+  }
+  for (const Key& key : ends) Touch(key).state = CubeState::kTarget;
+}
+
+size_t CubeMap::Vanish() {
+  if (options_.vanish_distance <= 0.0 && options_.vanish_time <= 0.0) return 0;
+  size_t dropped = 0;
+  for (auto it = cubes_.begin(); it != cubes_.end();) {
+    const Cube& c = it->second;
+    const bool far = options_.vanish_distance > 0.0 &&
+                     odometer_ - c.last_odometer > options_.vanish_distance;
+    const bool old = options_.vanish_time > 0.0 && time_ - c.last_time > options_.vanish_time;
+    if (far || old) {
+      it = cubes_.erase(it);
+      ++dropped;
+    } else {
+      ++it;
+    }
+  }
+  return dropped;
+}
+
+const Cube* CubeMap::Find(const Key& key) const {
+  auto it = cubes_.find(key);
+  return it == cubes_.end() ? nullptr : &it->second;
+}
+
+const Cube* CubeMap::Find(const Eigen::Vector3d& p) const {
+  Key key;
+  if (!grid_.coordToKeyChecked(p.x(), p.y(), p.z(), key)) return nullptr;
+  return Find(key);
+}
+
+CubeState CubeMap::StateAt(const Eigen::Vector3d& p) const {
+  const Cube* c = Find(p);
+  return c ? c->state : CubeState::kUnknown;
+}
+
+std::vector<CubeMap::Key> CubeMap::KeysAlong(const Eigen::Vector3d& a,
+                                             const Eigen::Vector3d& b) const {
+  octomap::KeyRay ray;
+  MAVCORE_CHECK(grid_.computeRayKeys(octomap::point3d(a.x(), a.y(), a.z()),
+                                     octomap::point3d(b.x(), b.y(), b.z()), ray),
+                "segment leaves the cube map's range");
+  std::vector<Key> keys(ray.begin(), ray.end());
+  keys.push_back(KeyOf(b));  // computeRayKeys stops before the end cube
+  return keys;
+}
+
+std::vector<CubeMap::Key> CubeMap::KeysInBox(const Eigen::Vector3d& lo,
+                                             const Eigen::Vector3d& hi) const {
+  MAVCORE_CHECK((lo.array() <= hi.array()).all(), "box needs lo <= hi on every axis");
+  const Key klo = KeyOf(lo), khi = KeyOf(hi);
+  std::vector<Key> out;
+  const double cells = double(khi[0] - klo[0] + 1) * (khi[1] - klo[1] + 1) * (khi[2] - klo[2] + 1);
+  auto inside = [&](const Key& k) {
+    const Eigen::Vector3d c = Centre(k);
+    return (c.array() >= lo.array()).all() && (c.array() <= hi.array()).all();
+  };
+  if (cells < static_cast<double>(cubes_.size())) {
+    // A small box: visit its cubes instead of the whole map.
+    for (unsigned x = klo[0]; x <= khi[0]; ++x)
+      for (unsigned y = klo[1]; y <= khi[1]; ++y)
+        for (unsigned z = klo[2]; z <= khi[2]; ++z) {
+          const Key k(x, y, z);
+          if (cubes_.count(k) && inside(k)) out.push_back(k);
+        }
+  } else {
+    for (const auto& [k, cube] : cubes_) {
+      if (inside(k)) out.push_back(k);
+    }
+  }
+  return out;
+}
+
+void CubeMap::Set(const Key& key, const Cube& cube) { cubes_[key] = cube; }
+
+}  // namespace mavcore::mapping

@@ -1,0 +1,122 @@
+#include "mapping/cube_map.h"
+
+#include <gtest/gtest.h>
+
+#include <stdexcept>
+
+namespace mavcore::mapping {
+namespace {
+
+// n copies of one point (the centre of a cube).
+std::vector<float> Repeated(float x, float y, float z, int n) {
+  std::vector<float> xyz;
+  for (int i = 0; i < n; ++i) xyz.insert(xyz.end(), {x, y, z});
+  return xyz;
+}
+
+const Eigen::Vector3d kCamera(0.05, 0.05, 0.05);
+
+TEST(CubeMap, PointsTurnFreeIntoOccupiedThenObstacle) {
+  CubeMapOptions o;
+  o.obstacle_threshold = 3;
+  CubeMap map(o);
+  EXPECT_EQ(map.StateAt({0.05, 0.05, 1.05}), CubeState::kUnknown);
+  auto one = Repeated(0.05f, 0.05f, 1.05f, 1);
+  map.Insert(one.data(), 1, kCamera, 0.0);
+  EXPECT_EQ(map.StateAt({0.05, 0.05, 1.05}), CubeState::kOccupied);
+  // The ray from the camera crossed cubes z = 0.05 ... 0.95: observed empty.
+  for (int k = 0; k < 10; ++k) EXPECT_EQ(map.StateAt({0.05, 0.05, 0.05 + 0.1 * k}), CubeState::kFree);
+  EXPECT_EQ(map.StateAt({0.05, 0.05, 1.15}), CubeState::kUnknown);
+  map.Insert(one.data(), 1, kCamera, 0.1);
+  EXPECT_EQ(map.StateAt({0.05, 0.05, 1.05}), CubeState::kOccupied);
+  map.Insert(one.data(), 1, kCamera, 0.2);
+  const Cube* cube = map.Find(Eigen::Vector3d(0.05, 0.05, 1.05));
+  ASSERT_NE(cube, nullptr);
+  EXPECT_EQ(cube->state, CubeState::kObstacle);
+  EXPECT_EQ(cube->inliers, 3u);
+  EXPECT_EQ(cube->last_camera, kCamera.cast<float>());
+  EXPECT_DOUBLE_EQ(cube->last_time, 0.2);
+}
+
+TEST(CubeMap, RaysDoNotClearAnOccupiedCube) {
+  CubeMap map;
+  auto near = Repeated(0.05f, 0.05f, 0.55f, 1);
+  auto far = Repeated(0.05f, 0.05f, 1.05f, 1);
+  map.Insert(near.data(), 1, kCamera, 0.0);
+  map.Insert(far.data(), 1, kCamera, 0.1);  // its ray crosses the near cube
+  EXPECT_EQ(map.StateAt({0.05, 0.05, 0.55}), CubeState::kOccupied);
+}
+
+TEST(CubeMap, TargetAndIgnoredCubesAlongTheRay) {
+  CubeMap map;
+  auto wall = Repeated(0.05f, 0.05f, 0.55f, 20);  // an obstacle on the way
+  map.Insert(wall.data(), 20, kCamera, 0.0);
+  ASSERT_EQ(map.StateAt({0.05, 0.05, 0.55}), CubeState::kObstacle);
+  auto target = Repeated(0.05f, 0.05f, 2.05f, 1);
+  map.MarkTarget(target.data(), 1, kCamera, 0.1);
+  EXPECT_EQ(map.StateAt({0.05, 0.05, 2.05}), CubeState::kTarget);
+  // Every cube between the view point and the target is ignored, the obstacle included.
+  for (int k = 0; k < 20; ++k) EXPECT_EQ(map.StateAt({0.05, 0.05, 0.05 + 0.1 * k}), CubeState::kIgnored) << k;
+  // Points keep counting in ignored and target cubes without changing their state.
+  map.Insert(target.data(), 1, {1.05, 0.05, 0.05}, 0.2);
+  EXPECT_EQ(map.StateAt({0.05, 0.05, 2.05}), CubeState::kTarget);
+  EXPECT_EQ(map.Find(Eigen::Vector3d(0.05, 0.05, 2.05))->inliers, 1u);
+  EXPECT_EQ(map.StateAt({0.05, 0.05, 0.55}), CubeState::kIgnored);
+}
+
+TEST(CubeMap, VanishingDropsStaleCubesByTime) {
+  CubeMapOptions o;
+  o.vanish_time = 1.0;
+  CubeMap map(o);
+  auto a = Repeated(0.05f, 0.05f, 1.05f, 1);
+  auto b = Repeated(1.05f, 0.05f, 1.05f, 1);
+  map.Insert(a.data(), 1, kCamera, 0.0);
+  map.Insert(b.data(), 1, {1.05, 0.05, 0.05}, 0.9);  // a ray that shares no cube with a's
+  EXPECT_EQ(map.StateAt({0.05, 0.05, 1.05}), CubeState::kOccupied);
+  map.UpdatePose(kCamera, 1.5);
+  EXPECT_EQ(map.Vanish(), 11u);  // cube a and the 10 free cubes of its ray
+  EXPECT_EQ(map.StateAt({0.05, 0.05, 1.05}), CubeState::kUnknown);
+  EXPECT_EQ(map.StateAt({1.05, 0.05, 1.05}), CubeState::kOccupied);
+}
+
+TEST(CubeMap, VanishingDropsStaleCubesByTravelledDistance) {
+  CubeMapOptions o;
+  o.vanish_distance = 2.0;
+  o.mark_free = false;
+  CubeMap map(o);
+  auto a = Repeated(0.05f, 0.05f, 1.05f, 1);
+  map.Insert(a.data(), 1, kCamera, 0.0);
+  // Travel 1.5 m there and back: 3 m on the odometer though the vehicle is back home.
+  map.UpdatePose(kCamera + Eigen::Vector3d(1.5, 0, 0), 1.0);
+  EXPECT_EQ(map.StateAt({0.05, 0.05, 1.05}), CubeState::kOccupied);
+  map.UpdatePose(kCamera, 2.0);
+  EXPECT_DOUBLE_EQ(map.odometer(), 3.0);
+  EXPECT_EQ(map.Vanish(), 1u);
+  EXPECT_EQ(map.size(), 0u);
+}
+
+TEST(CubeMap, QueriesAlongASegmentAndInABox) {
+  CubeMap map;
+  auto a = Repeated(0.05f, 0.05f, 1.05f, 1);
+  map.Insert(a.data(), 1, kCamera, 0.0);
+  const auto keys = map.KeysAlong({0.05, 0.05, 0.05}, {0.05, 0.05, 1.25});
+  ASSERT_EQ(keys.size(), 13u);
+  EXPECT_EQ(map.Find(keys[10])->state, CubeState::kOccupied);
+  EXPECT_EQ(map.Find(keys[12]), nullptr);
+  const auto in_box = map.KeysInBox({-0.2, -0.2, 0.5}, {0.2, 0.2, 1.2});
+  EXPECT_EQ(in_box.size(), 6u);  // z = 0.55 ... 1.05 on the ray
+  EXPECT_THROW(map.KeysInBox({1, 1, 1}, {0, 0, 0}), std::invalid_argument);
+}
+
+TEST(CubeMap, RejectsBadInput) {
+  CubeMapOptions o;
+  o.cube_size = -1.0;
+  EXPECT_THROW(CubeMap{o}, std::invalid_argument);
+  CubeMap map;
+  auto a = Repeated(0.05f, 0.05f, 1.05f, 1);
+  map.Insert(a.data(), 1, kCamera, 1.0);
+  EXPECT_THROW(map.Insert(a.data(), 1, kCamera, 0.5), std::invalid_argument);  // time going back
+}
+
+}  // namespace
+}  // namespace mavcore::mapping
