@@ -13,7 +13,7 @@ fi
 "$venv/bin/python" -m pip install -q --upgrade pip
 # Build requirements and test tools first, so that the package build below can run
 # without build isolation and reuse build/release between runs.
-"$venv/bin/python" -m pip install -q "scikit-build-core>=0.10" "pybind11>=2.10" ninja
+"$venv/bin/python" -m pip install -q "scikit-build-core>=0.10" "pybind11>=2.10" "pybind11-stubgen>=2.5" ninja
 "$venv/bin/python" -m pip install -q --no-build-isolation \
   -C build-dir=build/release \
   -C cmake.define.MAVCORE_BUILD_TESTS=ON \

@@ -12,6 +12,23 @@ target_compile_definitions(_core PRIVATE MAVCORE_VERSION="${PROJECT_VERSION}"
   MAVCORE_EIGEN_VERSION="${Eigen3_VERSION}")
 install(TARGETS _core LIBRARY DESTINATION mavcore)
 
+# Type stubs (_core.pyi) from the built module, when pybind11-stubgen is available.
+execute_process(COMMAND ${Python_EXECUTABLE} -c "import pybind11_stubgen"
+                RESULT_VARIABLE MAVCORE_NO_STUBGEN OUTPUT_QUIET ERROR_QUIET)
+if(MAVCORE_NO_STUBGEN EQUAL 0)
+  set(MAVCORE_STUB_DIR ${CMAKE_CURRENT_BINARY_DIR}/stubs)
+  add_custom_command(TARGET _core POST_BUILD
+    COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=$<TARGET_FILE_DIR:_core>
+            ${Python_EXECUTABLE} -m pybind11_stubgen _core --output-dir ${MAVCORE_STUB_DIR}
+            --ignore-all-errors
+    COMMENT "Generating _core.pyi")
+  install(FILES ${MAVCORE_STUB_DIR}/_core.pyi DESTINATION mavcore OPTIONAL)
+  if(MAVCORE_INPLACE)
+    add_custom_command(TARGET _core POST_BUILD
+      COMMAND ${CMAKE_COMMAND} -E copy ${MAVCORE_STUB_DIR}/_core.pyi ${PROJECT_SOURCE_DIR}/python/mavcore/)
+  endif()
+endif()
+
 if(MAVCORE_INPLACE)
   add_custom_command(TARGET _core POST_BUILD
     COMMAND ${CMAKE_COMMAND} -E copy $<TARGET_FILE:_core> ${PROJECT_SOURCE_DIR}/python/mavcore/
