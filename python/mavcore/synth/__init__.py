@@ -1,0 +1,56 @@
+"""Synthetic TUM-format RGB-D + IMU sequences of a photo-textured lab room.
+
+Scenes of :class:`TexturedPlane`, :class:`Box` and :class:`Cylinder` primitives are ray
+cast exactly (:func:`render_rgbd`); analytic trajectories give exact IMU readings;
+:func:`generate_sequence` writes a TUM-style folder (plus ``imu.txt``, ``camera.yaml``,
+``imu.yaml`` and the recipe ``synth.yaml``), with optional Kinect-like depth noise
+(thesis 3.2), image noise, optics and motion blur.
+
+>>> from mavcore.synth import generate_sequence, load_scene
+>>> seq = generate_sequence("xyz", "out/xyz", seed=0, n_frames=60)
+>>> scene = load_scene(seq)
+"""
+
+from mavcore.synth.imu import ImuModel, ImuSamples, simulate_imu
+from mavcore.synth.presets import PRESETS, Preset, get_preset, lab_scene
+from mavcore.synth.render import KinectModel, kinect_depth, render_depth, render_rgbd
+from mavcore.synth.scene import Box, Cylinder, RayHits, Scene, TexturedPlane
+from mavcore.synth.sequence import (
+    SynthConfig,
+    default_sequence,
+    generate_sequence,
+    load_scene,
+    load_trajectory,
+    read_recipe,
+)
+from mavcore.synth.trajectory import Const, MinJerkStep, RigidTrajectory, Signal, Sine
+
+__all__ = [
+    "Box",
+    "Const",
+    "Cylinder",
+    "ImuModel",
+    "ImuSamples",
+    "KinectModel",
+    "MinJerkStep",
+    "PRESETS",
+    "Preset",
+    "RayHits",
+    "RigidTrajectory",
+    "Scene",
+    "Signal",
+    "Sine",
+    "SynthConfig",
+    "TexturedPlane",
+    "default_sequence",
+    "generate_sequence",
+    "get_preset",
+    "kinect_depth",
+    "lab_scene",
+    "load_scene",
+    "load_trajectory",
+    "read_recipe",
+    "render_depth",
+    "render_rgbd",
+    "simulate_imu",
+]

@@ -1,0 +1,63 @@
+"""``mavcore synth``: render a synthetic TUM-format RGB-D + IMU sequence."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from mavcore.synth.presets import PRESETS
+
+
+def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
+    """Add ``mavcore synth`` to the CLI."""
+
+    @app.command("synth")
+    def synth(
+        preset: str = typer.Argument(..., help=f"trajectory preset: {', '.join(PRESETS)}"),
+        out: Path = typer.Option(..., "--out", "-o", help="output folder (TUM layout)"),
+        frames: Optional[int] = typer.Option(
+            None, "--frames", "-n", min=1, help="RGB-D frames per vehicle [default: the preset's]"
+        ),
+        seed: int = typer.Option(0, "--seed", "-s", min=0, help="seed of all random draws"),
+        no_noise: bool = typer.Option(
+            False, "--no-noise", help="exact data: no depth, image or IMU noise, no blur"
+        ),
+        no_kinect_noise: bool = typer.Option(
+            False, "--no-kinect-noise", help="exact depth, other noise kept"
+        ),
+        motion_blur: float = typer.Option(
+            0.0,
+            "--motion-blur",
+            min=0.0,
+            max=0.033,
+            help="exposure time (s) of motion blur; 0 = off",
+        ),
+        image_noise: float = typer.Option(
+            2.0, "--image-noise", min=0.0, help="RGB noise std in grey levels"
+        ),
+        overwrite: bool = typer.Option(
+            False, "--overwrite", help="replace a non-empty output folder"
+        ),
+    ) -> None:
+        """Render a synthetic sequence of the photo-textured lab room: rgb/, depth/ (16-bit,
+        x5000), rgb.txt, depth.txt, groundtruth.txt, imu.txt (200 Hz), accelerometer.txt,
+        camera.yaml, imu.yaml and the recipe synth.yaml."""
+        from mavcore.synth.sequence import generate_sequence as _generate
+
+        started = time.perf_counter()
+        path = _generate(
+            preset,
+            out,
+            seed=seed,
+            n_frames=frames,
+            kinect_noise=not no_kinect_noise,
+            noise=not no_noise,
+            motion_blur_exposure_s=motion_blur,
+            image_noise_levels=image_noise,
+            progress=True,
+            overwrite=overwrite,
+        )
+        typer.echo(f"wrote {path} ({time.perf_counter() - started:.1f} s)")

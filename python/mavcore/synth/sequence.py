@@ -1,0 +1,430 @@
+"""Writing synthetic TUM-format RGB-D + IMU sequence folders, and reading back their
+recipe (``synth.yaml``) to rebuild the scene and the analytic trajectory.
+
+Folder layout (one per vehicle; ``two_vehicles`` writes ``vehicle1/`` and ``vehicle2/``
+under the output folder):
+
+- ``rgb/*.png``, ``rgb.txt``; ``depth/*.png`` (16-bit, 5000 units per metre, 0 = no
+  reading), ``depth.txt`` with stamps a few ms after the RGB ones, as from a Kinect;
+- ``groundtruth.txt``: T_world_cam at the IMU rate (TUM format);
+- ``imu.txt``: ``timestamp gx gy gz ax ay az`` (body frame, specific force with
+  gravity); ``accelerometer.txt``: ``timestamp ax ay az``, the same accelerometer in
+  camera axes; ``imu_bias.txt``: the true biases; ``imu.yaml``: noise model, T_cam_imu;
+- ``camera.yaml`` (:meth:`PinholeCamera.to_yaml`) and ``synth.yaml`` (the recipe).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import yaml
+from pydantic import Field
+
+from mavcore.camera import PinholeCamera
+from mavcore.config import ConfigModel
+from mavcore.errors import DataFormatError
+from mavcore.geometry import invert_pose
+from mavcore.io.trajectory import write_tum_trajectory
+from mavcore.paths import cache_dir, project_root
+from mavcore.synth.imu import ImuModel, simulate_imu
+from mavcore.synth.presets import get_preset
+from mavcore.synth.render import (
+    KinectModel,
+    add_image_noise,
+    blur,
+    depth_or_zero,
+    kinect_depth,
+    render_hits,
+    render_rgb_motion_blur,
+    to_uint8,
+)
+from mavcore.synth.scene import Scene
+from mavcore.synth.trajectory import RigidTrajectory
+
+# Bumped whenever the renderer or the writer changes what a recipe produces, so that
+# cached sequences rendered by an older version are not reused.
+GENERATOR_VERSION = 1
+RECIPE_FILE = "synth.yaml"
+
+
+class CameraSpec(ConfigModel):
+    """Pinhole intrinsics of the rendered camera (distortion-free)."""
+
+    fx: float = Field(525.0, gt=0)
+    fy: float = Field(525.0, gt=0)
+    cx: float = 319.5
+    cy: float = 239.5
+    width: int = Field(640, gt=0)
+    height: int = Field(480, gt=0)
+
+    def camera(self) -> PinholeCamera:
+        return PinholeCamera(
+            self.fx, self.fy, self.cx, self.cy, self.width, self.height, name="synth"
+        )
+
+    @classmethod
+    def of(cls, camera: PinholeCamera) -> CameraSpec:
+        if any(abs(d) > 0 for d in camera.distortion):
+            raise ValueError(
+                "the renderer models a distortion-free pinhole camera; pass a camera without distortion"
+            )
+        return cls(
+            fx=camera.fx,
+            fy=camera.fy,
+            cx=camera.cx,
+            cy=camera.cy,
+            width=camera.width,
+            height=camera.height,
+        )
+
+
+class SynthConfig(ConfigModel):
+    """The recipe of a synthetic sequence; stored as ``synth.yaml`` in its folder."""
+
+    preset: str = Field("xyz", description="trajectory preset: xyz, floor, mav, two_vehicles")
+    seed: int = Field(0, ge=0, description="seed of every random draw (noise, timestamp jitter)")
+    n_frames: int | None = Field(
+        None, gt=0, description="RGB-D frames per vehicle (None: the preset's)"
+    )
+    fps: float = Field(30.0, gt=0, description="RGB-D frame rate, Hz")
+    camera: CameraSpec = Field(default_factory=CameraSpec)
+    start_time: float = Field(1.7e9, ge=0, description="timestamp of trajectory time 0, s")
+    first_frame_s: float = Field(0.1, ge=0, description="trajectory time of the first RGB frame, s")
+    depth_offset_s: float = Field(
+        0.008, ge=-0.015, le=0.015, description="depth stamp minus RGB stamp, s"
+    )
+    timestamp_jitter_s: float = Field(
+        0.001, ge=0, le=0.004, description="uniform +- jitter of each stamp, s"
+    )
+    kinect_noise: bool = Field(True, description="apply the structured-light depth model")
+    kinect: KinectModel = Field(default_factory=KinectModel)
+    image_noise_levels: float = Field(
+        2.0, ge=0, description="Gaussian RGB noise std, grey levels of 255"
+    )
+    optics_blur_px: float = Field(0.5, ge=0, description="Gaussian lens blur sigma, pixels")
+    motion_blur_exposure_s: float = Field(
+        0.0, ge=0, le=0.033, description="exposure time for motion blur, s"
+    )
+    motion_blur_samples: int = Field(5, ge=2, description="poses averaged over the exposure")
+    imu_noise: bool = Field(True, description="add IMU white noise and bias random walk")
+    imu: ImuModel = Field(default_factory=ImuModel)
+    tail_s: float = Field(0.1, ge=0.05, description="ground truth / IMU beyond the last frame, s")
+
+    def without_noise(self) -> SynthConfig:
+        """The same recipe with every noise source off (exact data)."""
+        return self.model_copy(
+            update={
+                "kinect_noise": False,
+                "image_noise_levels": 0.0,
+                "imu_noise": False,
+                "optics_blur_px": 0.0,
+            }
+        )
+
+    def frame_count(self) -> int:
+        return (
+            self.n_frames if self.n_frames is not None else get_preset(self.preset).default_frames
+        )
+
+    def digest(self) -> str:
+        """Hash of the recipe and generator version (cache key)."""
+        text = f"v{GENERATOR_VERSION}\n" + self.to_yaml()
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def generate_sequence(
+    preset: str,
+    out_dir: str | Path,
+    seed: int = 0,
+    n_frames: int | None = None,
+    kinect_noise: bool = True,
+    *,
+    noise: bool = True,
+    camera: PinholeCamera | None = None,
+    config: SynthConfig | None = None,
+    progress: bool = False,
+    overwrite: bool = False,
+    **options: Any,
+) -> Path:
+    """Render a synthetic TUM-format RGB-D + IMU sequence into ``out_dir``; returns it.
+
+    ``preset`` is one of xyz, floor, mav, two_vehicles (the latter writes one folder per
+    vehicle below ``out_dir``). ``noise=False`` turns every noise source off (exact
+    depth, images and IMU); ``kinect_noise=False`` only the depth model. Further
+    ``options`` are :class:`SynthConfig` fields (e.g. ``motion_blur_exposure_s=0.01``);
+    ``config`` gives a complete recipe instead."""
+    if config is None:
+        fields: dict[str, Any] = {
+            "preset": preset,
+            "seed": seed,
+            "n_frames": n_frames,
+            "kinect_noise": kinect_noise,
+        }
+        if camera is not None:
+            fields["camera"] = CameraSpec.of(camera)
+        fields.update(options)
+        config = SynthConfig(**fields)
+        if not noise:
+            config = config.without_noise()
+    preset_obj = get_preset(config.preset)
+    out_dir = Path(out_dir)
+    if out_dir.exists() and any(out_dir.iterdir()):
+        if not overwrite:
+            raise ValueError(
+                f"{out_dir} is not empty (pass overwrite=True / --overwrite to replace it)"
+            )
+        shutil.rmtree(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    scene = preset_obj.make_scene()
+    trajectories = preset_obj.make_trajectories()
+    folders = (
+        [out_dir]
+        if len(trajectories) == 1
+        else [out_dir / f"vehicle{i + 1}" for i in range(len(trajectories))]
+    )
+    n = config.frame_count()
+    bar = _progress_bar(progress)
+    with bar:
+        for vehicle, (folder, traj) in enumerate(zip(folders, trajectories)):
+            task = bar.add_task(f"synth {config.preset} -> {folder.name}", total=n) if bar else None
+            advance = (lambda task=task: bar.advance(task)) if bar else (lambda: None)
+            _write_vehicle(folder, scene, traj, config, vehicle, advance)
+    if len(folders) > 1:
+        _write_recipe(
+            out_dir / RECIPE_FILE, config, vehicle=None, vehicles=[f.name for f in folders]
+        )
+    return out_dir
+
+
+def _progress_bar(enabled: bool):
+    if not enabled:
+        import contextlib
+
+        class _NoBar(contextlib.nullcontext):
+            def __bool__(self) -> bool:
+                return False
+
+        return _NoBar()
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeRemainingColumn,
+    )
+
+    return Progress(
+        TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn()
+    )
+
+
+def frame_times(config: SynthConfig, vehicle: int) -> tuple[np.ndarray, np.ndarray]:
+    """Trajectory times (s from trajectory start) of the RGB and depth frames."""
+    n = config.frame_count()
+    rng = np.random.default_rng([config.seed, vehicle, 1_000_003])
+    nominal = config.first_frame_s + np.arange(n) / config.fps
+    jitter = config.timestamp_jitter_s
+    t_rgb = nominal + rng.uniform(-jitter, jitter, n)
+    t_depth = nominal + config.depth_offset_s + rng.uniform(-jitter, jitter, n)
+    return t_rgb, t_depth
+
+
+def _write_vehicle(
+    folder: Path, scene: Scene, traj: RigidTrajectory, config: SynthConfig, vehicle: int, advance
+) -> None:
+    camera = config.camera.camera()
+    (folder / "rgb").mkdir(parents=True, exist_ok=True)
+    (folder / "depth").mkdir(parents=True, exist_ok=True)
+    t_rgb, t_depth = frame_times(config, vehicle)
+    t0 = config.start_time
+    rgb_lines, depth_lines = [], []
+    half_exposure = 0.5 * config.motion_blur_exposure_s
+    for k, (tr, td) in enumerate(zip(t_rgb, t_depth)):
+        rng = np.random.default_rng([config.seed, vehicle, k])
+        if half_exposure > 0:
+            sub = np.linspace(tr - half_exposure, tr + half_exposure, config.motion_blur_samples)
+            rgb = render_rgb_motion_blur(scene, camera, traj.camera_poses(sub))
+        else:
+            rgb, _ = render_hits(scene, camera, traj.camera_poses([tr])[0])
+        rgb = add_image_noise(blur(rgb, config.optics_blur_px), config.image_noise_levels, rng)
+        # Depth is cast at its own timestamp, so RGB-depth association matters as on a Kinect.
+        hits = scene.raycast(camera, traj.camera_poses([td])[0])
+        depth = depth_or_zero(hits.depth)
+        if config.kinect_noise:
+            depth = kinect_depth(depth, hits.cos_incidence, config.kinect, rng, camera.fx)
+        stamp_rgb, stamp_depth = f"{t0 + tr:.6f}", f"{t0 + td:.6f}"
+        cv2.imwrite(
+            str(folder / "rgb" / f"{stamp_rgb}.png"), cv2.cvtColor(to_uint8(rgb), cv2.COLOR_RGB2BGR)
+        )
+        write_depth_png(folder / "depth" / f"{stamp_depth}.png", depth, camera.depth_factor)
+        rgb_lines.append(f"{stamp_rgb} rgb/{stamp_rgb}.png")
+        depth_lines.append(f"{stamp_depth} depth/{stamp_depth}.png")
+        advance()
+    header = f"# synthetic sequence '{folder.name}' (mavcore synth, preset {config.preset}, seed {config.seed})\n"
+    (folder / "rgb.txt").write_text(
+        header.replace("sequence", "color images of")
+        + "# timestamp filename\n"
+        + "\n".join(rgb_lines)
+        + "\n"
+    )
+    (folder / "depth.txt").write_text(
+        header.replace("sequence", "depth maps of")
+        + "# timestamp filename\n"
+        + "\n".join(depth_lines)
+        + "\n"
+    )
+
+    # Ground truth and IMU on one clock at the IMU rate, covering every frame.
+    t_end = max(t_rgb[-1], t_depth[-1]) + config.tail_s
+    t_imu = np.arange(int(np.floor(t_end * config.imu.rate_hz)) + 1) / config.imu.rate_hz
+    gt = traj.camera_trajectory(t_imu)
+    gt.timestamps = gt.timestamps + t0
+    write_tum_trajectory(
+        folder / "groundtruth.txt",
+        gt,
+        header="ground truth T_world_cam\ntimestamp tx ty tz qx qy qz qw",
+    )
+    rng_imu = np.random.default_rng([config.seed, vehicle, 2_000_003]) if config.imu_noise else None
+    imu = simulate_imu(traj, t_imu, config.imu, rng_imu)
+    stamps = t_imu + t0
+    _write_rows(
+        folder / "imu.txt",
+        "timestamp gx gy gz ax ay az (body frame; rad/s, m/s^2)",
+        stamps,
+        imu.gyro,
+        imu.acc,
+    )
+    T_cam_imu = invert_pose(traj.T_body_cam)
+    acc_cam = imu.acc @ T_cam_imu[:3, :3].T
+    _write_rows(
+        folder / "accelerometer.txt",
+        "accelerometer data (camera axes, m/s^2)\ntimestamp ax ay az",
+        stamps,
+        acc_cam,
+    )
+    _write_rows(
+        folder / "imu_bias.txt",
+        "true IMU biases: timestamp bgx bgy bgz bax bay baz",
+        stamps,
+        imu.gyro_bias,
+        imu.acc_bias,
+    )
+    imu_yaml = {
+        "rate_hz": config.imu.rate_hz,
+        "noise": config.imu_noise,
+        "gyroscope_noise_density": config.imu.gyroscope_noise_density,
+        "gyroscope_random_walk": config.imu.gyroscope_random_walk,
+        "accelerometer_noise_density": config.imu.accelerometer_noise_density,
+        "accelerometer_random_walk": config.imu.accelerometer_random_walk,
+        "gravity": config.imu.gravity,
+        "T_cam_imu": T_cam_imu.tolist(),
+        "T_imu_cam": np.asarray(traj.T_body_cam).tolist(),
+    }
+    (folder / "imu.yaml").write_text(yaml.safe_dump(imu_yaml, sort_keys=False))
+    camera.to_yaml(folder / "camera.yaml")
+    _write_recipe(folder / RECIPE_FILE, config, vehicle=vehicle)
+
+
+def _write_rows(path: Path, header: str, stamps: np.ndarray, *columns: np.ndarray) -> None:
+    table = np.column_stack([stamps, *columns])
+    fmt = ["%.6f"] + ["%.9f"] * (table.shape[1] - 1)
+    np.savetxt(path, table, fmt=fmt, header=header, comments="# ")
+
+
+def write_depth_png(path: Path, depth_m: np.ndarray, depth_factor: float = 5000.0) -> None:
+    """16-bit depth PNG, ``depth_factor`` units per metre, 0 = no reading."""
+    units = np.rint(np.asarray(depth_m, dtype=np.float64) * depth_factor)
+    if np.any(units > np.iinfo(np.uint16).max):
+        raise ValueError(
+            f"depth beyond {np.iinfo(np.uint16).max / depth_factor:.2f} m cannot be stored in a 16-bit PNG"
+        )
+    if not cv2.imwrite(str(path), units.astype(np.uint16)):
+        raise OSError(f"could not write {path}")
+
+
+def _write_recipe(
+    path: Path, config: SynthConfig, vehicle: int | None, vehicles: list[str] | None = None
+) -> None:
+    data: dict[str, Any] = {"generator_version": GENERATOR_VERSION}
+    if vehicle is not None:
+        data["vehicle"] = vehicle
+    if vehicles is not None:
+        data["vehicles"] = vehicles
+    data["recipe"] = yaml.safe_load(config.to_yaml())
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+
+
+def read_recipe(seq_dir: str | Path) -> tuple[SynthConfig, int | None]:
+    """The recipe of a generated sequence folder and its vehicle index (None for the
+    parent folder of a multi-vehicle preset)."""
+    path = Path(seq_dir) / RECIPE_FILE
+    if not path.is_file():
+        raise DataFormatError(path, "not a mavcore synth sequence (no synth.yaml)")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        raise DataFormatError(
+            path, f"invalid YAML: {exc}", None if mark is None else mark.line + 1
+        ) from None
+    if not isinstance(data, dict) or not isinstance(data.get("recipe"), dict):
+        raise DataFormatError(path, "expected a 'recipe:' mapping")
+    try:
+        config = SynthConfig.model_validate(data["recipe"])
+    except Exception as exc:
+        raise DataFormatError(path, f"invalid recipe: {exc}") from None
+    vehicle = data.get("vehicle")
+    return config, None if vehicle is None else int(vehicle)
+
+
+def load_scene(seq_dir: str | Path) -> Scene:
+    """Rebuild the :class:`Scene` a generated sequence was rendered from."""
+    config, _ = read_recipe(seq_dir)
+    return get_preset(config.preset).make_scene()
+
+
+def load_trajectory(seq_dir: str | Path) -> RigidTrajectory:
+    """The analytic trajectory (trajectory clock: timestamps minus ``start_time``) of a
+    generated single-vehicle sequence folder."""
+    config, vehicle = read_recipe(seq_dir)
+    if vehicle is None:
+        raise DataFormatError(
+            Path(seq_dir) / RECIPE_FILE, "multi-vehicle folder: open one of its vehicle folders"
+        )
+    return get_preset(config.preset).make_trajectories()[vehicle]
+
+
+def default_recipe_path() -> Path:
+    """``data/default_sequence.yaml`` of the source checkout."""
+    root = project_root()
+    if root is None:
+        raise FileNotFoundError(
+            "default sequence recipe not found: data/default_sequence.yaml ships with the source checkout"
+        )
+    return root / "data" / "default_sequence.yaml"
+
+
+def default_sequence(progress: bool = True, recipe: str | Path | None = None) -> Path:
+    """The embedded default sequence: rendered once from ``data/default_sequence.yaml``
+    into :func:`mavcore.paths.cache_dir` (keyed by the recipe's hash) and reused."""
+    config = SynthConfig.from_yaml(recipe if recipe is not None else default_recipe_path())
+    target = cache_dir() / "synth" / f"{config.preset}-{config.digest()}"
+    if (target / RECIPE_FILE).is_file():
+        return target
+    # Render under a private name and rename at the end: a concurrent or interrupted run
+    # never leaves a half-written folder where a complete one is expected.
+    partial = target.with_name(f"{target.name}.partial-{os.getpid()}")
+    generate_sequence(config.preset, partial, config=config, progress=progress, overwrite=True)
+    try:
+        partial.rename(target)
+    except OSError:
+        if not (target / RECIPE_FILE).is_file():
+            raise
+        shutil.rmtree(partial)
+    return target
