@@ -28,6 +28,10 @@ def _register() -> None:
     from mavcore.cli import data_commands
 
     data_commands.register(app, scenario_app)
+    from mavcore.mapping import cli as mapping_cli
+    mapping_cli.register(app, scenario_app)
+    from mavcore.synth import cli as synth_cli
+    synth_cli.register(app, scenario_app)
 
 
 _register()
