@@ -1,0 +1,133 @@
+"""From posed RGB-D frames to the four maps: dense coloured cloud, sparse cloud, OctoMap
+occupancy and the cube map (thesis 3.3, 3.5.3)."""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from mavcore.camera import PinholeCamera
+from mavcore.io.trajectory import Trajectory
+from mavcore.mapping.cloud import DenseMap, PointCloud, depth_to_cloud
+from mavcore.mapping.config import MappingConfig
+from mavcore.mapping.cubes import CubeMap
+from mavcore.mapping.occupancy import OccupancyMap
+from mavcore.mapping.ply import write_ply
+from mavcore.mapping.rate import select_frames
+
+
+@dataclass
+class MapStats:
+    """Counters and timings of a mapping run (seconds are wall-clock totals)."""
+
+    frames_in: int = 0
+    frames_taken: int = 0
+    frames_without_pose: int = 0
+    points: int = 0
+    seconds_sampling: float = 0.0
+    seconds_occupancy: float = 0.0
+    seconds_cubes: float = 0.0
+
+    def as_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+@dataclass
+class MapBuilder:
+    """Accumulates posed frames into the dense map, the occupancy octree and the cube map."""
+
+    camera: PinholeCamera
+    config: MappingConfig = field(default_factory=MappingConfig)
+
+    def __post_init__(self) -> None:
+        self.dense = DenseMap()
+        self.occupancy = OccupancyMap(self.config.occupancy)
+        self.cubes = CubeMap(self.config.cubes)
+        self.stats = MapStats()
+        self.camera_positions: list[NDArray[np.float64]] = []
+
+    def add_frame(self, depth: ArrayLike, T_world_cam: ArrayLike, time: float, rgb: ArrayLike | None = None) -> PointCloud:
+        """Sample one frame (3.12) and add it to all maps; returns the sampled cloud."""
+        t0 = _time.perf_counter()
+        cloud = depth_to_cloud(depth, self.camera, T_world_cam, rgb, self.config.subsampling)
+        t1 = _time.perf_counter()
+        self.occupancy.insert(cloud)
+        t2 = _time.perf_counter()
+        self.cubes.insert(cloud, time)
+        t3 = _time.perf_counter()
+        self.dense.add(cloud)
+        self.camera_positions.append(cloud.origin)
+        s = self.stats
+        s.frames_taken += 1
+        s.points += len(cloud)
+        s.seconds_sampling += t1 - t0
+        s.seconds_occupancy += t2 - t1
+        s.seconds_cubes += t3 - t2
+        return cloud
+
+    def write(self, out_dir: str | Path, sparse_points: ArrayLike | None = None) -> dict[str, Path]:
+        """Write dense.ply, sparse.ply (when points are given), occupancy.bt, cubes.txt,
+        map.png and config.yaml into ``out_dir``; returns the paths by name."""
+        from mavcore.mapping.plots import plot_map
+
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        paths = {
+            "dense": write_ply(out / "dense.ply", self.dense.points, self.dense.colors),
+            "occupancy": self.occupancy.save(out / "occupancy.bt"),
+            "cubes": self.cubes.save(out / "cubes.txt"),
+        }
+        if sparse_points is not None:
+            paths["sparse"] = write_ply(out / "sparse.ply", sparse_points)
+        track = np.array(self.camera_positions).reshape(-1, 3)  # cameras of the taken frames
+        paths["picture"] = plot_map(out / "map.png", self.dense.points, self.dense.colors, track, self.cubes.cubes())
+        paths["config"] = out / "config.yaml"
+        self.config.to_yaml(paths["config"])
+        return paths
+
+
+def frame_poses(frame_times: ArrayLike, trajectory: Trajectory) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """Indices of the frames inside the trajectory's time span and their poses
+    T_world_cam (interpolated)."""
+    t = np.asarray(frame_times, dtype=float)
+    inside = np.flatnonzero((t >= trajectory.timestamps[0] - 1e-9) & (t <= trajectory.timestamps[-1] + 1e-9))
+    poses = trajectory.interpolate(t[inside]) if len(inside) else np.zeros((0, 4, 4))
+    return inside, poses
+
+
+def build_from_sequence(
+    sequence: Any,
+    trajectory: Trajectory | None = None,
+    config: MappingConfig | None = None,
+    progress: bool = True,
+    max_frames: int | None = None,
+) -> MapBuilder:
+    """Map a TUM-format RGB-D sequence (``mavcore.io.tum.TumSequence``) with the camera
+    poses of ``trajectory`` (default: the sequence's ground truth). Frames outside the
+    trajectory's time span have no pose and are counted in ``stats.frames_without_pose``."""
+    trajectory = trajectory if trajectory is not None else sequence.groundtruth
+    if trajectory is None:
+        raise ValueError(f"{sequence.path}: no trajectory given and no groundtruth.txt in the sequence")
+    builder = MapBuilder(sequence.camera, config or MappingConfig())
+    # The depth image is the geometry: pose it at the depth stamp (RGB may lag a few ms).
+    times = np.array([f.t_depth for f in sequence.frames])
+    posed, poses = frame_poses(times, trajectory)
+    builder.stats.frames_in = len(times)
+    builder.stats.frames_without_pose = len(times) - len(posed)
+    taken = select_frames(times[posed], poses, builder.config.rate)  # (3.13) time sampling
+    if max_frames is not None:
+        taken = taken[:max_frames]
+    from rich.progress import Progress
+
+    with Progress(disable=not progress, transient=True) as bar:
+        task = bar.add_task("mapping", total=len(taken))
+        for j in taken:
+            i = int(posed[j])
+            builder.add_frame(sequence.load_depth(i), poses[j], times[i], sequence.load_rgb(i))
+            bar.advance(task)
+    return builder

@@ -1,0 +1,92 @@
+"""``mavcore map``: dense, sparse, occupancy and cube maps of an RGB-D sequence."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from mavcore.errors import DataFormatError
+
+console = Console()
+
+
+def read_points(path: Path) -> np.ndarray:
+    """An (N, 3) or (N, 6) point array from ``.npy``, ``.ply`` or a text table."""
+    from mavcore.io.textfiles import read_numeric_table
+    from mavcore.mapping.ply import read_ply
+
+    if path.suffix == ".npy":
+        try:
+            points = np.load(path)
+        except (OSError, ValueError) as exc:
+            raise DataFormatError(path, f"not a readable .npy array: {exc}") from None
+    elif path.suffix == ".ply":
+        v = read_ply(path)
+        names = ["x", "y", "z"] + (["red", "green", "blue"] if "red" in v.dtype.names else [])
+        points = np.column_stack([v[n] for n in names])
+    else:
+        for columns in (3, 6):
+            try:
+                points, _ = read_numeric_table(path, columns)
+                break
+            except DataFormatError:
+                if columns == 6:
+                    raise
+    if points.ndim != 2 or points.shape[1] not in (3, 6):
+        raise DataFormatError(path, f"expected (N, 3) or (N, 6) points, got shape {points.shape}")
+    return points
+
+
+def map_command(
+    sequence: Path = typer.Argument(..., help="TUM-format RGB-D folder (e.g. made by `mavcore synth`)."),
+    trajectory: Optional[Path] = typer.Option(None, "--trajectory", "-t", help="TUM trajectory of the camera (T_world_cam); default: the sequence's groundtruth.txt."),
+    out: Path = typer.Option(Path("map_out"), "--out", "-o", help="Output folder."),
+    config: Optional[Path] = typer.Option(None, "--config", "-c", help="MappingConfig YAML (see config.yaml written by a run)."),
+    sparse: Optional[Path] = typer.Option(None, "--sparse", help="SLAM points (N,3)/(N,6) as .npy, .ply or text, written as sparse.ply."),
+    full: bool = typer.Option(False, "--full", help="No subsampling: every valid pixel (thesis: ~300k points a frame)."),
+    every_frame: bool = typer.Option(False, "--every-frame", help="No time sampling (3.13): take every posed frame."),
+    max_frames: Optional[int] = typer.Option(None, "--max-frames", help="Stop after this many taken frames."),
+) -> None:
+    """Build dense.ply, sparse.ply, occupancy.bt, cubes.txt and map.png from posed RGB-D frames."""
+    from mavcore.io.trajectory import read_tum_trajectory
+    from mavcore.io.tum import TumSequence
+    from mavcore.mapping.builder import build_from_sequence
+    from mavcore.mapping.config import MappingConfig
+
+    cfg = MappingConfig.from_yaml(config) if config else MappingConfig()
+    if full:
+        cfg.subsampling.enabled = False
+    if every_frame:
+        cfg.rate.enabled = False
+    seq = TumSequence(sequence)
+    traj = read_tum_trajectory(trajectory) if trajectory else None
+    sparse_points = read_points(sparse) if sparse else None
+    builder = build_from_sequence(seq, traj, cfg, progress=True, max_frames=max_frames)
+    s = builder.stats
+    if s.frames_taken == 0:
+        raise ValueError(f"{sequence}: no frame has a pose in the trajectory's time span")
+    paths = builder.write(out, sparse_points)
+
+    table = Table(title=f"map of {sequence.name}", show_header=False)
+    table.add_row("frames", f"{s.frames_in} associated, {s.frames_without_pose} without pose, {s.frames_taken} taken (3.13)")
+    table.add_row("dense points", f"{s.points} ({s.points / s.frames_taken:.0f} a frame, {builder.dense.nbytes / 1e6:.1f} MB)")
+    table.add_row("occupancy", f"{builder.occupancy.num_leaves} leaves at {builder.occupancy.resolution:g} m, {builder.occupancy.memory_bytes / 1e6:.1f} MB")
+    cubes = builder.cubes.cubes()
+    from mavcore.mapping.cubes import CubeState
+
+    table.add_row("cubes", ", ".join(f"{cubes.count(st)} {st.name.lower()}" for st in CubeState if st != CubeState.UNKNOWN))
+    ms = 1e3 / s.frames_taken
+    table.add_row("time a frame", f"sampling {s.seconds_sampling * ms:.2f} ms, octomap {s.seconds_occupancy * ms:.2f} ms, cubes {s.seconds_cubes * ms:.2f} ms")
+    for name, path in paths.items():
+        table.add_row(name, str(path))
+    console.print(table)
+
+
+def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
+    """Add ``mavcore map`` to the CLI."""
+    app.command("map")(map_command)
