@@ -2,3 +2,5 @@
 add_subdirectory(common)
 add_subdirectory(features)
 add_subdirectory(mapping)
+add_subdirectory(servo)
+add_subdirectory(slam)
