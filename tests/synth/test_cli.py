@@ -6,9 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from typer.testing import CliRunner
-
 from mavcore.cli.main import app
+from typer.testing import CliRunner
 
 
 def test_cli_writes_a_tum_folder(tmp_path: Path) -> None:

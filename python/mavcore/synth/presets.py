@@ -102,7 +102,7 @@ def _ramp(t0: float, t1: float) -> MinJerkStep:
 
 
 def _xyz() -> list[RigidTrajectory]:
-    env = _ramp(0.0, 1.5)
+    env = _ramp(0.0, 3.0)
     return [
         RigidTrajectory(
             x=0.6 + env * Sine(0.12, 0.15),
@@ -118,12 +118,12 @@ def _xyz() -> list[RigidTrajectory]:
 
 
 def _floor() -> list[RigidTrajectory]:
-    env = _ramp(0.0, 2.0)
+    env = _ramp(0.0, 4.0)
     return [
         RigidTrajectory(
-            x=Const(0.0) + env * Sine(1.2, 0.05),
-            y=Const(0.0) + env * Sine(0.4, 0.13),
-            z=1.1 + env * Sine(0.1, 0.21),
+            x=Const(0.0) + env * Sine(1.0, 0.05),
+            y=Const(0.0) + env * Sine(0.3, 0.13),
+            z=1.1 + env * Sine(0.08, 0.21),
             roll=env * Sine(np.deg2rad(5.0), 0.17),
             pitch=env * Sine(np.deg2rad(5.0), 0.11, 1.0),
             yaw=env * Sine(0.4, 0.07),
@@ -151,18 +151,18 @@ def _loop(
 
 
 def _mav() -> list[RigidTrajectory]:
-    # Rest at the landing altitude (sensor 0.52 m above the floor) for 1 s, then take off: loops in a 2 x 1.6 m area
-    # while the altitude climbs to 2.5 m (thesis 3.4).
+    # Rest at the landing altitude (sensor 0.52 m above the floor) for 1 s, then take off:
+    # loops in a 2 x 1.6 m area while the altitude climbs to 2.5 m (thesis 3.4).
     return [
         _loop(
             0.0,
             0.0,
             1.0,
             0.8,
-            11.0,
+            13.0,
             z=MinJerkStep(0.55, 2.5, 1.0, 25.0),
-            env=_ramp(1.0, 5.0),
-            yaw=_ramp(1.0, 5.0) * Sine(0.5, 0.03),
+            env=_ramp(1.0, 7.0),
+            yaw=_ramp(1.0, 7.0) * Sine(0.5, 0.03),
         )
     ]
 
@@ -170,24 +170,24 @@ def _mav() -> list[RigidTrajectory]:
 def _two_vehicles() -> list[RigidTrajectory]:
     return [
         _loop(
-            -0.8,
+            -0.9,
             0.0,
             0.7,
             0.6,
-            10.0,
+            12.0,
             z=MinJerkStep(1.0, 1.8, 1.0, 12.0),
-            env=_ramp(1.0, 4.0),
-            yaw=_ramp(1.0, 4.0) * Sine(0.4, 0.05),
+            env=_ramp(1.0, 7.0),
+            yaw=_ramp(1.0, 7.0) * Sine(0.4, 0.05),
         ),
         _loop(
-            0.8,
+            0.9,
             0.0,
             0.7,
             0.7,
-            13.0,
+            14.0,
             z=MinJerkStep(1.4, 2.0, 2.0, 15.0),
-            env=_ramp(1.0, 5.0),
-            yaw=Const(np.pi / 2) + _ramp(1.0, 5.0) * Sine(0.3, 0.04),
+            env=_ramp(1.0, 7.0),
+            yaw=Const(np.pi / 2) + _ramp(1.0, 7.0) * Sine(0.3, 0.04),
             phase=np.pi,
             wobble_phase=2.0,
         ),

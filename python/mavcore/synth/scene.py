@@ -95,10 +95,10 @@ class Box:
         ctr = np.asarray(self.center, dtype=float)
         sx, sy, sz = self.size
         specs = [
-            (ctr + hx * ax, ay, -az, (sy, sz)),  # +x face: normal ay x -az = +ax
-            (ctr - hx * ax, -ay, -az, (sy, sz)),
-            (ctr + hy * ay, -ax, -az, (sx, sz)),
-            (ctr - hy * ay, ax, -az, (sx, sz)),
+            (ctr + hx * ax, -ay, -az, (sy, sz)),  # +x face: normal (-ay) x (-az) = +ax
+            (ctr - hx * ax, ay, -az, (sy, sz)),
+            (ctr + hy * ay, ax, -az, (sx, sz)),
+            (ctr - hy * ay, -ax, -az, (sx, sz)),
             (ctr + hz * az, ax, ay, (sx, sy)),  # top: normal +z
             (ctr - hz * az, ax, -ay, (sx, sy)),  # bottom: normal -z
         ]

@@ -30,6 +30,7 @@ from mavcore.camera import PinholeCamera
 from mavcore.config import ConfigModel
 from mavcore.errors import DataFormatError
 from mavcore.geometry import invert_pose
+from mavcore.io.images import write_depth_png
 from mavcore.io.trajectory import write_tum_trajectory
 from mavcore.paths import cache_dir, project_root
 from mavcore.synth.imu import ImuModel, simulate_imu
@@ -72,7 +73,7 @@ class CameraSpec(ConfigModel):
     def of(cls, camera: PinholeCamera) -> CameraSpec:
         if any(abs(d) > 0 for d in camera.distortion):
             raise ValueError(
-                "the renderer models a distortion-free pinhole camera; pass a camera without distortion"
+                "the renderer models a distortion-free pinhole camera; pass one without distortion"
             )
         return cls(
             fx=camera.fx,
@@ -266,19 +267,13 @@ def _write_vehicle(
         rgb_lines.append(f"{stamp_rgb} rgb/{stamp_rgb}.png")
         depth_lines.append(f"{stamp_depth} depth/{stamp_depth}.png")
         advance()
-    header = f"# synthetic sequence '{folder.name}' (mavcore synth, preset {config.preset}, seed {config.seed})\n"
-    (folder / "rgb.txt").write_text(
-        header.replace("sequence", "color images of")
-        + "# timestamp filename\n"
-        + "\n".join(rgb_lines)
-        + "\n"
-    )
-    (folder / "depth.txt").write_text(
-        header.replace("sequence", "depth maps of")
-        + "# timestamp filename\n"
-        + "\n".join(depth_lines)
-        + "\n"
-    )
+    source = f"(mavcore synth, preset {config.preset}, vehicle {vehicle + 1}, seed {config.seed})"
+    for name, title, lines in (
+        ("rgb.txt", "color images", rgb_lines),
+        ("depth.txt", "depth maps", depth_lines),
+    ):
+        body = "".join(line + "\n" for line in lines)
+        (folder / name).write_text(f"# {title} {source}\n# timestamp filename\n{body}")
 
     # Ground truth and IMU on one clock at the IMU rate, covering every frame.
     t_end = max(t_rgb[-1], t_depth[-1]) + config.tail_s
@@ -335,17 +330,6 @@ def _write_rows(path: Path, header: str, stamps: np.ndarray, *columns: np.ndarra
     table = np.column_stack([stamps, *columns])
     fmt = ["%.6f"] + ["%.9f"] * (table.shape[1] - 1)
     np.savetxt(path, table, fmt=fmt, header=header, comments="# ")
-
-
-def write_depth_png(path: Path, depth_m: np.ndarray, depth_factor: float = 5000.0) -> None:
-    """16-bit depth PNG, ``depth_factor`` units per metre, 0 = no reading."""
-    units = np.rint(np.asarray(depth_m, dtype=np.float64) * depth_factor)
-    if np.any(units > np.iinfo(np.uint16).max):
-        raise ValueError(
-            f"depth beyond {np.iinfo(np.uint16).max / depth_factor:.2f} m cannot be stored in a 16-bit PNG"
-        )
-    if not cv2.imwrite(str(path), units.astype(np.uint16)):
-        raise OSError(f"could not write {path}")
 
 
 def _write_recipe(
@@ -405,7 +389,7 @@ def default_recipe_path() -> Path:
     root = project_root()
     if root is None:
         raise FileNotFoundError(
-            "default sequence recipe not found: data/default_sequence.yaml ships with the source checkout"
+            "default sequence recipe data/default_sequence.yaml not found (ships with the source)"
         )
     return root / "data" / "default_sequence.yaml"
 
