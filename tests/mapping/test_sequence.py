@@ -1,0 +1,117 @@
+"""End to end on a generated sequence: mavcore.synth -> TumSequence -> maps -> files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from mavcore.cli.main import app
+from mavcore.io.trajectory import Trajectory
+from mavcore.io.tum import TumSequence
+from mavcore.mapping import (
+    CubeState,
+    MapBuilder,
+    MappingConfig,
+    OccupancyMap,
+    SubsamplingConfig,
+    build_from_sequence,
+    read_ply,
+)
+from mavcore.synth import generate_sequence, load_scene
+
+from .conftest import SMALL_CAMERA
+
+# The thesis' cells and steps are for 640x480; this camera is half that size.
+HALF = MappingConfig(
+    subsampling=SubsamplingConfig(cell_rows=20, cell_cols=20, step_rows_near=3, step_rows_far=5, step_cols_near=5, step_cols_far=10)
+)
+
+
+@pytest.fixture(scope="session")
+def exact_xyz(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    # Hand-held in front of the desk, from 3 s on (moving), 1.5 s of frames.
+    out = tmp_path_factory.mktemp("mapping") / "xyz"
+    return generate_sequence("xyz", out, seed=3, n_frames=45, noise=False, camera=SMALL_CAMERA, first_frame_s=3.0)
+
+
+@pytest.fixture(scope="session")
+def xyz_map(exact_xyz: Path) -> MapBuilder:
+    return build_from_sequence(TumSequence(exact_xyz), config=HALF, progress=False)
+
+
+def points_of(ply: Path) -> np.ndarray:
+    v = read_ply(ply)
+    return np.column_stack([v["x"], v["y"], v["z"]]).astype(float)
+
+
+def test_map_is_on_the_true_surfaces(exact_xyz, xyz_map):
+    s = xyz_map.stats
+    assert s.frames_in == 45 and s.frames_without_pose == 0
+    assert 10 <= s.frames_taken < 45  # (3.13) took 10-20 of the 30 frames a second
+    d = load_scene(exact_xyz).distance_to_surface(xyz_map.dense.points)
+    assert np.mean(d) < 0.003 and np.percentile(d, 95) < 0.01
+
+
+def test_outputs_are_written_and_read_back(xyz_map, tmp_path):
+    sparse = np.random.default_rng(0).normal(size=(50, 6))
+    paths = xyz_map.write(tmp_path, sparse_points=sparse[:, :3])
+    assert set(paths) == {"dense", "sparse", "occupancy", "cubes", "picture", "config"}
+    assert len(read_ply(paths["dense"])) == xyz_map.stats.points == len(xyz_map.dense)
+    assert len(read_ply(paths["sparse"])) == 50
+    back = OccupancyMap.load(paths["occupancy"])
+    assert len(back.cells()) == len(xyz_map.occupancy.cells())
+    assert paths["picture"].stat().st_size > 10_000
+    assert MappingConfig.from_yaml(paths["config"]) == HALF
+
+
+def test_outliers_make_no_obstacle_in_free_space(exact_xyz):
+    """1% of the pixels of every taken frame get a random depth in front of the surface."""
+    seq = TumSequence(exact_xyz)
+    scene = load_scene(exact_xyz)
+    clean = build_from_sequence(seq, config=HALF, progress=False)
+    rng = np.random.default_rng(7)
+    noisy = MapBuilder(seq.camera, HALF)
+    times = np.array([f.t_depth for f in seq.frames])
+    poses = seq.groundtruth.interpolate(times)
+    for i in range(0, len(seq), 2):
+        depth = seq.load_depth(i)
+        bad = (rng.random(depth.shape) < 0.01) & (depth > 0.6)
+        depth[bad] = rng.uniform(0.5, depth[bad] - 0.1)
+        noisy.add_frame(depth, poses[i], times[i], seq.load_rgb(i))
+    half_diagonal = np.sqrt(3) / 2 * noisy.config.cubes.cube_size
+    c = noisy.cubes.cubes()
+    obstacles = c.centres[c.states == CubeState.OBSTACLE]
+    assert len(obstacles) > 0.8 * clean.cubes.cubes().count(CubeState.OBSTACLE)
+    assert np.all(scene.distance_to_surface(obstacles) <= half_diagonal + 1e-6)
+
+
+def test_frames_outside_the_trajectory_are_counted(exact_xyz):
+    seq = TumSequence(exact_xyz)
+    gt = seq.groundtruth
+    t_mid = seq.frames[20].t_depth
+    short = Trajectory(gt.timestamps[gt.timestamps <= t_mid], gt.poses[gt.timestamps <= t_mid])
+    b = build_from_sequence(seq, short, HALF, progress=False, max_frames=3)
+    times = np.array([f.t_depth for f in seq.frames])
+    outside = int(np.sum(times > short.timestamps[-1]))
+    assert outside >= 24  # frames 21..44 at least
+    assert b.stats.frames_without_pose == outside and b.stats.frames_taken == 3
+
+
+def test_cli_map(exact_xyz, tmp_path):
+    sparse = tmp_path / "slam_points.txt"
+    np.savetxt(sparse, np.random.default_rng(1).normal(size=(20, 6)) * [1, 1, 1, 0, 0, 0] + [0, 0, 0, 10, 200, 30])
+    config = tmp_path / "map.yaml"
+    HALF.to_yaml(config)
+    out = tmp_path / "out"
+    result = CliRunner().invoke(
+        app, ["map", str(exact_xyz), "--out", str(out), "--config", str(config), "--sparse", str(sparse), "--max-frames", "4"]
+    )
+    assert result.exit_code == 0, result.output
+    for name in ("dense.ply", "sparse.ply", "occupancy.bt", "cubes.txt", "map.png", "config.yaml"):
+        assert (out / name).is_file(), name
+    assert np.all(read_ply(out / "sparse.ply")["green"] == 200)
+    missing = CliRunner().invoke(app, ["map", str(tmp_path / "nowhere"), "--out", str(out)])
+    assert missing.exit_code != 0
