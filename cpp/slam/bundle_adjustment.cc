@@ -1,0 +1,155 @@
+#include "slam/bundle_adjustment.h"
+
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
+#include <memory>
+
+#include "common/check.h"
+
+namespace mavcore::slam {
+
+namespace {
+
+// Parameter blocks per camera: q_cam_world (Eigen order x, y, z, w) and t_cam_world.
+struct CameraParams {
+  double q[4];
+  double t[3];
+};
+
+// p_cam = q_cam_world * p_world + t_cam_world
+template <typename T>
+Eigen::Matrix<T, 3, 1> ToCamera(const T* q, const T* t, const T* point) {
+  Eigen::Map<const Eigen::Quaternion<T>> rotation(q);
+  Eigen::Map<const Eigen::Matrix<T, 3, 1>> translation(t);
+  Eigen::Map<const Eigen::Matrix<T, 3, 1>> p_world(point);
+  return rotation * p_world + translation;
+}
+
+struct ReprojectionError {
+  ReprojectionError(const Eigen::Vector2d& uv, const Intrinsics& K, double sigma)
+      : uv(uv), fx(K.fx), fy(K.fy), cx(K.cx), cy(K.cy), inv_sigma(1.0 / sigma) {}
+
+  template <typename T>
+  bool operator()(const T* q, const T* t, const T* point, T* residual) const {
+    const Eigen::Matrix<T, 3, 1> p = ToCamera(q, t, point);
+    if (p.z() <= T(1e-6)) {
+      residual[0] = residual[1] = T(0);
+      return true;  // behind the camera: no information (culled afterwards)
+    }
+    // (1.2) pinhole projection
+    residual[0] = (T(fx) * p.x() / p.z() + T(cx) - T(uv.x())) * T(inv_sigma);
+    residual[1] = (T(fy) * p.y() / p.z() + T(cy) - T(uv.y())) * T(inv_sigma);
+    return true;
+  }
+
+  Eigen::Vector2d uv;
+  double fx, fy, cx, cy, inv_sigma;
+};
+
+struct DepthError {
+  DepthError(double depth, double sigma) : depth(depth), inv_sigma(1.0 / sigma) {}
+  template <typename T>
+  bool operator()(const T* q, const T* t, const T* point, T* residual) const {
+    residual[0] = (ToCamera(q, t, point).z() - T(depth)) * T(inv_sigma);
+    return true;
+  }
+  double depth, inv_sigma;
+};
+
+}  // namespace
+
+BaSummary SolveBundleAdjustment(BaProblem* problem, const BaOptions& options) {
+  MAVCORE_CHECK(problem != nullptr, "no problem");
+  BaSummary summary;
+  std::map<int, CameraParams> cams;
+  for (const auto& [id, cam] : problem->cameras) {
+    const Pose T_cw = cam.T_world_cam.inverse();
+    const Eigen::Quaterniond q(T_cw.linear());
+    CameraParams& c = cams[id];
+    c.q[0] = q.x(); c.q[1] = q.y(); c.q[2] = q.z(); c.q[3] = q.w();
+    c.t[0] = T_cw.translation().x(); c.t[1] = T_cw.translation().y(); c.t[2] = T_cw.translation().z();
+  }
+  std::map<int, Eigen::Vector3d> points;
+  for (const auto& [id, p] : problem->points) points[id] = p.position;
+
+  ceres::Problem::Options problem_options;
+  problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  // Declared before the problem so that they outlive it.
+  ceres::EigenQuaternionManifold quaternion_manifold;
+  ceres::HuberLoss huber(options.huber_sigmas);
+  ceres::LossFunction* loss = &huber;
+  ceres::LossFunction* depth_loss = &huber;
+  ceres::Problem ceres_problem(problem_options);
+
+  int residuals = 0;
+  for (const BaObservation& o : problem->observations) {
+    auto cam_it = cams.find(o.camera);
+    auto point_it = points.find(o.point);
+    MAVCORE_CHECK(cam_it != cams.end() && point_it != points.end(),
+                  "observation refers to a missing camera " << o.camera << " or point " << o.point);
+    const BaCamera& cam = problem->cameras.at(o.camera);
+    ceres_problem.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<ReprojectionError, 2, 4, 3, 3>(
+            new ReprojectionError(o.uv, cam.K, o.sigma)),
+        loss, cam_it->second.q, cam_it->second.t, point_it->second.data());
+    ++residuals;
+    if (options.use_depth && o.depth > 0 && o.depth_sigma > 0) {
+      ceres_problem.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<DepthError, 1, 4, 3, 3>(new DepthError(o.depth, o.depth_sigma)),
+          depth_loss, cam_it->second.q, cam_it->second.t, point_it->second.data());
+    }
+  }
+  if (residuals == 0) return summary;
+  for (auto& [id, c] : cams) {
+    if (!ceres_problem.HasParameterBlock(c.q)) continue;
+    ceres_problem.SetManifold(c.q, &quaternion_manifold);
+    if (problem->cameras.at(id).fixed) {
+      ceres_problem.SetParameterBlockConstant(c.q);
+      ceres_problem.SetParameterBlockConstant(c.t);
+    }
+  }
+  for (auto& [id, p] : points) {
+    if (problem->points.at(id).fixed && ceres_problem.HasParameterBlock(p.data())) {
+      ceres_problem.SetParameterBlockConstant(p.data());
+    }
+  }
+
+  ceres::Solver::Options solver_options;
+  solver_options.linear_solver_type = ceres::SPARSE_SCHUR;
+  std::string why;
+  if (!solver_options.IsValid(&why)) solver_options.linear_solver_type = ceres::DENSE_SCHUR;
+  solver_options.max_num_iterations = options.max_iterations;
+  solver_options.num_threads = 1;
+  solver_options.minimizer_progress_to_stdout = false;
+  solver_options.logging_type = ceres::SILENT;
+  ceres::Solver::Summary ceres_summary;
+  ceres::Solve(solver_options, &ceres_problem, &ceres_summary);
+  summary.initial_cost = ceres_summary.initial_cost;
+  summary.final_cost = ceres_summary.final_cost;
+  summary.iterations = static_cast<int>(ceres_summary.iterations.size());
+  summary.usable = ceres_summary.IsSolutionUsable();
+  if (!summary.usable) return summary;
+
+  for (auto& [id, cam] : problem->cameras) {
+    const CameraParams& c = cams.at(id);
+    Pose T_cw = Pose::Identity();
+    T_cw.linear() = Eigen::Quaterniond(c.q[3], c.q[0], c.q[1], c.q[2]).normalized().toRotationMatrix();
+    T_cw.translation() = Eigen::Vector3d(c.t[0], c.t[1], c.t[2]);
+    cam.T_world_cam = T_cw.inverse();
+  }
+  for (auto& [id, p] : problem->points) p.position = points.at(id);
+
+  summary.outlier.assign(problem->observations.size(), 0);
+  const double limit = 3.0 * options.huber_sigmas;
+  for (size_t i = 0; i < problem->observations.size(); ++i) {
+    const BaObservation& o = problem->observations[i];
+    const BaCamera& cam = problem->cameras.at(o.camera);
+    const Eigen::Vector3d pc = cam.T_world_cam.inverse() * problem->points.at(o.point).position;
+    if (pc.z() <= 1e-6 || (cam.K.Project(pc) - o.uv).norm() / o.sigma > limit) summary.outlier[i] = 1;
+  }
+  return summary;
+}
+
+}  // namespace mavcore::slam

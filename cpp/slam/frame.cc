@@ -1,0 +1,66 @@
+#include "slam/frame.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "common/check.h"
+
+namespace mavcore::slam {
+
+std::pair<int, int> Level::CornerRows(int y0, int y1) const {
+  const int rows = static_cast<int>(row_start.size()) - 1;
+  y0 = std::clamp(y0, 0, rows);
+  y1 = std::clamp(y1 + 1, 0, rows);
+  return {row_start[y0], row_start[y1]};
+}
+
+Frame Frame::Create(const cv::Mat& gray, const cv::Mat& depth, double timestamp,
+                    const features::CornerOptions& options) {
+  MAVCORE_CHECK(!gray.empty() && gray.type() == CV_8UC1,
+                "frame image must be a non-empty 8-bit grey image");
+  MAVCORE_CHECK(gray.cols >= 64 && gray.rows >= 48,
+                "frame image too small for a 4-level pyramid: " << gray.cols << "x" << gray.rows);
+  Frame frame;
+  frame.timestamp = timestamp;
+  if (!depth.empty()) {
+    MAVCORE_CHECK(depth.type() == CV_32FC1, "depth must be float32 metres");
+    MAVCORE_CHECK(depth.size() == gray.size(), "depth size " << depth.cols << "x" << depth.rows
+                                                            << " differs from image size "
+                                                            << gray.cols << "x" << gray.rows);
+    frame.depth = depth.clone();
+  }
+  const std::vector<cv::Mat> pyramid = features::BuildPyramid(gray.clone(), options.num_levels);
+  frame.levels.resize(pyramid.size());
+  for (size_t k = 0; k < pyramid.size(); ++k) {
+    Level& level = frame.levels[k];
+    level.image = pyramid[k];
+    for (const features::Corner& c : features::DetectLevel(pyramid[k], static_cast<int>(k), options)) {
+      level.corners.emplace_back(c.x, c.y);  // already sorted by row, then column
+    }
+    level.row_start.assign(level.image.rows + 1, static_cast<int>(level.corners.size()));
+    int row = 0;
+    for (size_t i = 0; i < level.corners.size(); ++i) {
+      const int y = static_cast<int>(level.corners[i].y);
+      while (row <= y) level.row_start[row++] = static_cast<int>(i);
+    }
+  }
+  return frame;
+}
+
+float Frame::DepthAt(double u, double v) const {
+  if (depth.empty()) return 0.0f;
+  const int x = static_cast<int>(std::lround(u));
+  const int y = static_cast<int>(std::lround(v));
+  if (x < 1 || y < 1 || x >= depth.cols - 1 || y >= depth.rows - 1) return 0.0f;
+  const float z = depth.at<float>(y, x);
+  if (!(z > 0.0f) || !std::isfinite(z)) return 0.0f;
+  for (int dy = -1; dy <= 1; ++dy) {
+    for (int dx = -1; dx <= 1; ++dx) {
+      const float n = depth.at<float>(y + dy, x + dx);
+      if (!(n > 0.0f) || std::abs(n - z) > 0.03f * z) return 0.0f;
+    }
+  }
+  return z;
+}
+
+}  // namespace mavcore::slam

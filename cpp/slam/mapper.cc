@@ -1,0 +1,535 @@
+#include "slam/mapper.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <set>
+
+#include "common/check.h"
+#include "slam/bundle_adjustment.h"
+#include "slam/patch.h"
+
+namespace mavcore::slam {
+
+namespace {
+
+double Millis(std::chrono::steady_clock::time_point since) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - since).count();
+}
+
+double LevelSigma(int level) { return static_cast<double>(1 << level); }
+
+// Occupancy grid of already mapped image positions, so that new points keep a
+// minimum separation from existing ones.
+class Occupancy {
+ public:
+  Occupancy(int width, int height, double cell)
+      : cell_(cell), cols_(static_cast<int>(width / cell) + 1), rows_(static_cast<int>(height / cell) + 1),
+        taken_(static_cast<size_t>(cols_) * rows_, 0) {}
+  bool Taken(const Eigen::Vector2d& uv) const { return taken_[Index(uv)] != 0; }
+  void Take(const Eigen::Vector2d& uv) { taken_[Index(uv)] = 1; }
+
+ private:
+  size_t Index(const Eigen::Vector2d& uv) const {
+    const int c = std::clamp(static_cast<int>(uv.x() / cell_), 0, cols_ - 1);
+    const int r = std::clamp(static_cast<int>(uv.y() / cell_), 0, rows_ - 1);
+    return static_cast<size_t>(r) * cols_ + c;
+  }
+  double cell_;
+  int cols_, rows_;
+  std::vector<char> taken_;
+};
+
+// Midpoint triangulation of two rays (camera centres and world directions). Returns
+// false for near-parallel rays.
+bool Triangulate(const Eigen::Vector3d& ca, const Eigen::Vector3d& da, const Eigen::Vector3d& cb,
+                 const Eigen::Vector3d& db, Eigen::Vector3d* point) {
+  const Eigen::Vector3d w = ca - cb;
+  const double a = da.dot(da), b = da.dot(db), c = db.dot(db), d = da.dot(w), e = db.dot(w);
+  const double denom = a * c - b * b;
+  if (denom < 1e-9) return false;
+  const double sa = (b * e - c * d) / denom;
+  const double sb = (a * e - b * d) / denom;
+  if (sa <= 0 || sb <= 0) return false;
+  *point = 0.5 * ((ca + sa * da) + (cb + sb * db));
+  return true;
+}
+
+struct KeyFrameView {
+  int id = -1;
+  std::shared_ptr<const Frame> frame;
+  Intrinsics K;
+  Pose T_world_cam;
+  double mean_depth = 1.0;
+};
+
+}  // namespace
+
+Mapper::Mapper(std::shared_ptr<Map> map, const SlamOptions& options)
+    : map_(std::move(map)), options_(options) {
+  MAVCORE_CHECK(map_ != nullptr, "mapper needs a map");
+  if (!options_.mapper.synchronous) thread_ = std::thread([this] { Run(); });
+}
+
+Mapper::~Mapper() {
+  {
+    std::lock_guard<std::mutex> lock(queue_mutex_);
+    stop_ = true;
+  }
+  queue_cv_.notify_all();
+  if (thread_.joinable()) thread_.join();
+}
+
+void Mapper::Submit(KeyFrameCandidate keyframe) {
+  if (options_.mapper.synchronous) {
+    Process(std::move(keyframe));
+    return;
+  }
+  {
+    std::lock_guard<std::mutex> lock(queue_mutex_);
+    queue_.push_back(std::move(keyframe));
+  }
+  queue_cv_.notify_one();
+}
+
+void Mapper::WaitIdle() {
+  std::unique_lock<std::mutex> lock(queue_mutex_);
+  idle_cv_.wait(lock, [this] { return queue_.empty() && busy_ == 0; });
+}
+
+int Mapper::Pending() const {
+  std::lock_guard<std::mutex> lock(queue_mutex_);
+  return static_cast<int>(queue_.size()) + busy_;
+}
+
+MapperStats Mapper::Stats() const {
+  std::lock_guard<std::mutex> lock(stats_mutex_);
+  return stats_;
+}
+
+void Mapper::Run() {
+  for (;;) {
+    KeyFrameCandidate keyframe;
+    {
+      std::unique_lock<std::mutex> lock(queue_mutex_);
+      queue_cv_.wait(lock, [this] { return stop_ || !queue_.empty(); });
+      if (stop_) return;
+      keyframe = std::move(queue_.front());
+      queue_.pop_front();
+      ++busy_;
+    }
+    Process(std::move(keyframe));
+    {
+      std::lock_guard<std::mutex> lock(queue_mutex_);
+      --busy_;
+    }
+    idle_cv_.notify_all();
+  }
+}
+
+int Mapper::InitializeFromDepth(KeyFrameCandidate keyframe) {
+  MAVCORE_CHECK(keyframe.frame && keyframe.frame->HasDepth(), "depth initialization needs a depth image");
+  std::lock_guard<std::mutex> process(process_mutex_);
+  const int id = InsertKeyFrame(keyframe);
+  AddPoints(id, true);
+  int points = 0;
+  {
+    auto lock = map_->ReadLock();
+    points = static_cast<int>(map_->points.size());
+  }
+  if (points < options_.tracker.min_inliers) {
+    auto lock = map_->WriteLock();
+    map_->RemoveKeyFrame(id);
+    MAVCORE_CHECK(false, "depth initialization found only " << points
+                                                             << " corners with valid depth");
+  }
+  return id;
+}
+
+void Mapper::InitializeFromTwoViews(KeyFrameCandidate first, KeyFrameCandidate second,
+                                    const std::vector<PointSeed>& seeds) {
+  std::lock_guard<std::mutex> process(process_mutex_);
+  const int a = InsertKeyFrame(first);
+  const int b = InsertKeyFrame(second);
+  {
+    auto lock = map_->WriteLock();
+    for (const PointSeed& seed : seeds) {
+      MapPoint p;
+      p.id = map_->next_point_id++;
+      p.position = seed.position;
+      p.source_keyframe = a;
+      p.source_level = seed.first.level;
+      p.source_uv = seed.first.uv;
+      Observation o1 = seed.first, o2 = seed.second;
+      o1.keyframe = a;
+      o2.keyframe = b;
+      p.observations = {o1, o2};
+      map_->points.emplace(p.id, std::move(p));
+    }
+    ++map_->version;
+  }
+  BundleAdjust({a, b}, options_.mapper.global_ba_iterations, true);
+  AddPoints(b, false);
+}
+
+void Mapper::Process(KeyFrameCandidate keyframe) {
+  std::lock_guard<std::mutex> process(process_mutex_);
+  const int id = InsertKeyFrame(keyframe);
+  AddPoints(id, keyframe.use_depth_for_points);
+  const std::vector<int> window = NewestKeyFrames(options_.mapper.local_ba_keyframes);
+  BundleAdjust(window, options_.mapper.local_ba_iterations, false);
+  ++keyframes_since_global_ba_;
+  if (options_.mapper.global_ba_interval > 0 &&
+      keyframes_since_global_ba_ >= options_.mapper.global_ba_interval) {
+    keyframes_since_global_ba_ = 0;
+    std::vector<int> all;
+    {
+      auto lock = map_->ReadLock();
+      for (const auto& [kid, kf] : map_->keyframes) all.push_back(kid);
+    }
+    BundleAdjust(all, options_.mapper.global_ba_iterations, true);
+  }
+  CullKeyFrames(window);
+  std::lock_guard<std::mutex> lock(stats_mutex_);
+  ++stats_.keyframes_processed;
+}
+
+int Mapper::InsertKeyFrame(const KeyFrameCandidate& candidate) {
+  MAVCORE_CHECK(candidate.frame != nullptr, "keyframe without a frame");
+  auto lock = map_->WriteLock();
+  KeyFrame kf;
+  kf.id = map_->next_keyframe_id++;
+  kf.tracker = candidate.tracker;
+  kf.frame = candidate.frame;
+  kf.camera = candidate.camera;
+  kf.T_world_cam = candidate.T_world_cam;
+  double depth_sum = 0.0;
+  int depth_count = 0;
+  const Pose T_cw = kf.T_world_cam.inverse();
+  for (const auto& [point_id, obs] : candidate.matches) {
+    auto it = map_->points.find(point_id);
+    if (it == map_->points.end()) continue;  // culled since the tracker matched it
+    Observation o = obs;
+    o.keyframe = kf.id;
+    it->second.observations.push_back(o);
+    const double z = (T_cw * it->second.position).z();
+    if (z > 0) {
+      depth_sum += z;
+      ++depth_count;
+    }
+  }
+  if (depth_count > 0) kf.mean_depth = depth_sum / depth_count;
+  const int id = kf.id;
+  map_->keyframes.emplace(id, std::move(kf));
+  ++map_->version;
+  return id;
+}
+
+void Mapper::AddPoints(int keyframe_id, bool use_depth) {
+  const MapperOptions& mo = options_.mapper;
+  KeyFrameView self;
+  KeyFrameView neighbour;
+  std::vector<Eigen::Vector2d> mapped;
+  {
+    auto lock = map_->ReadLock();
+    const KeyFrame& kf = map_->keyframes.at(keyframe_id);
+    self = {kf.id, kf.frame, kf.camera, kf.T_world_cam, kf.mean_depth};
+    const Pose T_cw = kf.T_world_cam.inverse();
+    for (const auto& [pid, p] : map_->points) {
+      const Eigen::Vector3d pc = T_cw * p.position;
+      if (pc.z() <= 0) continue;
+      const Eigen::Vector2d uv = kf.camera.Project(pc);
+      if (kf.camera.InImage(uv, 0)) mapped.push_back(uv);
+    }
+    // The closest other keyframe is the epipolar search partner.
+    double best = 1e300;
+    for (const auto& [kid, other] : map_->keyframes) {
+      if (kid == keyframe_id) continue;
+      const double d = (other.T_world_cam.translation() - kf.T_world_cam.translation()).norm();
+      if (d < best) {
+        best = d;
+        neighbour = {other.id, other.frame, other.camera, other.T_world_cam, other.mean_depth};
+      }
+    }
+  }
+
+  const Frame& frame = *self.frame;
+  Occupancy occupancy(frame.Width(), frame.Height(), mo.min_point_separation);
+  for (const Eigen::Vector2d& uv : mapped) occupancy.Take(uv);
+
+  const bool can_triangulate = neighbour.frame != nullptr;
+  const Pose T_nb_self = can_triangulate ? neighbour.T_world_cam.inverse() * self.T_world_cam : Pose::Identity();
+  const double baseline = T_nb_self.translation().norm();
+  const bool enough_baseline = can_triangulate && baseline > 0.02 * self.mean_depth;
+
+  std::vector<MapPoint> created;
+  int from_depth = 0, triangulated = 0;
+  const int num_levels = static_cast<int>(frame.levels.size());
+  // Coarse levels first: their corners are the most repeatable (thesis 3.1.2).
+  for (int level = num_levels - 1; level >= mo.map_min_level; --level) {
+    const Level& lv = frame.levels[level];
+    const Intrinsics K_level = self.K.AtLevel(level);
+    for (const cv::Point2f& c : lv.corners) {
+      if (static_cast<int>(created.size()) >= mo.max_new_points) break;
+      const Eigen::Vector2d uv0 = LevelToZero(Eigen::Vector2d(c.x, c.y), level);
+      if (occupancy.Taken(uv0)) continue;
+      MapPoint p;
+      p.source_level = level;
+      p.source_uv = uv0;
+      Observation obs{keyframe_id, level, uv0, 0.0};
+      const float z = frame.DepthAt(uv0.x(), uv0.y());
+      const bool depth_ok = z >= mo.min_depth && z <= mo.max_depth;
+      if (depth_ok) obs.depth = z;
+      if (use_depth && depth_ok) {
+        p.position = self.T_world_cam * self.K.Backproject(uv0, z);
+        p.from_depth = true;
+        ++from_depth;
+      } else if (enough_baseline) {
+        // Epipolar search in the neighbour keyframe, same level, unwarped patch.
+        const PatchTemplate t = WarpTemplate(lv.image, Eigen::Vector2d(c.x, c.y), Eigen::Matrix2d::Identity());
+        if (!t.valid) continue;
+        const Eigen::Vector3d ray = self.K.Backproject(uv0, 1.0);
+        const double zmin = std::max(0.25 * self.mean_depth, 1e-3);
+        const double zmax = 4.0 * self.mean_depth;
+        const Eigen::Vector3d a = T_nb_self * (ray * zmin);
+        const Eigen::Vector3d b = T_nb_self * (ray * zmax);
+        if (a.z() <= 0 || b.z() <= 0) continue;
+        const Intrinsics Kn = neighbour.K.AtLevel(level);
+        const Eigen::Vector2d ea = Kn.Project(a), eb = Kn.Project(b);
+        const Eigen::Vector2d dir = (eb - ea);
+        const double len = dir.norm();
+        if (len < 1e-6) continue;
+        const Eigen::Vector2d unit = dir / len;
+        const Level& nl = neighbour.frame->levels[level];
+        const auto [begin, end] = nl.CornerRows(static_cast<int>(std::floor(std::min(ea.y(), eb.y()) - 2)),
+                                                static_cast<int>(std::ceil(std::max(ea.y(), eb.y()) + 2)));
+        float best_score = static_cast<float>(options_.tracker.max_zmssd_per_pixel * kPatchPixels);
+        int best = -1;
+        for (int i = begin; i < end; ++i) {
+          const Eigen::Vector2d q(nl.corners[i].x, nl.corners[i].y);
+          const Eigen::Vector2d rel = q - ea;
+          const double along = rel.dot(unit);
+          if (along < -2 || along > len + 2) continue;
+          if (std::abs(rel.x() * unit.y() - rel.y() * unit.x()) > 2.0) continue;
+          const float score = Zmssd(t, nl.image, static_cast<int>(q.x()), static_cast<int>(q.y()));
+          if (score < best_score) {
+            best_score = score;
+            best = i;
+          }
+        }
+        if (best < 0) continue;
+        Eigen::Vector2d match(nl.corners[best].x, nl.corners[best].y);
+        if (!RefineSubPixel(t, nl.image, &match)) continue;
+        const Eigen::Vector2d match0 = LevelToZero(match, level);
+        const Eigen::Vector3d ca = self.T_world_cam.translation();
+        const Eigen::Vector3d cb = neighbour.T_world_cam.translation();
+        const Eigen::Vector3d da = self.T_world_cam.linear() * ray;
+        const Eigen::Vector3d db = neighbour.T_world_cam.linear() * neighbour.K.Backproject(match0, 1.0);
+        // Parallax of at least ~1 degree, else the depth is too uncertain.
+        if (da.normalized().dot(db.normalized()) > std::cos(1.0 * M_PI / 180.0)) continue;
+        Eigen::Vector3d X;
+        if (!Triangulate(ca, da, cb, db, &X)) continue;
+        const Eigen::Vector3d pa = self.T_world_cam.inverse() * X;
+        const Eigen::Vector3d pb = neighbour.T_world_cam.inverse() * X;
+        if (pa.z() <= 0 || pb.z() <= 0) continue;
+        const double sigma = LevelSigma(level);
+        if ((self.K.Project(pa) - uv0).norm() > 2 * sigma ||
+            (neighbour.K.Project(pb) - match0).norm() > 2 * sigma) {
+          continue;
+        }
+        p.position = X;
+        p.observations.push_back(Observation{neighbour.id, level, match0,
+                                             neighbour.frame->DepthAt(match0.x(), match0.y())});
+        ++triangulated;
+      } else {
+        continue;
+      }
+      p.source_keyframe = keyframe_id;
+      p.observations.insert(p.observations.begin(), obs);
+      occupancy.Take(uv0);
+      created.push_back(std::move(p));
+    }
+  }
+
+  {
+    auto lock = map_->WriteLock();
+    if (map_->keyframes.count(keyframe_id) == 0) return;
+    for (MapPoint& p : created) {
+      // The neighbour may have been culled meanwhile (only the mapper culls, so
+      // this is defensive): keep observations of existing keyframes only.
+      auto& obs = p.observations;
+      obs.erase(std::remove_if(obs.begin(), obs.end(),
+                               [this](const Observation& o) { return map_->keyframes.count(o.keyframe) == 0; }),
+                obs.end());
+      p.id = map_->next_point_id++;
+      map_->points.emplace(p.id, std::move(p));
+    }
+    // Mean depth of the keyframe's points, for later searches and keyframe selection.
+    KeyFrame& kf = map_->keyframes.at(keyframe_id);
+    const Pose T_cw = kf.T_world_cam.inverse();
+    double sum = 0.0;
+    int count = 0;
+    for (const auto& [pid, p] : map_->points) {
+      for (const Observation& o : p.observations) {
+        if (o.keyframe != keyframe_id) continue;
+        const double z = (T_cw * p.position).z();
+        if (z > 0) {
+          sum += z;
+          ++count;
+        }
+      }
+    }
+    if (count > 0) kf.mean_depth = sum / count;
+    ++map_->version;
+  }
+  std::lock_guard<std::mutex> lock(stats_mutex_);
+  stats_.points_created_from_depth += from_depth;
+  stats_.points_triangulated += triangulated;
+}
+
+std::vector<int> Mapper::NewestKeyFrames(int count) const {
+  std::vector<int> ids;
+  auto lock = map_->ReadLock();
+  for (auto it = map_->keyframes.rbegin(); it != map_->keyframes.rend() && static_cast<int>(ids.size()) < count; ++it) {
+    ids.push_back(it->first);
+  }
+  return ids;
+}
+
+void Mapper::BundleAdjust(const std::vector<int>& keyframes, int iterations, bool global) {
+  if (keyframes.empty()) return;
+  const auto start = std::chrono::steady_clock::now();
+  const bool use_depth = options_.mode == DepthMode::kRgbd;
+  const bool mono = options_.mode == DepthMode::kMono;
+  BaProblem problem;
+  std::vector<int> observation_point;    // point id per BA observation
+  std::vector<int> observation_keyframe;
+  long long version_before = 0;
+  {
+    auto lock = map_->ReadLock();
+    version_before = map_->version;
+    const std::set<int> window(keyframes.begin(), keyframes.end());
+    for (const auto& [pid, p] : map_->points) {
+      bool in_window = false;
+      for (const Observation& o : p.observations) in_window |= window.count(o.keyframe) > 0;
+      if (!in_window) continue;
+      problem.points[pid] = BaPoint{p.position, false};
+      for (const Observation& o : p.observations) {
+        auto kit = map_->keyframes.find(o.keyframe);
+        if (kit == map_->keyframes.end()) continue;
+        if (problem.cameras.count(o.keyframe) == 0) {
+          problem.cameras[o.keyframe] = BaCamera{kit->second.T_world_cam, kit->second.camera,
+                                                 window.count(o.keyframe) == 0};
+        }
+        const double z = o.depth;
+        const double sz = options_.tracker.depth_sigma_a + options_.tracker.depth_sigma_b * z * z;
+        problem.observations.push_back(
+            BaObservation{o.keyframe, pid, o.uv, LevelSigma(o.level), z, z > 0 ? sz : 0.0});
+        observation_point.push_back(pid);
+        observation_keyframe.push_back(o.keyframe);
+      }
+    }
+    // Gauge: the first keyframe is fixed; a monocular map also fixes the second,
+    // which pins its arbitrary scale.
+    int fixed_gauge = 0;
+    for (const auto& [kid, kf] : map_->keyframes) {
+      if (fixed_gauge >= (mono ? 2 : 1)) break;
+      auto it = problem.cameras.find(kid);
+      if (it != problem.cameras.end()) it->second.fixed = true;
+      ++fixed_gauge;
+    }
+    bool any_fixed = false;
+    for (const auto& [kid, cam] : problem.cameras) any_fixed |= cam.fixed;
+    if (!any_fixed && !problem.cameras.empty()) problem.cameras.begin()->second.fixed = true;
+  }
+  if (problem.observations.empty()) return;
+
+  BaOptions ba;
+  ba.max_iterations = iterations;
+  ba.huber_sigmas = options_.mapper.huber_pixels;
+  ba.use_depth = use_depth;
+  const BaSummary summary = SolveBundleAdjustment(&problem, ba);
+  if (!summary.usable) return;
+
+  int culled = 0;
+  {
+    auto lock = map_->WriteLock();
+    (void)version_before;
+    for (const auto& [kid, cam] : problem.cameras) {
+      if (cam.fixed) continue;
+      auto it = map_->keyframes.find(kid);
+      if (it != map_->keyframes.end()) it->second.T_world_cam = cam.T_world_cam;
+    }
+    for (const auto& [pid, bp] : problem.points) {
+      auto it = map_->points.find(pid);
+      if (it != map_->points.end()) it->second.position = bp.position;
+    }
+    // Drop outlier observations; a point left without support is removed.
+    for (size_t i = 0; i < summary.outlier.size(); ++i) {
+      if (!summary.outlier[i]) continue;
+      auto it = map_->points.find(observation_point[i]);
+      if (it == map_->points.end()) continue;
+      auto& obs = it->second.observations;
+      const int kid = observation_keyframe[i];
+      obs.erase(std::remove_if(obs.begin(), obs.end(), [kid](const Observation& o) { return o.keyframe == kid; }),
+                obs.end());
+    }
+    for (auto it = map_->points.begin(); it != map_->points.end();) {
+      MapPoint& p = it->second;
+      const bool unsupported = p.observations.empty() ||
+                               (!p.from_depth && p.observations.size() < 2 && problem.points.count(p.id));
+      const bool unreliable = p.times_searched >= 20 && p.times_found * 4 < p.times_searched;
+      if (unsupported || unreliable) {
+        it = map_->points.erase(it);
+        ++culled;
+        continue;
+      }
+      if (std::none_of(p.observations.begin(), p.observations.end(),
+                       [&p](const Observation& o) { return o.keyframe == p.source_keyframe; })) {
+        const Observation& o = p.observations.front();
+        p.source_keyframe = o.keyframe;
+        p.source_level = o.level;
+        p.source_uv = o.uv;
+      }
+      ++it;
+    }
+    ++map_->version;
+  }
+  std::lock_guard<std::mutex> lock(stats_mutex_);
+  stats_.points_culled += culled;
+  if (global) {
+    ++stats_.global_ba_runs;
+    stats_.last_global_ba_ms = Millis(start);
+  } else {
+    ++stats_.local_ba_runs;
+    stats_.last_local_ba_ms = Millis(start);
+  }
+}
+
+void Mapper::CullKeyFrames(const std::vector<int>& candidates) {
+  // Never the first keyframe (the gauge) nor the two newest (still being extended).
+  int removed = 0;
+  auto lock = map_->WriteLock();
+  if (map_->keyframes.size() < 4) return;
+  const int first = map_->keyframes.begin()->first;
+  const int newest = map_->keyframes.rbegin()->first;
+  for (int kid : candidates) {
+    if (kid == first || kid >= newest - 1 || map_->keyframes.count(kid) == 0) continue;
+    int seen = 0, redundant = 0;
+    for (const auto& [pid, p] : map_->points) {
+      bool observed = false;
+      for (const Observation& o : p.observations) observed |= o.keyframe == kid;
+      if (!observed) continue;
+      ++seen;
+      if (p.observations.size() >= 4) ++redundant;
+    }
+    if (seen > 0 && redundant >= options_.mapper.redundant_keyframe_ratio * seen) {
+      map_->RemoveKeyFrame(kid);
+      ++removed;
+    }
+  }
+  std::lock_guard<std::mutex> stats_lock(stats_mutex_);
+  stats_.keyframes_culled += removed;
+}
+
+}  // namespace mavcore::slam

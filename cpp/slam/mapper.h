@@ -1,0 +1,101 @@
+// The mapping task (thesis 3.1.1), in its own thread: inserts keyframes sent by
+// any number of trackers, creates map points from depth ("depth initialization",
+// 3.1.2) or by epipolar search and triangulation, runs local and periodic global
+// bundle adjustment and culls bad points and redundant keyframes.
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "slam/map.h"
+#include "slam/options.h"
+
+namespace mavcore::slam {
+
+// A keyframe proposed by a tracker, with the map points it matched.
+struct KeyFrameCandidate {
+  int tracker = 0;
+  std::shared_ptr<const Frame> frame;
+  Intrinsics camera;
+  Pose T_world_cam = Pose::Identity();
+  std::vector<std::pair<int, Observation>> matches;  // point id, its measurement
+  bool use_depth_for_points = false;  // seed new points from this frame's depth
+};
+
+// A triangulated point handed over by the monocular initializer.
+struct PointSeed {
+  Eigen::Vector3d position;
+  Observation first;   // in the first keyframe (the patch source)
+  Observation second;  // in the second keyframe
+};
+
+struct MapperStats {
+  int keyframes_processed = 0;
+  int local_ba_runs = 0;
+  int global_ba_runs = 0;
+  int points_created_from_depth = 0;
+  int points_triangulated = 0;
+  int points_culled = 0;
+  int keyframes_culled = 0;
+  double last_local_ba_ms = 0.0;
+  double last_global_ba_ms = 0.0;
+};
+
+class Mapper {
+ public:
+  Mapper(std::shared_ptr<Map> map, const SlamOptions& options);
+  ~Mapper();
+  Mapper(const Mapper&) = delete;
+  Mapper& operator=(const Mapper&) = delete;
+
+  // Synchronous map start from one RGB-D frame (no initialization motion needed).
+  // Returns the keyframe id; throws when the frame yields too few depth points.
+  int InitializeFromDepth(KeyFrameCandidate keyframe);
+  // Synchronous monocular map start from two keyframes and triangulated points.
+  void InitializeFromTwoViews(KeyFrameCandidate first, KeyFrameCandidate second,
+                              const std::vector<PointSeed>& seeds);
+
+  // Queues a keyframe (processed in the mapper thread, or right away when
+  // options.mapper.synchronous). Thread-safe: any tracker may call it.
+  void Submit(KeyFrameCandidate keyframe);
+  // Blocks until every submitted keyframe has been processed.
+  void WaitIdle();
+  // Keyframes waiting or being processed.
+  int Pending() const;
+  MapperStats Stats() const;
+  // Keyframes since the last global BA (saved with the map for identical continuation).
+  int KeyFramesSinceGlobalBa() const { return keyframes_since_global_ba_; }
+  void RestoreKeyFramesSinceGlobalBa(int n) { keyframes_since_global_ba_ = n; }
+
+ private:
+  void Run();
+  void Process(KeyFrameCandidate keyframe);
+  int InsertKeyFrame(const KeyFrameCandidate& keyframe);
+  void AddPoints(int keyframe_id, bool use_depth);
+  void BundleAdjust(const std::vector<int>& keyframes, int iterations, bool global);
+  void CullKeyFrames(const std::vector<int>& candidates);
+  std::vector<int> NewestKeyFrames(int count) const;
+
+  std::shared_ptr<Map> map_;
+  SlamOptions options_;
+
+  mutable std::mutex queue_mutex_;
+  std::condition_variable queue_cv_;
+  std::condition_variable idle_cv_;
+  std::deque<KeyFrameCandidate> queue_;
+  int busy_ = 0;
+  bool stop_ = false;
+  std::mutex process_mutex_;  // one keyframe at a time, whichever thread runs it
+
+  mutable std::mutex stats_mutex_;
+  MapperStats stats_;
+  int keyframes_since_global_ba_ = 0;
+  std::thread thread_;
+};
+
+}  // namespace mavcore::slam

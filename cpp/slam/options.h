@@ -1,0 +1,89 @@
+// Parameters of the SLAM system. Defaults follow PTAM (thesis 3.1) where the
+// thesis is silent; the Python SlamConfig mirrors this struct field by field.
+#pragma once
+
+#include <string>
+
+#include "features/corners.h"
+
+namespace mavcore::slam {
+
+// How the depth image is used (thesis 3.2 and beyond).
+enum class DepthMode {
+  kMono,             // no depth at all: two-view initialization, scale-free (Table 3.1 "RGB")
+  kDepthFirstFrame,  // depth initializes the map from the first frame only (Table 3.2 "1 fr.")
+  kDepthEveryFrame,  // Algorithm 1 scale check at every frame, depth seeds each keyframe's points
+  kRgbd,             // depth also a measurement in tracking and bundle adjustment
+};
+
+const char* DepthModeName(DepthMode mode);
+DepthMode ParseDepthMode(const std::string& name);
+
+struct TrackerOptions {
+  features::CornerOptions corners = [] {
+    features::CornerOptions o;
+    o.threshold = 12;
+    o.cell_size = 16;
+    o.max_per_cell = 3;
+    o.border = 6;
+    return o;
+  }();
+  // Points searched in the coarse stage (levels >= coarse_min_level) and the fine one.
+  int coarse_points = 60;
+  int coarse_min_level = 2;
+  int fine_points = 400;
+  // Search radius (level pixels): the base value is widened by the predicted pose
+  // uncertainty (constant-velocity residual) projected into the image.
+  double coarse_radius = 8.0;
+  double fine_radius = 3.0;
+  // Zero-mean SSD acceptance threshold per patch pixel (8x8 patch).
+  double max_zmssd_per_pixel = 400.0;
+  // Robust pose refinement: Tukey biweight on reprojection errors (pixels).
+  int pose_iterations = 10;
+  double pixel_sigma = 1.0;
+  // LOST when fewer inliers than this or inlier ratio below min_inlier_ratio.
+  int min_inliers = 25;
+  double min_inlier_ratio = 0.3;
+  // Depth residual weight in rgbd mode: sigma_z(z) = depth_sigma_a + depth_sigma_b z^2 (m).
+  double depth_sigma_a = 0.0015;
+  double depth_sigma_b = 0.0025;
+};
+
+struct MapperOptions {
+  // Keyframe selection: a new keyframe when the camera moved more than this fraction
+  // of the mean scene depth from the closest keyframe, or turned more than
+  // keyframe_angle_deg, or the visible map matched poorly.
+  double keyframe_distance_ratio = 0.08;
+  double keyframe_angle_deg = 8.0;
+  double keyframe_min_match_ratio = 0.5;
+  int keyframe_min_frames = 5;
+  // Only corners of levels >= map_min_level become map points (thesis 3.1.2
+  // "Features": 1 keeps the 3 coarsest of 4 levels).
+  int map_min_level = 0;
+  // Points per new keyframe and minimum distance (px) to an existing projection.
+  int max_new_points = 300;
+  double min_point_separation = 6.0;
+  // Depth validity (m).
+  double min_depth = 0.2;
+  double max_depth = 8.0;
+  // Local bundle adjustment over this many newest keyframes; global BA every
+  // global_ba_interval keyframes (0 = never).
+  int local_ba_keyframes = 6;
+  int local_ba_iterations = 8;
+  int global_ba_interval = 10;
+  int global_ba_iterations = 10;
+  double huber_pixels = 2.0;
+  // Culling: points outlier in more than half of their observations are removed;
+  // keyframes whose points are 90% seen by >= 3 other keyframes are removed.
+  double redundant_keyframe_ratio = 0.9;
+  // Process keyframes in the calling thread (deterministic; tests, persistence).
+  bool synchronous = false;
+};
+
+struct SlamOptions {
+  DepthMode mode = DepthMode::kRgbd;
+  TrackerOptions tracker;
+  MapperOptions mapper;
+};
+
+}  // namespace mavcore::slam

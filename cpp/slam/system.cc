@@ -1,0 +1,46 @@
+#include "slam/system.h"
+
+#include "common/check.h"
+
+namespace mavcore::slam {
+
+SlamSystem::SlamSystem(const Intrinsics& camera, const SlamOptions& options)
+    : options_(options), map_(std::make_shared<Map>()) {
+  MAVCORE_CHECK(options.tracker.corners.num_levels >= 1 && options.tracker.corners.num_levels <= 6,
+                "pyramid levels must be in [1, 6]");
+  MAVCORE_CHECK(options.mapper.map_min_level >= 0 &&
+                    options.mapper.map_min_level < options.tracker.corners.num_levels,
+                "map_min_level must be a pyramid level");
+  MAVCORE_CHECK(options.mapper.local_ba_keyframes >= 2, "local BA needs at least 2 keyframes");
+  mapper_ = std::make_unique<Mapper>(map_, options_);
+  trackers_.push_back(std::make_unique<Tracker>(0, map_, mapper_.get(), camera, options_));
+}
+
+SlamSystem::~SlamSystem() {
+  // The mapper thread stops before the trackers and the map go away.
+  mapper_.reset();
+}
+
+TrackingResult SlamSystem::Track(const cv::Mat& gray, const cv::Mat& depth, double timestamp,
+                                 int tracker) {
+  MAVCORE_CHECK(tracker >= 0 && tracker < NumTrackers(), "no tracker " << tracker);
+  return trackers_[tracker]->Track(gray, depth, timestamp);
+}
+
+int SlamSystem::AddTracker(const Intrinsics& camera) {
+  const int id = NumTrackers();
+  trackers_.push_back(std::make_unique<Tracker>(id, map_, mapper_.get(), camera, options_));
+  return id;
+}
+
+void SlamSystem::SetTrackerPose(int tracker, const Pose& T_world_cam) {
+  MAVCORE_CHECK(tracker >= 0 && tracker < NumTrackers(), "no tracker " << tracker);
+  trackers_[tracker]->SetPose(T_world_cam);
+}
+
+const Tracker& SlamSystem::tracker(int id) const {
+  MAVCORE_CHECK(id >= 0 && id < NumTrackers(), "no tracker " << id);
+  return *trackers_[id];
+}
+
+}  // namespace mavcore::slam

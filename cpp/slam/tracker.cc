@@ -1,0 +1,496 @@
+#include "slam/tracker.h"
+
+#include <Eigen/LU>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/video/tracking.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <unordered_map>
+
+#include "common/check.h"
+#include "slam/patch.h"
+#include "slam/pose_optimizer.h"
+#include "slam/scale.h"
+
+namespace mavcore::slam {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Millis(Clock::time_point since) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - since).count();
+}
+
+// Evenly spread subset of `n` indices of `pool` (deterministic).
+std::vector<int> Spread(const std::vector<int>& pool, int n) {
+  if (static_cast<int>(pool.size()) <= n) return pool;
+  std::vector<int> out;
+  out.reserve(n);
+  const double step = static_cast<double>(pool.size()) / n;
+  for (int i = 0; i < n; ++i) out.push_back(pool[static_cast<size_t>(i * step)]);
+  return out;
+}
+
+}  // namespace
+
+const char* TrackingStateName(TrackingState state) {
+  switch (state) {
+    case TrackingState::kNotInitialized: return "not_initialized";
+    case TrackingState::kInitializing: return "initializing";
+    case TrackingState::kOk: return "ok";
+    case TrackingState::kLost: return "lost";
+  }
+  return "unknown";
+}
+
+Tracker::Tracker(int id, std::shared_ptr<Map> map, Mapper* mapper, const Intrinsics& camera,
+                 const SlamOptions& options)
+    : id_(id), map_(std::move(map)), mapper_(mapper), camera_(camera), options_(options) {
+  MAVCORE_CHECK(map_ != nullptr && mapper_ != nullptr, "tracker needs a map and a mapper");
+  MAVCORE_CHECK(camera.fx > 0 && camera.fy > 0 && camera.width > 0 && camera.height > 0,
+                "invalid camera intrinsics");
+}
+
+void Tracker::SetPose(const Pose& T_world_cam) {
+  state_ = TrackerState{};
+  state_.T_world_cam = T_world_cam;
+  // Not confirmed yet: the next frame searches with the wide (lost) radius.
+  state_.state = TrackingState::kLost;
+}
+
+bool Tracker::Project(const Pose& T_cam_world, const std::vector<KeyFrameRef>& keyframes,
+                      Candidate* c) const {
+  const Eigen::Vector3d p = T_cam_world * c->position;
+  if (p.z() < 1e-3) return false;
+  const Eigen::Vector2d uv = camera_.Project(p);
+  if (!camera_.InImage(uv, 6.0)) return false;
+  const KeyFrameRef& src = keyframes[c->source];
+  const Eigen::Vector3d ps = src.T_cam_world * c->position;
+  if (ps.z() < 1e-3) return false;
+  // Views more than 60 degrees apart see a different patch.
+  if (ps.normalized().dot((src.T_cam_world.linear() * T_cam_world.linear().transpose()) * p.normalized()) < 0.5) {
+    return false;
+  }
+  // Affine warp of a fronto-parallel patch: source level pixels -> level-0 target pixels.
+  const double s = static_cast<double>(1 << c->source_level);
+  Eigen::Matrix<double, 3, 2> dsrc;
+  dsrc << s * ps.z() / src.camera.fx, 0.0, 0.0, s * ps.z() / src.camera.fy, 0.0, 0.0;
+  const double iz = 1.0 / p.z();
+  Eigen::Matrix<double, 2, 3> dproj;
+  dproj << camera_.fx * iz, 0.0, -camera_.fx * p.x() * iz * iz, 0.0, camera_.fy * iz,
+      -camera_.fy * p.y() * iz * iz;
+  const Eigen::Matrix3d R_cur_src = T_cam_world.linear() * src.T_cam_world.linear().transpose();
+  const Eigen::Matrix2d A0 = dproj * R_cur_src * dsrc;
+  const double det = A0.determinant();
+  if (!(det > 1e-6)) return false;
+  // The level where the warped patch has its source size (PTAM's level choice).
+  const int levels = static_cast<int>(options_.tracker.corners.num_levels);
+  const int level = std::clamp(static_cast<int>(std::lround(0.5 * std::log2(det))), 0, levels - 1);
+  const Eigen::Matrix2d A = A0 / static_cast<double>(1 << level);
+  c->level = level;
+  c->uv = uv;
+  c->z = p.z();
+  c->source_from_target = A.inverse();
+  return true;
+}
+
+std::vector<Tracker::Match> Tracker::Search(const Frame& frame, const std::vector<KeyFrameRef>& keyframes,
+                                            std::vector<Candidate>& candidates,
+                                            const std::vector<int>& chosen, const Pose& T_cam_world,
+                                            double base_radius, bool lost) {
+  const TrackerOptions& to = options_.tracker;
+  std::vector<Match> matches;
+  matches.reserve(chosen.size());
+  const float max_score = static_cast<float>(to.max_zmssd_per_pixel * kPatchPixels);
+  for (int index : chosen) {
+    Candidate& c = candidates[index];
+    if (!Project(T_cam_world, keyframes, &c)) continue;
+    const KeyFrameRef& src = keyframes[c.source];
+    const PatchTemplate t = WarpTemplate(src.frame->levels[c.source_level].image, c.source_uv,
+                                         c.source_from_target);
+    if (!t.valid) continue;
+    // Radius from the pose uncertainty: the prediction error scales projected to pixels.
+    const double sigma_px = camera_.fx * (state_.sigma_translation / c.z + state_.sigma_rotation);
+    double radius = base_radius + 2.0 * sigma_px / static_cast<double>(1 << c.level);
+    if (lost) radius = std::max(radius, 3.0 * base_radius);
+    radius = std::min(radius, 40.0);
+    const Level& level = frame.levels[c.level];
+    const PatchMatch m = SearchCorners(t, level, ZeroToLevel(c.uv, c.level), radius, max_score);
+    if (!m.found) continue;
+    matches.push_back(Match{index, LevelToZero(m.uv, c.level), c.level});
+  }
+  return matches;
+}
+
+TrackingResult Tracker::Track(const cv::Mat& gray, const cv::Mat& depth, double timestamp) {
+  const auto start = Clock::now();
+  TrackingResult result;
+  result.timestamp = timestamp;
+  MAVCORE_CHECK(gray.cols == camera_.width && gray.rows == camera_.height,
+                "image is " << gray.cols << "x" << gray.rows << " but the camera is " << camera_.width
+                            << "x" << camera_.height);
+  MAVCORE_CHECK(!state_.has_last || timestamp > state_.last_timestamp,
+                "timestamps must increase: " << timestamp << " after " << state_.last_timestamp);
+  const bool mono = options_.mode == DepthMode::kMono;
+  auto frame = std::make_shared<Frame>(
+      Frame::Create(gray, mono ? cv::Mat() : depth, timestamp, options_.tracker.corners));
+  result.timings.frame_ms = Millis(start);
+
+  if (state_.state == TrackingState::kNotInitialized || state_.state == TrackingState::kInitializing) {
+    bool map_empty;
+    {
+      auto lock = map_->ReadLock();
+      map_empty = map_->keyframes.empty();
+    }
+    if (!map_empty) {
+      // Another tracker built this map: this one needs a pose (SetPose / relocalizer).
+      result.state = TrackingState::kNotInitialized;
+      result.timings.total_ms = Millis(start);
+      return result;
+    }
+    if (mono) return InitializeMono(frame, result);
+    MAVCORE_CHECK(frame->HasDepth(), "mode " << DepthModeName(options_.mode)
+                                             << " needs a depth image on the first frame");
+    KeyFrameCandidate kf;
+    kf.tracker = id_;
+    kf.frame = frame;
+    kf.camera = camera_;
+    kf.T_world_cam = state_.T_world_cam;
+    kf.use_depth_for_points = true;
+    try {
+      mapper_->InitializeFromDepth(kf);
+    } catch (const std::invalid_argument&) {
+      // Not enough depth or texture yet (e.g. a black frame): try again next frame.
+      result.state = TrackingState::kNotInitialized;
+      result.timings.total_ms = Millis(start);
+      return result;
+    }
+    state_.state = TrackingState::kOk;
+    state_.has_last = true;
+    state_.last_timestamp = timestamp;
+    state_.frames_since_keyframe = 0;
+    result.state = TrackingState::kOk;
+    result.T_world_cam = state_.T_world_cam;
+    result.covariance = Eigen::Matrix<double, 6, 6>::Identity() * 1e-12;  // the map's origin
+    result.keyframe_added = true;
+    result.timings.total_ms = Millis(start);
+    return result;
+  }
+
+  // --- Prediction: constant velocity (thesis 3.1.1), none while lost.
+  const auto t_pred = Clock::now();
+  const bool lost = state_.state == TrackingState::kLost;
+  const double dt = state_.has_last ? timestamp - state_.last_timestamp : 0.0;
+  const Pose T_cw_last = state_.T_world_cam.inverse();
+  const Pose T_cw_pred = lost ? T_cw_last : ExpSE3(state_.velocity * dt) * T_cw_last;
+
+  // Snapshot of the map under the shared lock.
+  std::vector<KeyFrameRef> keyframes;
+  std::vector<Candidate> candidates;
+  double nearest_keyframe = 1e300, nearest_angle = 1e300, nearest_depth = 1.0;
+  {
+    auto lock = map_->ReadLock();
+    std::unordered_map<int, int> index;
+    index.reserve(map_->keyframes.size());
+    const Eigen::Vector3d centre = T_cw_pred.inverse().translation();
+    for (const auto& [kid, kf] : map_->keyframes) {
+      index[kid] = static_cast<int>(keyframes.size());
+      keyframes.push_back(KeyFrameRef{kf.frame, kf.camera, kf.T_world_cam.inverse()});
+      const double d = (kf.T_world_cam.translation() - centre).norm();
+      if (d < nearest_keyframe) {
+        nearest_keyframe = d;
+        nearest_depth = kf.mean_depth;
+        nearest_angle = Eigen::AngleAxisd(kf.T_world_cam.linear().transpose() * T_cw_pred.linear().transpose()).angle();
+      }
+    }
+    candidates.reserve(map_->points.size());
+    for (const auto& [pid, p] : map_->points) {
+      auto it = index.find(p.source_keyframe);
+      if (it == index.end()) continue;
+      const Eigen::Vector3d pc = T_cw_pred * p.position;
+      if (pc.z() < 1e-3) continue;
+      if (!camera_.InImage(camera_.Project(pc), 0.0)) continue;
+      Candidate c;
+      c.point = pid;
+      c.position = p.position;
+      c.source = it->second;
+      c.source_level = p.source_level;
+      c.source_uv = ZeroToLevel(p.source_uv, p.source_level);
+      candidates.push_back(c);
+    }
+  }
+  std::vector<int> visible;
+  for (size_t i = 0; i < candidates.size(); ++i) {
+    if (Project(T_cw_pred, keyframes, &candidates[i])) visible.push_back(static_cast<int>(i));
+  }
+  result.timings.prediction_ms = Millis(t_pred);
+
+  const TrackerOptions& to = options_.tracker;
+  auto measurements_of = [&](const std::vector<Match>& matches, bool with_depth) {
+    std::vector<PoseMeasurement> ms;
+    ms.reserve(matches.size());
+    for (const Match& m : matches) {
+      PoseMeasurement pm;
+      pm.point_world = candidates[m.candidate].position;
+      pm.uv = m.uv;
+      pm.sigma = to.pixel_sigma * static_cast<double>(1 << m.level);
+      if (with_depth) {
+        const float z = frame->DepthAt(m.uv.x(), m.uv.y());
+        if (z > 0) {
+          pm.depth = z;
+          pm.depth_sigma = to.depth_sigma_a + to.depth_sigma_b * z * z;
+        }
+      }
+      ms.push_back(pm);
+    }
+    return ms;
+  };
+
+  // --- Coarse stage: few points on the coarse levels, wide radius.
+  const auto t_coarse = Clock::now();
+  Pose T_cw = T_cw_pred;
+  {
+    std::vector<int> coarse;
+    for (int i : visible) {
+      if (candidates[i].level >= to.coarse_min_level) coarse.push_back(i);
+    }
+    if (static_cast<int>(coarse.size()) >= 10) {
+      const std::vector<Match> matches =
+          Search(*frame, keyframes, candidates, Spread(coarse, to.coarse_points), T_cw, to.coarse_radius, lost);
+      if (matches.size() >= 10) {
+        const PoseEstimate est = OptimizePose(camera_, measurements_of(matches, false), T_cw, to.pose_iterations);
+        if (est.num_inliers >= 8) T_cw = est.T_cam_world;
+      }
+    }
+  }
+  result.timings.coarse_ms = Millis(t_coarse);
+
+  // --- Fine stage: all levels, small radius around the refined projection.
+  const auto t_fine = Clock::now();
+  const std::vector<int> fine = Spread(visible, to.fine_points);
+  const bool rgbd = options_.mode == DepthMode::kRgbd;
+  const std::vector<Match> matches =
+      Search(*frame, keyframes, candidates, fine, T_cw, lost ? to.coarse_radius : to.fine_radius, lost);
+  const std::vector<PoseMeasurement> measurements = measurements_of(matches, rgbd || !mono);
+  std::vector<PoseMeasurement> pose_measurements = measurements;
+  if (!rgbd) {
+    for (PoseMeasurement& m : pose_measurements) m.depth = m.depth_sigma = 0.0;
+  }
+  const PoseEstimate est = OptimizePose(camera_, pose_measurements, T_cw, to.pose_iterations);
+  result.timings.fine_ms = Millis(t_fine);
+  result.searched = static_cast<int>(fine.size());
+  result.matched = static_cast<int>(matches.size());
+  result.inliers = est.num_inliers;
+  result.quality = result.searched > 0 ? static_cast<double>(est.num_inliers) / result.searched : 0.0;
+
+  const bool good = est.converged && est.num_inliers >= to.min_inliers &&
+                    est.num_inliers >= to.min_inlier_ratio * std::max<int>(1, result.matched);
+  {
+    // Statistics for point culling: one short exclusive section per frame.
+    auto lock = map_->WriteLock();
+    for (size_t i = 0; i < fine.size(); ++i) {
+      auto it = map_->points.find(candidates[fine[i]].point);
+      if (it != map_->points.end()) ++it->second.times_searched;
+    }
+    if (good) {
+      for (size_t i = 0; i < matches.size(); ++i) {
+        if (!est.inlier[i]) continue;
+        auto it = map_->points.find(candidates[matches[i].candidate].point);
+        if (it != map_->points.end()) ++it->second.times_found;
+      }
+    }
+  }
+
+  if (!good) {
+    // Never publish a pose we do not trust: LOST, the last good pose kept.
+    state_.state = TrackingState::kLost;
+    state_.velocity.setZero();
+    state_.last_timestamp = timestamp;
+    state_.has_last = true;
+    result.state = TrackingState::kLost;
+    result.T_world_cam = state_.T_world_cam;
+    result.timings.total_ms = Millis(start);
+    return result;
+  }
+
+  const Pose T_cw_new = est.T_cam_world;
+  // Motion model update and prediction error scales (for the next search radius).
+  if (!lost && dt > 0) {
+    const Eigen::Matrix<double, 6, 1> error = LogSE3(T_cw_new * T_cw_pred.inverse());
+    state_.sigma_translation = 0.7 * state_.sigma_translation + 0.3 * error.head<3>().norm();
+    state_.sigma_rotation = 0.7 * state_.sigma_rotation + 0.3 * error.tail<3>().norm();
+  }
+  if (dt > 0 && !lost) {
+    state_.velocity = 0.9 * LogSE3(T_cw_new * T_cw_last.inverse()) / dt;  // damped as PTAM
+  } else {
+    state_.velocity.setZero();
+  }
+  state_.T_world_cam = T_cw_new.inverse();
+  state_.last_timestamp = timestamp;
+  state_.has_last = true;
+  state_.state = TrackingState::kOk;
+  ++state_.frames_since_keyframe;
+  result.state = TrackingState::kOk;
+  result.T_world_cam = state_.T_world_cam;
+  result.covariance = est.covariance;
+
+  // --- Algorithm 1: scale between the visual map and the depth image.
+  const auto t_scale = Clock::now();
+  std::vector<double> visual, metric;
+  std::vector<int> with_depth;
+  if (!mono && frame->HasDepth()) {
+    for (size_t i = 0; i < matches.size(); ++i) {
+      if (!est.inlier[i] || measurements[i].depth <= 0) continue;
+      visual.push_back((T_cw_new * measurements[i].point_world).norm());            // (3.7)
+      metric.push_back(camera_.Backproject(measurements[i].uv, measurements[i].depth).norm());  // (3.8)
+      with_depth.push_back(static_cast<int>(i));
+    }
+    if (visual.size() >= 5) {
+      const ScaleEstimate s = EstimateScale(visual, metric);
+      result.scale = s.scale;
+      result.scale_inliers = s.num_kept;
+    }
+  }
+  result.timings.scale_ms = Millis(t_scale);
+
+  // --- Keyframe decision.
+  const auto t_kf = Clock::now();
+  const MapperOptions& mo = options_.mapper;
+  const bool moved = nearest_keyframe > mo.keyframe_distance_ratio * nearest_depth ||
+                     nearest_angle > mo.keyframe_angle_deg * M_PI / 180.0;
+  const bool weak = est.num_inliers < mo.keyframe_min_match_ratio * std::max<size_t>(1, visible.size()) &&
+                    static_cast<int>(visible.size()) > to.min_inliers;
+  if (state_.frames_since_keyframe >= mo.keyframe_min_frames && (moved || weak) &&
+      (mo.synchronous || mapper_->Pending() == 0)) {
+    KeyFrameCandidate kf;
+    kf.tracker = id_;
+    kf.frame = frame;
+    kf.camera = camera_;
+    kf.T_world_cam = state_.T_world_cam;
+    kf.use_depth_for_points = options_.mode == DepthMode::kRgbd || options_.mode == DepthMode::kDepthEveryFrame;
+    for (size_t i = 0; i < matches.size(); ++i) {
+      if (!est.inlier[i]) continue;
+      kf.matches.emplace_back(candidates[matches[i].candidate].point,
+                              Observation{-1, matches[i].level, matches[i].uv, measurements[i].depth});
+    }
+    mapper_->Submit(std::move(kf));
+    state_.frames_since_keyframe = 0;
+    result.keyframe_added = true;
+  }
+  result.timings.keyframe_ms = Millis(t_kf);
+  result.timings.total_ms = Millis(start);
+  return result;
+}
+
+TrackingResult Tracker::InitializeMono(const std::shared_ptr<Frame>& frame, TrackingResult result) {
+  const auto start = Clock::now();
+  const cv::Mat& image = frame->levels[0].image;
+  auto restart = [&] {
+    init_reference_ = frame;
+    init_reference_points_ = frame->levels[0].corners;
+    init_tracked_points_ = init_reference_points_;
+    init_previous_ = image;
+    state_.state = TrackingState::kInitializing;
+  };
+  result.state = TrackingState::kInitializing;
+  if (!init_reference_ || init_reference_points_.size() < 100) {
+    restart();
+    return result;
+  }
+  std::vector<cv::Point2f> next;
+  std::vector<uint8_t> status;
+  std::vector<float> error;
+  cv::calcOpticalFlowPyrLK(init_previous_, image, init_tracked_points_, next, status, error,
+                           cv::Size(21, 21), 3);
+  std::vector<cv::Point2f> ref, cur;
+  for (size_t i = 0; i < next.size(); ++i) {
+    if (status[i]) {
+      ref.push_back(init_reference_points_[i]);
+      cur.push_back(next[i]);
+    }
+  }
+  init_reference_points_ = ref;
+  init_tracked_points_ = cur;
+  init_previous_ = image;
+  if (ref.size() < 60) {
+    restart();
+    return result;
+  }
+  std::vector<double> disp;
+  for (size_t i = 0; i < ref.size(); ++i) disp.push_back(cv::norm(cur[i] - ref[i]));
+  std::nth_element(disp.begin(), disp.begin() + disp.size() / 2, disp.end());
+  if (disp[disp.size() / 2] < 0.04 * camera_.width) return result;  // not enough parallax yet
+
+  const cv::Mat K = (cv::Mat_<double>(3, 3) << camera_.fx, 0, camera_.cx, 0, camera_.fy, camera_.cy, 0, 0, 1);
+  cv::Mat mask;
+  const cv::Mat E = cv::findEssentialMat(ref, cur, K, cv::RANSAC, 0.999, 1.0, mask);
+  if (E.rows != 3) return result;
+  cv::Mat R_cv, t_cv;
+  cv::recoverPose(E, ref, cur, K, R_cv, t_cv, mask);
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+  for (int r = 0; r < 3; ++r) {
+    t(r) = t_cv.at<double>(r);
+    for (int c = 0; c < 3; ++c) R(r, c) = R_cv.at<double>(r, c);
+  }
+  Pose T_cur_ref = Pose::Identity();
+  T_cur_ref.linear() = R;
+  T_cur_ref.translation() = t;
+  const Pose T_ref_cur = T_cur_ref.inverse();
+  std::vector<PointSeed> seeds;
+  std::vector<double> depths;
+  for (size_t i = 0; i < ref.size(); ++i) {
+    if (!mask.at<uint8_t>(static_cast<int>(i))) continue;
+    const Eigen::Vector2d ua(ref[i].x, ref[i].y), ub(cur[i].x, cur[i].y);
+    const Eigen::Vector3d da = camera_.Backproject(ua, 1.0);
+    const Eigen::Vector3d db = T_ref_cur.linear() * camera_.Backproject(ub, 1.0);
+    const Eigen::Vector3d cb = T_ref_cur.translation();
+    // Midpoint of the two rays in the reference frame.
+    const double a = da.dot(da), b = da.dot(db), c = db.dot(db), d = da.dot(-cb), e = db.dot(-cb);
+    const double denom = a * c - b * b;
+    if (denom < 1e-9) continue;
+    const double sa = (b * e - c * d) / denom, sb = (a * e - b * d) / denom;
+    if (sa <= 0 || sb <= 0) continue;
+    const Eigen::Vector3d X = 0.5 * (sa * da + cb + sb * db);
+    const Eigen::Vector3d pb = T_cur_ref * X;
+    if (X.z() <= 0 || pb.z() <= 0) continue;
+    if ((camera_.Project(X) - ua).norm() > 2.0 || (camera_.Project(pb) - ub).norm() > 2.0) continue;
+    seeds.push_back(PointSeed{X, Observation{-1, 0, ua, 0.0}, Observation{-1, 0, ub, 0.0}});
+    depths.push_back(X.z());
+  }
+  if (seeds.size() < 50) return result;
+  // Arbitrary monocular scale: median depth of the reference view = 1.
+  std::nth_element(depths.begin(), depths.begin() + depths.size() / 2, depths.end());
+  const double s = 1.0 / depths[depths.size() / 2];
+  for (PointSeed& seed : seeds) seed.position *= s;
+  T_cur_ref.translation() *= s;
+
+  KeyFrameCandidate first, second;
+  first.tracker = second.tracker = id_;
+  first.camera = second.camera = camera_;
+  first.frame = init_reference_;
+  first.T_world_cam = Pose::Identity();
+  second.frame = frame;
+  second.T_world_cam = T_cur_ref.inverse();
+  mapper_->InitializeFromTwoViews(first, second, seeds);
+  {
+    auto lock = map_->ReadLock();
+    state_.T_world_cam = map_->keyframes.rbegin()->second.T_world_cam;
+  }
+  state_.state = TrackingState::kOk;
+  state_.has_last = true;
+  state_.last_timestamp = frame->timestamp;
+  state_.velocity.setZero();
+  state_.frames_since_keyframe = 0;
+  init_reference_.reset();
+  result.state = TrackingState::kOk;
+  result.T_world_cam = state_.T_world_cam;
+  result.keyframe_added = true;
+  result.timings.total_ms += Millis(start);
+  return result;
+}
+
+}  // namespace mavcore::slam

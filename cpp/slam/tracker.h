@@ -1,0 +1,124 @@
+// The tracking task (thesis 3.1.1): constant-velocity prediction, map points
+// projected into the predicted view, warped-patch search around each projection,
+// coarse-to-fine robust pose refinement, a quality score with an explicit LOST
+// state, and keyframe proposals to the mapper. One Tracker per camera or vehicle;
+// several trackers can share one map and one mapper.
+#pragma once
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include <memory>
+#include <vector>
+
+#include "slam/map.h"
+#include "slam/mapper.h"
+#include "slam/options.h"
+
+namespace mavcore::slam {
+
+enum class TrackingState { kNotInitialized, kInitializing, kOk, kLost };
+const char* TrackingStateName(TrackingState state);
+
+struct StageTimings {
+  double frame_ms = 0.0;       // pyramid and corners
+  double prediction_ms = 0.0;  // motion model and map snapshot
+  double coarse_ms = 0.0;      // coarse search and pose
+  double fine_ms = 0.0;        // fine search and pose
+  double scale_ms = 0.0;       // Algorithm 1
+  double keyframe_ms = 0.0;    // keyframe decision (and insertion when synchronous)
+  double total_ms = 0.0;
+};
+
+struct TrackingResult {
+  TrackingState state = TrackingState::kNotInitialized;
+  double timestamp = 0.0;
+  Pose T_world_cam = Pose::Identity();
+  // World-frame covariance of (translation, rotation) of T_world_cam; very large
+  // when the pose is not tracked.
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Identity() * 1e6;
+  double quality = 0.0;   // inliers / searched points
+  int searched = 0;
+  int matched = 0;
+  int inliers = 0;
+  bool keyframe_added = false;
+  // Algorithm 1 scale ratio (visual / depth distances) of this frame, 0 when not computed.
+  double scale = 0.0;
+  int scale_inliers = 0;
+  StageTimings timings;
+};
+
+// The tracker's own state, saved with the map so that tracking continues identically.
+struct TrackerState {
+  TrackingState state = TrackingState::kNotInitialized;
+  Pose T_world_cam = Pose::Identity();
+  Eigen::Matrix<double, 6, 1> velocity = Eigen::Matrix<double, 6, 1>::Zero();  // per second
+  double last_timestamp = 0.0;
+  bool has_last = false;
+  double sigma_translation = 0.02;  // prediction error scales for the search radius
+  double sigma_rotation = 0.02;
+  int frames_since_keyframe = 0;
+};
+
+class Tracker {
+ public:
+  Tracker(int id, std::shared_ptr<Map> map, Mapper* mapper, const Intrinsics& camera,
+          const SlamOptions& options);
+
+  // `gray`: CV_8UC1 undistorted image; `depth`: CV_32FC1 metres (0 = none) of the
+  // same size, or empty. Timestamps must increase.
+  TrackingResult Track(const cv::Mat& gray, const cv::Mat& depth, double timestamp);
+
+  // Registers this tracker into an existing map at a known pose (e.g. from the
+  // relocalizer); the next frame is tracked from there.
+  void SetPose(const Pose& T_world_cam);
+
+  const TrackerState& State() const { return state_; }
+  void RestoreState(const TrackerState& state) { state_ = state; }
+  int id() const { return id_; }
+  const Intrinsics& camera() const { return camera_; }
+
+ private:
+  struct KeyFrameRef {
+    std::shared_ptr<const Frame> frame;
+    Intrinsics camera;
+    Pose T_cam_world;
+  };
+  struct Candidate {
+    int point = -1;
+    Eigen::Vector3d position;
+    int source = -1;  // index into the snapshot's keyframes
+    int source_level = 0;
+    Eigen::Vector2d source_uv;  // source level pixels
+    int level = 0;              // search level in the new frame
+    Eigen::Vector2d uv;         // predicted, level-0 pixels
+    double z = 0.0;
+    Eigen::Matrix2d source_from_target;
+  };
+  struct Match {
+    int candidate;
+    Eigen::Vector2d uv;  // level-0
+    int level;
+  };
+
+  bool Project(const Pose& T_cam_world, const std::vector<KeyFrameRef>& keyframes, Candidate* c) const;
+  std::vector<Match> Search(const Frame& frame, const std::vector<KeyFrameRef>& keyframes,
+                            std::vector<Candidate>& candidates, const std::vector<int>& chosen,
+                            const Pose& T_cam_world, double base_radius, bool lost);
+  TrackingResult InitializeMono(const std::shared_ptr<Frame>& frame, TrackingResult result);
+
+  int id_;
+  std::shared_ptr<Map> map_;
+  Mapper* mapper_;
+  Intrinsics camera_;
+  SlamOptions options_;
+  TrackerState state_;
+
+  // Monocular initialization: reference frame and corners tracked by KLT.
+  std::shared_ptr<Frame> init_reference_;
+  std::vector<cv::Point2f> init_reference_points_;
+  std::vector<cv::Point2f> init_tracked_points_;
+  cv::Mat init_previous_;
+};
+
+}  // namespace mavcore::slam
