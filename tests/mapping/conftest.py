@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from mavcore.camera import PinholeCamera
 from mavcore.synth import Box, Scene, render_depth
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from mavcore.camera import PinholeCamera
 from mavcore.mapping import DenseMap, SubsamplingConfig, depth_to_cloud, sampling_steps
 
@@ -24,7 +23,9 @@ def test_steps_at_z_min_z_max_and_between():
 
 
 def test_as_printed_law_is_near_sparse():
-    printed = SubsamplingConfig(step_rows_near=10, step_rows_far=5, step_cols_near=20, step_cols_far=10)
+    printed = SubsamplingConfig(
+        step_rows_near=10, step_rows_far=5, step_cols_near=20, step_cols_far=10
+    )
     for z in np.linspace(0.5, 4.0, 8):
         # (3.12) as printed: Delta_min + (Delta_max - Delta_min) (Z_max - Z_C) / (Z_max - Z_min)
         expected_cols = 10 + 10 * (4.0 - z) / 3.5
@@ -58,7 +59,11 @@ def test_full_density_keeps_every_valid_pixel():
     np.testing.assert_allclose(np.sort(full.points[:, 2]), np.sort(depth[valid]), rtol=1e-6)
     sub = depth_to_cloud(depth, CAMERA, np.eye(4), rgb)
     assert 20 * len(sub) < len(full)
-    assert sub.colors is not None and sub.colors.dtype == np.uint8 and sub.colors.shape == (len(sub), 3)
+    assert (
+        sub.colors is not None
+        and sub.colors.dtype == np.uint8
+        and sub.colors.shape == (len(sub), 3)
+    )
 
 
 def test_near_cells_are_denser_than_far_cells():

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from mavcore.errors import DataFormatError
 from mavcore.mapping import CubeConfig, CubeMap, CubeState, PointCloud, depth_to_cloud
 
@@ -12,7 +11,9 @@ from .conftest import BOX_CENTRE, SMALL_CAMERA, cell_keys, shell_cells
 
 
 def cloud(points, origin) -> PointCloud:
-    return PointCloud(np.asarray(points, np.float32).reshape(-1, 3), None, np.asarray(origin, float))
+    return PointCloud(
+        np.asarray(points, np.float32).reshape(-1, 3), None, np.asarray(origin, float)
+    )
 
 
 EYE = np.array([0.05, 0.05, 0.05])
@@ -69,7 +70,10 @@ def test_vanishing_by_time_and_by_distance():
     cubes.insert(cloud([[0.05, 0.05, 1.05]], EYE), time=0.0)
     cubes.insert(cloud([[1.05, 0.05, 1.05]], EYE), time=1.5)
     assert cubes.update_pose(EYE, 2.5) == 1  # the first cube is 2.5 s old
-    assert cubes.state_at([[0.05, 0.05, 1.05], [1.05, 0.05, 1.05]]).tolist() == [0, CubeState.OCCUPIED]
+    assert cubes.state_at([[0.05, 0.05, 1.05], [1.05, 0.05, 1.05]]).tolist() == [
+        0,
+        CubeState.OCCUPIED,
+    ]
 
     cubes = CubeMap(CubeConfig(vanish_distance=1.0))
     cubes.insert(cloud([[0.05, 0.05, 1.05]], EYE), time=0.0)

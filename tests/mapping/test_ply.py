@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from mavcore.errors import DataFormatError
 from mavcore.mapping import read_ply, write_ply
 
@@ -39,7 +38,10 @@ def test_bad_points_and_files(tmp_path):
     with pytest.raises(ValueError, match="not finite"):
         write_ply(tmp_path / "x.ply", np.array([[0.0, np.nan, 1.0]]))
     bad = tmp_path / "bad.ply"
-    bad.write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 5\nproperty float x\nend_header\n" + b"\0" * 8)
+    bad.write_bytes(
+        b"ply\nformat binary_little_endian 1.0\nelement vertex 5\nproperty float x\nend_header\n"
+        + b"\0" * 8
+    )
     with pytest.raises(DataFormatError, match="5 vertices"):
         read_ply(bad)
     ascii_ply = tmp_path / "ascii.ply"

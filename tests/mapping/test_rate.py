@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
-
 from mavcore.mapping import RateConfig, mean_speeds, select_frames, update_rate
+from scipy.spatial.transform import Rotation
 
 
 def straight_line(speed: float, n: int, rate: float = 30.0, yaw_rate: float = 0.0):

@@ -6,8 +6,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner
-
 from mavcore.cli.main import app
 from mavcore.io.trajectory import Trajectory
 from mavcore.io.tum import TumSequence
@@ -21,12 +19,20 @@ from mavcore.mapping import (
     read_ply,
 )
 from mavcore.synth import generate_sequence, load_scene
+from typer.testing import CliRunner
 
 from .conftest import SMALL_CAMERA
 
 # The thesis' cells and steps are for 640x480; this camera is half that size.
 HALF = MappingConfig(
-    subsampling=SubsamplingConfig(cell_rows=20, cell_cols=20, step_rows_near=3, step_rows_far=5, step_cols_near=5, step_cols_far=10)
+    subsampling=SubsamplingConfig(
+        cell_rows=20,
+        cell_cols=20,
+        step_rows_near=3,
+        step_rows_far=5,
+        step_cols_near=5,
+        step_cols_far=10,
+    )
 )
 
 
@@ -34,7 +40,9 @@ HALF = MappingConfig(
 def exact_xyz(tmp_path_factory: pytest.TempPathFactory) -> Path:
     # Hand-held in front of the desk, from 3 s on (moving), 1.5 s of frames.
     out = tmp_path_factory.mktemp("mapping") / "xyz"
-    return generate_sequence("xyz", out, seed=3, n_frames=45, noise=False, camera=SMALL_CAMERA, first_frame_s=3.0)
+    return generate_sequence(
+        "xyz", out, seed=3, n_frames=45, noise=False, camera=SMALL_CAMERA, first_frame_s=3.0
+    )
 
 
 @pytest.fixture(scope="session")
@@ -102,12 +110,27 @@ def test_frames_outside_the_trajectory_are_counted(exact_xyz):
 
 def test_cli_map(exact_xyz, tmp_path):
     sparse = tmp_path / "slam_points.txt"
-    np.savetxt(sparse, np.random.default_rng(1).normal(size=(20, 6)) * [1, 1, 1, 0, 0, 0] + [0, 0, 0, 10, 200, 30])
+    np.savetxt(
+        sparse,
+        np.random.default_rng(1).normal(size=(20, 6)) * [1, 1, 1, 0, 0, 0] + [0, 0, 0, 10, 200, 30],
+    )
     config = tmp_path / "map.yaml"
     HALF.to_yaml(config)
     out = tmp_path / "out"
     result = CliRunner().invoke(
-        app, ["map", str(exact_xyz), "--out", str(out), "--config", str(config), "--sparse", str(sparse), "--max-frames", "4"]
+        app,
+        [
+            "map",
+            str(exact_xyz),
+            "--out",
+            str(out),
+            "--config",
+            str(config),
+            "--sparse",
+            str(sparse),
+            "--max-frames",
+            "4",
+        ],
     )
     assert result.exit_code == 0, result.output
     for name in ("dense.ply", "sparse.ply", "occupancy.bt", "cubes.txt", "map.png", "config.yaml"):

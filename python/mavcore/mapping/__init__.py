@@ -12,15 +12,40 @@ from __future__ import annotations
 
 from mavcore.mapping.builder import MapBuilder, MapStats, build_from_sequence, frame_poses
 from mavcore.mapping.cloud import DenseMap, PointCloud, depth_to_cloud, sampling_steps
-from mavcore.mapping.config import CubeConfig, MappingConfig, OccupancyConfig, RateConfig, SubsamplingConfig
+from mavcore.mapping.config import (
+    CubeConfig,
+    MappingConfig,
+    OccupancyConfig,
+    RateConfig,
+    SubsamplingConfig,
+)
 from mavcore.mapping.cubes import CubeMap, Cubes, CubeState
 from mavcore.mapping.occupancy import Occupancy, OccupancyMap
 from mavcore.mapping.ply import read_ply, write_ply
 from mavcore.mapping.rate import mean_speeds, select_frames, update_rate
 
 __all__ = [
-    "CubeConfig", "CubeMap", "CubeState", "Cubes", "DenseMap", "MapBuilder", "MapStats",
-    "MappingConfig", "Occupancy", "OccupancyConfig", "OccupancyMap", "PointCloud", "RateConfig",
-    "SubsamplingConfig", "build_from_sequence", "depth_to_cloud", "frame_poses", "mean_speeds",
-    "read_ply", "sampling_steps", "select_frames", "update_rate", "write_ply",
+    "CubeConfig",
+    "CubeMap",
+    "CubeState",
+    "Cubes",
+    "DenseMap",
+    "MapBuilder",
+    "MapStats",
+    "MappingConfig",
+    "Occupancy",
+    "OccupancyConfig",
+    "OccupancyMap",
+    "PointCloud",
+    "RateConfig",
+    "SubsamplingConfig",
+    "build_from_sequence",
+    "depth_to_cloud",
+    "frame_poses",
+    "mean_speeds",
+    "read_ply",
+    "sampling_steps",
+    "select_frames",
+    "update_rate",
+    "write_ply",
 ]

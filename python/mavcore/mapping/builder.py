@@ -51,7 +51,9 @@ class MapBuilder:
         self.stats = MapStats()
         self.camera_positions: list[NDArray[np.float64]] = []
 
-    def add_frame(self, depth: ArrayLike, T_world_cam: ArrayLike, time: float, rgb: ArrayLike | None = None) -> PointCloud:
+    def add_frame(
+        self, depth: ArrayLike, T_world_cam: ArrayLike, time: float, rgb: ArrayLike | None = None
+    ) -> PointCloud:
         """Sample one frame (3.12) and add it to all maps; returns the sampled cloud."""
         t0 = _time.perf_counter()
         cloud = depth_to_cloud(depth, self.camera, T_world_cam, rgb, self.config.subsampling)
@@ -85,17 +87,23 @@ class MapBuilder:
         if sparse_points is not None:
             paths["sparse"] = write_ply(out / "sparse.ply", sparse_points)
         track = np.array(self.camera_positions).reshape(-1, 3)  # cameras of the taken frames
-        paths["picture"] = plot_map(out / "map.png", self.dense.points, self.dense.colors, track, self.cubes.cubes())
+        paths["picture"] = plot_map(
+            out / "map.png", self.dense.points, self.dense.colors, track, self.cubes.cubes()
+        )
         paths["config"] = out / "config.yaml"
         self.config.to_yaml(paths["config"])
         return paths
 
 
-def frame_poses(frame_times: ArrayLike, trajectory: Trajectory) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+def frame_poses(
+    frame_times: ArrayLike, trajectory: Trajectory
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     """Indices of the frames inside the trajectory's time span and their poses
     T_world_cam (interpolated)."""
     t = np.asarray(frame_times, dtype=float)
-    inside = np.flatnonzero((t >= trajectory.timestamps[0] - 1e-9) & (t <= trajectory.timestamps[-1] + 1e-9))
+    inside = np.flatnonzero(
+        (t >= trajectory.timestamps[0] - 1e-9) & (t <= trajectory.timestamps[-1] + 1e-9)
+    )
     poses = trajectory.interpolate(t[inside]) if len(inside) else np.zeros((0, 4, 4))
     return inside, poses
 
@@ -112,7 +120,9 @@ def build_from_sequence(
     trajectory's time span have no pose and are counted in ``stats.frames_without_pose``."""
     trajectory = trajectory if trajectory is not None else sequence.groundtruth
     if trajectory is None:
-        raise ValueError(f"{sequence.path}: no trajectory given and no groundtruth.txt in the sequence")
+        raise ValueError(
+            f"{sequence.path}: no trajectory given and no groundtruth.txt in the sequence"
+        )
     builder = MapBuilder(sequence.camera, config or MappingConfig())
     # The depth image is the geometry: pose it at the depth stamp (RGB may lag a few ms).
     times = np.array([f.t_depth for f in sequence.frames])

@@ -43,20 +43,40 @@ def read_points(path: Path) -> np.ndarray:
 
 
 def map_command(
-    sequence: Path = typer.Argument(..., help="TUM-format RGB-D folder (e.g. made by `mavcore synth`)."),
-    trajectory: Optional[Path] = typer.Option(None, "--trajectory", "-t", help="TUM trajectory of the camera (T_world_cam); default: the sequence's groundtruth.txt."),
+    sequence: Path = typer.Argument(
+        ..., help="TUM-format RGB-D folder (e.g. made by `mavcore synth`)."
+    ),
+    trajectory: Optional[Path] = typer.Option(
+        None,
+        "--trajectory",
+        "-t",
+        help="TUM trajectory of the camera (T_world_cam); default: the sequence's groundtruth.txt.",
+    ),
     out: Path = typer.Option(Path("map_out"), "--out", "-o", help="Output folder."),
-    config: Optional[Path] = typer.Option(None, "--config", "-c", help="MappingConfig YAML (see config.yaml written by a run)."),
-    sparse: Optional[Path] = typer.Option(None, "--sparse", help="SLAM points (N,3)/(N,6) as .npy, .ply or text, written as sparse.ply."),
-    full: bool = typer.Option(False, "--full", help="No subsampling: every valid pixel (thesis: ~300k points a frame)."),
-    every_frame: bool = typer.Option(False, "--every-frame", help="No time sampling (3.13): take every posed frame."),
-    max_frames: Optional[int] = typer.Option(None, "--max-frames", help="Stop after this many taken frames."),
+    config: Optional[Path] = typer.Option(
+        None, "--config", "-c", help="MappingConfig YAML (see config.yaml written by a run)."
+    ),
+    sparse: Optional[Path] = typer.Option(
+        None,
+        "--sparse",
+        help="SLAM points (N,3)/(N,6) as .npy, .ply or text, written as sparse.ply.",
+    ),
+    full: bool = typer.Option(
+        False, "--full", help="No subsampling: every valid pixel (thesis: ~300k points a frame)."
+    ),
+    every_frame: bool = typer.Option(
+        False, "--every-frame", help="No time sampling (3.13): take every posed frame."
+    ),
+    max_frames: Optional[int] = typer.Option(
+        None, "--max-frames", help="Stop after this many taken frames."
+    ),
 ) -> None:
     """Build dense.ply, sparse.ply, occupancy.bt, cubes.txt and map.png from posed RGB-D frames."""
     from mavcore.io.trajectory import read_tum_trajectory
     from mavcore.io.tum import TumSequence
     from mavcore.mapping.builder import build_from_sequence
     from mavcore.mapping.config import MappingConfig
+    from mavcore.mapping.cubes import CubeState
 
     cfg = MappingConfig.from_yaml(config) if config else MappingConfig()
     if full:
@@ -73,15 +93,22 @@ def map_command(
     paths = builder.write(out, sparse_points)
 
     table = Table(title=f"map of {sequence.name}", show_header=False)
-    table.add_row("frames", f"{s.frames_in} associated, {s.frames_without_pose} without pose, {s.frames_taken} taken (3.13)")
-    table.add_row("dense points", f"{s.points} ({s.points / s.frames_taken:.0f} a frame, {builder.dense.nbytes / 1e6:.1f} MB)")
-    table.add_row("occupancy", f"{builder.occupancy.num_leaves} leaves at {builder.occupancy.resolution:g} m, {builder.occupancy.memory_bytes / 1e6:.1f} MB")
+    occ = builder.occupancy
     cubes = builder.cubes.cubes()
-    from mavcore.mapping.cubes import CubeState
-
-    table.add_row("cubes", ", ".join(f"{cubes.count(st)} {st.name.lower()}" for st in CubeState if st != CubeState.UNKNOWN))
     ms = 1e3 / s.frames_taken
-    table.add_row("time a frame", f"sampling {s.seconds_sampling * ms:.2f} ms, octomap {s.seconds_occupancy * ms:.2f} ms, cubes {s.seconds_cubes * ms:.2f} ms")
+    rows = {
+        "frames": f"{s.frames_in} associated, {s.frames_without_pose} without pose, "
+        f"{s.frames_taken} taken (3.13)",
+        "dense points": f"{s.points} ({s.points / s.frames_taken:.0f} a frame, "
+        f"{builder.dense.nbytes / 1e6:.1f} MB)",
+        "occupancy": f"{occ.num_leaves} leaves at {occ.resolution:g} m, "
+        f"{occ.memory_bytes / 1e6:.1f} MB",
+        "cubes": ", ".join(f"{cubes.count(st)} {st.name.lower()}" for st in list(CubeState)[1:]),
+        "time a frame": f"sampling {s.seconds_sampling * ms:.2f} ms, octomap "
+        f"{s.seconds_occupancy * ms:.2f} ms, cubes {s.seconds_cubes * ms:.2f} ms",
+    }
+    for name, text in rows.items():
+        table.add_row(name, text)
     for name, path in paths.items():
         table.add_row(name, str(path))
     console.print(table)

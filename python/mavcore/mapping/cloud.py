@@ -44,7 +44,9 @@ def depth_to_cloud(
     if d.ndim != 2:
         raise ValueError(f"depth must be a 2-D image, got shape {d.shape}")
     if d.shape != (camera.height, camera.width):
-        raise ValueError(f"depth is {d.shape[1]}x{d.shape[0]} but the camera is {camera.width}x{camera.height}")
+        raise ValueError(
+            f"depth is {d.shape[1]}x{d.shape[0]} but the camera is {camera.width}x{camera.height}"
+        )
     T = np.asarray(T_world_cam, dtype=float)
     if T.shape != (4, 4):
         raise ValueError(f"T_world_cam must be 4x4, got {T.shape}")
@@ -55,8 +57,14 @@ def depth_to_cloud(
             raise ValueError(f"rgb must be uint8 {d.shape + (3,)}, got {image.dtype} {image.shape}")
         image = np.ascontiguousarray(image)
     xyz, colors = _core.subsample_depth(
-        np.ascontiguousarray(d, dtype=np.float32), image, camera.fx, camera.fy, camera.cx, camera.cy,
-        T, (config or SubsamplingConfig()).to_core(),
+        np.ascontiguousarray(d, dtype=np.float32),
+        image,
+        camera.fx,
+        camera.fy,
+        camera.cx,
+        camera.cy,
+        T,
+        (config or SubsamplingConfig()).to_core(),
     )
     return PointCloud(xyz, colors, T[:3, 3].copy())
 

@@ -59,7 +59,9 @@ class RateConfig(ConfigModel):
     enabled: bool = True
     f_min: float = Field(10.0, gt=0, description="F_min (Hz), Fig 3.6")
     f_max: float = Field(20.0, gt=0, description="F_max (Hz), Fig 3.6")
-    v_max: float = Field(0.6, gt=0, description="linear speed of F_max (m/s); thesis 3.4.2 flies at 0.6")
+    v_max: float = Field(
+        0.6, gt=0, description="linear speed of F_max (m/s); thesis 3.4.2 flies at 0.6"
+    )
     w_max: float = Field(1.0, gt=0, description="angular speed of F_max (rad/s)")
     k: int = Field(5, ge=1, description="poses averaged in (3.14)")
     law: Literal["motion", "as_printed"] = "motion"
@@ -93,14 +95,28 @@ class CubeConfig(ConfigModel):
     cube_size: float = Field(0.1, gt=0, description="cube side (m); thesis: 10 cm")
     obstacle_threshold: int = Field(10, ge=1, description="inliers that make a cube an obstacle")
     mark_free: bool = Field(True, description="cubes crossed by rays are free")
-    max_range: float = Field(-1.0, description="points beyond this range are ignored (m); <= 0: none")
-    vanish_distance: float = Field(0.0, ge=0, description="D: drop after this travel unrefreshed (m); 0: off")
-    vanish_time: float = Field(0.0, ge=0, description="tau: drop after this time unrefreshed (s); 0: off")
+    max_range: float = Field(
+        -1.0, description="points beyond this range are ignored (m); <= 0: none"
+    )
+    vanish_distance: float = Field(
+        0.0, ge=0, description="D: drop after this travel unrefreshed (m); 0: off"
+    )
+    vanish_time: float = Field(
+        0.0, ge=0, description="tau: drop after this time unrefreshed (s); 0: off"
+    )
 
     def to_core(self) -> _core.CubeMapOptions:
         o = _core.CubeMapOptions()
-        o.cube_size, o.obstacle_threshold, o.mark_free = self.cube_size, self.obstacle_threshold, self.mark_free
-        o.max_range, o.vanish_distance, o.vanish_time = self.max_range, self.vanish_distance, self.vanish_time
+        o.cube_size, o.obstacle_threshold, o.mark_free = (
+            self.cube_size,
+            self.obstacle_threshold,
+            self.mark_free,
+        )
+        o.max_range, o.vanish_distance, o.vanish_time = (
+            self.max_range,
+            self.vanish_distance,
+            self.vanish_time,
+        )
         return o
 
 

@@ -75,12 +75,18 @@ class CubeMap:
     def insert(self, cloud: PointCloud, time: float) -> None:
         """Count the points into their cubes from the camera at ``cloud.origin``, mark the
         cubes their rays cross free, then drop the stale cubes (vanishing)."""
-        self._map.insert(np.ascontiguousarray(cloud.points, dtype=np.float32), np.asarray(cloud.origin, float), float(time))
+        self._map.insert(
+            np.ascontiguousarray(cloud.points, dtype=np.float32),
+            np.asarray(cloud.origin, float),
+            float(time),
+        )
 
     def mark_target(self, points: ArrayLike, camera: ArrayLike, time: float) -> None:
         """Cubes of the target ``points`` become TARGET; cubes on the optical rays from the
         view point ``camera`` to them become IGNORED."""
-        self._map.mark_target(_points3(points).astype(np.float32), _points3(camera, "camera")[0], float(time))
+        self._map.mark_target(
+            _points3(points).astype(np.float32), _points3(camera, "camera")[0], float(time)
+        )
 
     def update_pose(self, camera: ArrayLike, time: float) -> int:
         """Move the vehicle without a cloud and apply vanishing; returns the cubes dropped."""
@@ -131,7 +137,12 @@ class CubeMap:
         )
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        np.savetxt(path, table, fmt=["%.6f"] * 3 + ["%d", "%d"] + ["%.6f"] * 3 + ["%.6f", "%.6f"], header=header)
+        np.savetxt(
+            path,
+            table,
+            fmt=["%.6f"] * 3 + ["%d", "%d"] + ["%.6f"] * 3 + ["%.6f", "%.6f"],
+            header=header,
+        )
         return path
 
     @classmethod
@@ -143,7 +154,9 @@ class CubeMap:
         meta: dict[str, str] = {}
         lines = path.read_text().splitlines()
         if not lines or lines[0].lstrip("# ").strip() != FORMAT_TAG:
-            raise DataFormatError(path, f"not a cube map file (first line must be '# {FORMAT_TAG}')", 1)
+            raise DataFormatError(
+                path, f"not a cube map file (first line must be '# {FORMAT_TAG}')", 1
+            )
         for line in lines:
             if line.startswith("#"):
                 key, _, value = line.lstrip("# ").partition(" ")
@@ -152,17 +165,27 @@ class CubeMap:
             size = float(meta["cube_size"])
             threshold = int(meta["obstacle_threshold"])
         except (KeyError, ValueError):
-            raise DataFormatError(path, "header lacks a valid cube_size or obstacle_threshold") from None
+            raise DataFormatError(
+                path, "header lacks a valid cube_size or obstacle_threshold"
+            ) from None
         base = config or CubeConfig()
         out = cls(base.model_copy(update={"cube_size": size, "obstacle_threshold": threshold}))
         table, numbers = read_numeric_table(path, 10)
         states = table[:, 3]
-        bad = np.flatnonzero((states != np.round(states)) | (states < 0) | (states > max(CubeState)))
+        bad = np.flatnonzero(
+            (states != np.round(states)) | (states < 0) | (states > max(CubeState))
+        )
         if len(bad):
-            raise DataFormatError(path, f"bad state code {table[bad[0], 3]:g}", int(numbers[bad[0]]))
+            raise DataFormatError(
+                path, f"bad state code {table[bad[0], 3]:g}", int(numbers[bad[0]])
+            )
         out._map.restore(
-            table[:, :3], states.astype(np.uint8), table[:, 4].astype(np.uint32),
-            table[:, 5:8].astype(np.float32), table[:, 8].copy(), table[:, 9].copy(),
+            table[:, :3],
+            states.astype(np.uint8),
+            table[:, 4].astype(np.uint32),
+            table[:, 5:8].astype(np.float32),
+            table[:, 8].copy(),
+            table[:, 9].copy(),
         )
         out._map.set_clock(float(meta.get("odometer", 0.0)), float(meta.get("time", 0.0)))
         return out

@@ -32,13 +32,17 @@ def _points3(points: ArrayLike, name: str = "points") -> NDArray[np.float64]:
 class OccupancyMap:
     """Probabilistic octree of the space (OctoMap); ``.bt``/``.ot`` files open in octovis."""
 
-    def __init__(self, config: OccupancyConfig | None = None, _tree: _core.OccupancyMap | None = None):
+    def __init__(
+        self, config: OccupancyConfig | None = None, _tree: _core.OccupancyMap | None = None
+    ):
         self.config = config or OccupancyConfig()
         self._tree = _tree if _tree is not None else _core.OccupancyMap(self.config.to_core())
 
     def insert(self, cloud: PointCloud) -> None:
         """Insert a world cloud from its sensor origin (rays clear the cells they cross)."""
-        self._tree.insert(np.ascontiguousarray(cloud.points, dtype=np.float32), np.asarray(cloud.origin, float))
+        self._tree.insert(
+            np.ascontiguousarray(cloud.points, dtype=np.float32), np.asarray(cloud.origin, float)
+        )
 
     def state_at(self, points: ArrayLike) -> NDArray[np.uint8]:
         """:class:`Occupancy` code of each (N, 3) point."""

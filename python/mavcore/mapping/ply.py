@@ -12,13 +12,28 @@ from numpy.typing import ArrayLike, NDArray
 from mavcore.errors import DataFormatError
 
 _PLY_TYPES = {
-    "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
-    "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
-    "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
+    "char": "i1",
+    "int8": "i1",
+    "uchar": "u1",
+    "uint8": "u1",
+    "short": "i2",
+    "int16": "i2",
+    "ushort": "u2",
+    "uint16": "u2",
+    "int": "i4",
+    "int32": "i4",
+    "uint": "u4",
+    "uint32": "u4",
+    "float": "f4",
+    "float32": "f4",
+    "double": "f8",
+    "float64": "f8",
 }
 
 
-def split_points(points: ArrayLike, colors: ArrayLike | None = None) -> tuple[NDArray[np.float32], NDArray[np.uint8] | None]:
+def split_points(
+    points: ArrayLike, colors: ArrayLike | None = None
+) -> tuple[NDArray[np.float32], NDArray[np.uint8] | None]:
     """(N, 3) float32 positions and (N, 3) uint8 colours (or None) from an (N, 3) array
     plus optional colours, or an (N, 6) array x y z r g b (colours 0-255, or 0-1 floats)."""
     p = np.asarray(points)
@@ -59,7 +74,10 @@ def write_ply(path: str | Path, points: ArrayLike, colors: ArrayLike | None = No
     props = "".join(
         f"property {'float' if kind == '<f4' else 'uchar'} {name}\n" for name, kind in fields
     )
-    header = f"ply\nformat binary_little_endian 1.0\ncomment written by mavcore\nelement vertex {len(xyz)}\n{props}end_header\n"
+    header = (
+        "ply\nformat binary_little_endian 1.0\ncomment written by mavcore\n"
+        f"element vertex {len(xyz)}\n{props}end_header\n"
+    )
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("wb") as f:
@@ -86,10 +104,14 @@ def read_ply(path: str | Path) -> NDArray:
         if not words or words[0] in ("ply", "comment", "obj_info"):
             continue
         if words[0] == "format" and words[1:2] != ["binary_little_endian"]:
-            raise DataFormatError(path, f"only binary_little_endian PLY is read, got {words[1]}", number)
+            raise DataFormatError(
+                path, f"only binary_little_endian PLY is read, got {words[1]}", number
+            )
         if words[0] == "element":
             if words[1] != "vertex" or count is not None:
-                raise DataFormatError(path, f"only a single 'vertex' element is read, got {words[1]}", number)
+                raise DataFormatError(
+                    path, f"only a single 'vertex' element is read, got {words[1]}", number
+                )
             count = int(words[2])
         if words[0] == "property":
             if words[1] == "list" or words[1] not in _PLY_TYPES:
@@ -101,6 +123,8 @@ def read_ply(path: str | Path) -> NDArray:
     body = data[end + len(b"end_header\n") :]
     if len(body) != count * dtype.itemsize:
         raise DataFormatError(
-            path, f"header announces {count} vertices ({count * dtype.itemsize} bytes), body has {len(body)} bytes"
+            path,
+            f"header announces {count} vertices ({count * dtype.itemsize} bytes), "
+            f"body has {len(body)} bytes",
         )
     return np.frombuffer(body, dtype=dtype, count=count)

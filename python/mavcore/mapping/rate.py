@@ -40,7 +40,9 @@ def update_rate(v: float, omega: float, config: RateConfig | None = None) -> flo
     return c.f_min + (c.f_max - c.f_min) * motion
 
 
-def select_frames(timestamps: ArrayLike, poses: ArrayLike, config: RateConfig | None = None) -> NDArray[np.int64]:
+def select_frames(
+    timestamps: ArrayLike, poses: ArrayLike, config: RateConfig | None = None
+) -> NDArray[np.int64]:
     """Indices of the frames taken into the map: at each frame the rate F of (3.13) from
     the last k poses adds F dt to a phase; a frame is taken when the phase reaches 1, so
     the taken frames come at F on average (at most the input rate). The first is taken."""

@@ -1,0 +1,240 @@
+"""Mapping benchmark (issue 4, thesis 3.3 / 3.5.3): prints the tables of the issue.
+
+    .venv/bin/python benchmarks/mapping_bench.py [--frames 150] [--presets xyz mav]
+
+Sequences come from mavcore.synth (Kinect depth noise on, 640x480, 30 Hz), cached under
+mavcore's cache folder. Poses are the ground truth, so the numbers measure the maps and
+not a tracker. Times are medians over the frames taken by the (3.13) time law, measured
+around the C++ calls from Python on this (shared) machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+from mavcore.io.tum import TumSequence
+from mavcore.mapping import (
+    CubeConfig,
+    CubeMap,
+    CubeState,
+    MappingConfig,
+    Occupancy,
+    OccupancyConfig,
+    OccupancyMap,
+    SubsamplingConfig,
+    depth_to_cloud,
+    frame_poses,
+    select_frames,
+)
+from mavcore.paths import cache_dir
+from mavcore.synth import generate_sequence, load_scene
+from rich.console import Console
+from rich.progress import track
+from rich.table import Table
+
+console = Console()
+# Where each preset's frames start: the hand-held xyz motion is under way after 3 s; the
+# MAV has taken off and flies its loops after 6 s.
+FIRST_FRAME_S = {"xyz": 3.0, "mav": 6.0, "floor": 3.0}
+
+
+def sequence(preset: str, frames: int) -> Path:
+    out = cache_dir() / "bench" / f"mapping-{preset}-{frames}"
+    if not (out / "synth.yaml").is_file():
+        generate_sequence(
+            preset,
+            out,
+            seed=0,
+            n_frames=frames,
+            progress=True,
+            overwrite=True,
+            first_frame_s=FIRST_FRAME_S[preset],
+        )
+    return out
+
+
+def timed(fn, *args):
+    t0 = time.perf_counter()
+    out = fn(*args)
+    return out, time.perf_counter() - t0
+
+
+def keys(centres: np.ndarray, res: float) -> set[tuple[int, int, int]]:
+    return {tuple(k) for k in np.floor(centres / res + 1e-9).astype(np.int64)}
+
+
+def run(preset: str, frames: int, rows: dict[str, list]) -> None:
+    path = sequence(preset, frames)
+    seq = TumSequence(path)
+    scene = load_scene(path)
+    cfg = MappingConfig()
+    t = np.array([f.t_depth for f in seq.frames])
+    posed, poses = frame_poses(t, seq.groundtruth)
+    taken = select_frames(t[posed], poses, cfg.rate)
+    full_cfg = SubsamplingConfig(enabled=False)
+    printed = SubsamplingConfig(
+        step_rows_near=10, step_rows_far=5, step_cols_near=20, step_cols_far=10
+    )
+    variants = {
+        "full": full_cfg,
+        "subsampled": cfg.subsampling,
+        "subsampled, (3.12) as printed": printed,
+    }
+    maps = {name: OccupancyMap(OccupancyConfig()) for name in variants}
+    stats = {name: {"points": [], "t_cloud": [], "t_octo": [], "dist": []} for name in variants}
+    cubes = CubeMap(CubeConfig())
+    t_cubes = []
+    rng = np.random.default_rng(0)
+    for j in track(taken, description=f"{preset}: mapping {len(taken)} frames"):
+        i = int(posed[j])
+        depth, rgb = seq.load_depth(i), seq.load_rgb(i)
+        for name, sub in variants.items():
+            cloud, dt = timed(depth_to_cloud, depth, seq.camera, poses[j], rgb, sub)
+            _, dto = timed(maps[name].insert, cloud)
+            s = stats[name]
+            s["points"].append(len(cloud))
+            s["t_cloud"].append(dt)
+            s["t_octo"].append(dto)
+            # Accuracy on at most 5000 points a frame (the full cloud has ~300k).
+            pick = rng.choice(len(cloud), min(len(cloud), 5000), replace=False)
+            s["dist"].append(scene.distance_to_surface(cloud.points[pick].astype(float)))
+            if name == "subsampled":
+                _, dtc = timed(cubes.insert, cloud, t[i])
+                t_cubes.append(dtc)
+    full_occ = keys(maps["full"].cells(Occupancy.OCCUPIED), 0.1)
+    for name, s in stats.items():
+        n = np.array(s["points"])
+        d = np.concatenate(s["dist"])
+        occ = keys(maps[name].cells(Occupancy.OCCUPIED), 0.1)
+        both = len(occ & full_occ)
+        t_cloud, t_octo = np.median(s["t_cloud"]), np.median(s["t_octo"])
+        rows["points"].append(
+            [
+                preset,
+                name,
+                f"{n.mean():,.0f}",
+                f"{n.sum() * 15 / 1e6:.1f}",
+                f"{1e3 * d.mean():.1f}",
+                f"{1e3 * np.percentile(d, 95):.1f}",
+            ]
+        )
+        rows["time"].append(
+            [
+                preset,
+                name,
+                f"{1e3 * t_cloud:.2f}",
+                f"{1e3 * t_octo:.1f}",
+                f"{n.mean() / t_octo / 1e6:.2f}",
+                f"{1 / (t_cloud + t_octo):.0f}",
+                f"{np.median(stats['full']['t_octo']) / t_octo:.1f}x",
+                f"{100 * both / max(1, len(full_occ)):.1f}%",
+                f"{100 * both / max(1, len(occ)):.1f}%",
+            ]
+        )
+    rows["frames"].append(
+        [
+            preset,
+            str(len(seq)),
+            str(len(taken)),
+            f"{len(taken) / (t[-1] - t[0]):.1f}",
+            f"{1e3 * np.median(t_cubes):.1f}",
+            str(len(cubes)),
+        ]
+    )
+    outliers(preset, seq, scene, posed, poses, taken, rows)
+
+
+def outliers(preset, seq, scene, posed, poses, taken, rows) -> None:
+    """1% of the sampled points moved to a random depth in front of the true surface."""
+    half_diagonal = np.sqrt(3) / 2 * 0.1
+    sub = SubsamplingConfig()
+    for threshold in (1, 3, 10):
+        rng = np.random.default_rng(1)
+        cubes = CubeMap(CubeConfig(obstacle_threshold=threshold))
+        clean = CubeMap(CubeConfig(obstacle_threshold=threshold))
+        injected = total = 0
+        for j in taken:
+            i = int(posed[j])
+            cloud = depth_to_cloud(seq.load_depth(i), seq.camera, poses[j], None, sub)
+            clean.insert(cloud, float(j))
+            bad = rng.random(len(cloud)) < 0.01
+            ray = cloud.points[bad] - cloud.origin
+            # Move the point towards the camera to a uniform fraction of its range.
+            cloud.points[bad] = cloud.origin + ray * rng.uniform(0.15, 0.95, (bad.sum(), 1))
+            injected += int(bad.sum())
+            total += len(cloud)
+            cubes.insert(cloud, float(j))
+        c = cubes.cubes()
+        obstacles = c.centres[c.states == CubeState.OBSTACLE]
+        in_free = int(np.sum(scene.distance_to_surface(obstacles) > half_diagonal + 1e-6))
+        rows["outliers"].append(
+            [
+                preset,
+                str(threshold),
+                f"{100 * injected / total:.2f}%",
+                str(clean.cubes().count(CubeState.OBSTACLE)),
+                str(len(obstacles)),
+                str(in_free),
+            ]
+        )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frames", type=int, default=150, help="frames per generated sequence (30 Hz)")
+    ap.add_argument("--presets", nargs="+", default=["xyz", "mav"])
+    args = ap.parse_args()
+    rows: dict[str, list] = {"points": [], "time": [], "frames": [], "outliers": []}
+    for preset in args.presets:
+        run(preset, args.frames, rows)
+    load = os.getloadavg()[0]
+    heads = {
+        "points": (
+            "Points per frame, dense-map memory and accuracy (distance to the true surfaces)",
+            ["seq", "cloud", "points/frame", "map MB (15 B/pt)", "mean mm", "p95 mm"],
+        ),
+        "time": (
+            f"Time per frame at 10 cm (median; load average {load:.1f} on {os.cpu_count()} cores)",
+            [
+                "seq",
+                "cloud",
+                "cloud ms (C++)",
+                "OctoMap ms",
+                "Mpts/s",
+                "cloud+OctoMap Hz",
+                "speed-up vs full",
+                "full occupied kept",
+                "occupied also in full",
+            ],
+        ),
+        "frames": (
+            "Time law (3.13) and cube map",
+            ["seq", "frames", "taken", "taken Hz", "cube map ms/frame", "cubes"],
+        ),
+        "outliers": (
+            "1% outliers in front of the surfaces: obstacle cubes in free space",
+            [
+                "seq",
+                "threshold",
+                "outliers",
+                "obstacles (clean)",
+                "obstacles (outliers)",
+                "in free space",
+            ],
+        ),
+    }
+    for key, (title, columns) in heads.items():
+        table = Table(title=title)
+        for c in columns:
+            table.add_column(c, justify="right")
+        for r in rows[key]:
+            table.add_row(*r)
+        console.print(table)
+
+
+if __name__ == "__main__":
+    main()
