@@ -11,7 +11,14 @@ import yaml
 from mavcore.errors import DataFormatError
 from mavcore.geometry import invert_pose
 from mavcore.io.tum import TumSequence
-from mavcore.synth import PRESETS, generate_sequence, load_scene, load_trajectory, read_recipe
+from mavcore.synth import (
+    PRESETS,
+    default_sequence,
+    generate_sequence,
+    load_scene,
+    load_trajectory,
+    read_recipe,
+)
 from scipy.spatial.transform import Rotation
 
 from .conftest import SMALL_CAMERA
@@ -82,7 +89,6 @@ def _integrate(t: np.ndarray, gyro: np.ndarray, acc: np.ndarray, R0, p0, v0, g: 
     for k in range(len(t) - 1):
         h = t[k + 1] - t[k]
         wm, fm = 0.5 * (gyro[k] + gyro[k + 1]), 0.5 * (acc[k] + acc[k + 1])
-        states = []
         Rk, vk, pk = R, v, p
         k1 = deriv(Rk, vk, gyro[k], acc[k])
         R2 = Rk @ Rotation.from_rotvec(0.5 * h * k1[0]).as_matrix()
@@ -91,7 +97,6 @@ def _integrate(t: np.ndarray, gyro: np.ndarray, acc: np.ndarray, R0, p0, v0, g: 
         k3 = deriv(R3, vk + 0.5 * h * k2[2], wm, fm)
         R4 = Rk @ Rotation.from_rotvec(h * k3[0]).as_matrix()
         k4 = deriv(R4, vk + h * k3[2], gyro[k + 1], acc[k + 1])
-        states.append(None)
         w_avg = (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]) / 6.0
         p = pk + h * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]) / 6.0
         v = vk + h * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2]) / 6.0
@@ -209,3 +214,29 @@ def test_bad_folders_are_reported(tmp_path: Path) -> None:
     (tmp_path / "synth.yaml").write_text("recipe: {preset: xyz, seed: -1}\n")
     with pytest.raises(DataFormatError, match="invalid recipe"):
         load_scene(tmp_path)
+
+
+def test_default_sequence_renders_once_into_the_cache(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("MAVCORE_CACHE", str(tmp_path / "cache"))
+    recipe = tmp_path / "recipe.yaml"
+    recipe.write_text(
+        "preset: mav\nseed: 4\nn_frames: 2\ncamera: {fx: 131.25, fy: 131.25, cx: 79.5, "
+        "cy: 59.5, width: 160, height: 120}\n"
+    )
+    first = default_sequence(progress=False, recipe=recipe)
+    assert first.parent == tmp_path / "cache" / "synth"
+    stamp = (first / "rgb.txt").stat().st_mtime_ns
+    assert default_sequence(progress=False, recipe=recipe) == first
+    assert (first / "rgb.txt").stat().st_mtime_ns == stamp  # reused, not re-rendered
+    assert len(TumSequence(first)) == 2
+    recipe.write_text(recipe.read_text().replace("seed: 4", "seed: 5"))
+    assert default_sequence(progress=False, recipe=recipe) != first
+
+
+def test_the_shipped_default_recipe_is_valid() -> None:
+    from mavcore.synth.sequence import SynthConfig, default_recipe_path
+
+    config = SynthConfig.from_yaml(default_recipe_path())
+    assert config.frame_count() == 300 and config.kinect_noise

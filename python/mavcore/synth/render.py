@@ -133,7 +133,7 @@ def add_image_noise(
     """Additive Gaussian sensor noise of ``sigma_levels`` grey levels (of 255)."""
     if sigma_levels <= 0:
         return rgb
-    return rgb + rng.normal(0.0, sigma_levels / 255.0, rgb.shape).astype(np.float32)
+    return rgb + rng.standard_normal(rgb.shape, dtype=np.float32) * np.float32(sigma_levels / 255.0)
 
 
 def kinect_depth(

@@ -82,29 +82,25 @@ class Texture:
         return out
 
 
-def _mirror_index(i: NDArray, n: int) -> NDArray:
-    """Index into a mirrored repetition ... n-1 | 0 1 ... n-1 | n-1 ... 0 | 0 ..."""
-    period = 2 * n
-    i = np.mod(i, period)
-    return np.where(i < n, i, period - 1 - i)
-
-
 def _bilinear_mirrored(image: NDArray[np.float32], s: NDArray, t: NDArray) -> NDArray[np.float32]:
+    """Bilinear lookup (OpenCV remap) in the mirrored repetition of ``image``."""
     h, w = image.shape[:2]
-    # Texel centres sit at (k + 0.5) / size.
-    x = s * w - 0.5
-    y = t * h - 0.5
-    x0 = np.floor(x)
-    y0 = np.floor(y)
-    fx = (x - x0)[:, None]
-    fy = (y - y0)[:, None]
-    x0 = x0.astype(np.int64)
-    y0 = y0.astype(np.int64)
-    xa, xb = _mirror_index(x0, w), _mirror_index(x0 + 1, w)
-    ya, yb = _mirror_index(y0, h), _mirror_index(y0 + 1, h)
-    top = image[ya, xa] * (1 - fx) + image[ya, xb] * fx
-    bottom = image[yb, xa] * (1 - fx) + image[yb, xb] * fx
-    return top * (1 - fy) + bottom * fy
+    # Texel centres sit at (k + 0.5) / size. The mirrored image has period 2 size and is
+    # symmetric about -0.5, so fold every coordinate into [-1, size - 1]; OpenCV's
+    # reflecting border (texel -1 = texel 0) completes the interpolation there.
+    x = np.mod(s * w - 0.5, 2 * w)
+    x = np.where(x >= w, 2 * w - 1 - x, x)
+    y = np.mod(t * h - 0.5, 2 * h)
+    y = np.where(y >= h, 2 * h - 1 - y, y)
+    # remap wants 2-D maps with fewer than 32767 rows: lay the samples out in rows.
+    n = len(x)
+    cols = 1024
+    rows = max(-(-n // cols), 1)
+    pad = rows * cols - n
+    map_x = np.pad(x.astype(np.float32), (0, pad)).reshape(rows, cols)
+    map_y = np.pad(y.astype(np.float32), (0, pad)).reshape(rows, cols)
+    out = cv2.remap(image, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
+    return out.reshape(-1, 3)[:n]
 
 
 @cache
