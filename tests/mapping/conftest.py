@@ -5,10 +5,20 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from mavcore.camera import PinholeCamera
+from mavcore.mapping import SubsamplingConfig
 from mavcore.synth import Box, Scene, render_depth
 
 # Half resolution keeps the ray casting quick; the maps do not care.
 SMALL_CAMERA = PinholeCamera(262.5, 262.5, 159.5, 119.5, 320, 240)
+# The thesis' cells and steps are for 640x480; halve them with the image.
+HALF_SUBSAMPLING = SubsamplingConfig(
+    cell_rows=20,
+    cell_cols=20,
+    step_rows_near=3,
+    step_rows_far=5,
+    step_cols_near=5,
+    step_cols_far=10,
+)
 
 # A floating box whose faces lie on mid-planes of the 10 cm cells (x, y in -0.25..0.35,
 # z in 0.25..0.85), so every surface point falls unambiguously in one cell.

@@ -14,17 +14,7 @@ from mavcore.mapping import (
 )
 
 from .conftest import BOX_CENTRE, SMALL_CAMERA, cell_keys, shell_cells
-
-# A 320x240 image with the thesis' 40 px cells and steps would hold a handful of cells;
-# halve them like the image.
-HALF = SubsamplingConfig(
-    cell_rows=20,
-    cell_cols=20,
-    step_rows_near=3,
-    step_rows_far=5,
-    step_cols_near=5,
-    step_cols_far=10,
-)
+from .conftest import HALF_SUBSAMPLING as HALF
 
 
 def build(views, config: SubsamplingConfig) -> tuple[OccupancyMap, set]:

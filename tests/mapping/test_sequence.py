@@ -14,26 +14,15 @@ from mavcore.mapping import (
     MapBuilder,
     MappingConfig,
     OccupancyMap,
-    SubsamplingConfig,
     build_from_sequence,
     read_ply,
 )
 from mavcore.synth import generate_sequence, load_scene
 from typer.testing import CliRunner
 
-from .conftest import SMALL_CAMERA
+from .conftest import HALF_SUBSAMPLING, SMALL_CAMERA
 
-# The thesis' cells and steps are for 640x480; this camera is half that size.
-HALF = MappingConfig(
-    subsampling=SubsamplingConfig(
-        cell_rows=20,
-        cell_cols=20,
-        step_rows_near=3,
-        step_rows_far=5,
-        step_cols_near=5,
-        step_cols_far=10,
-    )
-)
+HALF = MappingConfig(subsampling=HALF_SUBSAMPLING)
 
 
 @pytest.fixture(scope="session")
