@@ -1,0 +1,458 @@
+"""Corridor scenario of thesis 2.3: a 25 m corridor whose free width changes between 2 m
+and 1 m while its centre line shifts, flown with the closed-form velocity estimator, the
+optical-flow depth map and the navigation controller in the loop.
+
+World frame of (1.1): x along the corridor, y to the right, z down. The vehicle flies at
+z = 0; walls are vertical, given as polylines ``y(x)`` of the left (y < centre) and right
+wall.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+from pydantic import Field
+
+from mavcore.config import ConfigModel
+from mavcore.flow.control import NavigationConfig, NavigationController
+from mavcore.flow.optical_flow import depth_map
+from mavcore.flow.vehicle import PointMassQuadrotor
+from mavcore.flow.velocity import (
+    ImuWindowBuffer,
+    VelocityEstimate,
+    propagate_velocity,
+    solve_velocity,
+    station_terms,
+)
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Corridor:
+    """Walls from knots: ``x`` (m), free ``width`` (m) and ``centre`` (m, y of the centre
+    line), linear in between."""
+
+    x: tuple[float, ...]
+    width: tuple[float, ...]
+    centre: tuple[float, ...]
+    name: str = "corridor"
+
+    def __post_init__(self) -> None:
+        if not (len(self.x) == len(self.width) == len(self.centre)) or len(self.x) < 2:
+            raise ValueError("corridor knots x, width, centre must have the same length >= 2")
+        if np.any(np.diff(self.x) <= 0):
+            raise ValueError("corridor knots must have increasing x")
+        if min(self.width) <= 0:
+            raise ValueError("corridor width must be positive")
+
+    @property
+    def length(self) -> float:
+        return self.x[-1] - self.x[0]
+
+    def width_at(self, x: NDArray | float) -> NDArray:
+        return np.interp(x, self.x, self.width)
+
+    def centre_at(self, x: NDArray | float) -> NDArray:
+        return np.interp(x, self.x, self.centre)
+
+    def walls(self) -> tuple[FloatArray, FloatArray]:
+        """Left and right wall polylines, (n, 2) arrays of (x, y)."""
+        x = np.asarray(self.x, float)
+        c = np.asarray(self.centre, float)
+        w = np.asarray(self.width, float)
+        return np.column_stack([x, c - w / 2]), np.column_stack([x, c + w / 2])
+
+    def segments(self) -> FloatArray:
+        """All wall segments (m, 2, 2) (left first)."""
+        segs = []
+        for wall in self.walls():
+            segs.extend(np.stack([wall[:-1], wall[1:]], axis=1))
+        return np.array(segs)
+
+    def clearance(self, xy: NDArray) -> FloatArray:
+        """Distance (m) of each (x, y) to the nearest wall; negative outside the corridor."""
+        P = np.atleast_2d(np.asarray(xy, float))
+        segs = self.segments()
+        a, b = segs[:, 0], segs[:, 1]
+        ab = b - a
+        t = np.clip(
+            np.einsum("pmk,mk->pm", P[:, None, :] - a[None], ab) / np.sum(ab**2, axis=1), 0, 1
+        )
+        closest = a[None] + t[..., None] * ab[None]
+        d = np.min(np.linalg.norm(P[:, None, :] - closest, axis=2), axis=1)
+        x = P[:, 0]
+        inside = np.abs(P[:, 1] - self.centre_at(x)) <= self.width_at(x) / 2
+        return np.where(inside, d, -d)
+
+    def sample_wall_points(
+        self, rng: np.random.Generator, density: float, z_range: tuple[float, float] = (-0.5, 0.5)
+    ) -> tuple[FloatArray, NDArray[np.int8]]:
+        """Random feature points on both walls (``density`` per metre of wall), with a
+        side label (-1 left, +1 right)."""
+        pts, sides = [], []
+        for side, wall in zip((-1, 1), self.walls()):
+            seg_len = np.linalg.norm(np.diff(wall, axis=0), axis=1)
+            cum = np.concatenate([[0.0], np.cumsum(seg_len)])
+            n = rng.poisson(density * cum[-1])
+            s = np.sort(rng.uniform(0, cum[-1], n))
+            xy = np.column_stack([np.interp(s, cum, wall[:, 0]), np.interp(s, cum, wall[:, 1])])
+            z = rng.uniform(*z_range, n)
+            pts.append(np.column_stack([xy, z]))
+            sides.append(np.full(n, side, np.int8))
+        return np.concatenate(pts), np.concatenate(sides)
+
+    def visible(self, position: NDArray, points: NDArray, max_range: float) -> NDArray[np.bool_]:
+        """Points within range whose line of sight (in plan view) crosses no wall."""
+        p = np.asarray(position, float)[:2]
+        q = np.asarray(points, float)[:, :2]
+        rel = q - p
+        in_range = np.linalg.norm(rel, axis=1) <= max_range
+        segs = self.segments()
+        a, e = segs[:, 0], segs[:, 1] - segs[:, 0]
+        # Solve p + t rel = a + u e for every (point, segment) pair.
+        denom = rel[:, None, 0] * e[None, :, 1] - rel[:, None, 1] * e[None, :, 0]
+        ap = a[None] - p[None, None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (ap[..., 0] * e[None, :, 1] - ap[..., 1] * e[None, :, 0]) / denom
+            u = (ap[..., 0] * rel[:, None, 1] - ap[..., 1] * rel[:, None, 0]) / denom
+        blocked = (np.abs(denom) > 1e-12) & (t > 1e-9) & (t < 1 - 1e-6) & (u >= 0) & (u <= 1)
+        return in_range & ~blocked.any(axis=1)
+
+
+CORRIDORS: dict[str, Corridor] = {
+    # 2 m <-> 1 m several times with centre shifts (Figs 2.7-2.9).
+    "thesis": Corridor(
+        x=(0, 4, 5.5, 8.5, 10, 13, 14.5, 17.5, 19, 25),
+        width=(2, 2, 1, 1, 2, 2, 1, 1, 2, 2),
+        centre=(0, 0, 0.3, 0.3, 0, 0, -0.3, -0.3, 0.2, 0.2),
+        name="thesis",
+    ),
+    # Narrower, with sideways path deviations (Figs 2.10-2.11).
+    "narrow": Corridor(
+        x=(0, 3, 4.5, 7, 8.5, 11, 12.5, 15, 16.5, 19, 20.5, 25),
+        width=(1.6, 1.6, 1.0, 1.0, 1.4, 1.4, 0.9, 0.9, 1.4, 1.4, 1.0, 1.0),
+        centre=(0, 0, 0.4, 0.4, -0.2, -0.2, 0.3, 0.3, -0.3, -0.3, 0.2, 0.2),
+        name="narrow",
+    ),
+}
+
+
+class CorridorConfig(ConfigModel):
+    """Scenario parameters (thesis 2.3 where given; noise levels are ours)."""
+
+    corridor: Literal["thesis", "narrow"] = "thesis"
+    seed: int = 0
+    T: float = Field(0.01, gt=0, description="IMU period (s)")
+    N: int = Field(10, ge=1, description="IMU samples per image")
+    n_s: int = Field(2, ge=2, description="visual stations of the velocity estimator")
+    n_f: int = Field(2, ge=1, description="features of the velocity estimator")
+    feature_density: float = Field(15.0, gt=0, description="wall features per metre")
+    max_range: float = Field(6.0, gt=0, description="farthest detectable feature (m)")
+    bearing_noise_rad: float = Field(
+        2e-4, ge=0, description="std of the feature direction noise (rad)"
+    )
+    acc_noise: float = Field(0.02, ge=0, description="accelerometer noise std per sample (m/s^2)")
+    gyro_noise: float = Field(0.002, ge=0, description="gyro noise std per sample (rad/s)")
+    start_offset: float = Field(-0.6, description="start y relative to the centre line (m)")
+    vehicle_radius: float = Field(0.15, gt=0, description="collision radius (m)")
+    max_time: float = Field(60.0, gt=0, description="give up after this long (s)")
+    velocity_filter: bool = Field(
+        True,
+        description="fuse closed-form estimates with the IMU prediction "
+        "(False: use them raw, as the thesis)",
+    )
+    velocity_process_noise: float = Field(
+        0.05, gt=0, description="std (m/s) per image of unmodelled IMU error in the fusion"
+    )
+    velocity_gate_chi2: float = Field(
+        16.27, gt=0, description="Mahalanobis gate of the fusion (3 dof, 99.9%)"
+    )
+    navigation: NavigationConfig = Field(default_factory=NavigationConfig)
+
+
+@dataclass
+class CorridorRun:
+    """Time series of one run: ``t``/``p``/``v`` at the IMU rate (true), the rest at the
+    image rate."""
+
+    config: CorridorConfig
+    corridor: Corridor
+    t: FloatArray
+    p: FloatArray
+    v: FloatArray
+    frame_t: FloatArray
+    frame_p: FloatArray
+    v_true: FloatArray
+    v_est: FloatArray
+    status: list[str]
+    e_lateral: FloatArray
+    d_left: FloatArray
+    d_right: FloatArray
+    delta_psi: FloatArray
+    psi_planned: FloatArray
+    f_cruise: FloatArray
+    f_lateral: FloatArray
+    n_features: FloatArray
+    completed: bool
+    metrics: dict = field(default_factory=dict)
+
+
+Sensor = Callable[[int, FloatArray, FloatArray], tuple[NDArray[np.int64], FloatArray]]
+
+
+def _point_sensor(
+    corridor: Corridor, cfg: CorridorConfig, rng: np.random.Generator
+) -> tuple[Sensor, FloatArray]:
+    """Simulated feature points (the thesis' sensing level): ids and noisy unit vectors
+    in the body frame of the visible wall features."""
+    points, _ = corridor.sample_wall_points(rng, cfg.feature_density)
+
+    def sense(_frame: int, p: FloatArray, R_wb: FloatArray) -> tuple[NDArray[np.int64], FloatArray]:
+        ids = np.flatnonzero(corridor.visible(p, points, cfg.max_range))
+        f = (points[ids] - p) @ R_wb
+        f /= np.linalg.norm(f, axis=1, keepdims=True)
+        if cfg.bearing_noise_rad > 0:
+            f += rng.normal(0, cfg.bearing_noise_rad, f.shape)
+            f /= np.linalg.norm(f, axis=1, keepdims=True)
+        return ids, f
+
+    return sense, points
+
+
+def run_corridor(
+    config: CorridorConfig | None = None,
+    sensor: Sensor | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> CorridorRun:
+    """Fly the corridor; ``sensor(frame, p, R_world_body) -> (ids, bearings_body)``
+    overrides the simulated feature points (e.g. the camera in the loop)."""
+    cfg = config or CorridorConfig()
+    corridor = CORRIDORS[cfg.corridor]
+    rng = np.random.default_rng(cfg.seed)
+    if sensor is None:
+        sensor, _ = _point_sensor(corridor, cfg, rng)
+    T, N, n_s = cfg.T, cfg.N, cfg.n_s
+    dt = N * T
+    y0 = float(corridor.centre_at(0.0)) + cfg.start_offset
+    quad = PointMassQuadrotor(T, position=np.array([0.0, y0, 0.0]))
+    ctrl = NavigationController(cfg.navigation, dt)
+    imu = ImuWindowBuffer(T, n_s * N)
+    R_est = quad.attitude.copy()  # attitude from gyro integration, known at start
+    v_est = np.zeros(3)  # the vehicle starts at rest: a known initial velocity
+    P = np.zeros((3, 3))  # its covariance
+    history: list[tuple[NDArray, FloatArray]] = []  # (ids, bearings) of the last n_s+1 frames
+    rec: dict[str, list] = {
+        k: []
+        for k in (
+            "t",
+            "p",
+            "v",
+            "frame_t",
+            "frame_p",
+            "v_true",
+            "v_est",
+            "status",
+            "e",
+            "dL",
+            "dR",
+            "dpsi",
+            "psi",
+            "fc",
+            "fl",
+            "nf",
+        )
+    }
+    command = np.zeros(3)
+    n_steps = int(round(cfg.max_time / T))
+    completed = False
+    frame = 0
+    for step in range(n_steps + 1):
+        t = step * T
+        rec["t"].append(t)
+        rec["p"].append(quad.position.copy())
+        rec["v"].append(quad.velocity.copy())
+        if quad.position[0] >= corridor.x[-1]:
+            completed = True
+            break
+        if step % N == 0:
+            ids, f = sensor(frame, quad.position.copy(), quad.attitude)
+            history.append((ids, f))
+            del history[: -(n_s + 1)]
+            status = "init"
+            if len(imu) >= N:
+                R_k_from, acc = imu.window(min(len(imu), n_s * N))
+                # (2.9): carry the velocity over the image period with the IMU.
+                v_est = propagate_velocity(v_est, R_k_from, acc, N, T)
+                Rn = R_k_from[N]
+                P = Rn @ P @ Rn.T + (
+                    N * T**2 * cfg.acc_noise**2 + cfg.velocity_process_noise**2
+                ) * np.eye(3)
+                if len(history) == n_s + 1:
+                    est = _estimate(history, R_k_from, acc, cfg)
+                    status = est.status
+                    if est.ok and not cfg.velocity_filter:
+                        v_est = est.velocity
+                    elif est.ok:
+                        v_est, P, accepted = _fuse(v_est, P, est, cfg.velocity_gate_chi2)
+                        status = "ok" if accepted else "gated"
+                # Depth map from the flow between the last two images (2.1)-(2.4).
+                ids_prev, f_prev = history[-2] if len(history) >= 2 else (ids[:0], f[:0])
+                _, ia, ib = np.intersect1d(ids_prev, ids, return_indices=True)
+                pts, _ = depth_map(v_est, f_prev[ia], f[ib], R_k_from[N], dt)
+                pts_nav = pts @ R_est.T
+            else:
+                pts_nav = np.zeros((0, 3))
+            out = ctrl.update(pts_nav, R_est @ v_est)
+            command = out.force
+            rec["frame_t"].append(t)
+            rec["frame_p"].append(quad.position.copy())
+            rec["v_true"].append(quad.attitude.T @ quad.velocity)
+            rec["v_est"].append(v_est.copy())
+            rec["status"].append(status)
+            for key, val in (
+                ("e", out.e_lateral),
+                ("dL", out.d_left),
+                ("dR", out.d_right),
+                ("dpsi", out.delta_psi),
+                ("psi", out.psi_planned),
+                ("fc", out.f_cruise),
+                ("fl", out.f_lateral),
+                ("nf", out.n_left + out.n_right),
+            ):
+                rec[key].append(val)
+            frame += 1
+            if progress is not None:
+                progress(min(1.0, quad.position[0] / corridor.length))
+        gyro, acc_s = quad.step(command)
+        gyro_m = gyro + rng.normal(0, cfg.gyro_noise, 3) if cfg.gyro_noise > 0 else gyro
+        acc_m = acc_s + rng.normal(0, cfg.acc_noise, 3) if cfg.acc_noise > 0 else acc_s
+        imu.push(gyro_m, acc_m)
+        R_est = R_est @ _rotvec_matrix(gyro_m * T)
+    arr = {k: np.asarray(v) for k, v in rec.items() if k != "status"}
+    run = CorridorRun(
+        cfg,
+        corridor,
+        arr["t"],
+        arr["p"],
+        arr["v"],
+        arr["frame_t"],
+        arr["frame_p"],
+        arr["v_true"],
+        arr["v_est"],
+        rec["status"],
+        arr["e"],
+        arr["dL"],
+        arr["dR"],
+        arr["dpsi"],
+        arr["psi"],
+        arr["fc"],
+        arr["fl"],
+        arr["nf"],
+        completed,
+    )
+    run.metrics = corridor_metrics(run)
+    return run
+
+
+def _fuse(
+    v_pred: FloatArray, P: FloatArray, est: VelocityEstimate, gate_chi2: float
+) -> tuple[FloatArray, FloatArray, bool]:
+    """Kalman update of the IMU-predicted velocity with a closed-form estimate and its
+    covariance; estimates failing the Mahalanobis gate are rejected."""
+    Rm = est.velocity_cov if np.all(np.isfinite(est.velocity_cov)) else np.eye(3)
+    S = P + Rm
+    innov = est.velocity - v_pred
+    if float(innov @ np.linalg.solve(S, innov)) > gate_chi2:
+        return v_pred, P, False
+    K = P @ np.linalg.inv(S)
+    return v_pred + K @ innov, (np.eye(3) - K) @ P, True
+
+
+def _rotvec_matrix(rv: FloatArray) -> FloatArray:
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_rotvec(rv).as_matrix()
+
+
+def _estimate(
+    history: list[tuple[NDArray, FloatArray]],
+    R_k_from: FloatArray,
+    acc: FloatArray,
+    cfg: CorridorConfig,
+) -> VelocityEstimate:
+    """Closed-form velocity from the ``n_f`` features with the most parallax tracked over
+    all ``n_s + 1`` images."""
+    n_s, N = cfg.n_s, cfg.N
+    ids_k, f_k = history[-1]
+    common = ids_k
+    for ids, _ in history[:-1]:
+        common = np.intersect1d(common, ids)
+    R_s, a_bar, stations = station_terms(R_k_from, acc, N, n_s)
+    if len(common) < cfg.n_f:
+        return VelocityEstimate(
+            "degenerate",
+            np.full(3, np.nan),
+            np.full(cfg.n_f, np.nan),
+            f"only {len(common)} features tracked over {n_s + 1} images",
+        )
+
+    def rows(ids: NDArray, f: FloatArray) -> FloatArray:
+        return f[np.searchsorted(ids, common)]
+
+    fk = rows(ids_k, f_k)
+    # history[-1 - s] is station s (k_s = k - s N)
+    fs = np.stack([rows(*history[-1 - s]) for s in range(1, n_s + 1)])
+    # Parallax over the longest baseline, after rotation compensation (2.3).
+    f_old_in_k = fs[-1] @ R_s[-1].T
+    parallax = np.arccos(np.clip(np.einsum("ij,ij->i", f_old_in_k, fk), -1, 1))
+    best = np.argsort(parallax)[::-1][: cfg.n_f]
+    return solve_velocity(
+        fk[best],
+        fs[:, best],
+        R_s,
+        a_bar,
+        stations,
+        N,
+        cfg.T,
+        sigma_acc=cfg.acc_noise,
+        sigma_bearing=cfg.bearing_noise_rad,
+    )
+
+
+def corridor_metrics(run: CorridorRun) -> dict:
+    """Clearance, collisions, speed in narrow / wide parts, completion time, velocity error."""
+    corridor = run.corridor
+    xy = run.p[:, :2]
+    clearance = corridor.clearance(xy)
+    speed = np.linalg.norm(run.v[:, :2], axis=1)
+    width = corridor.width_at(xy[:, 0])
+    narrow = width <= corridor_min_width(corridor) + 0.05
+    wide = width >= corridor_max_width(corridor) - 0.05
+    touching = clearance < run.config.vehicle_radius
+    collisions = int(np.sum(np.diff(touching.astype(int)) == 1) + int(touching[0]))
+    ok = np.array([s == "ok" for s in run.status])
+    err = np.linalg.norm(run.v_est - run.v_true, axis=1)
+    return {
+        "completed": bool(run.completed),
+        "completion_time_s": float(run.t[-1]) if run.completed else None,
+        "min_clearance_m": float(clearance.min()),
+        "collisions": collisions,
+        "mean_speed_narrow_mps": float(speed[narrow].mean()) if narrow.any() else None,
+        "mean_speed_wide_mps": float(speed[wide].mean()) if wide.any() else None,
+        "mean_speed_mps": float(speed.mean()),
+        "velocity_rmse_mps": float(np.sqrt(np.mean(err**2))),
+        "estimates_used_fraction": float(ok.mean()) if len(ok) else 0.0,
+    }
+
+
+def corridor_min_width(corridor: Corridor) -> float:
+    return float(min(corridor.width))
+
+
+def corridor_max_width(corridor: Corridor) -> float:
+    return float(max(corridor.width))
