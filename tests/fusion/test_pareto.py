@@ -82,14 +82,16 @@ def test_bad_input_raises() -> None:
     with pytest.raises(ValueError, match="rho step"):
         pa.rho_grid(0.0)
     est = pa.ParetoFusion(3, 0.01)
+    z3 = np.zeros((1, 3, 3))
     with pytest.raises(RuntimeError, match="reset"):
-        est.step(None, None, None, np.zeros((1, 3)), 1e-6, 0.0)
+        est.step(z3, z3, z3, np.zeros((1, 3)), 1e-6, 0.0)
     est.reset(1)
     with pytest.raises(ValueError, match="first period"):
-        est.step(None, None, None, None, 1e-6, 0.0)
-    est.step(None, None, None, np.zeros((1, 3)), 1e-6, 0.0)
-    with pytest.raises(ValueError, match="expected 6 accelerations"):
-        est.step(np.zeros((1, 4, 3)), np.zeros((1, 4, 3)), np.zeros((1, 4, 3)), np.zeros((1, 3)), 1e-6, 0.0)
+        est.step(z3, z3, z3, None, 1e-6, 0.0)
+    with pytest.raises(ValueError, match="expected 3 accelerations"):
+        est.step(np.zeros((1, 4, 3)), z3, z3, np.zeros((1, 3)), 1e-6, 0.0)
+    with pytest.raises(ValueError, match="unknown knee"):
+        pa.ParetoFusion(3, 0.01, knee="golden")  # type: ignore[arg-type]
 
 
 def _polynomial_truth(frames: int, N: int, dt: float, degree3: bool, euler: tuple[float, float, float]) -> GroundTruth:

@@ -133,38 +133,37 @@ def knee_beta_grid(
 def knee_beta_exact(
     var_v: ArrayLike, bias_v: ArrayLike, eta_a: ArrayLike, gamma: ArrayLike
 ) -> FloatArray:
-    """Knee point in closed form: the beta on the Pareto set where |P2 - P1^2| is least.
+    """Knee point (4.29) in closed form: the beta of the Pareto set where P2 = P1^2.
 
     As rho runs over [0, 1], beta*(rho) sweeps monotonically (a ratio of affine functions
-    of rho) from the variance minimiser s/(s + eta_a) to the bias zero -b/gamma, clipped to
-    [-1, 1]. On that segment f(beta) = P2 - P1^2 is a quadratic, so |f| is least at one of
-    its roots, its vertex, or an end of the segment: five candidates, no search. This is
-    the limit of :func:`knee_beta_grid` as T_rho -> 0.
+    of rho) from the variance minimiser ``beta_v = s/(s + eta_a)`` to the bias zero
+    ``beta_b = -b/gamma``, clipped to [-1, 1]. Along that path P2 grows (it is convex with
+    its minimum at beta_v) and P1^2 shrinks (P1 is affine with its zero at beta_b), so
+    ``f = P2 - P1^2`` is monotone and the knee is unique: beta_v if f(beta_v) >= 0, the
+    (clipped) bias end if f is still negative there, otherwise the root of the quadratic
+    f between them. This is the limit of :func:`knee_beta_grid` as T_rho -> 0, at the cost
+    of one quadratic root.
     """
-    s, b, h, g = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (var_v, bias_v, eta_a, gamma)))
-    beta_var = s / np.maximum(s + h, 1e-300)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        beta_bias = np.where(g != 0, -b / np.where(g != 0, g, 1.0), beta_var)
-    lo = np.clip(np.minimum(beta_var, beta_bias), -1.0, 1.0)
-    hi = np.clip(np.maximum(beta_var, beta_bias), -1.0, 1.0)
+    s, b, h, g = (np.asarray(x, dtype=float) for x in (var_v, bias_v, eta_a, gamma))
+    sh = s + h
+    beta_v = np.divide(s, sh, out=np.zeros(sh.shape), where=sh > 0)
+    # gamma = 0: P1 does not depend on beta and the path is the single point beta_v
+    beta_b = np.divide(-b, g, out=beta_v.copy(), where=g != 0)
+    beta_v = np.minimum(np.maximum(beta_v, -1.0), 1.0)
+    beta_b = np.minimum(np.maximum(beta_b, -1.0), 1.0)
     # f(beta) = A beta^2 + B beta + C
-    A = s + h - g * g
+    A = sh - g * g
     B = -2.0 * (s + b * g)
     C = s - b * b
-    disc = B * B - 4.0 * A * C
-    sq = np.sqrt(np.maximum(disc, 0.0))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        safe_a = np.where(A != 0, A, 1.0)
-        r1 = np.where(A != 0, (-B - sq) / (2 * safe_a), np.where(B != 0, -C / np.where(B != 0, B, 1.0), lo))
-        r2 = np.where(A != 0, (-B + sq) / (2 * safe_a), r1)
-        vertex = np.where(A != 0, -B / (2 * safe_a), lo)
-    cands = np.stack([lo, hi, r1, r2, vertex], axis=-1)
-    valid = (cands >= lo[..., None]) & (cands <= hi[..., None])
-    valid[..., 2:4] &= (disc >= 0)[..., None]
-    f = np.abs((A[..., None] * cands + B[..., None]) * cands + C[..., None])
-    f = np.where(valid, f, np.inf)
-    best = np.argmin(f, axis=-1)
-    return np.take_along_axis(cands, best[..., None], axis=-1)[..., 0]
+    f_v = (A * beta_v + B) * beta_v + C
+    f_b = (A * beta_b + B) * beta_b + C
+    # roots by the cancellation-free pair q/A, C/q (C/q stays the root as A -> 0)
+    q = -0.5 * (B + np.copysign(np.sqrt(np.maximum(B * B - 4.0 * A * C, 0.0)), B))
+    r1 = np.divide(q, A, out=beta_v.copy(), where=A != 0)
+    r2 = np.divide(C, q, out=beta_v.copy(), where=q != 0)
+    inside = (r1 - beta_v) * (r1 - beta_b) <= 0
+    root = np.where(inside, r1, r2)
+    return np.where(f_v >= 0, beta_v, np.where(f_b <= 0, beta_b, root))
 
 
 def rho_of_beta(
@@ -204,9 +203,9 @@ class ParetoStep:
 class ParetoFusion:
     """Visual-inertial Pareto fusion, synchronous (N = 1) or asynchronous (N > 1).
 
-    Feed one vision period at a time to :meth:`step`: the 2N accelerations of the
-    kernel window (the previous period's N and this period's N) with their error
-    moments, and the visual displacement with its variance and bias. The first period
+    Feed one vision period at a time to :meth:`step`: the period's N accelerations with
+    their error moments (the estimator keeps the previous period's for the kernel
+    window), and the visual displacement with its variance and bias. The first period
     has no previous displacement and takes the visual one (beta = 0).
 
     ``knee``: ``"exact"`` (closed form) or ``"grid"`` (the thesis' search over rho with
@@ -225,10 +224,12 @@ class ParetoFusion:
     ):
         self.n = int(samples_per_frame)
         self.c = displacement_kernel(self.n, dt_imu, kernel)
-        self._c2 = self.c**2
         # c_i c_{N+i}: how the previous kernel's newer half re-enters this one (4.27)
         # (False reproduces the thesis' independence assumption, for comparison only)
-        self._overlap = self.c[: self.n] * self.c[self.n :] * float(overlap_covariance)
+        overlap = np.zeros(2 * self.n)
+        overlap[: self.n] = self.c[: self.n] * self.c[self.n :] * float(overlap_covariance)
+        self._weights = np.stack([self.c, self.c**2, overlap])  # (3, 2N)
+        self._window = np.zeros((1, 2 * self.n, 9))
         if knee not in ("exact", "grid"):
             raise ValueError(f"unknown knee method {knee!r}: use 'exact' or 'grid'")
         self.knee = knee
@@ -240,6 +241,8 @@ class ParetoFusion:
         z = np.zeros((batch, 3))
         p0 = z.copy() if position is None else np.broadcast_to(np.asarray(position, float), (batch, 3)).copy()
         self.state = ParetoState(p0, z.copy(), z.copy(), z.copy(), z.copy())
+        # kernel window of the last 2N samples: columns acc | E{w_a} | var(w_a), 3 axes each
+        self._window = np.zeros((batch, 2 * self.n, 9))
         return self.state
 
     def step(
@@ -251,40 +254,40 @@ class ParetoFusion:
         vision_var: ArrayLike,
         vision_bias: ArrayLike,
     ) -> ParetoStep:
-        """Fuse one period. ``acc``, ``acc_mean_error``, ``acc_var``: (B, 2N, 3) world
-        accelerations a~(k-2N..k-1), their error means E{w_a} and variances; ``vision``
-        (B, 3) visual displacement or None when the frame is missing (then beta = 1);
+        """Fuse one vision period.
+
+        ``acc``, ``acc_mean_error``, ``acc_var``: (B, N, 3) world accelerations of this
+        period's IMU samples, the means E{w_a} and variances of their errors; ``vision``
+        (B, 3) visual displacement, or None when the frame is missing (then beta = 1);
         ``vision_var``, ``vision_bias``: its variance and bias (broadcast to (B, 3)).
         """
         st = self.state
         if st is None:
             raise RuntimeError("call reset() before step()")
-        s = np.broadcast_to(np.asarray(vision_var, dtype=float), st.p1.shape)
-        b = np.broadcast_to(np.asarray(vision_bias, dtype=float), st.p1.shape)
+        n, win = self.n, self._window
+        if np.shape(acc)[-2:] != (n, 3):
+            raise ValueError(f"expected {n} accelerations per period, got shape {np.shape(acc)}")
+        win[:, :n] = win[:, n:]  # the previous period becomes the older half of the kernel
+        win[:, n:, 0:3] = acc
+        win[:, n:, 3:6] = acc_mean_error
+        win[:, n:, 6:9] = acc_var
+        s = np.asarray(vision_var, dtype=float)  # broadcasts against the (B, 3) state
+        b = np.asarray(vision_bias, dtype=float)
         if st.steps == 0:
             if vision is None:
                 raise ValueError("the first period needs a visual displacement")
-            beta = np.zeros_like(s)
-            eta_a = np.zeros_like(s)
-            gamma = -b
+            beta = np.zeros_like(st.p1)
+            eta_a = np.zeros_like(st.p1)
+            gamma = np.zeros_like(st.p1) - b
             dx = np.asarray(vision, dtype=float)
         else:
-            acc = np.asarray(acc, dtype=float)
-            acc_var = np.asarray(acc_var, dtype=float)
-            if acc.shape[-2] != 2 * self.n:
-                raise ValueError(f"expected {2 * self.n} accelerations per step, got {acc.shape[-2]}")
-            c = self.c[:, None]
-            dx_a = st.displacement + np.sum(c * acc, axis=-2)  # (4.13) derived
-            # (4.25): bias of dx_a, then gamma = E{w_a-part} - b_V
-            gamma = st.p1 + np.sum(c * np.asarray(acc_mean_error, dtype=float), axis=-2) - b
-            # (4.27) with the kernel-overlap covariance the thesis drops
-            eta_a = (
-                st.p2
-                + np.sum(self._c2[:, None] * acc_var, axis=-2)
-                + 2.0 * st.beta * np.sum(self._overlap[:, None] * acc_var[..., : self.n, :], axis=-2)
-            )
+            # one product for all kernel sums: rows c, c^2, overlap weights
+            sums = self._weights @ win  # (B, 3, 9)
+            dx_a = st.displacement + sums[:, 0, 0:3]  # (4.13) derived
+            gamma = st.p1 + sums[:, 0, 3:6] - b  # (4.25): bias of dx_a minus b_V
+            eta_a = st.p2 + sums[:, 1, 6:9] + 2.0 * st.beta * sums[:, 2, 6:9]  # (4.27) + overlap
             if vision is None:
-                beta = np.ones_like(s)
+                beta = np.ones_like(st.p1)
                 dx = dx_a
             else:
                 if self.knee == "exact":

@@ -77,27 +77,23 @@ def run_pareto(
     est.reset(meas.batch, _initial(meas, initial_position))
     pos = np.empty((meas.batch, M + 1, 3))
     pos[:, 0] = est.state.position  # type: ignore[union-attr]
-    betas, p1s, p2s = (np.empty((meas.batch, M, 3)) for _ in range(3))
+    betas, p1s, p2s, etas, gammas = (np.empty((meas.batch, M, 3)) for _ in range(5))
     step_s, mom_s = np.empty(M), np.empty(M)
-    prev: tuple[FloatArray, FloatArray, FloatArray] | None = None
     for m in range(1, M + 1):
         t0 = time.perf_counter()
         acc, mean, cov = _period_inputs(meas, m)
         var = np.diagonal(cov, axis1=-2, axis2=-1)
         t1 = time.perf_counter()
         z = meas.vision[:, m - 1]
-        present = not np.any(np.isnan(z))
-        if prev is None:
-            window = (None, None, None)
-        else:  # kernel window: the previous period's N samples then this period's N
-            window = tuple(np.concatenate([p, c], axis=1) for p, c in zip(prev, (acc, mean, var)))
-        diag = est.step(window[0], window[1], window[2], z if present else None, meas.vision_var[:, m - 1], meas.vision_bias)
-        prev = (acc, mean, var)
+        present = not np.isnan(z).any()
+        diag = est.step(acc, mean, var, z if present else None, meas.vision_var[:, m - 1], meas.vision_bias)
         step_s[m - 1] = time.perf_counter() - t0
         mom_s[m - 1] = t1 - t0
         pos[:, m] = est.state.position  # type: ignore[union-attr]
         betas[:, m - 1], p1s[:, m - 1], p2s[:, m - 1] = diag.beta, diag.p1, diag.p2
-    return Estimate("pareto", pos, step_s, mom_s, {"beta": betas, "p1": p1s, "p2": p2s})
+        etas[:, m - 1], gammas[:, m - 1] = diag.eta_a, diag.gamma
+    extras = {"beta": betas, "p1": p1s, "p2": p2s, "eta_a": etas, "gamma": gammas}
+    return Estimate("pareto", pos, step_s, mom_s, extras)
 
 
 def run_sckf(
