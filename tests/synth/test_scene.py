@@ -81,3 +81,34 @@ def test_bad_primitives_are_rejected() -> None:
         Scene([TexturedPlane((0, 0, 0), (1, 0, 0), (0, 1, 0), (1, 1), "no_such_photo")])
     with pytest.raises(ValueError, match="4x4"):
         Scene([Box((0, 0, 0), (1, 1, 1))]).raycast(CAM, np.eye(3))
+
+
+def test_motion_blur_and_image_noise() -> None:
+    from mavcore.synth.render import add_image_noise, render_hits, render_rgb_motion_blur
+
+    scene = Scene(
+        [TexturedPlane((2.0, 0.0, 1.0), (0.0, 1.0, 0.0), (0.0, 0.0, -1.0), (9, 9), "gravel")]
+    )
+    sharp, _ = render_hits(scene, CAM, LOOK_X)
+    still = render_rgb_motion_blur(scene, CAM, [LOOK_X] * 3)
+    np.testing.assert_allclose(still, sharp, atol=1e-6)
+    # Sideways motion of 4 cm during the exposure: 2 px at 2 m, smearing along image x.
+    moving = []
+    for dy in np.linspace(-0.02, 0.02, 5):
+        T = LOOK_X.copy()
+        T[1, 3] = dy
+        moving.append(T)
+    blurred = render_rgb_motion_blur(scene, CAM, moving)
+
+    def grad_x(img):
+        return float(np.abs(np.diff(img, axis=1)).mean())
+
+    def grad_y(img):
+        return float(np.abs(np.diff(img, axis=0)).mean())
+
+    loss_x = grad_x(blurred) / grad_x(sharp)
+    loss_y = grad_y(blurred) / grad_y(sharp)
+    assert loss_x < 0.7 and loss_x < 0.8 * loss_y  # smeared mostly along the motion
+    noisy = add_image_noise(sharp, 3.0, np.random.default_rng(0))
+    assert (noisy - sharp).std() * 255 == pytest.approx(3.0, rel=0.05)
+    assert add_image_noise(sharp, 0.0, np.random.default_rng(0)) is sharp

@@ -42,9 +42,14 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
             False, "--overwrite", help="replace a non-empty output folder"
         ),
     ) -> None:
-        """Render a synthetic sequence of the photo-textured lab room: rgb/, depth/ (16-bit,
-        x5000), rgb.txt, depth.txt, groundtruth.txt, imu.txt (200 Hz), accelerometer.txt,
-        camera.yaml, imu.yaml and the recipe synth.yaml."""
+        """Render a synthetic TUM-format RGB-D + IMU sequence of the photo-textured lab room.
+
+        Writes rgb/, depth/ (16-bit PNG, 5000 per metre), rgb.txt, depth.txt,
+        groundtruth.txt (T_world_cam, 200 Hz), imu.txt (200 Hz), accelerometer.txt,
+        camera.yaml, imu.yaml and the recipe synth.yaml; two_vehicles writes vehicle1/
+        and vehicle2/. Presets: xyz (hand-held, facing a desk), floor (hand-held,
+        looking down), mav (quadrotor take-off, loops, climb 0.55 -> 2.5 m),
+        two_vehicles (two quadrotors over the same floor)."""
         from mavcore.synth.sequence import generate_sequence as _generate
 
         started = time.perf_counter()

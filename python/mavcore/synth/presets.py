@@ -90,7 +90,11 @@ def lab_scene() -> Scene:
         # Floor clutter around the flight area.
         Box((-2.1, 1.6, 0.3), (0.8, 0.6, 0.6), 0.4, "brick", 0.5),
         Box((1.8, -1.7, 0.25), (0.6, 0.5, 0.5), -0.2, "coins", 0.4),
+        # Low objects under the flight area give the downward views depth structure.
         Box((0.9, 0.45, 0.1), (0.4, 0.3, 0.2), 0.6, "grass", 0.4),
+        Box((-0.7, 0.55, 0.125), (0.35, 0.35, 0.25), 0.3, "brick", 0.4),
+        Box((0.2, -0.1, 0.06), (0.5, 0.3, 0.12), -0.4, "coins", 0.3),
+        Cylinder((-0.9, -0.7, 0.0), 0.12, 0.3, "camera", 0.3),
         Cylinder((-2.0, -1.5, 0.0), 0.3, 1.5, "rocket", 0.8),
         Cylinder((-0.3, 1.7, 0.0), 0.15, 0.8, "coins", 0.4),
     ]
