@@ -24,7 +24,9 @@ void BindServo(py::module_& m) {
       .def_readwrite("border", &CylinderTrackerOptions::border, "rows kept clear of the border [px]")
       .def_readwrite("min_sites", &CylinderTrackerOptions::min_sites, "fewest good sites per edge")
       .def_readwrite("min_width", &CylinderTrackerOptions::min_width, "narrowest band [px]")
-      .def_readwrite("detect_blur", &CylinderTrackerOptions::detect_blur, "detection blur sigma [px]");
+      .def_readwrite("detect_blur", &CylinderTrackerOptions::detect_blur, "detection blur sigma [px]")
+      .def_readwrite("max_disagreement", &CylinderTrackerOptions::max_disagreement,
+                     "restart the moving edges when a fresh detection differs by more [px]; 0 = off");
 
   py::class_<CylinderEdges>(m, "CylinderEdges")
       .def_readonly("ok", &CylinderEdges::ok)

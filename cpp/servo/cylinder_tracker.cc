@@ -210,8 +210,8 @@ CylinderEdges CylinderEdgeTracker::Track(const cv::Mat& gray) {
     impl_->left.track(I);
     impl_->right.track(I);
   } catch (const vpException&) {
-    impl_->tracking = false;  // lost: the next frame starts from a fresh detection
-    return out;
+    impl_->tracking = false;  // lost: start again from a fresh detection in this frame
+    return Track(gray);
   }
   const cv::Mat grad = HorizontalGradient(gray, 1.0);
   out.u_left = RefineEdgeColumn(grad, impl_->left, camera_, options_);
@@ -222,8 +222,18 @@ CylinderEdges CylinderEdgeTracker::Track(const cv::Mat& gray) {
                     out.u_right - out.u_left >= options_.min_width && out.sites_left >= options_.min_sites &&
                     out.sites_right >= options_.min_sites;
   if (!sane) {
+    // Lost: try a fresh detection in this same frame before giving up on it.
     impl_->tracking = false;
-    return out;
+    return Track(gray);
+  }
+  if (options_.max_disagreement > 0) {
+    const CylinderEdges found = DetectCylinderBand(gray, camera_, options_);
+    if (found.ok && (std::abs(found.u_left - out.u_left) > options_.max_disagreement ||
+                     std::abs(found.u_right - out.u_right) > options_.max_disagreement)) {
+      CylinderEdges restarted = Initialize(gray, found.u_left, found.u_right);
+      restarted.redetected = true;
+      return restarted;
+    }
   }
   out.x_left = ToCalibrated(out.u_left, camera_);
   out.x_right = ToCalibrated(out.u_right, camera_);

@@ -20,6 +20,10 @@ struct CylinderTrackerOptions {
   int min_sites = 8;         // fewer good sites on an edge than this = lost
   double min_width = 3;      // narrowest band accepted [px]
   double detect_blur = 1.5;  // Gaussian sigma before the column gradient profile [px]
+  // Each tracked frame is checked against a fresh band detection; moving edges that
+  // disagree with it by more than this (a jump beyond the search range, or a texture edge
+  // captured) are restarted at the detection. 0 disables the check.
+  double max_disagreement = 3.0;  // [px]
 };
 
 struct CylinderEdges {

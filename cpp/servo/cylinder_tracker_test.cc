@@ -59,6 +59,16 @@ TEST(ServoTracker, TracksMovingBandWithinOnePixel) {
   EXPECT_TRUE(tracker.tracking());
 }
 
+TEST(ServoTracker, RecoversFromJumpBeyondSearchRange) {
+  CylinderEdgeTracker tracker(kCamera);
+  ASSERT_TRUE(tracker.Track(DrawBand(100.0, 150.0, 4)).ok);
+  CylinderEdges e = tracker.Track(DrawBand(160.4, 205.2, 5));  // 60 px: far beyond range 10
+  ASSERT_TRUE(e.ok);
+  EXPECT_TRUE(e.redetected);
+  EXPECT_NEAR(e.u_left, 160.4, 0.5);
+  EXPECT_NEAR(e.u_right, 205.2, 0.5);
+}
+
 TEST(ServoTracker, ReportsNoBandOnUniformImage) {
   cv::Mat flat(240, 320, CV_8UC1, cv::Scalar(90));
   CylinderEdgeTracker tracker(kCamera);

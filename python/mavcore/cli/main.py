@@ -32,6 +32,8 @@ def _register() -> None:
     mapping_cli.register(app, scenario_app)
     from mavcore.synth import cli as synth_cli
     synth_cli.register(app, scenario_app)
+    from mavcore.servo import cli as servo_cli
+    servo_cli.register(app, scenario_app)
 
 
 _register()

@@ -232,7 +232,7 @@ def solve_qp(
     if warm_start is not None:
         z0 = np.concatenate([N.T @ (warm_start[:, d] - x0[:, d]) for d in range(dim)])
         solver.warm_start(x=z0)
-    res = solver.solve()
+    res = solver.solve(raise_error=False)  # status checked below with a clearer message
     status = str(res.info.status).lower()
     if "infeasible" in status:
         raise RuntimeError(f"the trajectory constraints cannot be met ({res.info.status}): allow more time")

@@ -24,6 +24,7 @@ class TrackerOptions:
     min_sites: int = 8
     min_width: float = 3.0
     detect_blur: float = 1.5
+    max_disagreement: float = 3.0
 
     def to_core(self) -> _core.CylinderTrackerOptions:
         o = _core.CylinderTrackerOptions()

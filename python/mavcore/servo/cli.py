@@ -1,0 +1,96 @@
+"""``mavcore scenario swoop|hover|moving-target``: the IBVS grasping scenarios (thesis 2.9-2.10)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+from rich.table import Table
+
+console = Console()
+
+
+def _run(name: str, out: Path, config: Optional[Path], tracker: bool, delay_ms: Optional[float],
+         noise: Optional[float], initial_error: Optional[float], sweep: bool) -> None:
+    from mavcore.servo.scenarios import ServoScenarioConfig, robustness_sweep, run_scenario, write_outputs
+
+    cfg = ServoScenarioConfig.from_yaml(config) if config else ServoScenarioConfig()
+    updates = {"tracker": tracker} if tracker else {}
+    if delay_ms is not None:
+        updates["delay"] = delay_ms / 1e3
+    if noise is not None:
+        updates["noise"] = noise
+    if initial_error is not None:
+        updates["initial_error"] = initial_error
+    cfg = ServoScenarioConfig.model_validate({**cfg.model_dump(), **updates})
+    columns = (TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.completed:.1f}/{task.total:.1f}"),
+               TimeRemainingColumn())
+    from mavcore.servo.scenarios import build_trajectory
+
+    duration = build_trajectory(name, cfg).duration + (cfg.hold if name == "swoop" else 0.0)
+    with Progress(*columns, console=console, transient=True) as bar:
+        task = bar.add_task(f"{name} ({'tracker' if cfg.tracker else 'geometric'} measurement), sim s",
+                            total=duration)
+        outcome = run_scenario(name, cfg, progress=lambda t: bar.update(task, completed=t))
+    files = write_outputs(outcome, cfg, out)
+    table = Table(title=f"mavcore scenario {name}")
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    for key, value in outcome.metrics.items():
+        table.add_row(key, f"{value:.4g}" if isinstance(value, float) else str(value))
+    console.print(table)
+    if outcome.result.failed:
+        console.print(f"[red]run stopped: {outcome.result.failed}[/red]")
+    console.print("stability conditions (sufficient, thesis A.1):\n" + str(outcome.stability))
+    if sweep:
+        delays = [0.0, 0.01, 0.02, 0.04, 0.06, 0.08, 0.1, 0.15]
+        noises = [0.0, 3e-4, 1e-3, 2e-3, 3e-3]
+        with Progress(*columns, console=console, transient=True) as bar:
+            task = bar.add_task("delay x noise sweep", total=len(delays) * len(noises))
+            rows = robustness_sweep(cfg, delays, noises, name, progress=lambda: bar.advance(task))
+        sweep_table = Table(title="converged? (image RMSE) by delay and noise")
+        sweep_table.add_column("delay [ms]")
+        for n in noises:
+            sweep_table.add_column(f"noise {n:g}", justify="right")
+        lines = ["delay_ms,noise,converged,image_rmse,z_rmse,failure"]
+        for d in delays:
+            cells = []
+            for r in rows:
+                if r["delay_ms"] == 1e3 * d:
+                    cells.append(f"yes ({r['image_rmse']:.2g})" if r["converged"] else "[red]no[/red]")
+                    lines.append(f"{r['delay_ms']:g},{r['noise']:g},{r['converged']},{r['image_rmse']:.6g},"
+                                 f"{r['z_rmse']:.6g},\"{r['failure']}\"")
+            sweep_table.add_row(f"{1e3 * d:g}", *cells)
+        console.print(sweep_table)
+        (out / "robustness.csv").write_text("\n".join(lines) + "\n")
+        files.append(out / "robustness.csv")
+    console.print("wrote " + ", ".join(str(f) for f in files))
+
+
+def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
+    """Add the servo scenarios to ``mavcore scenario``."""
+
+    def make(name: str, help_text: str):
+        def command(
+            out: Path = typer.Option(Path(f"out/{name}"), "--out", "-o", help="Output folder."),
+            config: Optional[Path] = typer.Option(None, "--config", "-c", help="ServoScenarioConfig YAML."),
+            tracker: bool = typer.Option(False, "--tracker", help="Render images and track the cylinder "
+                                         "with the ViSP tracker in the loop (else exact geometry)."),
+            delay_ms: Optional[float] = typer.Option(None, "--delay-ms", help="Measurement delay [ms]."),
+            noise: Optional[float] = typer.Option(None, "--noise", help="Std of measured calibrated edges."),
+            initial_error: Optional[float] = typer.Option(None, "--initial-error",
+                                                          help="Initial error per image coordinate."),
+            sweep: bool = typer.Option(False, "--sweep", help="Also sweep delay x noise (geometric "
+                                       "measurement) and report where the loop stops converging."),
+        ) -> None:
+            _run(name, out, config, tracker, delay_ms, noise, initial_error, sweep)
+
+        command.__doc__ = help_text
+        scenario_app.command(name)(command)
+
+    make("swoop", "Swooping grasp (Figs 2.16-2.18): 0.5 m of x, 1 m of z, planned in image space.")
+    make("hover", "Hover above the cylinder from an initial image error (Fig 2.16).")
+    make("moving-target", "Hover above a cylinder moving sinusoidally along x (thesis 2.10).")
