@@ -34,6 +34,7 @@ def _register() -> None:
     synth_cli.register(app, scenario_app)
     from mavcore.servo import cli as servo_cli
     servo_cli.register(app, scenario_app)
+    from mavcore.flow import cli as flow_cli; flow_cli.register(app, scenario_app)  # noqa: E702
 
 
 _register()

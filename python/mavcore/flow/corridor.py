@@ -146,6 +146,12 @@ class CorridorConfig(ConfigModel):
     """Scenario parameters (thesis 2.3 where given; noise levels are ours)."""
 
     corridor: Literal["thesis", "narrow"] = "thesis"
+    sensing: Literal["points", "camera"] = Field(
+        "points",
+        description="simulated feature points, or rendered images + LK (camera in the loop)",
+    )
+    camera_yaw_deg: float = Field(65.0, description="yaw of the two side cameras from the nose")
+    image_noise: float = Field(2.0, ge=0, description="std of the image noise (grey levels)")
     seed: int = 0
     T: float = Field(0.01, gt=0, description="IMU period (s)")
     N: int = Field(10, ge=1, description="IMU samples per image")
@@ -173,6 +179,10 @@ class CorridorConfig(ConfigModel):
         16.27, gt=0, description="Mahalanobis gate of the fusion (3 dof, 99.9%)"
     )
     navigation: NavigationConfig = Field(default_factory=NavigationConfig)
+
+    @property
+    def sensing_label(self) -> str:
+        return "camera in the loop" if self.sensing == "camera" else "simulated features"
 
 
 @dataclass
@@ -234,7 +244,11 @@ def run_corridor(
     cfg = config or CorridorConfig()
     corridor = CORRIDORS[cfg.corridor]
     rng = np.random.default_rng(cfg.seed)
-    if sensor is None:
+    if sensor is None and cfg.sensing == "camera":
+        from mavcore.flow.camera_loop import CameraSensor
+
+        sensor = CameraSensor(corridor, rng, cfg.camera_yaw_deg, image_noise=cfg.image_noise)
+    elif sensor is None:
         sensor, _ = _point_sensor(corridor, cfg, rng)
     T, N, n_s = cfg.T, cfg.N, cfg.n_s
     dt = N * T

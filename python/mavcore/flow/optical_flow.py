@@ -38,12 +38,14 @@ class FlowConfig(ConfigModel):
 
 @dataclass
 class FlowTracks:
-    """Matched pixels of a frame pair; ``fb_error`` is the forward-backward distance."""
+    """Matched pixels of a frame pair; ``fb_error`` is the forward-backward distance and
+    ``index`` the row of each kept track among the input (or detected) points."""
 
     pts0: NDArray[np.float32]
     pts1: NDArray[np.float32]
     fb_error: NDArray[np.float32]
     detected: int
+    index: NDArray[np.int64]
 
     def __len__(self) -> int:
         return len(self.pts0)
@@ -94,7 +96,7 @@ def track_lk(
     )
     empty = np.zeros((0, 2), np.float32)
     if len(p0) == 0:
-        return FlowTracks(empty, empty, np.zeros(0, np.float32), 0)
+        return FlowTracks(empty, empty, np.zeros(0, np.float32), 0, np.zeros(0, np.int64))
     params = dict(
         winSize=(cfg.win_size, cfg.win_size),
         maxLevel=cfg.max_level,
@@ -108,7 +110,9 @@ def track_lk(
     h, w = g0.shape
     inside = (p1[:, 0] >= 0) & (p1[:, 0] <= w - 1) & (p1[:, 1] >= 0) & (p1[:, 1] <= h - 1)
     keep = (st1.ravel() == 1) & (st0.ravel() == 1) & (fb < cfg.fb_threshold_px) & inside
-    return FlowTracks(p0[keep], p1[keep], fb[keep].astype(np.float32), len(p0))
+    return FlowTracks(
+        p0[keep], p1[keep], fb[keep].astype(np.float32), len(p0), np.flatnonzero(keep)
+    )
 
 
 def pixels_to_bearings(camera: PinholeCamera, pixels: ArrayLike) -> FloatArray:
