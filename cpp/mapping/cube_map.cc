@@ -1,5 +1,6 @@
 #include "mapping/cube_map.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "common/check.h"
@@ -89,8 +90,19 @@ void CubeMap::Insert(const float* xyz, size_t n, const Eigen::Vector3d& camera, 
       auto it = cubes_.find(key);
       if (it == cubes_.end()) {
         Touch(key);
-      } else if (it->second.state == CubeState::kFree) {
-        Refresh(it->second);
+        continue;
+      }
+      Cube& cube = it->second;
+      if (cube.state == CubeState::kFree) {
+        Refresh(cube);
+      } else if ((cube.state == CubeState::kOccupied || cube.state == CubeState::kObstacle) &&
+                 options_.free_decrement > 0) {
+        // Seen through: evidence of empty space against the inliers counted so far.
+        cube.inliers -= std::min(cube.inliers, options_.free_decrement);
+        cube.state = cube.inliers == 0                             ? CubeState::kFree
+                     : cube.inliers < options_.obstacle_threshold ? CubeState::kOccupied
+                                                                   : CubeState::kObstacle;
+        Refresh(cube);
       }
     }
   }

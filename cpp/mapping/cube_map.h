@@ -14,8 +14,14 @@
 //   target    marked by the caller (a detected target);
 //   ignored   on an optical ray from a target view point to the target.
 // free -> occupied -> obstacle on points; target and ignored are set only by MarkTarget
-// and stay until the cube vanishes (points still count into them); rays never turn an
-// occupied or obstacle cube back into free (the thesis counts, it does not decay).
+// and stay until the cube vanishes (points still count into them).
+// The thesis only counts. Counting alone does not keep outliers out over a long run: a
+// cube of free space that stays in view collects stray points without end (1% outliers
+// over 90 frames made ~100 obstacle cubes in free space at threshold 10). So a cube that
+// a ray of a cloud crosses, and that no point of the same cloud fell in, loses
+// `free_decrement` inliers (evidence that it is empty); its state then follows its
+// count (obstacle -> occupied below the threshold, occupied -> free at zero).
+// free_decrement = 0 is the thesis' pure counting.
 #pragma once
 
 #include <Eigen/Core>
@@ -49,6 +55,7 @@ struct CubeMapOptions {
   double cube_size = 0.1;          // metres (thesis: 10 cm)
   uint32_t obstacle_threshold = 10;  // inliers for the obstacle state
   bool mark_free = true;           // cubes crossed by rays become free (observed empty)
+  uint32_t free_decrement = 1;     // inliers a crossed cube loses per cloud (0: thesis counting)
   double max_range = -1.0;         // rays longer than this are ignored (m); <= 0: no limit
   double vanish_distance = 0.0;    // D: drop cubes not refreshed in this travel (m); 0: off
   double vanish_time = 0.0;        // tau: drop cubes not refreshed in this time (s); 0: off

@@ -38,13 +38,36 @@ TEST(CubeMap, PointsTurnFreeIntoOccupiedThenObstacle) {
   EXPECT_DOUBLE_EQ(cube->last_time, 0.2);
 }
 
-TEST(CubeMap, RaysDoNotClearAnOccupiedCube) {
-  CubeMap map;
+TEST(CubeMap, ThesisCountingNeverClearsACube) {
+  CubeMapOptions o;
+  o.free_decrement = 0;
+  CubeMap map(o);
   auto near = Repeated(0.05f, 0.05f, 0.55f, 1);
   auto far = Repeated(0.05f, 0.05f, 1.05f, 1);
   map.Insert(near.data(), 1, kCamera, 0.0);
-  map.Insert(far.data(), 1, kCamera, 0.1);  // its ray crosses the near cube
+  for (int k = 1; k <= 5; ++k) map.Insert(far.data(), 1, kCamera, 0.1 * k);  // rays cross it
   EXPECT_EQ(map.StateAt({0.05, 0.05, 0.55}), CubeState::kOccupied);
+}
+
+TEST(CubeMap, RaysThroughACubeWearItsCountDown) {
+  CubeMapOptions o;
+  o.obstacle_threshold = 3;
+  CubeMap map(o);
+  auto near = Repeated(0.05f, 0.05f, 0.55f, 4);
+  auto far = Repeated(0.05f, 0.05f, 1.05f, 1);
+  map.Insert(near.data(), 4, kCamera, 0.0);
+  ASSERT_EQ(map.StateAt({0.05, 0.05, 0.55}), CubeState::kObstacle);
+  const CubeState expected[] = {CubeState::kObstacle, CubeState::kOccupied, CubeState::kOccupied,
+                                CubeState::kFree};
+  for (int k = 0; k < 4; ++k) {
+    map.Insert(far.data(), 1, kCamera, 0.1 * (k + 1));  // 4 - (k + 1) inliers left
+    EXPECT_EQ(map.StateAt({0.05, 0.05, 0.55}), expected[k]) << k;
+  }
+  // A point in the cube in the same cloud protects it from that cloud's rays.
+  std::vector<float> both = Repeated(0.05f, 0.05f, 0.55f, 1);
+  both.insert(both.end(), far.begin(), far.end());
+  map.Insert(both.data(), 2, kCamera, 1.0);
+  EXPECT_EQ(map.Find(Eigen::Vector3d(0.05, 0.05, 0.55))->inliers, 1u);
 }
 
 TEST(CubeMap, TargetAndIgnoredCubesAlongTheRay) {

@@ -123,3 +123,27 @@ def test_bad_input(tmp_path):
     other.write_text("1 2 3\n")
     with pytest.raises(DataFormatError, match="not a cube map"):
         CubeMap.load(other)
+
+
+@pytest.mark.parametrize("free_decrement, clean", [(1, True), (0, False)])
+def test_outliers_in_a_long_hover(box_views, free_decrement, clean):
+    """A camera at rest for 200 clouds, 1% of each cloud's points moved to a random
+    range in front of the surface: with rays wearing counts down no obstacle appears in
+    free space; with the thesis' pure counting they pile up."""
+    scene, views = box_views
+    depth, T = views[0]
+    cubes = CubeMap(CubeConfig(free_decrement=free_decrement))
+    rng = np.random.default_rng(5)
+    base = depth_to_cloud(depth, SMALL_CAMERA, T)
+    for k in range(200):
+        points = base.points.copy()
+        bad = rng.random(len(points)) < 0.01
+        points[bad] = base.origin + (points[bad] - base.origin) * rng.uniform(
+            0.2, 0.9, (bad.sum(), 1)
+        )
+        cubes.insert(PointCloud(points, None, base.origin), time=0.1 * k)
+    c = cubes.cubes()
+    obstacles = c.centres[c.states == CubeState.OBSTACLE]
+    in_free = np.sum(scene.distance_to_surface(obstacles) > np.sqrt(3) / 2 * 0.1 + 1e-6)
+    assert (in_free == 0) == clean
+    assert len(obstacles) > 30  # the box itself stays an obstacle

@@ -95,6 +95,9 @@ class CubeConfig(ConfigModel):
     cube_size: float = Field(0.1, gt=0, description="cube side (m); thesis: 10 cm")
     obstacle_threshold: int = Field(10, ge=1, description="inliers that make a cube an obstacle")
     mark_free: bool = Field(True, description="cubes crossed by rays are free")
+    free_decrement: int = Field(
+        1, ge=0, description="inliers a cube crossed by a ray loses per cloud; 0: thesis counting"
+    )
     max_range: float = Field(
         -1.0, description="points beyond this range are ignored (m); <= 0: none"
     )
@@ -107,16 +110,8 @@ class CubeConfig(ConfigModel):
 
     def to_core(self) -> _core.CubeMapOptions:
         o = _core.CubeMapOptions()
-        o.cube_size, o.obstacle_threshold, o.mark_free = (
-            self.cube_size,
-            self.obstacle_threshold,
-            self.mark_free,
-        )
-        o.max_range, o.vanish_distance, o.vanish_time = (
-            self.max_range,
-            self.vanish_distance,
-            self.vanish_time,
-        )
+        for name in CubeConfig.model_fields:  # the fields mirror CubeMapOptions one to one
+            setattr(o, name, getattr(self, name))
         return o
 
 
