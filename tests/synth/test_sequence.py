@@ -8,6 +8,7 @@ import cv2
 import numpy as np
 import pytest
 import yaml
+from mavcore.camera import PinholeCamera
 from mavcore.errors import DataFormatError
 from mavcore.geometry import invert_pose
 from mavcore.io.tum import TumSequence
@@ -240,3 +241,34 @@ def test_the_shipped_default_recipe_is_valid() -> None:
 
     config = SynthConfig.from_yaml(default_recipe_path())
     assert config.frame_count() == 300 and config.kinect_noise
+
+
+def test_distorted_camera_renders_exact_rays(tmp_path: Path) -> None:
+    """freiburg1's radial-tangential lens: undistorting each valid depth pixel with OpenCV
+    and back-projecting lands on a surface; reprojecting lands on the pixel."""
+    camera = PinholeCamera.preset("freiburg1").scaled(0.25)
+    out = generate_sequence("xyz", tmp_path / "fr1", n_frames=1, noise=False, camera=camera)
+    seq = TumSequence(out)
+    assert seq.camera.distortion == camera.distortion
+    depth = seq.load_depth(0)
+    v, u = np.nonzero(depth > 0)
+    assert len(u) == depth.size
+    pixels = np.stack([u, v], axis=1).astype(np.float64).reshape(-1, 1, 2)
+    dist = np.asarray(camera.distortion)
+    criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-12)
+    if hasattr(cv2, "undistortPointsIter"):
+        xy = cv2.undistortPointsIter(pixels, camera.K, dist, None, None, criteria)
+    else:
+        xy = cv2.undistortPoints(pixels, camera.K, dist, criteria=criteria)
+    xy = xy.reshape(-1, 2)
+    z = depth[v, u].astype(np.float64)
+    pts_cam = np.column_stack([xy * z[:, None], z])
+    T = seq.groundtruth.interpolate(seq.frames[0].t_depth)[0]
+    world = pts_cam @ T[:3, :3].T + T[:3, 3]
+    assert load_scene(out).distance_to_surface(world).max() < 1e-3
+    reproj, _ = cv2.projectPoints(pts_cam, np.zeros(3), np.zeros(3), camera.K, dist)
+    assert np.abs(reproj.reshape(-1, 2) - pixels.reshape(-1, 2)).max() < 0.01
+    # The lens bends straight edges: the image differs from a pinhole rendering.
+    pinhole = PinholeCamera(camera.fx, camera.fy, camera.cx, camera.cy, camera.width, camera.height)
+    flat = generate_sequence("xyz", tmp_path / "pin", n_frames=1, noise=False, camera=pinhole)
+    assert np.abs(TumSequence(flat).load_depth(0) - depth).max() > 0.05

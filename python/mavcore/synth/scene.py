@@ -15,6 +15,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -248,7 +249,8 @@ class Scene:
             raise ValueError(f"T_world_cam must be 4x4, got shape {T.shape}")
         R = T[:3, :3]
         origin = T[:3, 3]
-        rays_cam, ray_norm = _camera_rays(camera)
+        cam_rays = _camera_rays(camera)
+        rays_cam, ray_norm = cam_rays.rays, cam_rays.norms
         # Ray directions in the world with unit camera-z, so the ray parameter of a hit is
         # directly its depth z in the camera frame.
         dirs = rays_cam @ R.T.astype(np.float32)
@@ -265,7 +267,7 @@ class Scene:
             num = float(self._normals[i] @ (self._centers[i] - origin))
             if self._one_sided[i] and num >= 0.0:
                 continue  # camera behind an outward face of a solid: never its first hit
-            box = _pixel_bbox(corners[i], rect_edges, R, origin, camera)
+            box = _pixel_bbox(corners[i], rect_edges, R, origin, cam_rays)
             if box is None:
                 continue
             v0, v1, u0, u1 = box
@@ -307,7 +309,7 @@ class Scene:
             ]
         )
         for k, cyl in enumerate(self.cylinders):
-            box = _pixel_bbox(self._cylinder_corners(cyl), box_edges, R, origin, camera)
+            box = _pixel_bbox(self._cylinder_corners(cyl), box_edges, R, origin, cam_rays)
             if box is None:
                 continue
             side_id = len(self.planes) + 2 * k
@@ -355,25 +357,67 @@ class Scene:
         return out
 
 
-def _camera_rays(camera: PinholeCamera) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
-    """Pixel-centre rays (H, W, 3) with z = 1 in the camera frame, and their norms."""
-    key = (camera.fx, camera.fy, camera.cx, camera.cy, camera.width, camera.height)
+@dataclass(frozen=True)
+class _CameraRays:
+    """Per-pixel rays of a camera and, per column / row, the range of their normalized
+    image coordinates (x/z, y/z), which turns a bounding box in normalized coordinates
+    into a conservative pixel box even under lens distortion."""
+
+    rays: NDArray[np.float32]  # (H, W, 3), z = 1
+    norms: NDArray[np.float32]  # (H, W)
+    col_lo: NDArray[np.float64]
+    col_hi: NDArray[np.float64]
+    row_lo: NDArray[np.float64]
+    row_hi: NDArray[np.float64]
+
+
+def _camera_rays(camera: PinholeCamera) -> _CameraRays:
+    """Rays through the pixel centres (cached per camera)."""
+    key = (
+        camera.fx,
+        camera.fy,
+        camera.cx,
+        camera.cy,
+        camera.width,
+        camera.height,
+        camera.distortion,
+    )
     cached = _RAY_CACHE.get(key)
-    if cached is None:
-        u, v = np.meshgrid(
-            np.arange(camera.width, dtype=np.float64), np.arange(camera.height, dtype=np.float64)
-        )
-        rays = np.dstack(
-            [(u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy, np.ones_like(u)]
-        )
-        cached = (rays.astype(np.float32), np.linalg.norm(rays, axis=2).astype(np.float32))
-        if len(_RAY_CACHE) > 8:
-            _RAY_CACHE.clear()
-        _RAY_CACHE[key] = cached
+    if cached is not None:
+        return cached
+    u, v = np.meshgrid(
+        np.arange(camera.width, dtype=np.float64), np.arange(camera.height, dtype=np.float64)
+    )
+    if any(d != 0.0 for d in camera.distortion):
+        # Invert the radial-tangential model per pixel (iterated to 1e-12 so the rays
+        # reproject onto their pixel centres).
+        pixels = np.stack([u.ravel(), v.ravel()], axis=1).reshape(-1, 1, 2)
+        criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-12)
+        dist = np.asarray(camera.distortion, float)
+        if hasattr(cv2, "undistortPointsIter"):  # OpenCV 4
+            normalized = cv2.undistortPointsIter(pixels, camera.K, dist, None, None, criteria)
+        else:  # OpenCV 5: undistortPoints takes the criteria
+            normalized = cv2.undistortPoints(pixels, camera.K, dist, criteria=criteria)
+        normalized = normalized.reshape(camera.height, camera.width, 2)
+        x, y = normalized[..., 0], normalized[..., 1]
+    else:
+        x, y = (u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy
+    rays = np.dstack([x, y, np.ones_like(x)])
+    cached = _CameraRays(
+        rays.astype(np.float32),
+        np.linalg.norm(rays, axis=2).astype(np.float32),
+        x.min(axis=0),
+        x.max(axis=0),
+        y.min(axis=1),
+        y.max(axis=1),
+    )
+    if len(_RAY_CACHE) > 8:
+        _RAY_CACHE.clear()
+    _RAY_CACHE[key] = cached
     return cached
 
 
-_RAY_CACHE: dict[tuple, tuple[NDArray[np.float32], NDArray[np.float32]]] = {}
+_RAY_CACHE: dict[tuple, _CameraRays] = {}
 
 
 def _pixel_bbox(
@@ -381,7 +425,7 @@ def _pixel_bbox(
     edges: NDArray,
     R_world_cam: NDArray,
     origin: NDArray,
-    camera: PinholeCamera,
+    rays: _CameraRays,
 ) -> tuple[int, int, int, int] | None:
     """Pixel rows/cols (v0, v1, u0, u1) covering the projection of a convex solid given by
     its vertices and edges, clipped at the near plane; None when it is out of view."""
@@ -398,15 +442,15 @@ def _pixel_bbox(
         lam = (NEAR_CLIP_M - z[e[:, 0]]) / (z[e[:, 1]] - z[e[:, 0]])
         pts.append(pc[e[:, 0]] + lam[:, None] * (pc[e[:, 1]] - pc[e[:, 0]]))
     p = np.concatenate(pts)
-    u = camera.fx * p[:, 0] / p[:, 2] + camera.cx
-    v = camera.fy * p[:, 1] / p[:, 2] + camera.cy
-    u0 = max(int(np.floor(u.min())) - 1, 0)
-    u1 = min(int(np.ceil(u.max())) + 2, camera.width)
-    v0 = max(int(np.floor(v.min())) - 1, 0)
-    v1 = min(int(np.ceil(v.max())) + 2, camera.height)
-    if u0 >= u1 or v0 >= v1:
+    # The solid's rays have normalized coordinates inside this box (convex hull).
+    x = p[:, 0] / p[:, 2]
+    y = p[:, 1] / p[:, 2]
+    eps = 1e-6  # round-off margin: a ray grazing the outline may still count as a hit
+    cols = np.flatnonzero((rays.col_hi >= x.min() - eps) & (rays.col_lo <= x.max() + eps))
+    rows = np.flatnonzero((rays.row_hi >= y.min() - eps) & (rays.row_lo <= y.max() + eps))
+    if len(cols) == 0 or len(rows) == 0:
         return None
-    return v0, v1, u0, u1
+    return int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1
 
 
 def _cast_cylinder(

@@ -55,7 +55,8 @@ RECIPE_FILE = "synth.yaml"
 
 
 class CameraSpec(ConfigModel):
-    """Pinhole intrinsics of the rendered camera (distortion-free)."""
+    """Intrinsics of the rendered camera; ``distortion`` in OpenCV's order (k1, k2, p1,
+    p2[, k3]) renders the lens distortion exactly (one undistorted ray per pixel)."""
 
     fx: float = Field(525.0, gt=0)
     fy: float = Field(525.0, gt=0)
@@ -63,18 +64,25 @@ class CameraSpec(ConfigModel):
     cy: float = 239.5
     width: int = Field(640, gt=0)
     height: int = Field(480, gt=0)
+    distortion: tuple[float, ...] = ()
+    name: str = "synth"
 
     def camera(self) -> PinholeCamera:
         return PinholeCamera(
-            self.fx, self.fy, self.cx, self.cy, self.width, self.height, name="synth"
+            self.fx,
+            self.fy,
+            self.cx,
+            self.cy,
+            self.width,
+            self.height,
+            distortion=self.distortion,
+            name=self.name,
         )
 
     @classmethod
     def of(cls, camera: PinholeCamera) -> CameraSpec:
-        if any(abs(d) > 0 for d in camera.distortion):
-            raise ValueError(
-                "the renderer models a distortion-free pinhole camera; pass one without distortion"
-            )
+        if camera.depth_factor != 5000.0:
+            raise ValueError("synthetic sequences store depth with the TUM factor 5000")
         return cls(
             fx=camera.fx,
             fy=camera.fy,
@@ -82,6 +90,8 @@ class CameraSpec(ConfigModel):
             cy=camera.cy,
             width=camera.width,
             height=camera.height,
+            distortion=tuple(camera.distortion),
+            name=camera.name,
         )
 
 
