@@ -25,6 +25,7 @@ from mavcore.mapping import (
     Occupancy,
     OccupancyConfig,
     OccupancyMap,
+    PointCloud,
     SubsamplingConfig,
     depth_to_cloud,
     frame_poses,
@@ -32,11 +33,12 @@ from mavcore.mapping import (
 )
 from mavcore.paths import cache_dir
 from mavcore.synth import generate_sequence, load_scene
+from rich import box
 from rich.console import Console
 from rich.progress import track
 from rich.table import Table
 
-console = Console()
+console = Console(width=250)
 # Where each preset's frames start: the hand-held xyz motion is under way after 3 s; the
 # MAV has taken off and flies its loops after 6 s.
 FIRST_FRAME_S = {"xyz": 3.0, "mav": 6.0, "floor": 3.0}
@@ -67,6 +69,34 @@ def keys(centres: np.ndarray, res: float) -> set[tuple[int, int, int]]:
     return {tuple(k) for k in np.floor(centres / res + 1e-9).astype(np.int64)}
 
 
+def dilated(cells: set[tuple[int, int, int]]) -> set[tuple[int, int, int]]:
+    """The cells and their 26 neighbours."""
+    steps = [(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)]
+    return {(x + a, y + b, z + c) for x, y, z in cells for a, b, c in steps}
+
+
+def uniform(rows: int, cols: int) -> SubsamplingConfig:
+    return SubsamplingConfig(
+        step_rows_near=rows, step_rows_far=rows, step_cols_near=cols, step_cols_far=cols
+    )
+
+
+# (name, subsampling, OctoMap one-ray-per-cell discretization)
+VARIANTS = [
+    ("full", SubsamplingConfig(enabled=False), False),
+    ("full, OctoMap discretize", SubsamplingConfig(enabled=False), True),
+    ("(3.12) default: near 5x10, far 10x20", SubsamplingConfig(), False),
+    (
+        "(3.12) as printed: near 10x20, far 5x10",
+        SubsamplingConfig(step_rows_near=10, step_rows_far=5, step_cols_near=20, step_cols_far=10),
+        False,
+    ),
+    ("uniform 3x5", uniform(3, 5), False),
+    ("uniform 2x3", uniform(2, 3), False),
+]
+DEFAULT = VARIANTS[2][0]
+
+
 def run(preset: str, frames: int, rows: dict[str, list]) -> None:
     path = sequence(preset, frames)
     seq = TumSequence(path)
@@ -75,24 +105,17 @@ def run(preset: str, frames: int, rows: dict[str, list]) -> None:
     t = np.array([f.t_depth for f in seq.frames])
     posed, poses = frame_poses(t, seq.groundtruth)
     taken = select_frames(t[posed], poses, cfg.rate)
-    full_cfg = SubsamplingConfig(enabled=False)
-    printed = SubsamplingConfig(
-        step_rows_near=10, step_rows_far=5, step_cols_near=20, step_cols_far=10
-    )
-    variants = {
-        "full": full_cfg,
-        "subsampled": cfg.subsampling,
-        "subsampled, (3.12) as printed": printed,
+    maps = {name: OccupancyMap(OccupancyConfig(discretize=disc)) for name, _, disc in VARIANTS}
+    stats = {
+        name: {"points": [], "t_cloud": [], "t_octo": [], "dist": []} for name, _, _ in VARIANTS
     }
-    maps = {name: OccupancyMap(OccupancyConfig()) for name in variants}
-    stats = {name: {"points": [], "t_cloud": [], "t_octo": [], "dist": []} for name in variants}
     cubes = CubeMap(CubeConfig())
     t_cubes = []
     rng = np.random.default_rng(0)
     for j in track(taken, description=f"{preset}: mapping {len(taken)} frames"):
         i = int(posed[j])
         depth, rgb = seq.load_depth(i), seq.load_rgb(i)
-        for name, sub in variants.items():
+        for name, sub, _ in VARIANTS:
             cloud, dt = timed(depth_to_cloud, depth, seq.camera, poses[j], rgb, sub)
             _, dto = timed(maps[name].insert, cloud)
             s = stats[name]
@@ -102,37 +125,43 @@ def run(preset: str, frames: int, rows: dict[str, list]) -> None:
             # Accuracy on at most 5000 points a frame (the full cloud has ~300k).
             pick = rng.choice(len(cloud), min(len(cloud), 5000), replace=False)
             s["dist"].append(scene.distance_to_surface(cloud.points[pick].astype(float)))
-            if name == "subsampled":
+            if name == DEFAULT:
                 _, dtc = timed(cubes.insert, cloud, t[i])
                 t_cubes.append(dtc)
     full_occ = keys(maps["full"].cells(Occupancy.OCCUPIED), 0.1)
-    for name, s in stats.items():
+    t_full = np.median(stats["full"]["t_octo"])
+    for name, _, disc in VARIANTS:
+        s = stats[name]
         n = np.array(s["points"])
         d = np.concatenate(s["dist"])
         occ = keys(maps[name].cells(Occupancy.OCCUPIED), 0.1)
         both = len(occ & full_occ)
+        near = len(full_occ & dilated(occ))
         t_cloud, t_octo = np.median(s["t_cloud"]), np.median(s["t_octo"])
-        rows["points"].append(
-            [
-                preset,
-                name,
-                f"{n.mean():,.0f}",
-                f"{n.sum() * 15 / 1e6:.1f}",
-                f"{1e3 * d.mean():.1f}",
-                f"{1e3 * np.percentile(d, 95):.1f}",
-            ]
-        )
+        if not disc:
+            rows["points"].append(
+                [
+                    preset,
+                    name,
+                    f"{n.mean():,.0f}",
+                    f"{n.sum() * 15 / 1e6:.1f}",
+                    f"{1e3 * d.mean():.1f}",
+                    f"{1e3 * np.percentile(d, 95):.1f}",
+                ]
+            )
         rows["time"].append(
             [
                 preset,
                 name,
+                f"{n.mean():,.0f}",
                 f"{1e3 * t_cloud:.2f}",
                 f"{1e3 * t_octo:.1f}",
                 f"{n.mean() / t_octo / 1e6:.2f}",
                 f"{1 / (t_cloud + t_octo):.0f}",
-                f"{np.median(stats['full']['t_octo']) / t_octo:.1f}x",
+                f"{t_full / t_octo:.1f}x",
                 f"{100 * both / max(1, len(full_occ)):.1f}%",
                 f"{100 * both / max(1, len(occ)):.1f}%",
+                f"{100 * near / max(1, len(full_occ)):.1f}%",
             ]
         )
     rows["frames"].append(
@@ -149,38 +178,42 @@ def run(preset: str, frames: int, rows: dict[str, list]) -> None:
 
 
 def outliers(preset, seq, scene, posed, poses, taken, rows) -> None:
-    """1% of the sampled points moved to a random depth in front of the true surface."""
+    """1% of the sampled points moved to a random range in front of the true surface."""
     half_diagonal = np.sqrt(3) / 2 * 0.1
     sub = SubsamplingConfig()
-    for threshold in (1, 3, 10):
-        rng = np.random.default_rng(1)
-        cubes = CubeMap(CubeConfig(obstacle_threshold=threshold))
-        clean = CubeMap(CubeConfig(obstacle_threshold=threshold))
-        injected = total = 0
-        for j in taken:
-            i = int(posed[j])
-            cloud = depth_to_cloud(seq.load_depth(i), seq.camera, poses[j], None, sub)
-            clean.insert(cloud, float(j))
-            bad = rng.random(len(cloud)) < 0.01
-            ray = cloud.points[bad] - cloud.origin
-            # Move the point towards the camera to a uniform fraction of its range.
-            cloud.points[bad] = cloud.origin + ray * rng.uniform(0.15, 0.95, (bad.sum(), 1))
-            injected += int(bad.sum())
-            total += len(cloud)
-            cubes.insert(cloud, float(j))
-        c = cubes.cubes()
-        obstacles = c.centres[c.states == CubeState.OBSTACLE]
-        in_free = int(np.sum(scene.distance_to_surface(obstacles) > half_diagonal + 1e-6))
-        rows["outliers"].append(
-            [
-                preset,
-                str(threshold),
-                f"{100 * injected / total:.2f}%",
-                str(clean.cubes().count(CubeState.OBSTACLE)),
-                str(len(obstacles)),
-                str(in_free),
-            ]
-        )
+    clouds = [
+        depth_to_cloud(seq.load_depth(int(posed[j])), seq.camera, poses[j], None, sub)
+        for j in taken
+    ]
+    for decrement in (0, 1):
+        for threshold in (3, 10):
+            rng = np.random.default_rng(1)
+            config = CubeConfig(obstacle_threshold=threshold, free_decrement=decrement)
+            cubes, clean = CubeMap(config), CubeMap(config)
+            injected = total = 0
+            for k, cloud in enumerate(clouds):
+                clean.insert(cloud, float(k))
+                bad = rng.random(len(cloud)) < 0.01
+                points = cloud.points.copy()
+                ray = points[bad] - cloud.origin
+                points[bad] = cloud.origin + ray * rng.uniform(0.15, 0.95, (bad.sum(), 1))
+                injected += int(bad.sum())
+                total += len(cloud)
+                cubes.insert(PointCloud(points, None, cloud.origin), float(k))
+            c = cubes.cubes()
+            obstacles = c.centres[c.states == CubeState.OBSTACLE]
+            far = scene.distance_to_surface(obstacles) > half_diagonal + 1e-6
+            rows["outliers"].append(
+                [
+                    preset,
+                    "thesis counting" if decrement == 0 else "rays wear counts (default)",
+                    str(threshold),
+                    f"{100 * injected / total:.2f}%",
+                    str(clean.cubes().count(CubeState.OBSTACLE)),
+                    str(len(obstacles)),
+                    str(int(far.sum())),
+                ]
+            )
 
 
 def main() -> None:
@@ -198,17 +231,20 @@ def main() -> None:
             ["seq", "cloud", "points/frame", "map MB (15 B/pt)", "mean mm", "p95 mm"],
         ),
         "time": (
-            f"Time per frame at 10 cm (median; load average {load:.1f} on {os.cpu_count()} cores)",
+            f"OctoMap at 10 cm: time per frame (median; load average {load:.1f} on "
+            f"{os.cpu_count()} cores) and occupied cells against the full cloud's",
             [
                 "seq",
                 "cloud",
+                "points/frame",
                 "cloud ms (C++)",
                 "OctoMap ms",
                 "Mpts/s",
                 "cloud+OctoMap Hz",
-                "speed-up vs full",
-                "full occupied kept",
+                "insertion speed-up",
+                "full's occupied kept",
                 "occupied also in full",
+                "full's occupied within 1 cell",
             ],
         ),
         "frames": (
@@ -216,9 +252,11 @@ def main() -> None:
             ["seq", "frames", "taken", "taken Hz", "cube map ms/frame", "cubes"],
         ),
         "outliers": (
-            "1% outliers in front of the surfaces: obstacle cubes in free space",
+            "1% outliers in front of the surfaces: obstacle cubes in free space (centre "
+            "farther than the half diagonal from every surface)",
             [
                 "seq",
+                "cube map",
                 "threshold",
                 "outliers",
                 "obstacles (clean)",
@@ -228,7 +266,7 @@ def main() -> None:
         ),
     }
     for key, (title, columns) in heads.items():
-        table = Table(title=title)
+        table = Table(title=title, box=box.MARKDOWN)
         for c in columns:
             table.add_column(c, justify="right")
         for r in rows[key]:

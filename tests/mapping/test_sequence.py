@@ -127,3 +127,17 @@ def test_cli_map(exact_xyz, tmp_path):
     assert np.all(read_ply(out / "sparse.ply")["green"] == 200)
     missing = CliRunner().invoke(app, ["map", str(tmp_path / "nowhere"), "--out", str(out)])
     assert missing.exit_code != 0
+
+
+def test_occupancy_from_the_full_cloud(exact_xyz):
+    seq = TumSequence(exact_xyz)
+    scene = load_scene(exact_xyz)
+    full_cfg = HALF.model_copy(deep=True)
+    full_cfg.occupancy.source = "full"
+    full_cfg.occupancy.discretize = True
+    sub = build_from_sequence(seq, config=HALF, progress=False, max_frames=6)
+    full = build_from_sequence(seq, config=full_cfg, progress=False, max_frames=6)
+    assert len(full.dense) == len(sub.dense)  # the dense map stays subsampled
+    occupied = full.occupancy.cells()
+    assert len(occupied) > len(sub.occupancy.cells())
+    assert np.all(scene.distance_to_surface(occupied) <= np.sqrt(3) / 2 * 0.1 + 1e-6)

@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 from mavcore.camera import PinholeCamera
 from mavcore.io.trajectory import Trajectory
 from mavcore.mapping.cloud import DenseMap, PointCloud, depth_to_cloud
-from mavcore.mapping.config import MappingConfig
+from mavcore.mapping.config import MappingConfig, SubsamplingConfig
 from mavcore.mapping.cubes import CubeMap
 from mavcore.mapping.occupancy import OccupancyMap
 from mavcore.mapping.ply import write_ply
@@ -58,7 +58,11 @@ class MapBuilder:
         t0 = _time.perf_counter()
         cloud = depth_to_cloud(depth, self.camera, T_world_cam, rgb, self.config.subsampling)
         t1 = _time.perf_counter()
-        self.occupancy.insert(cloud)
+        if self.config.occupancy.source == "full":
+            full = SubsamplingConfig(enabled=False)
+            self.occupancy.insert(depth_to_cloud(depth, self.camera, T_world_cam, None, full))
+        else:
+            self.occupancy.insert(cloud)
         t2 = _time.perf_counter()
         self.cubes.insert(cloud, time)
         t3 = _time.perf_counter()

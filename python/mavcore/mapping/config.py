@@ -81,6 +81,11 @@ class OccupancyConfig(ConfigModel):
     prob_hit: float = Field(0.7, gt=0.5, lt=1)
     prob_miss: float = Field(0.4, gt=0, lt=0.5)
     discretize: bool = Field(False, description="one ray per end cell (faster, coarser)")
+    source: Literal["subsampled", "full"] = Field(
+        "subsampled",
+        description="cloud inserted: the (3.12) subsampled one, or every valid pixel (best "
+        "with discretize: true; benchmarks/mapping_bench.py compares them)",
+    )
 
     def to_core(self) -> _core.OccupancyOptions:
         o = _core.OccupancyOptions()
