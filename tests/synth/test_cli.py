@@ -28,6 +28,8 @@ def test_cli_writes_a_tum_folder(tmp_path: Path) -> None:
     ):
         assert (out / name).is_file(), name
     assert len(list((out / "rgb").glob("*.png"))) == 2
+    assert (out / "overview.png").stat().st_size > 10_000
+    assert f"wrote {out}" in result.output
     assert len(list((out / "depth").glob("*.png"))) == 2
 
 

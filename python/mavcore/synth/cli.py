@@ -38,6 +38,9 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         image_noise: float = typer.Option(
             2.0, "--image-noise", min=0.0, help="RGB noise std in grey levels"
         ),
+        plot: bool = typer.Option(
+            True, "--plot/--no-plot", help="write overview.png (top view, altitude, frames)"
+        ),
         overwrite: bool = typer.Option(
             False, "--overwrite", help="replace a non-empty output folder"
         ),
@@ -65,4 +68,11 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
             progress=True,
             overwrite=overwrite,
         )
-        typer.echo(f"wrote {path} ({time.perf_counter() - started:.1f} s)")
+        seconds = time.perf_counter() - started
+        typer.echo(f"wrote {path} ({seconds:.1f} s)")
+        if plot:
+            from mavcore.synth.plots import plot_overview
+            from mavcore.synth.sequence import load_scene, vehicle_folders
+
+            picture = plot_overview(path, load_scene(path), vehicle_folders(path))
+            typer.echo(f"overview: {picture}")

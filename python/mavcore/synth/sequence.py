@@ -377,6 +377,16 @@ def read_recipe(seq_dir: str | Path) -> tuple[SynthConfig, int | None]:
     return config, None if vehicle is None else int(vehicle)
 
 
+def vehicle_folders(seq_dir: str | Path) -> list[Path]:
+    """The sequence folders of a generated output: itself, or its ``vehicle*`` folders."""
+    seq_dir = Path(seq_dir)
+    _, vehicle = read_recipe(seq_dir)
+    if vehicle is not None:
+        return [seq_dir]
+    data = yaml.safe_load((seq_dir / RECIPE_FILE).read_text())
+    return [seq_dir / name for name in data.get("vehicles", [])]
+
+
 def load_scene(seq_dir: str | Path) -> Scene:
     """Rebuild the :class:`Scene` a generated sequence was rendered from."""
     config, _ = read_recipe(seq_dir)
