@@ -123,30 +123,39 @@ double ColumnAtRow(const vpMeLine& line, double row) {
 }
 
 // Sub-pixel edge column at the principal row. vpMeLine places its sites on whole pixels
-// (and its mask convention shifts them by up to a pixel), so along the tracked line each
-// sampled row's gradient peak is refined by a parabola, and a line u = a + b i is fitted
-// by least squares with one pass of outlier rejection. NaN when too few rows support it.
-double RefineEdgeColumn(const cv::Mat& grad, const vpMeLine& line, const TrackerCamera& camera,
-                        const CylinderTrackerOptions& options) {
+// (and its mask convention shifts them by up to a pixel), so near the tracked line each
+// sampled row's gradient peak of the boundary's contrast sign is refined by a parabola,
+// and a line u = a + b i is fitted by least squares with one pass of outlier rejection.
+// The search window then re-centres on the fitted line (a moving edge left a few pixels
+// off still converges onto the boundary). NaN when too few rows support it.
+bool FitEdgeLine(const cv::Mat& grad, double& a, double& b, const CylinderTrackerOptions& options) {
   const int half_window = 3;
-  std::vector<double> rows, cols;
   const int step = std::max(1, static_cast<int>(options.sample_step / 2));
+  // The contrast sign (background darker or brighter than the cylinder) from the summed
+  // gradient along the line: texture edges of the other sign are then ignored.
+  double sum = 0;
   for (int i = options.border; i < grad.rows - options.border; i += step) {
-    const double u = ColumnAtRow(line, i);
+    const double u = a + b * i;
+    if (std::isfinite(u) && u >= 0 && u < grad.cols) sum += grad.at<float>(i, static_cast<int>(std::lround(u)));
+  }
+  const float sign = sum >= 0 ? 1.0f : -1.0f;
+  std::vector<double> rows, cols;
+  for (int i = options.border; i < grad.rows - options.border; i += step) {
+    const double u = a + b * i;
     if (!std::isfinite(u)) continue;
     const int center = static_cast<int>(std::lround(u));
     if (center - half_window < 1 || center + half_window >= grad.cols - 1) continue;
     const float* g = grad.ptr<float>(i);
     int best = center;
     for (int j = center - half_window; j <= center + half_window; ++j) {
-      if (std::abs(g[j]) > std::abs(g[best])) best = j;
+      if (sign * g[j] > sign * g[best]) best = j;
     }
-    const double a = std::abs(g[best - 1]), b = std::abs(g[best]), c = std::abs(g[best + 1]);
-    const double den = a - 2 * b + c;
+    if (sign * g[best] <= 0) continue;
+    const double ga = sign * g[best - 1], gb = sign * g[best], gc = sign * g[best + 1];
+    const double den = ga - 2 * gb + gc;
     rows.push_back(i);
-    cols.push_back(std::abs(den) > 1e-12 ? best + 0.5 * (a - c) / den : best);
+    cols.push_back(std::abs(den) > 1e-12 ? best + 0.5 * (ga - gc) / den : best);
   }
-  double fit_a = 0, fit_b = 0;
   std::vector<bool> keep(rows.size(), true);
   for (int pass = 0; pass < 2; ++pass) {
     double n = 0, si = 0, su = 0, sii = 0, siu = 0;
@@ -154,13 +163,26 @@ double RefineEdgeColumn(const cv::Mat& grad, const vpMeLine& line, const Tracker
       if (!keep[k]) continue;
       n += 1; si += rows[k]; su += cols[k]; sii += rows[k] * rows[k]; siu += rows[k] * cols[k];
     }
-    if (n < options.min_sites) return std::nan("");
+    if (n < options.min_sites) return false;
     const double det = n * sii - si * si;
-    fit_b = std::abs(det) > 1e-9 ? (n * siu - si * su) / det : 0.0;
-    fit_a = (su - fit_b * si) / n;
-    for (size_t k = 0; k < rows.size(); ++k) keep[k] = std::abs(cols[k] - (fit_a + fit_b * rows[k])) < 1.0;
+    b = std::abs(det) > 1e-9 ? (n * siu - si * su) / det : 0.0;
+    a = (su - b * si) / n;
+    for (size_t k = 0; k < rows.size(); ++k) keep[k] = std::abs(cols[k] - (a + b * rows[k])) < 1.0;
   }
-  return fit_a + fit_b * camera.cy;
+  return true;
+}
+
+double RefineEdgeColumn(const cv::Mat& grad, const vpMeLine& line, const TrackerCamera& camera,
+                        const CylinderTrackerOptions& options) {
+  double a = ColumnAtRow(line, 0.0);
+  double b = ColumnAtRow(line, 1.0) - a;
+  if (!std::isfinite(a) || !std::isfinite(b)) return std::nan("");
+  for (int iteration = 0; iteration < 3; ++iteration) {
+    const double previous = a + b * camera.cy;
+    if (!FitEdgeLine(grad, a, b, options)) return std::nan("");
+    if (std::abs(a + b * camera.cy - previous) < 0.05) break;
+  }
+  return a + b * camera.cy;
 }
 
 }  // namespace

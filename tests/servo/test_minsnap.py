@@ -95,3 +95,8 @@ def test_attitude_and_visibility_limits_are_met():
     assert traj.snap_cost() >= free.snap_cost() * (1 - 1e-6)  # constraints cannot lower the optimum
     with pytest.raises(ValueError, match="below half_fov"):
         plan_image_trajectory(GEOM, VEH, SWOOP, TIMES, PlanLimits(max_pitch=0.6, half_fov=0.5))
+
+
+def test_waypoint_outside_visibility_bound_is_a_clear_error():
+    with pytest.raises(RuntimeError, match="fixed waypoint"):
+        plan_image_trajectory(GEOM, VEH, SWOOP, TIMES, PlanLimits(max_pitch=0.02, half_fov=np.radians(10)))

@@ -224,7 +224,12 @@ def solve_qp(
     q = np.concatenate([2 * scale * N.T @ Q @ x0[:, d] for d in range(dim)])
     Gz = G @ np.kron(np.eye(dim), N)
     hz = h - G @ x0.T.reshape(-1)
-    row_norm = np.maximum(np.linalg.norm(Gz, axis=1), 1e-300)  # unit rows: better conditioning
+    row_norm = np.linalg.norm(Gz, axis=1)
+    fixed = row_norm < 1e-12 * max(row_norm.max(initial=0.0), 1.0)  # rows on fixed waypoint values
+    if np.any(hz[fixed] < -1e-9):
+        raise RuntimeError("an inequality is violated at a fixed waypoint (e.g. a waypoint outside the "
+                           "visibility bound): move the waypoint or relax the limit")
+    Gz, hz, row_norm = Gz[~fixed], hz[~fixed], row_norm[~fixed]  # unit rows: better conditioning
     solver = osqp.OSQP()
     solver.setup(P=sp.triu(P, format="csc"), q=q, A=sp.csc_matrix(Gz / row_norm[:, None]),
                  l=np.full(len(hz), -np.inf), u=hz / row_norm, verbose=False,
