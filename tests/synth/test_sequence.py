@@ -158,11 +158,10 @@ def test_imu_noise_matches_its_densities(tmp_path: Path) -> None:
     np.testing.assert_allclose(white[:, :3].std(axis=0), sigma_g, rtol=0.05)
     np.testing.assert_allclose(white[:, 3:].std(axis=0), sigma_a, rtol=0.05)
     # Random walk: increments of the bias over 1 s have std walk * sqrt(1 s).
-    steps = (
-        bias[int(rate) :: int(rate), 4:]
-        - bias[: -int(rate) : int(rate), 4:][: len(bias[int(rate) :: int(rate)])]
-    )
-    assert 0.5 < steps.std() / imu["accelerometer_random_walk"] < 1.6
+    per_second = bias[:: int(rate), 4:]
+    steps = np.diff(per_second, axis=0)
+    assert steps.size >= 50
+    assert 0.6 < steps.std() / imu["accelerometer_random_walk"] < 1.4
 
 
 def test_same_seed_same_bytes_other_seed_other_noise(tmp_path: Path) -> None:

@@ -6,7 +6,8 @@ view holds texture and depth structure. Presets are modelled on TUM RGB-D sequen
 on the flights of thesis 3.4 (downward-looking sensor, 2.5 x 2 m area, altitude
 0.5 -> 2.5 m, speed <= 0.6 m/s):
 
-- ``xyz``: hand-held, facing the desk, slow small translations along the three axes.
+- ``xyz``: hand-held, facing the desk, small back-and-forth translations along x, then
+  y, then z.
 - ``floor``: hand-held, looking down, sweeping over the textured floor.
 - ``mav``: quadrotor with a downward sensor: rests at 0.5 m, takes off, flies loops
   while climbing to 2.5 m.
@@ -23,7 +24,7 @@ import numpy as np
 
 from mavcore.geometry import make_pose
 from mavcore.synth.scene import Box, Cylinder, Scene, TexturedPlane
-from mavcore.synth.trajectory import Const, MinJerkStep, RigidTrajectory, Sine
+from mavcore.synth.trajectory import Const, MinJerkStep, RigidTrajectory, Signal, Sine
 
 ROOM_HALF_X, ROOM_HALF_Y, ROOM_HEIGHT = 3.0, 2.5, 3.0
 
@@ -105,13 +106,22 @@ def _ramp(t0: float, t1: float) -> MinJerkStep:
     return MinJerkStep(0.0, 1.0, t0, t1)
 
 
+def _axis_window(center: float, period: float) -> Signal:
+    """Smooth periodic bump (raised cosine cubed) peaking at ``center`` every ``period``."""
+    raised = 0.5 + Sine(0.5, 1.0 / period, np.pi / 2 - 2 * np.pi * center / period)
+    return raised * raised * raised
+
+
 def _xyz() -> list[RigidTrajectory]:
-    env = _ramp(0.0, 3.0)
+    # As TUM fr1/xyz: the camera moves back and forth along one axis after the other
+    # (x, then y, then z, every 9 s), 10 cm at 0.33 Hz, while looking at the desk.
+    env = _ramp(0.0, 2.0)
+    period = 9.0
     return [
         RigidTrajectory(
-            x=0.6 + env * Sine(0.12, 0.15),
-            y=Const(0.0) + env * Sine(0.15, 0.11, 0.5),
-            z=1.3 + env * Sine(0.08, 0.19, 1.0),
+            x=0.6 + env * Sine(0.10, 0.33) * _axis_window(1.5, period),
+            y=Const(0.0) + env * Sine(0.10, 0.33) * _axis_window(4.5, period),
+            z=1.3 + env * Sine(0.10, 0.33) * _axis_window(7.5, period),
             roll=env * Sine(np.deg2rad(2.0), 0.23),
             pitch=np.deg2rad(14.0) + env * Sine(np.deg2rad(3.0), 0.17),
             yaw=env * Sine(np.deg2rad(4.0), 0.09, 0.3),

@@ -48,8 +48,7 @@ from mavcore.synth.render import (
 from mavcore.synth.scene import Scene
 from mavcore.synth.trajectory import RigidTrajectory
 
-# Bumped whenever the renderer or the writer changes what a recipe produces, so that
-# cached sequences rendered by an older version are not reused.
+# Recorded in synth.yaml; bump when the output format changes.
 GENERATOR_VERSION = 1
 RECIPE_FILE = "synth.yaml"
 
@@ -144,9 +143,12 @@ class SynthConfig(ConfigModel):
         )
 
     def digest(self) -> str:
-        """Hash of the recipe and generator version (cache key)."""
-        text = f"v{GENERATOR_VERSION}\n" + self.to_yaml()
-        return hashlib.sha256(text.encode()).hexdigest()[:16]
+        """Hash of the recipe and of the generator's source (cache key): any change to the
+        renderer, the scene or the presets renders the sequence anew."""
+        h = hashlib.sha256(f"v{GENERATOR_VERSION}\n{self.to_yaml()}".encode())
+        for source in sorted(Path(__file__).parent.glob("*.py")):
+            h.update(source.read_bytes())
+        return h.hexdigest()[:16]
 
 
 def generate_sequence(
