@@ -5,3 +5,4 @@ function(mavcore_add_benchmark name)
 endfunction()
 
 mavcore_add_benchmark(bench_corners bench_corners.cc)
+mavcore_add_benchmark(bench_slam bench_slam.cc)

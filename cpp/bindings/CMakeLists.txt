@@ -5,6 +5,7 @@ pybind11_add_module(_core
   features.cc
   mapping.cc
   servo.cc
+  slam.cc
 )
 target_link_libraries(_core PRIVATE mavcore::core)
 target_compile_definitions(_core PRIVATE MAVCORE_VERSION="${PROJECT_VERSION}"

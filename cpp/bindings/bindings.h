@@ -8,5 +8,6 @@ namespace mavcore::bindings {
 void BindFeatures(pybind11::module_& m);
 void BindMapping(pybind11::module_& m);
 void BindServo(pybind11::module_& m);
+void BindSlam(pybind11::module_& m);
 
 }  // namespace mavcore::bindings

@@ -19,4 +19,5 @@ PYBIND11_MODULE(_core, m) {
   mavcore::bindings::BindFeatures(m);
   mavcore::bindings::BindMapping(m);
   mavcore::bindings::BindServo(m);
+  mavcore::bindings::BindSlam(m);
 }

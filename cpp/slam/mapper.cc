@@ -264,13 +264,15 @@ void Mapper::AddPoints(int keyframe_id, bool use_depth) {
 
   std::vector<MapPoint> created;
   int from_depth = 0, triangulated = 0;
+  // The first keyframe is the whole initial map: it gets a larger share.
+  const int max_points = neighbour.frame == nullptr ? 3 * mo.max_new_points : mo.max_new_points;
   const int num_levels = static_cast<int>(frame.levels.size());
   // Coarse levels first: their corners are the most repeatable (thesis 3.1.2).
   for (int level = num_levels - 1; level >= mo.map_min_level; --level) {
     const Level& lv = frame.levels[level];
     const Intrinsics K_level = self.K.AtLevel(level);
     for (const cv::Point2f& c : lv.corners) {
-      if (static_cast<int>(created.size()) >= mo.max_new_points) break;
+      if (static_cast<int>(created.size()) >= max_points) break;
       const Eigen::Vector2d uv0 = LevelToZero(Eigen::Vector2d(c.x, c.y), level);
       if (occupancy.Taken(uv0)) continue;
       MapPoint p;
@@ -400,7 +402,6 @@ void Mapper::BundleAdjust(const std::vector<int>& keyframes, int iterations, boo
   if (keyframes.empty()) return;
   const auto start = std::chrono::steady_clock::now();
   const bool use_depth = options_.mode == DepthMode::kRgbd;
-  const bool mono = options_.mode == DepthMode::kMono;
   BaProblem problem;
   std::vector<int> observation_point;    // point id per BA observation
   std::vector<int> observation_keyframe;
@@ -429,11 +430,13 @@ void Mapper::BundleAdjust(const std::vector<int>& keyframes, int iterations, boo
         observation_keyframe.push_back(o.keyframe);
       }
     }
-    // Gauge: the first keyframe is fixed; a monocular map also fixes the second,
-    // which pins its arbitrary scale.
+    // Gauge: the first keyframe is fixed. Without depth residuals reprojection errors
+    // leave the scale free too, so the second keyframe is fixed as well (its
+    // position carries the scale: from depth, or the arbitrary monocular one).
+    const int gauge_keyframes = use_depth ? 1 : 2;
     int fixed_gauge = 0;
     for (const auto& [kid, kf] : map_->keyframes) {
-      if (fixed_gauge >= (mono ? 2 : 1)) break;
+      if (fixed_gauge >= gauge_keyframes) break;
       auto it = problem.cameras.find(kid);
       if (it != problem.cameras.end()) it->second.fixed = true;
       ++fixed_gauge;

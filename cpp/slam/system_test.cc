@@ -60,14 +60,18 @@ double Ate(const std::vector<TrackingResult>& results, const std::vector<Pose>& 
 
 class DepthModes : public ::testing::TestWithParam<DepthMode> {};
 
-TEST_P(DepthModes, NoiseFreeRoomIsTrackedWithinFiveMillimetres) {
+// Depth from the first frame only leaves the monocular scale drift of the
+// triangulated points (thesis Table 3.2, first column): a looser bound there.
+double AteBound(DepthMode mode) { return mode == DepthMode::kDepthFirstFrame ? 0.015 : 0.005; }
+
+TEST_P(DepthModes, NoiseFreeRoomIsTrackedWithinBound) {
   const Sequence& seq = Room90();
   SlamSystem slam(testing::TestCamera(), Options(GetParam()));
   const auto results = TrackFrames(slam, seq, 0, seq.gray.size());
   int ok = 0;
   const double ate = Ate(results, seq.truth, &ok);
   EXPECT_EQ(ok, static_cast<int>(seq.gray.size()));
-  EXPECT_LT(ate, 0.005) << DepthModeName(GetParam());
+  EXPECT_LT(ate, AteBound(GetParam())) << DepthModeName(GetParam());
   EXPECT_GT(slam.mapper_stats().keyframes_processed, 2);
   // Covariance is a symmetric positive-definite 6x6 with sub-centimetre position sigma.
   const auto& cov = results.back().covariance;

@@ -1,0 +1,119 @@
+// SLAM hot paths on the ray-cast textured room (640x480): frame preparation
+// (pyramid + corners), tracking per frame against the map built so far (the
+// mapper thread runs as in real use; times are the tracking thread's CPU time),
+// and one local bundle adjustment of the size the mapper solves.
+#include <benchmark/benchmark.h>
+
+#include <random>
+
+#include "slam/bundle_adjustment.h"
+#include "slam/system.h"
+#include "slam/test_scene.h"
+
+namespace {
+
+using namespace mavcore::slam;
+
+struct Frames {
+  std::vector<cv::Mat> gray, depth;
+  std::vector<Pose> truth;
+};
+
+const Frames& RoomFrames() {
+  static const Frames frames = [] {
+    Frames f;
+    testing::Room room(1);
+    f.truth = testing::SwayTrajectory(150, 1.5);
+    for (const Pose& T : f.truth) {
+      cv::Mat g, d;
+      room.Render(testing::TestCamera(), T, &g, &d);
+      f.gray.push_back(g);
+      f.depth.push_back(d);
+    }
+    return f;
+  }();
+  return frames;
+}
+
+void BM_FrameCreate(benchmark::State& state) {
+  const Frames& f = RoomFrames();
+  SlamOptions options;
+  options.tracker.corners.detector = state.range(0) ? mavcore::features::CornerDetector::kAgast
+                                                    : mavcore::features::CornerDetector::kFast;
+  size_t i = 0, corners = 0;
+  for (auto _ : state) {
+    const Frame frame = Frame::Create(f.gray[i % f.gray.size()], f.depth[i % f.gray.size()], i, options.tracker.corners);
+    corners = 0;
+    for (const Level& l : frame.levels) corners += l.corners.size();
+    benchmark::DoNotOptimize(corners);
+    ++i;
+  }
+  state.counters["corners"] = static_cast<double>(corners);
+  state.SetLabel(state.range(0) ? "AGAST, 4 levels" : "FAST, 4 levels");
+}
+BENCHMARK(BM_FrameCreate)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
+
+void BM_TrackFrame(benchmark::State& state) {
+  const Frames& f = RoomFrames();
+  SlamOptions options;
+  options.mode = static_cast<DepthMode>(state.range(0));
+  std::unique_ptr<SlamSystem> slam;
+  size_t i = 0;
+  int lost = 0;
+  for (auto _ : state) {
+    if (!slam || i == f.gray.size()) {
+      state.PauseTiming();
+      if (slam) slam->WaitForMapper();
+      slam = std::make_unique<SlamSystem>(testing::TestCamera(), options);
+      // Map start (and monocular initialization) is not per-frame tracking.
+      for (i = 0; i < 40; ++i) slam->Track(f.gray[i], f.depth[i], i / 30.0);
+      state.ResumeTiming();
+    }
+    const TrackingResult r = slam->Track(f.gray[i], f.depth[i], i / 30.0);
+    lost += r.state != TrackingState::kOk;
+    ++i;
+  }
+  if (slam) slam->WaitForMapper();
+  state.counters["lost"] = lost;
+  state.SetLabel(DepthModeName(options.mode));
+}
+BENCHMARK(BM_TrackFrame)
+    ->Arg(static_cast<int>(DepthMode::kRgbd))
+    ->Arg(static_cast<int>(DepthMode::kDepthFirstFrame))
+    ->Arg(static_cast<int>(DepthMode::kMono))
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(300);
+
+// A local BA of the mapper's size: 6 keyframes, ~1500 points seen 4 times, noisy.
+void BM_LocalBundleAdjustment(benchmark::State& state) {
+  const Intrinsics K = testing::TestCamera();
+  const auto traj = testing::SwayTrajectory(120, 1.5);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::normal_distribution<double> noise(0.0, 0.7);
+  BaProblem base;
+  for (int c = 0; c < 6; ++c) base.cameras[c] = BaCamera{traj[c * 20], K, c == 0};
+  for (int p = 0; p < 1500; ++p) {
+    const Eigen::Vector3d X(u(rng) * 2, u(rng) * 1.2, 2.8 + u(rng));
+    base.points[p] = BaPoint{X, false};
+    for (int c = 0; c < 6; ++c) {
+      const Eigen::Vector3d pc = traj[c * 20].inverse() * X;
+      const Eigen::Vector2d uv = K.Project(pc) + Eigen::Vector2d(noise(rng), noise(rng));
+      if (K.InImage(uv, 0)) base.observations.push_back(BaObservation{c, p, uv, 1.0, pc.z(), 0.005});
+    }
+  }
+  BaOptions options;
+  options.max_iterations = 8;
+  options.use_depth = state.range(0) != 0;
+  for (auto _ : state) {
+    BaProblem problem = base;
+    benchmark::DoNotOptimize(SolveBundleAdjustment(&problem, options));
+  }
+  state.counters["observations"] = static_cast<double>(base.observations.size());
+  state.SetLabel(options.use_depth ? "rgbd (reprojection + depth)" : "reprojection only");
+}
+BENCHMARK(BM_LocalBundleAdjustment)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();

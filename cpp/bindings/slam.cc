@@ -1,0 +1,238 @@
+// Bindings of cpp/slam: the SLAM system, its options and results, Algorithm 1.
+#include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include "bindings/bindings.h"
+#include "bindings/numpy_cv.h"
+#include "slam/scale.h"
+#include "slam/system.h"
+
+namespace py = pybind11;
+
+namespace mavcore::bindings {
+
+namespace {
+
+using slam::Pose;
+
+Eigen::Matrix4d ToMatrix(const Pose& T) { return T.matrix(); }
+
+Pose FromMatrix(const Eigen::Matrix4d& m) {
+  const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
+  if ((R * R.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-6 || std::abs(R.determinant() - 1) > 1e-6 ||
+      (m.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-12) {
+    throw py::value_error("pose must be a rigid 4x4 transform (orthonormal rotation, last row 0 0 0 1)");
+  }
+  Pose T = Pose::Identity();
+  T.linear() = R;
+  T.translation() = m.topRightCorner<3, 1>();
+  slam::Normalize(T);
+  return T;
+}
+
+py::dict TimingsDict(const slam::StageTimings& t) {
+  py::dict d;
+  d["frame_ms"] = t.frame_ms;
+  d["prediction_ms"] = t.prediction_ms;
+  d["coarse_ms"] = t.coarse_ms;
+  d["fine_ms"] = t.fine_ms;
+  d["scale_ms"] = t.scale_ms;
+  d["keyframe_ms"] = t.keyframe_ms;
+  d["total_ms"] = t.total_ms;
+  return d;
+}
+
+}  // namespace
+
+void BindSlam(py::module_& m) {
+  using namespace slam;
+
+  py::enum_<DepthMode>(m, "DepthMode")
+      .value("MONO", DepthMode::kMono)
+      .value("DEPTH_FIRST_FRAME", DepthMode::kDepthFirstFrame)
+      .value("DEPTH_EVERY_FRAME", DepthMode::kDepthEveryFrame)
+      .value("RGBD", DepthMode::kRgbd);
+  m.def("parse_depth_mode", &ParseDepthMode, py::arg("name"));
+  m.def("depth_mode_name", [](DepthMode mode) { return std::string(DepthModeName(mode)); });
+
+  py::enum_<TrackingState>(m, "TrackingState")
+      .value("NOT_INITIALIZED", TrackingState::kNotInitialized)
+      .value("INITIALIZING", TrackingState::kInitializing)
+      .value("OK", TrackingState::kOk)
+      .value("LOST", TrackingState::kLost);
+
+  py::class_<Intrinsics>(m, "Intrinsics")
+      .def(py::init([](double fx, double fy, double cx, double cy, int width, int height) {
+             return Intrinsics{fx, fy, cx, cy, width, height};
+           }),
+           py::arg("fx"), py::arg("fy"), py::arg("cx"), py::arg("cy"), py::arg("width"), py::arg("height"))
+      .def_readonly("fx", &Intrinsics::fx)
+      .def_readonly("fy", &Intrinsics::fy)
+      .def_readonly("cx", &Intrinsics::cx)
+      .def_readonly("cy", &Intrinsics::cy)
+      .def_readonly("width", &Intrinsics::width)
+      .def_readonly("height", &Intrinsics::height);
+
+#define MAVCORE_FIELD(cls, name, doc) .def_readwrite(#name, &cls::name, doc)
+  py::class_<TrackerOptions>(m, "TrackerOptions")
+      .def(py::init<>())
+      MAVCORE_FIELD(TrackerOptions, corners, "corner detector options (AGAST by default)")
+      MAVCORE_FIELD(TrackerOptions, coarse_points, "points searched in the coarse stage")
+      MAVCORE_FIELD(TrackerOptions, coarse_min_level, "lowest pyramid level of the coarse stage")
+      MAVCORE_FIELD(TrackerOptions, fine_points, "points searched in the fine stage")
+      MAVCORE_FIELD(TrackerOptions, coarse_radius, "base search radius of the coarse stage (level px)")
+      MAVCORE_FIELD(TrackerOptions, fine_radius, "base search radius of the fine stage (level px)")
+      MAVCORE_FIELD(TrackerOptions, max_zmssd_per_pixel, "patch acceptance: zero-mean SSD per pixel")
+      MAVCORE_FIELD(TrackerOptions, pose_iterations, "Gauss-Newton iterations per stage")
+      MAVCORE_FIELD(TrackerOptions, pixel_sigma, "corner position noise at level 0 (px)")
+      MAVCORE_FIELD(TrackerOptions, min_inliers, "fewer inliers means LOST")
+      MAVCORE_FIELD(TrackerOptions, min_inlier_ratio, "lower inlier/match ratio means LOST")
+      MAVCORE_FIELD(TrackerOptions, depth_sigma_a, "depth noise sigma_z = a + b z^2: a (m)")
+      MAVCORE_FIELD(TrackerOptions, depth_sigma_b, "depth noise sigma_z = a + b z^2: b (1/m)");
+  py::class_<MapperOptions>(m, "MapperOptions")
+      .def(py::init<>())
+      MAVCORE_FIELD(MapperOptions, keyframe_distance_ratio, "new keyframe after this fraction of the scene depth")
+      MAVCORE_FIELD(MapperOptions, keyframe_angle_deg, "new keyframe after this rotation (deg)")
+      MAVCORE_FIELD(MapperOptions, keyframe_min_match_ratio, "new keyframe below this matched fraction")
+      MAVCORE_FIELD(MapperOptions, keyframe_min_frames, "frames between keyframes at least")
+      MAVCORE_FIELD(MapperOptions, map_min_level, "finest pyramid level that becomes map points")
+      MAVCORE_FIELD(MapperOptions, max_new_points, "new points per keyframe at most")
+      MAVCORE_FIELD(MapperOptions, min_point_separation, "min distance of new points to mapped ones (px)")
+      MAVCORE_FIELD(MapperOptions, min_depth, "valid depth range: minimum (m)")
+      MAVCORE_FIELD(MapperOptions, max_depth, "valid depth range: maximum (m)")
+      MAVCORE_FIELD(MapperOptions, local_ba_keyframes, "keyframes in the local bundle adjustment")
+      MAVCORE_FIELD(MapperOptions, local_ba_iterations, "Ceres iterations of the local BA")
+      MAVCORE_FIELD(MapperOptions, global_ba_interval, "global BA every this many keyframes (0 = never)")
+      MAVCORE_FIELD(MapperOptions, global_ba_iterations, "Ceres iterations of the global BA")
+      MAVCORE_FIELD(MapperOptions, huber_pixels, "Huber threshold (sigmas)")
+      MAVCORE_FIELD(MapperOptions, redundant_keyframe_ratio, "keyframe culling: fraction of redundant points")
+      MAVCORE_FIELD(MapperOptions, synchronous, "map in the calling thread (deterministic)");
+  py::class_<SlamOptions>(m, "SlamOptions")
+      .def(py::init<>())
+      MAVCORE_FIELD(SlamOptions, mode, "use of depth: mono, depth-first-frame, depth-every-frame, rgbd")
+      MAVCORE_FIELD(SlamOptions, tracker, "tracker options")
+      MAVCORE_FIELD(SlamOptions, mapper, "mapper options");
+#undef MAVCORE_FIELD
+
+  py::class_<TrackingResult>(m, "TrackingResult")
+      .def_readonly("state", &TrackingResult::state)
+      .def_readonly("timestamp", &TrackingResult::timestamp)
+      .def_property_readonly("T_world_cam", [](const TrackingResult& r) { return ToMatrix(r.T_world_cam); })
+      .def_readonly("covariance", &TrackingResult::covariance)
+      .def_readonly("quality", &TrackingResult::quality)
+      .def_readonly("searched", &TrackingResult::searched)
+      .def_readonly("matched", &TrackingResult::matched)
+      .def_readonly("inliers", &TrackingResult::inliers)
+      .def_readonly("keyframe_added", &TrackingResult::keyframe_added)
+      .def_readonly("scale", &TrackingResult::scale)
+      .def_readonly("scale_inliers", &TrackingResult::scale_inliers)
+      .def_property_readonly("timings", [](const TrackingResult& r) { return TimingsDict(r.timings); });
+
+  py::class_<SlamSystem>(m, "SlamSystem")
+      .def(py::init<const Intrinsics&, const SlamOptions&>(), py::arg("camera"), py::arg("options"))
+      .def(
+          "track",
+          [](SlamSystem& self, const py::array& image, const py::object& depth, double timestamp, int tracker) {
+            cv::Mat gray;
+            // The Python facade checks dtypes; here only C-contiguity is ensured.
+            auto img = py::array_t<uint8_t, py::array::c_style>::ensure(image);
+            if (!img) throw py::value_error("image must be a uint8 array");
+            if (img.ndim() == 3) {
+              const cv::Mat rgb = ColorView(img, "rgb");
+              py::gil_scoped_release release;
+              cv::cvtColor(rgb, gray, cv::COLOR_RGB2GRAY);
+            } else {
+              gray = GrayView(img, "image");
+            }
+            cv::Mat depth_mat;
+            py::array_t<float, py::array::c_style> depth_arr;
+            if (!depth.is_none()) {
+              depth_arr = py::array_t<float, py::array::c_style>::ensure(depth);
+              if (!depth_arr) throw py::value_error("depth must be a float32 array");
+              depth_mat = DepthView(depth_arr, CV_32FC1, "depth");
+            }
+            py::gil_scoped_release release;
+            return self.Track(gray, depth_mat, timestamp, tracker);
+          },
+          py::arg("image"), py::arg("depth"), py::arg("timestamp"), py::arg("tracker") = 0,
+          "Tracks one frame: uint8 RGB (H, W, 3) or grey (H, W), float32 depth in metres or None.")
+      .def("add_tracker", &SlamSystem::AddTracker, py::arg("camera"))
+      .def(
+          "set_tracker_pose",
+          [](SlamSystem& self, int tracker, const Eigen::Matrix4d& T) { self.SetTrackerPose(tracker, FromMatrix(T)); },
+          py::arg("tracker"), py::arg("T_world_cam"))
+      .def_property_readonly("num_trackers", &SlamSystem::NumTrackers)
+      .def("wait_for_mapper", &SlamSystem::WaitForMapper, py::call_guard<py::gil_scoped_release>())
+      .def("keyframes",
+           [](const SlamSystem& self) {
+             py::list out;
+             auto lock = self.map()->ReadLock();
+             for (const auto& [id, kf] : self.map()->keyframes) {
+               py::dict d;
+               d["id"] = id;
+               d["tracker"] = kf.tracker;
+               d["timestamp"] = kf.frame->timestamp;
+               d["T_world_cam"] = ToMatrix(kf.T_world_cam);
+               d["mean_depth"] = kf.mean_depth;
+               out.append(d);
+             }
+             return out;
+           })
+      .def("points",
+           [](const SlamSystem& self) {
+             auto lock = self.map()->ReadLock();
+             const auto& points = self.map()->points;
+             py::array_t<double> xyz({static_cast<py::ssize_t>(points.size()), py::ssize_t{3}});
+             py::array_t<int64_t> ids(static_cast<py::ssize_t>(points.size()));
+             py::array_t<int64_t> observations(static_cast<py::ssize_t>(points.size()));
+             auto v = xyz.mutable_unchecked<2>();
+             auto vi = ids.mutable_unchecked<1>();
+             auto vo = observations.mutable_unchecked<1>();
+             py::ssize_t i = 0;
+             for (const auto& [id, p] : points) {
+               for (int k = 0; k < 3; ++k) v(i, k) = p.position(k);
+               vi(i) = id;
+               vo(i) = static_cast<int64_t>(p.observations.size());
+               ++i;
+             }
+             return py::make_tuple(xyz, ids, observations);
+           })
+      .def("mapper_stats",
+           [](const SlamSystem& self) {
+             const MapperStats s = self.mapper_stats();
+             py::dict d;
+             d["keyframes_processed"] = s.keyframes_processed;
+             d["local_ba_runs"] = s.local_ba_runs;
+             d["global_ba_runs"] = s.global_ba_runs;
+             d["points_created_from_depth"] = s.points_created_from_depth;
+             d["points_triangulated"] = s.points_triangulated;
+             d["points_culled"] = s.points_culled;
+             d["keyframes_culled"] = s.keyframes_culled;
+             d["last_local_ba_ms"] = s.last_local_ba_ms;
+             d["last_global_ba_ms"] = s.last_global_ba_ms;
+             return d;
+           })
+      .def("save", &SlamSystem::Save, py::arg("path"), py::arg("metadata") = "",
+           py::call_guard<py::gil_scoped_release>())
+      .def_static("load", &SlamSystem::Load, py::arg("path"), py::arg("options"),
+                  py::call_guard<py::gil_scoped_release>())
+      .def_static("read_metadata", &SlamSystem::ReadMetadata, py::arg("path"));
+
+  m.def(
+      "estimate_scale",
+      [](const std::vector<double>& visual, const std::vector<double>& depth) {
+        const ScaleEstimate s = EstimateScale(visual, depth);
+        std::vector<bool> kept(s.kept.begin(), s.kept.end());
+        return py::make_tuple(s.scale, s.sigma, kept);
+      },
+      py::arg("visual_distances"), py::arg("depth_distances"),
+      "Algorithm 1: (scale, sigma, kept mask) of the ratios visual / depth distance.");
+  m.def("disparity_to_depth", &DisparityToDepth, py::arg("disparity"), py::arg("reference_depth"),
+        py::arg("focal"), py::arg("baseline"), "(3.3) depth from disparity.");
+}
+
+}  // namespace mavcore::bindings

@@ -1,0 +1,24 @@
+"""RGB-D keyframe SLAM (thesis 3.1-3.2): PTAM-style tracking and mapping in the C++
+core, Ceres bundle adjustment, metric scale from depth (Algorithm 1).
+
+>>> from mavcore.slam import Slam, SlamConfig
+>>> slam = Slam(camera, SlamConfig(mode="rgbd"))      # doctest: +SKIP
+>>> est = slam.track(rgb, depth, t)                   # doctest: +SKIP
+"""
+
+from mavcore.slam.config import MODES, MapperConfig, Mode, SlamConfig, TrackerConfig
+from mavcore.slam.scale import disparity_to_depth, estimate_scale
+from mavcore.slam.system import Keyframe, Slam, SlamEstimate
+
+__all__ = [
+    "MODES",
+    "Keyframe",
+    "MapperConfig",
+    "Mode",
+    "Slam",
+    "SlamConfig",
+    "SlamEstimate",
+    "TrackerConfig",
+    "disparity_to_depth",
+    "estimate_scale",
+]

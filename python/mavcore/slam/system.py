@@ -1,0 +1,194 @@
+"""The :class:`Slam` facade over the C++ SLAM system."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+
+from mavcore import _core
+from mavcore.camera import PinholeCamera
+from mavcore.errors import DataFormatError
+from mavcore.slam.config import SlamConfig
+
+_STATES = {
+    _core.TrackingState.NOT_INITIALIZED: "not_initialized",
+    _core.TrackingState.INITIALIZING: "initializing",
+    _core.TrackingState.OK: "ok",
+    _core.TrackingState.LOST: "lost",
+}
+
+
+@dataclass
+class SlamEstimate:
+    """One tracked frame.
+
+    ``T_world_cam`` is meaningful only when ``state == "ok"``; otherwise it is the
+    last good pose and ``covariance`` is huge. ``covariance`` is the 6x6 world-frame
+    covariance of (translation, rotation) of ``T_world_cam`` (marginal of the
+    tracking problem). ``scale`` is Algorithm 1's visual/depth distance ratio
+    (1 on a metric map; 0 when not computed). ``timings`` are per stage, in ms.
+    """
+
+    timestamp: float
+    state: str
+    T_world_cam: NDArray[np.float64]
+    covariance: NDArray[np.float64]
+    quality: float
+    inliers: int
+    matched: int
+    searched: int
+    keyframe_added: bool
+    scale: float
+    timings: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.state == "ok"
+
+    @classmethod
+    def from_core(cls, r: _core.TrackingResult) -> SlamEstimate:
+        return cls(
+            timestamp=r.timestamp,
+            state=_STATES[r.state],
+            T_world_cam=np.array(r.T_world_cam),
+            covariance=np.array(r.covariance),
+            quality=r.quality,
+            inliers=r.inliers,
+            matched=r.matched,
+            searched=r.searched,
+            keyframe_added=r.keyframe_added,
+            scale=r.scale,
+            timings=dict(r.timings),
+        )
+
+
+@dataclass(frozen=True)
+class Keyframe:
+    id: int
+    tracker: int
+    timestamp: float
+    T_world_cam: NDArray[np.float64]
+
+
+class Slam:
+    """RGB-D keyframe SLAM (thesis 3.1-3.2): tracking in the calling thread, mapping
+    and bundle adjustment in a background thread.
+
+    >>> slam = Slam(PinholeCamera.preset("ros_default"), SlamConfig(mode="rgbd"))
+    >>> est = slam.track(rgb, depth, t)        # doctest: +SKIP
+    >>> est.state, est.T_world_cam             # doctest: +SKIP
+
+    Images with lens distortion are undistorted before tracking (depth with
+    nearest-neighbour sampling), so the core works with an ideal pinhole.
+    """
+
+    def __init__(self, camera: PinholeCamera, config: SlamConfig | None = None, *, _system=None):
+        self.camera = camera
+        self.config = config or SlamConfig()
+        self._undistort = None
+        if any(abs(d) > 0 for d in camera.distortion):
+            dist = np.array(camera.distortion, dtype=float)
+            size = (camera.width, camera.height)
+            self._undistort = cv2.initUndistortRectifyMap(camera.K, dist, None, camera.K, size, cv2.CV_32FC1)
+        self._system = _system or _core.SlamSystem(_intrinsics(camera), self.config.to_core())
+
+    def track(
+        self, rgb: NDArray[np.uint8], depth: NDArray[np.float32] | None, t: float
+    ) -> SlamEstimate:
+        """Track one frame: ``rgb`` uint8 (H, W, 3) RGB or (H, W) grey; ``depth`` float32
+        metres (0 = no reading) of the same size, or None (needed except in mono mode)."""
+        rgb = np.asarray(rgb)
+        if rgb.dtype != np.uint8 or rgb.ndim not in (2, 3) or (rgb.ndim == 3 and rgb.shape[2] != 3):
+            raise ValueError(f"image must be uint8 (H, W, 3) or (H, W), got {rgb.dtype} {rgb.shape}")
+        if rgb.shape[:2] != (self.camera.height, self.camera.width):
+            raise ValueError(
+                f"image is {rgb.shape[1]}x{rgb.shape[0]} but the camera is "
+                f"{self.camera.width}x{self.camera.height}"
+            )
+        if depth is not None:
+            depth = np.asarray(depth)
+            if depth.dtype != np.float32 or depth.shape != rgb.shape[:2]:
+                raise ValueError(
+                    f"depth must be float32 {rgb.shape[:2]}, got {depth.dtype} {depth.shape}"
+                )
+        if self._undistort is not None:
+            rgb = cv2.remap(rgb, *self._undistort, cv2.INTER_LINEAR)
+            if depth is not None:
+                depth = cv2.remap(depth, *self._undistort, cv2.INTER_NEAREST)
+        return SlamEstimate.from_core(self._system.track(rgb, depth, float(t)))
+
+    def keyframes(self) -> list[Keyframe]:
+        """The map's keyframes (after the mapper's latest bundle adjustment)."""
+        return [
+            Keyframe(k["id"], k["tracker"], k["timestamp"], np.array(k["T_world_cam"]))
+            for k in self._system.keyframes()
+        ]
+
+    def points(self) -> NDArray[np.float64]:
+        """(N, 3) world positions of the map points."""
+        xyz, _, _ = self._system.points()
+        return np.array(xyz)
+
+    def mapper_stats(self) -> dict[str, float]:
+        return dict(self._system.mapper_stats())
+
+    def wait_for_mapper(self) -> None:
+        """Block until every queued keyframe is mapped."""
+        self._system.wait_for_mapper()
+
+    def save(self, path: str | Path) -> Path:
+        """Write the map, the tracker state, the camera and the configuration to one
+        versioned, checksummed file (atomically: temporary file, then rename)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        metadata = yaml.safe_dump(
+            {
+                "camera": {
+                    "fx": self.camera.fx,
+                    "fy": self.camera.fy,
+                    "cx": self.camera.cx,
+                    "cy": self.camera.cy,
+                    "width": self.camera.width,
+                    "height": self.camera.height,
+                    "distortion": list(self.camera.distortion),
+                    "depth_factor": self.camera.depth_factor,
+                    "name": self.camera.name,
+                },
+                "config": self.config.model_dump(mode="json"),
+            },
+            sort_keys=False,
+        )
+        try:
+            self._system.save(str(path), metadata)
+        except RuntimeError as exc:
+            raise DataFormatError(path, str(exc).removeprefix(f"{path}: ")) from None
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> Slam:
+        """Continue from a map file written by :meth:`save`. A missing, truncated,
+        corrupt or other-version file raises :class:`DataFormatError`."""
+        path = Path(path)
+        try:
+            meta = yaml.safe_load(_core.SlamSystem.read_metadata(str(path)))
+            config = SlamConfig.model_validate(meta["config"])
+            cam = meta["camera"]
+            camera = PinholeCamera(
+                cam["fx"], cam["fy"], cam["cx"], cam["cy"], cam["width"], cam["height"],
+                tuple(cam["distortion"]), cam["depth_factor"], cam["name"],
+            )
+            system = _core.SlamSystem.load(str(path), config.to_core())
+        except RuntimeError as exc:
+            raise DataFormatError(path, str(exc).removeprefix(f"{path}: ")) from None
+        except (KeyError, TypeError, yaml.YAMLError, ValueError) as exc:
+            raise DataFormatError(path, f"map file metadata is invalid: {exc}") from None
+        return cls(camera, config, _system=system)
+
+
+def _intrinsics(camera: PinholeCamera) -> _core.Intrinsics:
+    return _core.Intrinsics(camera.fx, camera.fy, camera.cx, camera.cy, camera.width, camera.height)
