@@ -185,10 +185,10 @@ def outliers(preset, seq, scene, posed, poses, taken, rows) -> None:
         depth_to_cloud(seq.load_depth(int(posed[j])), seq.camera, poses[j], None, sub)
         for j in taken
     ]
-    for decrement in (0, 1):
+    for weight in (0.0, 0.1):
         for threshold in (3, 10):
             rng = np.random.default_rng(1)
-            config = CubeConfig(obstacle_threshold=threshold, free_decrement=decrement)
+            config = CubeConfig(obstacle_threshold=threshold, free_weight=weight)
             cubes, clean = CubeMap(config), CubeMap(config)
             injected = total = 0
             for k, cloud in enumerate(clouds):
@@ -206,7 +206,7 @@ def outliers(preset, seq, scene, posed, poses, taken, rows) -> None:
             rows["outliers"].append(
                 [
                     preset,
-                    "thesis counting" if decrement == 0 else "rays wear counts (default)",
+                    "thesis counting" if weight == 0 else "rays wear counts (default)",
                     str(threshold),
                     f"{100 * injected / total:.2f}%",
                     str(clean.cubes().count(CubeState.OBSTACLE)),

@@ -212,8 +212,8 @@ void BindMapping(py::module_& m) {
       .def_readwrite("cube_size", &CubeMapOptions::cube_size, "cube side (m)")
       .def_readwrite("obstacle_threshold", &CubeMapOptions::obstacle_threshold, "inliers for obstacle")
       .def_readwrite("mark_free", &CubeMapOptions::mark_free, "rays mark crossed cubes free")
-      .def_readwrite("free_decrement", &CubeMapOptions::free_decrement,
-                     "inliers a crossed cube loses per cloud (0: thesis counting)")
+      .def_readwrite("free_weight", &CubeMapOptions::free_weight,
+                     "inliers lost per ray crossing a cube (0: thesis counting)")
       .def_readwrite("max_range", &CubeMapOptions::max_range, "ignore points beyond (m); <= 0: none")
       .def_readwrite("vanish_distance", &CubeMapOptions::vanish_distance, "D (m); 0: off")
       .def_readwrite("vanish_time", &CubeMapOptions::vanish_time, "tau (s); 0: off");

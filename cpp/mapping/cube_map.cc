@@ -10,6 +10,7 @@ namespace mavcore::mapping {
 CubeMap::CubeMap(const CubeMapOptions& options) : options_(options), grid_(options.cube_size) {
   MAVCORE_CHECK(options.cube_size > 0.0, "cube_size must be positive, got " << options.cube_size);
   MAVCORE_CHECK(options.obstacle_threshold >= 1, "obstacle_threshold must be >= 1");
+  MAVCORE_CHECK(options.free_weight >= 0.0, "free_weight must be >= 0, got " << options.free_weight);
   MAVCORE_CHECK(options.vanish_distance >= 0.0 && options.vanish_time >= 0.0,
                 "vanishing distance and time must be >= 0 (0 = off)");
 }
@@ -53,8 +54,8 @@ Cube& CubeMap::Touch(const Key& key) {
   return it->second;
 }
 
-void CubeMap::Rays(const float* xyz, size_t n, const Eigen::Vector3d& camera,
-                   octomap::KeySet& crossed, octomap::KeySet& ends) const {
+void CubeMap::Rays(const float* xyz, size_t n, const Eigen::Vector3d& camera, KeyCounts& crossings,
+                   octomap::KeySet* ends) const {
   const octomap::point3d origin(camera.x(), camera.y(), camera.z());
   octomap::KeyRay ray;
   for (size_t i = 0; i < n; ++i) {
@@ -62,58 +63,58 @@ void CubeMap::Rays(const float* xyz, size_t n, const Eigen::Vector3d& camera,
     if (options_.max_range > 0.0 && (end - origin).norm() > options_.max_range) continue;
     Key end_key;
     if (!grid_.coordToKeyChecked(end, end_key)) continue;
-    ends.insert(end_key);
-    if (grid_.computeRayKeys(origin, end, ray)) crossed.insert(ray.begin(), ray.end());
+    if (ends) ends->insert(end_key);
+    if (!grid_.computeRayKeys(origin, end, ray)) continue;
+    for (const Key& key : ray) ++crossings[key];  // a ray visits a cube once
   }
+}
+
+void CubeMap::SetStateFromCount(Cube& cube) const {
+  if (cube.state == CubeState::kTarget || cube.state == CubeState::kIgnored) return;
+  cube.state = cube.inliers == 0                             ? CubeState::kFree
+               : cube.inliers < options_.obstacle_threshold ? CubeState::kOccupied
+                                                             : CubeState::kObstacle;
 }
 
 void CubeMap::Insert(const float* xyz, size_t n, const Eigen::Vector3d& camera, double time) {
   UpdatePose(camera, time);
-  const Eigen::Vector3f cam = camera.cast<float>();
+  KeyCounts hits, crossings;
   for (size_t i = 0; i < n; ++i) {
     const Eigen::Vector3d p(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
     MAVCORE_CHECK(p.allFinite(), "point " << i << " is not finite");
     if (options_.max_range > 0.0 && (p - camera).norm() > options_.max_range) continue;
-    Cube& cube = Touch(KeyOf(p));
-    ++cube.inliers;
-    cube.last_camera = cam;
-    if (cube.state == CubeState::kFree) cube.state = CubeState::kOccupied;  // a point
-    if (cube.state == CubeState::kOccupied && cube.inliers >= options_.obstacle_threshold) {
-      cube.state = CubeState::kObstacle;  // enough inliers: not an outlier
-    }
+    ++hits[KeyOf(p)];
   }
-  if (options_.mark_free) {
-    octomap::KeySet crossed, ends;
-    Rays(xyz, n, camera, crossed, ends);
-    for (const Key& key : crossed) {
-      if (ends.count(key)) continue;  // a point fell in it in this very cloud
-      auto it = cubes_.find(key);
-      if (it == cubes_.end()) {
-        Touch(key);
-        continue;
-      }
-      Cube& cube = it->second;
-      if (cube.state == CubeState::kFree) {
-        Refresh(cube);
-      } else if ((cube.state == CubeState::kOccupied || cube.state == CubeState::kObstacle) &&
-                 options_.free_decrement > 0) {
-        // Seen through: evidence of empty space against the inliers counted so far.
-        cube.inliers -= std::min(cube.inliers, options_.free_decrement);
-        cube.state = cube.inliers == 0                             ? CubeState::kFree
-                     : cube.inliers < options_.obstacle_threshold ? CubeState::kOccupied
-                                                                   : CubeState::kObstacle;
-        Refresh(cube);
-      }
-    }
+  if (options_.mark_free) Rays(xyz, n, camera, crossings, nullptr);
+  // Inliers a cube loses for the rays of this cloud that crossed it (0 = thesis counting).
+  auto loss = [&](const Key& key) -> uint32_t {
+    auto it = crossings.find(key);
+    if (it == crossings.end() || options_.free_weight <= 0.0) return 0;
+    return static_cast<uint32_t>(std::lround(options_.free_weight * it->second));
+  };
+  const Eigen::Vector3f cam = camera.cast<float>();
+  for (const auto& [key, count] : hits) {
+    Cube& cube = Touch(key);
+    const uint32_t lost = loss(key);
+    cube.inliers = cube.inliers + count > lost ? cube.inliers + count - lost : 0;
+    cube.last_camera = cam;
+    SetStateFromCount(cube);  // a point: occupied; enough of them: obstacle
+  }
+  for (const auto& [key, count] : crossings) {
+    if (hits.count(key)) continue;
+    Cube& cube = Touch(key);  // observed: a new cube is free, a known one refreshed
+    cube.inliers -= std::min(cube.inliers, loss(key));
+    SetStateFromCount(cube);
   }
   Vanish();
 }
 
 void CubeMap::MarkTarget(const float* xyz, size_t n, const Eigen::Vector3d& camera, double time) {
   UpdatePose(camera, time);
-  octomap::KeySet crossed, ends;
-  Rays(xyz, n, camera, crossed, ends);
-  for (const Key& key : crossed) {
+  KeyCounts crossed;
+  octomap::KeySet ends;
+  Rays(xyz, n, camera, crossed, &ends);
+  for (const auto& [key, count] : crossed) {
     if (!ends.count(key)) Touch(key).state = CubeState::kIgnored;  // on an optical ray
   }
   for (const Key& key : ends) Touch(key).state = CubeState::kTarget;

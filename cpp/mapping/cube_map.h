@@ -15,13 +15,16 @@
 //   ignored   on an optical ray from a target view point to the target.
 // free -> occupied -> obstacle on points; target and ignored are set only by MarkTarget
 // and stay until the cube vanishes (points still count into them).
-// The thesis only counts. Counting alone does not keep outliers out over a long run: a
-// cube of free space that stays in view collects stray points without end (1% outliers
-// over 90 frames made ~100 obstacle cubes in free space at threshold 10). So a cube that
-// a ray of a cloud crosses, and that no point of the same cloud fell in, loses
-// `free_decrement` inliers (evidence that it is empty); its state then follows its
-// count (obstacle -> occupied below the threshold, occupied -> free at zero).
-// free_decrement = 0 is the thesis' pure counting.
+// The thesis only counts (its cubes collect sparse triangulated points). With dense depth
+// clouds counting alone does not keep outliers out over a long run: a cube of free space
+// that stays in view collects stray points without end (1% outliers over 90 frames made
+// ~100 obstacle cubes in free space at threshold 10). So the rays are used as evidence
+// too: per cloud a cube gains the points that fell in it and loses
+// round(free_weight x the rays that crossed it). A free cube in view is crossed by about
+// a thousand rays for each stray point it collects; a surface cube is crossed only by
+// rays grazing it, fewer than ten for each point it collects, so free_weight = 0.1 keeps
+// a wide margin both ways. The state follows the count (free at 0, occupied below the
+// threshold, obstacle from it on). free_weight = 0 is the thesis' pure counting.
 #pragma once
 
 #include <Eigen/Core>
@@ -55,7 +58,7 @@ struct CubeMapOptions {
   double cube_size = 0.1;          // metres (thesis: 10 cm)
   uint32_t obstacle_threshold = 10;  // inliers for the obstacle state
   bool mark_free = true;           // cubes crossed by rays become free (observed empty)
-  uint32_t free_decrement = 1;     // inliers a crossed cube loses per cloud (0: thesis counting)
+  double free_weight = 0.1;        // inliers lost per ray crossing a cube (0: thesis counting)
   double max_range = -1.0;         // rays longer than this are ignored (m); <= 0: no limit
   double vanish_distance = 0.0;    // D: drop cubes not refreshed in this travel (m); 0: off
   double vanish_time = 0.0;        // tau: drop cubes not refreshed in this time (s); 0: off
@@ -108,8 +111,12 @@ class CubeMap {
  private:
   Cube& Touch(const Key& key);
   void Refresh(Cube& cube) const;
-  void Rays(const float* xyz, size_t n, const Eigen::Vector3d& camera, octomap::KeySet& crossed,
-            octomap::KeySet& ends) const;
+  using KeyCounts = std::unordered_map<Key, uint32_t, Key::KeyHash>;
+  // Counts, per cube, the rays from `camera` to the points that cross it (end cube not
+  // included); `ends` (optional) receives the end cubes.
+  void Rays(const float* xyz, size_t n, const Eigen::Vector3d& camera, KeyCounts& crossings,
+            octomap::KeySet* ends) const;
+  void SetStateFromCount(Cube& cube) const;
 
   CubeMapOptions options_;
   // An empty octree used only for its key arithmetic and ray traversal (no nodes).

@@ -40,7 +40,7 @@ TEST(CubeMap, PointsTurnFreeIntoOccupiedThenObstacle) {
 
 TEST(CubeMap, ThesisCountingNeverClearsACube) {
   CubeMapOptions o;
-  o.free_decrement = 0;
+  o.free_weight = 0.0;
   CubeMap map(o);
   auto near = Repeated(0.05f, 0.05f, 0.55f, 1);
   auto far = Repeated(0.05f, 0.05f, 1.05f, 1);
@@ -52,6 +52,7 @@ TEST(CubeMap, ThesisCountingNeverClearsACube) {
 TEST(CubeMap, RaysThroughACubeWearItsCountDown) {
   CubeMapOptions o;
   o.obstacle_threshold = 3;
+  o.free_weight = 1.0;  // one inlier a ray, to follow the count step by step
   CubeMap map(o);
   auto near = Repeated(0.05f, 0.05f, 0.55f, 4);
   auto far = Repeated(0.05f, 0.05f, 1.05f, 1);
@@ -63,11 +64,23 @@ TEST(CubeMap, RaysThroughACubeWearItsCountDown) {
     map.Insert(far.data(), 1, kCamera, 0.1 * (k + 1));  // 4 - (k + 1) inliers left
     EXPECT_EQ(map.StateAt({0.05, 0.05, 0.55}), expected[k]) << k;
   }
-  // A point in the cube in the same cloud protects it from that cloud's rays.
-  std::vector<float> both = Repeated(0.05f, 0.05f, 0.55f, 1);
+  // Points and rays of one cloud add up: 2 points in, 1 ray through.
+  std::vector<float> both = Repeated(0.05f, 0.05f, 0.55f, 2);
   both.insert(both.end(), far.begin(), far.end());
-  map.Insert(both.data(), 2, kCamera, 1.0);
+  map.Insert(both.data(), 3, kCamera, 1.0);
   EXPECT_EQ(map.Find(Eigen::Vector3d(0.05, 0.05, 0.55))->inliers, 1u);
+}
+
+TEST(CubeMap, DefaultWeightNeedsManyRaysPerPoint) {
+  CubeMap map;  // free_weight 0.1
+  auto near = Repeated(0.05f, 0.05f, 0.55f, 5);
+  map.Insert(near.data(), 5, kCamera, 0.0);
+  auto far = Repeated(0.05f, 0.05f, 1.05f, 4);  // 4 rays: round(0.4) = 0 lost
+  map.Insert(far.data(), 4, kCamera, 0.1);
+  EXPECT_EQ(map.Find(Eigen::Vector3d(0.05, 0.05, 0.55))->inliers, 5u);
+  far = Repeated(0.05f, 0.05f, 1.05f, 20);  // 20 rays: 2 lost
+  map.Insert(far.data(), 20, kCamera, 0.2);
+  EXPECT_EQ(map.Find(Eigen::Vector3d(0.05, 0.05, 0.55))->inliers, 3u);
 }
 
 TEST(CubeMap, TargetAndIgnoredCubesAlongTheRay) {

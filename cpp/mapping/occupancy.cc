@@ -2,6 +2,8 @@
 
 #include <octomap/AbstractOcTree.h>
 
+#include <iostream>
+#include <sstream>
 #include <stdexcept>
 
 #include "common/check.h"
@@ -9,6 +11,26 @@
 namespace mavcore::mapping {
 
 namespace {
+
+// OctoMap reports progress ("Writing N nodes...") and errors on std::cerr. While a file
+// is written or read this keeps that text instead, so that a library user sees no chatter
+// and a failure carries OctoMap's own reason in its exception.
+class CaptureCerr {
+ public:
+  CaptureCerr() : saved_(std::cerr.rdbuf(text_.rdbuf())) {}
+  ~CaptureCerr() { std::cerr.rdbuf(saved_); }
+  std::string text() const { return text_.str(); }
+
+ private:
+  std::ostringstream text_;
+  std::streambuf* saved_;
+};
+
+std::string Reason(const CaptureCerr& capture) {
+  std::string t = capture.text();
+  while (!t.empty() && (t.back() == '\n' || t.back() == ' ')) t.pop_back();
+  return t.empty() ? "" : " (OctoMap: " + t + ")";
+}
 
 bool EndsWith(const std::string& s, const std::string& suffix) {
   return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
@@ -105,33 +127,32 @@ std::vector<Eigen::Vector3d> OccupancyMap::Cells(Occupancy state) const {
 }
 
 void OccupancyMap::Save(const std::string& path) const {
-  bool ok = false;
-  if (EndsWith(path, ".bt")) {
-    ok = tree_->writeBinaryConst(path);
-  } else if (EndsWith(path, ".ot")) {
-    ok = tree_->write(path);
-  } else {
-    MAVCORE_CHECK(false, "occupancy file must end in .bt or .ot: " << path);
-  }
-  if (!ok) throw std::runtime_error("cannot write occupancy map " + path);
+  MAVCORE_CHECK(EndsWith(path, ".bt") || EndsWith(path, ".ot"),
+                "occupancy file must end in .bt or .ot: " << path);
+  CaptureCerr capture;
+  const bool ok = EndsWith(path, ".bt") ? tree_->writeBinaryConst(path) : tree_->write(path);
+  if (!ok) throw std::runtime_error("cannot write occupancy map " + path + Reason(capture));
 }
 
 OccupancyMap OccupancyMap::Load(const std::string& path) {
+  MAVCORE_CHECK(EndsWith(path, ".bt") || EndsWith(path, ".ot"),
+                "occupancy file must end in .bt or .ot: " << path);
+  CaptureCerr capture;
   std::unique_ptr<octomap::OcTree> tree;
   if (EndsWith(path, ".bt")) {
     tree = std::make_unique<octomap::OcTree>(0.1);
-    if (!tree->readBinary(path)) throw std::runtime_error("cannot read OctoMap binary file " + path);
-  } else if (EndsWith(path, ".ot")) {
+    if (!tree->readBinary(path)) {
+      throw std::runtime_error("cannot read OctoMap binary file " + path + Reason(capture));
+    }
+  } else {
     std::unique_ptr<octomap::AbstractOcTree> any(octomap::AbstractOcTree::read(path));
-    if (!any) throw std::runtime_error("cannot read OctoMap file " + path);
+    if (!any) throw std::runtime_error("cannot read OctoMap file " + path + Reason(capture));
     auto* as_octree = dynamic_cast<octomap::OcTree*>(any.get());
     if (!as_octree) {
       throw std::runtime_error(path + " holds a " + any->getTreeType() + ", not an OcTree");
     }
     any.release();
     tree.reset(as_octree);
-  } else {
-    MAVCORE_CHECK(false, "occupancy file must end in .bt or .ot: " << path);
   }
   OccupancyOptions options;
   options.resolution = tree->getResolution();

@@ -125,14 +125,14 @@ def test_bad_input(tmp_path):
         CubeMap.load(other)
 
 
-@pytest.mark.parametrize("free_decrement, clean", [(1, True), (0, False)])
-def test_outliers_in_a_long_hover(box_views, free_decrement, clean):
+@pytest.mark.parametrize("free_weight, clean", [(0.1, True), (0.0, False)])
+def test_outliers_in_a_long_hover(box_views, free_weight, clean):
     """A camera at rest for 200 clouds, 1% of each cloud's points moved to a random
     range in front of the surface: with rays wearing counts down no obstacle appears in
     free space; with the thesis' pure counting they pile up."""
     scene, views = box_views
     depth, T = views[0]
-    cubes = CubeMap(CubeConfig(free_decrement=free_decrement))
+    cubes = CubeMap(CubeConfig(free_weight=free_weight))
     rng = np.random.default_rng(5)
     base = depth_to_cloud(depth, SMALL_CAMERA, T)
     for k in range(200):

@@ -27,7 +27,9 @@ def read_points(path: Path) -> np.ndarray:
             raise DataFormatError(path, f"not a readable .npy array: {exc}") from None
     elif path.suffix == ".ply":
         v = read_ply(path)
-        names = ["x", "y", "z"] + (["red", "green", "blue"] if "red" in v.dtype.names else [])
+        names = ["x", "y", "z"] + (
+            ["red", "green", "blue"] if "red" in (v.dtype.names or ()) else []
+        )
         points = np.column_stack([v[n] for n in names])
     else:
         for columns in (3, 6):

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -26,7 +26,8 @@ class PointCloud:
 
 def sampling_steps(z_c: float, config: SubsamplingConfig | None = None) -> tuple[int, int]:
     """(3.12): (row step, column step) for a cell whose mean depth is ``z_c`` metres."""
-    return tuple(_core.subsampling_steps((config or SubsamplingConfig()).to_core(), float(z_c)))
+    rows, cols = _core.subsampling_steps((config or SubsamplingConfig()).to_core(), float(z_c))
+    return int(rows), int(cols)
 
 
 def depth_to_cloud(
@@ -69,13 +70,13 @@ def depth_to_cloud(
     return PointCloud(xyz, colors, T[:3, 3].copy())
 
 
-@dataclass
 class DenseMap:
     """Accumulated coloured world points of the frames taken into the map."""
 
-    _points: list[NDArray[np.float32]] = field(default_factory=list)
-    _colors: list[NDArray[np.uint8]] = field(default_factory=list)
-    frames: int = 0
+    def __init__(self) -> None:
+        self._points: list[NDArray[np.float32]] = []
+        self._colors: list[NDArray[np.uint8]] = []
+        self.frames = 0
 
     def add(self, cloud: PointCloud) -> None:
         self._points.append(cloud.points)

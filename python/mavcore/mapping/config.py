@@ -20,14 +20,14 @@ class SubsamplingConfig(ConfigModel):
     """
 
     enabled: bool = True
-    cell_rows: int = Field(40, gt=0, description="D_R: cell height (px)")
-    cell_cols: int = Field(40, gt=0, description="D_C: cell width (px)")
-    step_rows_near: int = Field(5, ge=1, description="Delta_R at Z_min (Fig 3.6: 5)")
-    step_rows_far: int = Field(10, ge=1, description="Delta_R at Z_max (Fig 3.6: 10)")
-    step_cols_near: int = Field(10, ge=1, description="Delta_C at Z_min (Fig 3.6: 10)")
-    step_cols_far: int = Field(20, ge=1, description="Delta_C at Z_max (Fig 3.6: 20)")
-    z_min: float = Field(0.5, gt=0, description="nearest depth of the law (m)")
-    z_max: float = Field(4.0, gt=0, description="farthest depth of the law (m)")
+    cell_rows: int = Field(default=40, gt=0, description="D_R: cell height (px)")
+    cell_cols: int = Field(default=40, gt=0, description="D_C: cell width (px)")
+    step_rows_near: int = Field(default=5, ge=1, description="Delta_R at Z_min (Fig 3.6: 5)")
+    step_rows_far: int = Field(default=10, ge=1, description="Delta_R at Z_max (Fig 3.6: 10)")
+    step_cols_near: int = Field(default=10, ge=1, description="Delta_C at Z_min (Fig 3.6: 10)")
+    step_cols_far: int = Field(default=20, ge=1, description="Delta_C at Z_max (Fig 3.6: 20)")
+    z_min: float = Field(default=0.5, gt=0, description="nearest depth of the law (m)")
+    z_max: float = Field(default=4.0, gt=0, description="farthest depth of the law (m)")
 
     @model_validator(mode="after")
     def _check_range(self) -> SubsamplingConfig:
@@ -57,13 +57,13 @@ class RateConfig(ConfigModel):
     """
 
     enabled: bool = True
-    f_min: float = Field(10.0, gt=0, description="F_min (Hz), Fig 3.6")
-    f_max: float = Field(20.0, gt=0, description="F_max (Hz), Fig 3.6")
+    f_min: float = Field(default=10.0, gt=0, description="F_min (Hz), Fig 3.6")
+    f_max: float = Field(default=20.0, gt=0, description="F_max (Hz), Fig 3.6")
     v_max: float = Field(
-        0.6, gt=0, description="linear speed of F_max (m/s); thesis 3.4.2 flies at 0.6"
+        default=0.6, gt=0, description="linear speed of F_max (m/s); thesis 3.4.2 flies at 0.6"
     )
-    w_max: float = Field(1.0, gt=0, description="angular speed of F_max (rad/s)")
-    k: int = Field(5, ge=1, description="poses averaged in (3.14)")
+    w_max: float = Field(default=1.0, gt=0, description="angular speed of F_max (rad/s)")
+    k: int = Field(default=5, ge=1, description="poses averaged in (3.14)")
     law: Literal["motion", "as_printed"] = "motion"
 
     @model_validator(mode="after")
@@ -76,13 +76,13 @@ class RateConfig(ConfigModel):
 class OccupancyConfig(ConfigModel):
     """OctoMap occupancy (ray casting from the sensor origin)."""
 
-    resolution: float = Field(0.1, gt=0, description="leaf size (m); thesis: 10 cm")
-    max_range: float = Field(-1.0, description="rays cut at this range (m); <= 0: none")
-    prob_hit: float = Field(0.7, gt=0.5, lt=1)
-    prob_miss: float = Field(0.4, gt=0, lt=0.5)
-    discretize: bool = Field(False, description="one ray per end cell (faster, coarser)")
+    resolution: float = Field(default=0.1, gt=0, description="leaf size (m); thesis: 10 cm")
+    max_range: float = Field(default=-1.0, description="rays cut at this range (m); <= 0: none")
+    prob_hit: float = Field(default=0.7, gt=0.5, lt=1)
+    prob_miss: float = Field(default=0.4, gt=0, lt=0.5)
+    discretize: bool = Field(default=False, description="one ray per end cell (faster, coarser)")
     source: Literal["subsampled", "full"] = Field(
-        "subsampled",
+        default="subsampled",
         description="cloud inserted: the (3.12) subsampled one, or every valid pixel (best "
         "with discretize: true; benchmarks/mapping_bench.py compares them)",
     )
@@ -97,20 +97,25 @@ class OccupancyConfig(ConfigModel):
 class CubeConfig(ConfigModel):
     """The thesis' cube map (3.5.3)."""
 
-    cube_size: float = Field(0.1, gt=0, description="cube side (m); thesis: 10 cm")
-    obstacle_threshold: int = Field(10, ge=1, description="inliers that make a cube an obstacle")
-    mark_free: bool = Field(True, description="cubes crossed by rays are free")
-    free_decrement: int = Field(
-        1, ge=0, description="inliers a cube crossed by a ray loses per cloud; 0: thesis counting"
+    cube_size: float = Field(default=0.1, gt=0, description="cube side (m); thesis: 10 cm")
+    obstacle_threshold: int = Field(
+        default=10, ge=1, description="inliers that make a cube an obstacle"
+    )
+    mark_free: bool = Field(default=True, description="cubes crossed by rays are free")
+    free_weight: float = Field(
+        default=0.1,
+        ge=0,
+        description="inliers a cube loses per ray that crosses it (see cube_map.h); "
+        "0: the thesis' pure counting",
     )
     max_range: float = Field(
-        -1.0, description="points beyond this range are ignored (m); <= 0: none"
+        default=-1.0, description="points beyond this range are ignored (m); <= 0: none"
     )
     vanish_distance: float = Field(
-        0.0, ge=0, description="D: drop after this travel unrefreshed (m); 0: off"
+        default=0.0, ge=0, description="D: drop after this travel unrefreshed (m); 0: off"
     )
     vanish_time: float = Field(
-        0.0, ge=0, description="tau: drop after this time unrefreshed (s); 0: off"
+        default=0.0, ge=0, description="tau: drop after this time unrefreshed (s); 0: off"
     )
 
     def to_core(self) -> _core.CubeMapOptions:
