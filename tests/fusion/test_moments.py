@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from numpy.polynomial.hermite_e import hermegauss
-
 from mavcore.fusion import moments as mo
 from mavcore.geometry import euler_zyx_to_rotation
+from numpy.polynomial.hermite_e import hermegauss
 
 # Gauss-Hermite (probabilists') nodes: E{f(w)} for w ~ N(0, 1), exact for smooth f to 1e-15
 _NODES, _WEIGHTS = hermegauss(60)
@@ -22,14 +21,19 @@ def _gauss_expect(f, x: float, sigma: float) -> float:
 def test_trig_expectations_match_quadrature(x: float, sigma: float) -> None:
     assert mo.expected_cos(x, sigma) == pytest.approx(_gauss_expect(np.cos, x, sigma), abs=1e-13)
     assert mo.expected_sin(x, sigma) == pytest.approx(_gauss_expect(np.sin, x, sigma), abs=1e-13)
-    assert mo.expected_cos2(x, sigma) == pytest.approx(_gauss_expect(lambda a: np.cos(a) ** 2, x, sigma), abs=1e-13)
-    assert mo.expected_sin2(x, sigma) == pytest.approx(_gauss_expect(lambda a: np.sin(a) ** 2, x, sigma), abs=1e-13)
+    assert mo.expected_cos2(x, sigma) == pytest.approx(
+        _gauss_expect(lambda a: np.cos(a) ** 2, x, sigma), abs=1e-13
+    )
+    assert mo.expected_sin2(x, sigma) == pytest.approx(
+        _gauss_expect(lambda a: np.sin(a) ** 2, x, sigma), abs=1e-13
+    )
     sc = _gauss_expect(lambda a: np.sin(a) * np.cos(a), x, sigma)
     assert mo.expected_sincos(x, sigma) == pytest.approx(sc, abs=1e-13)
 
 
 def test_thesis_lemma_a22_as_printed_is_wrong() -> None:
-    # printed: sigma_a^2 (1/2 - 1/2 cos 2phi) e^{-2 sigma^2}; true: E{a~^2}(1/2 - 1/2 cos 2phi e^{-2 sigma^2})
+    # printed: sigma_a^2 (1/2 - 1/2 cos 2phi) e^{-2 sigma^2}
+    # true:    E{a~^2} (1/2 - 1/2 cos 2phi e^{-2 sigma^2})
     a, sa, phi, sp = 1.2, 0.3, 0.4, 0.5
     true = (a * a + sa * sa) * mo.expected_sin2(phi, sp)
     printed = sa**2 * (0.5 - 0.5 * np.cos(2 * phi)) * np.exp(-2 * sp**2)
@@ -61,7 +65,11 @@ def test_moments_match_monte_carlo() -> None:
     sa, se = np.array([0.3, 0.3, 0.3]), np.array([0.2, 0.3, 0.1])
     n = 400_000
     w = (
-        np.einsum("nij,nj->ni", mo.rotation_zyx(euler + rng.standard_normal((n, 3)) * se), a + rng.standard_normal((n, 3)) * sa)
+        np.einsum(
+            "nij,nj->ni",
+            mo.rotation_zyx(euler + rng.standard_normal((n, 3)) * se),
+            a + rng.standard_normal((n, 3)) * sa,
+        )
         - mo.rotation_zyx(euler) @ a
     )
     m = mo.acceleration_error_moments(a, euler, sa, se)

@@ -5,9 +5,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from mavcore.fusion import pareto as pa
-from mavcore.fusion.models import GroundTruth, ImuNoise, Measurements, VisionNoise, simulate_measurements
+from mavcore.fusion.models import (
+    GroundTruth,
+    ImuNoise,
+    Measurements,
+    VisionNoise,
+    simulate_measurements,
+)
 from mavcore.fusion.moments import specific_force
 from mavcore.fusion.runner import run_pareto, run_sckf
 
@@ -29,9 +34,9 @@ def test_optimal_beta_minimises_pareto_objective_by_brute_force() -> None:
     for i in range(200):
         p1, p2 = pa.bias_and_variance(grid, s[i], b[i], h[i], g[i])
         J = (1 - rho[i]) * p2 + rho[i] * p1**2
-        j_star = (1 - rho[i]) * pa.bias_and_variance(beta[i], s[i], b[i], h[i], g[i])[1] + rho[i] * (
-            pa.bias_and_variance(beta[i], s[i], b[i], h[i], g[i])[0] ** 2
-        )
+        j_star = (1 - rho[i]) * pa.bias_and_variance(beta[i], s[i], b[i], h[i], g[i])[1] + rho[
+            i
+        ] * (pa.bias_and_variance(beta[i], s[i], b[i], h[i], g[i])[0] ** 2)
         assert -1 <= beta[i] <= 1
         assert j_star <= J.min() + 1e-18
         assert abs(beta[i] - grid[np.argmin(J)]) < 2e-5
@@ -94,7 +99,9 @@ def test_bad_input_raises() -> None:
         pa.ParetoFusion(3, 0.01, knee="golden")  # type: ignore[arg-type]
 
 
-def _polynomial_truth(frames: int, N: int, dt: float, degree3: bool, euler: tuple[float, float, float]) -> GroundTruth:
+def _polynomial_truth(
+    frames: int, N: int, dt: float, degree3: bool, euler: tuple[float, float, float]
+) -> GroundTruth:
     t = np.arange(frames * N + 1) * dt
     k3 = np.array([0.02, -0.01, 0.015]) if degree3 else np.zeros(3)
     k2 = np.array([0.1, 0.05, -0.08])
@@ -119,9 +126,15 @@ def test_recursions_match_monte_carlo(N: int, kernel: str, cubic: bool) -> None:
     truth = _polynomial_truth(14, N, dt, cubic, (-np.pi / 4, np.pi / 8, -np.pi / 6))
     imu = ImuNoise(0.3, [0.02, 0.03, 0.01])
     # visual noise comparable to the inertial prediction's, so that beta is far from 0
-    vis = VisionNoise(1e-3, 4e-3, 3e-4, 0.0, 10.0) if N == 1 else VisionNoise(2e-4, 6e-4, 3e-4, 0.0, 10.0)
+    vis = (
+        VisionNoise(1e-3, 4e-3, 3e-4, 0.0, 10.0)
+        if N == 1
+        else VisionNoise(2e-4, 6e-4, 3e-4, 0.0, 10.0)
+    )
     runs = 20_000
-    meas = simulate_measurements(truth, N, imu, vis, [5.0, 0.0, 0.0], runs, np.random.default_rng(7))
+    meas = simulate_measurements(
+        truth, N, imu, vis, [5.0, 0.0, 0.0], runs, np.random.default_rng(7)
+    )
     _truth_moments(meas, truth)
     est = run_pareto(meas, kernel=kernel)  # type: ignore[arg-type]
     frames = truth.position[::N]
@@ -143,8 +156,13 @@ def test_thesis_independence_assumption_mispredicts_async_variance() -> None:
     truth = _polynomial_truth(14, N, 0.025, True, (-np.pi / 4, np.pi / 8, -np.pi / 6))
     # noisy vision: beta ~ 0.6, so the overlap term matters
     meas = simulate_measurements(
-        truth, N, ImuNoise(0.3, [0.02, 0.03, 0.01]), VisionNoise(3e-3, 6e-3, 3e-4, 0.0, 10.0),
-        [5.0, 0.0, 0.0], runs, np.random.default_rng(8),
+        truth,
+        N,
+        ImuNoise(0.3, [0.02, 0.03, 0.01]),
+        VisionNoise(3e-3, 6e-3, 3e-4, 0.0, 10.0),
+        [5.0, 0.0, 0.0],
+        runs,
+        np.random.default_rng(8),
     )
     _truth_moments(meas, truth)
     worst = {}
@@ -161,7 +179,9 @@ def test_estimators_exact_without_noise() -> None:
         truth = _polynomial_truth(30, N, dt, cubic, (0.2, -0.1, 0.4))
         imu = ImuNoise(0.0, 0.0)
         vis = VisionNoise(0.0, 0.0, 0.0, 0.0, 1.0)
-        meas = simulate_measurements(truth, N, imu, vis, [0.0, 0.0, 0.0], 2, np.random.default_rng(0))
+        meas = simulate_measurements(
+            truth, N, imu, vis, [0.0, 0.0, 0.0], 2, np.random.default_rng(0)
+        )
         # the estimators believe in noise that the data do not have: any beta is exact
         meas.imu_noise = ImuNoise(0.2, [0.02, 0.03, 0.01])
         meas.vision_var = np.full_like(meas.vision_var, 1e-6)
@@ -170,10 +190,14 @@ def test_estimators_exact_without_noise() -> None:
         for knee in ("exact", "grid"):
             est = run_pareto(meas, knee=knee)  # type: ignore[arg-type]
             assert np.max(np.abs(est.extras["beta"])) > 0.01
-            np.testing.assert_allclose(est.positions, np.broadcast_to(frames, est.positions.shape), atol=1e-12)
+            np.testing.assert_allclose(
+                est.positions, np.broadcast_to(frames, est.positions.shape), atol=1e-12
+            )
         if not cubic:  # Euler propagation of the SC-KF is exact for constant acceleration
             # no attitude noise in its belief: it would subtract a non-zero mean error
             meas.imu_noise = ImuNoise(0.2, 0.0)
             meas.vision_bias = np.zeros(3)
             kf = run_sckf(meas, bias_prior_mean=0.0, bias_prior_std=1e-4)
-            np.testing.assert_allclose(kf.positions, np.broadcast_to(frames, kf.positions.shape), atol=1e-12)
+            np.testing.assert_allclose(
+                kf.positions, np.broadcast_to(frames, kf.positions.shape), atol=1e-12
+            )

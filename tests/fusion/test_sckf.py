@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.stats import chi2
-
 from mavcore.fusion.sckf import StochasticCloningKF
+from scipy.stats import chi2
 
 
 def _simulate_own_model(runs: int, frames: int, N: int, dt: float, seed: int):
@@ -34,12 +33,26 @@ def _simulate_own_model(runs: int, frames: int, N: int, dt: float, seed: int):
         truth_p.append(p)
         truth_v.append(v)
         z.append(p - p_prev + bias + np.sqrt(R) * rng.standard_normal((runs, 3)))
-    return acc_meas, Q, bias_mean, bias_std, vel_std, R, bias, v0, np.array(truth_p), np.array(truth_v), np.array(z)
+    return (
+        acc_meas,
+        Q,
+        bias_mean,
+        bias_std,
+        vel_std,
+        R,
+        bias,
+        v0,
+        np.array(truth_p),
+        np.array(truth_v),
+        np.array(z),
+    )
 
 
 def test_sckf_is_consistent_on_its_own_model() -> None:
     runs, frames, N, dt = 400, 60, 10, 0.01
-    acc, Q, bmean, bstd, vstd, R, bias, _, tp, tv, z = _simulate_own_model(runs, frames, N, dt, seed=5)
+    acc, Q, bmean, bstd, vstd, R, bias, _, tp, tv, z = _simulate_own_model(
+        runs, frames, N, dt, seed=5
+    )
     kf = StochasticCloningKF(dt, bias_prior_mean=bmean, bias_prior_std=bstd, velocity_std=vstd)
     kf.reset(runs)
     Qs = np.broadcast_to(Q, (runs, N, 3, 3))

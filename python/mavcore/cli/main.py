@@ -35,6 +35,7 @@ def _register() -> None:
     from mavcore.servo import cli as servo_cli
     servo_cli.register(app, scenario_app)
     from mavcore.flow import cli as flow_cli; flow_cli.register(app, scenario_app)  # noqa: E702
+    from mavcore.fusion import cli as fusion_cli; fusion_cli.register(app, scenario_app)  # noqa: E702
 
 
 _register()

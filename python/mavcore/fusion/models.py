@@ -52,7 +52,9 @@ class VisionNoise:
     def __post_init__(self) -> None:
         self.bias = np.broadcast_to(np.asarray(self.bias, dtype=float), (3,)).copy()
         if not 0 <= self.sigma_min <= self.sigma_max:
-            raise ValueError(f"need 0 <= sigma_min <= sigma_max, got {self.sigma_min}, {self.sigma_max}")
+            raise ValueError(
+                f"need 0 <= sigma_min <= sigma_max, got {self.sigma_min}, {self.sigma_max}"
+            )
         if not self.d_max > self.d_min:
             raise ValueError(f"need d_max > d_min, got {self.d_min}, {self.d_max}")
 
@@ -107,11 +109,15 @@ class Measurements:
         for name in ("acc_body", "euler"):
             arr = getattr(self, name)
             if arr.shape != (B, K, 3):
-                raise ValueError(f"{name} has shape {arr.shape}, expected {(B, K, 3)} for {M} frames")
+                raise ValueError(
+                    f"{name} has shape {arr.shape}, expected {(B, K, 3)} for {M} frames"
+                )
         for name in ("moment_acc_body", "moment_euler"):
             arr = getattr(self, name)
             if arr is not None and arr.shape not in ((B, K, 3), (1, K, 3)):
-                raise ValueError(f"{name} has shape {arr.shape}, expected {(B, K, 3)} or {(1, K, 3)}")
+                raise ValueError(
+                    f"{name} has shape {arr.shape}, expected {(B, K, 3)} or {(1, K, 3)}"
+                )
         if self.vision_var.shape != (B, M, 3):
             raise ValueError(f"vision_var has shape {self.vision_var.shape}, expected {(B, M, 3)}")
         if np.any(np.isnan(self.vision[:, 0])):
@@ -153,7 +159,11 @@ def simulate_measurements(
     frames = truth.position[: K + 1 : N]  # (M + 1, 3)
     dist = np.linalg.norm(frames[1:] - np.asarray(target, dtype=float), axis=1)
     var = np.broadcast_to(vision_noise.variance(dist)[None, :, None], (batch, M, 3)).copy()
-    vis = np.diff(frames, axis=0) + vision_noise.bias + rng.standard_normal((batch, M, 3)) * np.sqrt(var)
+    vis = (
+        np.diff(frames, axis=0)
+        + vision_noise.bias
+        + rng.standard_normal((batch, M, 3)) * np.sqrt(var)
+    )
     if dropout > 0:
         missing = rng.random((batch, M)) < dropout
         missing[:, 0] = False

@@ -95,7 +95,9 @@ def expected_rotation(euler: ArrayLike, sigma_euler: ArrayLike) -> FloatArray:
     return out
 
 
-def _expected_sandwich(S: FloatArray, angle: FloatArray, sigma: FloatArray, axis: int) -> FloatArray:
+def _expected_sandwich(
+    S: FloatArray, angle: FloatArray, sigma: FloatArray, axis: int
+) -> FloatArray:
     """E{R(x + w) S R(x + w)^T} for a rotation about one coordinate axis, exactly."""
     P, Q, K = _PARTS[axis]
     x = angle[..., None, None]
@@ -115,7 +117,9 @@ def _expected_sandwich(S: FloatArray, angle: FloatArray, sigma: FloatArray, axis
     )
 
 
-def expected_rotation_sandwich(euler: ArrayLike, sigma_euler: ArrayLike, M: ArrayLike) -> FloatArray:
+def expected_rotation_sandwich(
+    euler: ArrayLike, sigma_euler: ArrayLike, M: ArrayLike
+) -> FloatArray:
     """E{R~ M R~^T} for R~ = R(euler + w), M (..., 3, 3) independent of the angle noise."""
     e = np.asarray(euler, dtype=float)
     sig = np.broadcast_to(np.asarray(sigma_euler, dtype=float), e.shape)
@@ -163,7 +167,10 @@ def acceleration_error_moments(
 
 def world_acceleration(acc_body: ArrayLike, euler: ArrayLike) -> FloatArray:
     """Gravity-compensated world acceleration R(euler) acc_body - g of (4.3)."""
-    return np.einsum("...ij,...j->...i", rotation_zyx(euler), np.asarray(acc_body, dtype=float)) - GRAVITY
+    return (
+        np.einsum("...ij,...j->...i", rotation_zyx(euler), np.asarray(acc_body, dtype=float))
+        - GRAVITY
+    )
 
 
 def specific_force(acc_world: ArrayLike, euler: ArrayLike) -> FloatArray:

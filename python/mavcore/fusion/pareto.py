@@ -148,7 +148,7 @@ def knee_beta_exact(
     sh = s + h
     beta_v = np.divide(s, sh, out=np.zeros(sh.shape), where=sh > 0)
     # gamma = 0: P1 does not depend on beta and the path is the single point beta_v
-    beta_b = np.divide(-b, g, out=beta_v.copy(), where=g != 0)
+    beta_b = np.divide(-b, g, out=np.array(beta_v, dtype=float), where=g != 0)
     beta_v = np.minimum(np.maximum(beta_v, -1.0), 1.0)
     beta_b = np.minimum(np.maximum(beta_b, -1.0), 1.0)
     # f(beta) = A beta^2 + B beta + C
@@ -159,8 +159,8 @@ def knee_beta_exact(
     f_b = (A * beta_b + B) * beta_b + C
     # roots by the cancellation-free pair q/A, C/q (C/q stays the root as A -> 0)
     q = -0.5 * (B + np.copysign(np.sqrt(np.maximum(B * B - 4.0 * A * C, 0.0)), B))
-    r1 = np.divide(q, A, out=beta_v.copy(), where=A != 0)
-    r2 = np.divide(C, q, out=beta_v.copy(), where=q != 0)
+    r1 = np.divide(q, A, out=np.array(beta_v, dtype=float), where=A != 0)
+    r2 = np.divide(C, q, out=np.array(beta_v, dtype=float), where=q != 0)
     inside = (r1 - beta_v) * (r1 - beta_b) <= 0
     root = np.where(inside, r1, r2)
     return np.where(f_v >= 0, beta_v, np.where(f_b <= 0, beta_b, root))
@@ -239,7 +239,11 @@ class ParetoFusion:
     def reset(self, batch: int = 1, position: ArrayLike | None = None) -> ParetoState:
         """Start B runs at ``position`` (B, 3) or the origin, exactly known."""
         z = np.zeros((batch, 3))
-        p0 = z.copy() if position is None else np.broadcast_to(np.asarray(position, float), (batch, 3)).copy()
+        p0 = (
+            z.copy()
+            if position is None
+            else np.broadcast_to(np.asarray(position, float), (batch, 3)).copy()
+        )
         self.state = ParetoState(p0, z.copy(), z.copy(), z.copy(), z.copy())
         # kernel window of the last 2N samples: columns acc | E{w_a} | var(w_a), 3 axes each
         self._window = np.zeros((batch, 2 * self.n, 9))
@@ -258,7 +262,8 @@ class ParetoFusion:
 
         ``acc``, ``acc_mean_error``, ``acc_var``: (B, N, 3) world accelerations of this
         period's IMU samples, the means E{w_a} and variances of their errors; ``vision``
-        (B, 3) visual displacement, or None when the frame is missing (then beta = 1);
+        (B, 3) visual displacement, NaN rows (or None for all runs) where the frame is
+        missing: those runs take the inertial prediction alone (beta = 1);
         ``vision_var``, ``vision_bias``: its variance and bias (broadcast to (B, 3)).
         """
         st = self.state
@@ -273,20 +278,25 @@ class ParetoFusion:
         win[:, n:, 6:9] = acc_var
         s = np.asarray(vision_var, dtype=float)  # broadcasts against the (B, 3) state
         b = np.asarray(vision_bias, dtype=float)
+        if vision is None:
+            z, missing = None, np.ones(st.p1.shape[:-1] + (1,), dtype=bool)
+        else:
+            z = np.asarray(vision, dtype=float)
+            missing = np.isnan(z).any(axis=-1, keepdims=True)
         if st.steps == 0:
-            if vision is None:
+            if z is None or missing.any():
                 raise ValueError("the first period needs a visual displacement")
             beta = np.zeros_like(st.p1)
             eta_a = np.zeros_like(st.p1)
             gamma = np.zeros_like(st.p1) - b
-            dx = np.asarray(vision, dtype=float)
+            dx = z
         else:
             # one product for all kernel sums: rows c, c^2, overlap weights
             sums = self._weights @ win  # (B, 3, 9)
             dx_a = st.displacement + sums[:, 0, 0:3]  # (4.13) derived
             gamma = st.p1 + sums[:, 0, 3:6] - b  # (4.25): bias of dx_a minus b_V
             eta_a = st.p2 + sums[:, 1, 6:9] + 2.0 * st.beta * sums[:, 2, 6:9]  # (4.27) + overlap
-            if vision is None:
+            if z is None:
                 beta = np.ones_like(st.p1)
                 dx = dx_a
             else:
@@ -294,7 +304,10 @@ class ParetoFusion:
                     beta = knee_beta_exact(s, b, eta_a, gamma)
                 else:
                     beta = knee_beta_grid(s, b, eta_a, gamma, self.rho_step)[0]
-                dx = (1.0 - beta) * np.asarray(vision, dtype=float) + beta * dx_a  # (4.4)-(4.6)
+                dx = (1.0 - beta) * z + beta * dx_a  # (4.4)-(4.6)
+                if missing.any():  # runs without this frame: inertial prediction alone
+                    beta = np.where(missing, 1.0, beta)
+                    dx = np.where(missing, dx_a, dx)
         p1, p2 = bias_and_variance(beta, s, b, eta_a, gamma)
         st.position = st.position + dx  # (4.7)
         st.displacement, st.p1, st.p2, st.beta = dx, p1, p2, beta

@@ -72,7 +72,12 @@ def run_pareto(
     :class:`~mavcore.fusion.pareto.ParetoFusion` for the options)."""
     M = meas.frames
     est = ParetoFusion(
-        meas.samples_per_frame, meas.dt_imu, kernel, knee, rho_step, overlap_covariance=overlap_covariance
+        meas.samples_per_frame,
+        meas.dt_imu,
+        kernel,
+        knee,
+        rho_step,
+        overlap_covariance=overlap_covariance,
     )
     est.reset(meas.batch, _initial(meas, initial_position))
     pos = np.empty((meas.batch, M + 1, 3))
@@ -84,9 +89,9 @@ def run_pareto(
         acc, mean, cov = _period_inputs(meas, m)
         var = np.diagonal(cov, axis1=-2, axis2=-1)
         t1 = time.perf_counter()
-        z = meas.vision[:, m - 1]
-        present = not np.isnan(z).any()
-        diag = est.step(acc, mean, var, z if present else None, meas.vision_var[:, m - 1], meas.vision_bias)
+        diag = est.step(
+            acc, mean, var, meas.vision[:, m - 1], meas.vision_var[:, m - 1], meas.vision_bias
+        )
         step_s[m - 1] = time.perf_counter() - t0
         mom_s[m - 1] = t1 - t0
         pos[:, m] = est.state.position  # type: ignore[union-attr]
@@ -125,7 +130,7 @@ def run_sckf(
         else:
             kf.propagate(acc - mean, cov)
         z = meas.vision[:, m - 1]
-        if np.any(np.isnan(z)):
+        if np.isnan(z).all():
             kf.clone()
         else:
             kf.update(z, meas.vision_var[:, m - 1])

@@ -26,7 +26,13 @@ from pydantic import Field
 
 from mavcore.config import ConfigModel
 from mavcore.fusion.models import ImuNoise, Measurements, VisionNoise, simulate_measurements
-from mavcore.fusion.pareto import bias_and_variance, knee_beta_exact, knee_beta_grid, optimal_beta, rho_grid
+from mavcore.fusion.pareto import (
+    bias_and_variance,
+    knee_beta_exact,
+    knee_beta_grid,
+    optimal_beta,
+    rho_grid,
+)
 from mavcore.fusion.runner import Estimate, error_norms, run_pareto, run_sckf, vision_only
 from mavcore.fusion.trajectories import TIME_LAWS, TimeLaw, circle_motion
 
@@ -52,21 +58,35 @@ class FusionScenarioConfig(ConfigModel):
     dt_imu: float = Field(0.1, gt=0, description="IMU period T_i (s)")
     dt_vision: float = Field(0.1, gt=0, description="vision period T_V = N T_i (s)")
     sigma_acc: float = Field(0.2, ge=0, description="accelerometer noise std per body axis (m/s^2)")
-    sigma_euler: tuple[float, float, float] = Field((0.02, 0.03, 0.01), description="roll, pitch, yaw noise std (rad)")
-    euler: tuple[float, float, float] = Field((0.0, np.pi / 6, 0.0), description="constant attitude (rad)")
+    sigma_euler: tuple[float, float, float] = Field(
+        (0.02, 0.03, 0.01), description="roll, pitch, yaw noise std (rad)"
+    )
+    euler: tuple[float, float, float] = Field(
+        (0.0, np.pi / 6, 0.0), description="constant attitude (rad)"
+    )
     sigma_v_min: float = Field(1e-3, ge=0, description="visual noise std at d_min (m)")
     sigma_v_max: float = Field(4e-3, ge=0, description="visual noise std at d_max (m)")
     vision_bias: float = Field(3e-4, description="visual displacement bias E{w_V}, every axis (m)")
     radius: float = Field(1.5, gt=0, description="circle radius (m)")
     tilt: float = Field(np.pi / 9, description="tilt of the circle's plane about x (rad)")
-    target: tuple[float, float, float] = Field((1.5, 3.0, 0.0), description="observed point, sets d (m)")
+    target: tuple[float, float, float] = Field(
+        (1.5, 3.0, 0.0), description="observed point, sets d (m)"
+    )
     runs: int = Field(50, ge=1, description="Monte-Carlo runs per time law")
     seed: int = Field(0, ge=0)
-    dropout: float = Field(0.0, ge=0, lt=1, description="probability of a missing visual displacement")
+    dropout: float = Field(
+        0.0, ge=0, lt=1, description="probability of a missing visual displacement"
+    )
     rho_step: float = Field(0.01, gt=0, le=1, description="T_rho of the thesis' knee search")
-    sckf_bias_prior_std: float = Field(1e-3, gt=0, description="SC-KF bias prior std when estimated (m)")
-    sckf_known_bias_std: float = Field(1e-5, gt=0, description="SC-KF bias prior std when known (m)")
-    sckf_velocity_std: float = Field(1e-3, gt=0, description="SC-KF initial velocity std: starts at rest (m/s)")
+    sckf_bias_prior_std: float = Field(
+        1e-3, gt=0, description="SC-KF bias prior std when estimated (m)"
+    )
+    sckf_known_bias_std: float = Field(
+        1e-5, gt=0, description="SC-KF bias prior std when known (m)"
+    )
+    sckf_velocity_std: float = Field(
+        1e-3, gt=0, description="SC-KF initial velocity std: starts at rest (m/s)"
+    )
 
     @classmethod
     def preset(cls, mode: Mode) -> FusionScenarioConfig:
@@ -88,7 +108,9 @@ class FusionScenarioConfig(ConfigModel):
     def samples_per_frame(self) -> int:
         n = self.dt_vision / self.dt_imu
         if abs(n - round(n)) > 1e-9 or round(n) < 1:
-            raise ValueError(f"T_V = {self.dt_vision} is not a whole multiple of T_i = {self.dt_imu}")
+            raise ValueError(
+                f"T_V = {self.dt_vision} is not a whole multiple of T_i = {self.dt_imu}"
+            )
         return int(round(n))
 
 
@@ -117,10 +139,14 @@ class ScenarioResult:
 
 def _vision_noise(cfg: FusionScenarioConfig, path: FloatArray) -> VisionNoise:
     dist = np.linalg.norm(path - np.asarray(cfg.target), axis=1)
-    return VisionNoise(cfg.sigma_v_min, cfg.sigma_v_max, cfg.vision_bias, float(dist.min()), float(dist.max()))
+    return VisionNoise(
+        cfg.sigma_v_min, cfg.sigma_v_max, cfg.vision_bias, float(dist.min()), float(dist.max())
+    )
 
 
-def simulate_law(cfg: FusionScenarioConfig, law: TimeLaw, runs: int, seed: int) -> tuple[Measurements, FloatArray]:
+def simulate_law(
+    cfg: FusionScenarioConfig, law: TimeLaw, runs: int, seed: int
+) -> tuple[Measurements, FloatArray]:
     """Measurements of ``runs`` runs of one time law and the true positions at the frames."""
     truth = circle_motion(law, cfg.duration_s, cfg.dt_imu, cfg.radius, cfg.tilt, cfg.euler)
     N = cfg.samples_per_frame
@@ -160,7 +186,9 @@ def measure_step_times(cfg: FusionScenarioConfig, repeats: int = 3) -> dict[str,
         "pareto_grid": lambda: run_pareto(meas, knee="grid", rho_step=cfg.rho_step),
         "pareto_grid_fine": lambda: run_pareto(meas, knee="grid", rho_step=cfg.rho_step / 10),
         "sckf": lambda: run_sckf(meas, 0.0, cfg.sckf_bias_prior_std, cfg.sckf_velocity_std),
-        "sckf_per_sample": lambda: run_sckf(meas, 0.0, cfg.sckf_bias_prior_std, cfg.sckf_velocity_std, per_sample=True),
+        "sckf_per_sample": lambda: run_sckf(
+            meas, 0.0, cfg.sckf_bias_prior_std, cfg.sckf_velocity_std, per_sample=True
+        ),
     }
     out: dict[str, float] = {}
     moments: list[float] = []
@@ -176,7 +204,12 @@ def measure_step_times(cfg: FusionScenarioConfig, repeats: int = 3) -> dict[str,
 def _knee_example(meas: Measurements, pareto: Estimate) -> tuple[float, float, float, float]:
     m = meas.frames // 2
     ex = pareto.extras
-    return (float(meas.vision_var[0, m, 0]), float(meas.vision_bias[0]), float(ex["eta_a"][0, m, 0]), float(ex["gamma"][0, m, 0]))
+    return (
+        float(meas.vision_var[0, m, 0]),
+        float(meas.vision_bias[0]),
+        float(ex["eta_a"][0, m, 0]),
+        float(ex["gamma"][0, m, 0]),
+    )
 
 
 def run_scenario(
@@ -202,7 +235,9 @@ def run_scenario(
                 first_run_positions={k: e.positions[0] for k, e in est.items()},
                 beta=est["pareto"].extras["beta"],
                 sckf_bias=est["sckf"].extras["bias"],
-                knee_agreement=float(np.max(np.abs(est["pareto"].extras["beta"] - est["pareto_grid"].extras["beta"]))),
+                knee_agreement=float(
+                    np.max(np.abs(est["pareto"].extras["beta"] - est["pareto_grid"].extras["beta"]))
+                ),
                 knee_example=_knee_example(meas, est["pareto"]),
             )
         )
@@ -229,7 +264,12 @@ class TableData:
     rows: list[list[str]]
 
     def markdown(self) -> str:
-        lines = [f"**{self.title}**", "", "| " + " | ".join(self.header) + " |", "|" + "---|" * len(self.header)]
+        lines = [
+            f"**{self.title}**",
+            "",
+            "| " + " | ".join(self.header) + " |",
+            "|" + "---|" * len(self.header),
+        ]
         lines += ["| " + " | ".join(r) + " |" for r in self.rows]
         return "\n".join(lines) + "\n"
 
@@ -261,7 +301,9 @@ def _cell(values: FloatArray) -> str:
 def error_table(res: ScenarioResult, name: str, title: str, methods: list[str]) -> TableData:
     """Mean ± std over runs of the time-averaged error norm (m), one column per law."""
     header = ["Case"] + [LAW_LABELS[r.law] for r in res.laws]
-    rows = [[f"{METHOD_LABELS[m]} [m]"] + [_cell(r.mean_error[m]) for r in res.laws] for m in methods]
+    rows = [
+        [f"{METHOD_LABELS[m]} [m]"] + [_cell(r.mean_error[m]) for r in res.laws] for m in methods
+    ]
     return TableData(name, title, header, rows)
 
 
@@ -280,14 +322,29 @@ def scenario_tables(res: ScenarioResult) -> list[TableData]:
     tables = []
     all_methods = ["vision", "pareto", "sckf", "sckf_known", "vision_debiased"]
     if res.config.mode == "sync":
-        t = error_table(res, "table4_1", f"Table 4.1: average error norm, synchronous case ({runs} runs, mean ± std)", all_methods)
+        t = error_table(
+            res,
+            "table4_1",
+            f"Table 4.1: average error norm, synchronous case ({runs} runs, mean ± std)",
+            all_methods,
+        )
         t.rows.append(improvement_row(res, "pareto", "vision"))
         tables.append(t)
     else:
-        t = error_table(res, "table4_2", f"Table 4.2: average error norm, asynchronous case ({runs} runs, mean ± std)", ["vision", "pareto"])
+        t = error_table(
+            res,
+            "table4_2",
+            f"Table 4.2: average error norm, asynchronous case ({runs} runs, mean ± std)",
+            ["vision", "pareto"],
+        )
         t.rows.append(improvement_row(res, "pareto", "vision"))
         tables.append(t)
-        t3 = error_table(res, "table4_3", f"Table 4.3: Pareto against SC-KF, asynchronous case ({runs} runs)", ["pareto", "sckf", "sckf_known", "vision_debiased"])
+        t3 = error_table(
+            res,
+            "table4_3",
+            f"Table 4.3: Pareto against SC-KF, asynchronous case ({runs} runs)",
+            ["pareto", "sckf", "sckf_known", "vision_debiased"],
+        )
         t3.rows.append(improvement_row(res, "pareto", "sckf"))
         t3.rows.append(improvement_row(res, "pareto", "sckf_known"))
         tables.append(t3)
@@ -310,8 +367,12 @@ def timing_table(timing_ms: dict[str, dict[str, float]], name: str = "table4_4")
     """Table 4.4: median time per vision period (ms), one column per mode."""
     modes = list(timing_ms)
     header = ["Method [ms per vision period]"] + [f"{m} (this machine)" for m in modes]
-    rows = [[label] + [f"{timing_ms[m][k]:.3f}" for m in modes] for k, label in TIMING_LABELS.items()]
-    return TableData(name, "Table 4.4: computational time per step (single run, Python/numpy)", header, rows)
+    rows = [
+        [label] + [f"{timing_ms[m][k]:.3f}" for m in modes] for k, label in TIMING_LABELS.items()
+    ]
+    return TableData(
+        name, "Table 4.4: computational time per step (single run, Python/numpy)", header, rows
+    )
 
 
 # ----------------------------------------------------------------------------- figures
@@ -331,7 +392,11 @@ def plot_paths(law: LawResult, path: Path, title: str) -> None:
     plt = _plt()
     fig = plt.figure(figsize=(6.4, 5.2))
     ax = fig.add_subplot(projection="3d")
-    styles = [("truth", "tab:blue", "--", "ground truth"), ("vision", "tab:green", "-.", "vision only"), ("pareto", "tab:red", "-", "Pareto")]
+    styles = [
+        ("truth", "tab:blue", "--", "ground truth"),
+        ("vision", "tab:green", "-.", "vision only"),
+        ("pareto", "tab:red", "-", "Pareto"),
+    ]
     for key, color, ls, label in styles:
         p = law.truth_frames if key == "truth" else law.first_run_positions[key]
         ax.plot(p[:, 0], p[:, 1], p[:, 2], color=color, ls=ls, label=label, lw=1.2)
@@ -345,13 +410,22 @@ def plot_paths(law: LawResult, path: Path, title: str) -> None:
     plt.close(fig)
 
 
-def plot_errors(law: LawResult, path: Path, title: str, methods: list[tuple[str, str, str]]) -> None:
+def plot_errors(
+    law: LawResult, path: Path, title: str, methods: list[tuple[str, str, str]]
+) -> None:
     """Figs 4.5-4.7: error norm over time, mean over runs (thick) and first run (thin)."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7.0, 3.8))
     for key, color, ls in methods:
         e = law.error_norm[key]
-        ax.plot(law.t_frames, e.mean(axis=0), color=color, ls=ls, lw=1.8, label=f"{METHOD_LABELS[key]} (mean of {len(e)} runs)")
+        ax.plot(
+            law.t_frames,
+            e.mean(axis=0),
+            color=color,
+            ls=ls,
+            lw=1.8,
+            label=f"{METHOD_LABELS[key]} (mean of {len(e)} runs)",
+        )
         ax.plot(law.t_frames, e[0], color=color, ls=ls, lw=0.6, alpha=0.6)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("error norm [m]")
@@ -363,7 +437,9 @@ def plot_errors(law: LawResult, path: Path, title: str, methods: list[tuple[str,
     plt.close(fig)
 
 
-def plot_pareto_curve(s: float, b: float, eta_a: float, gamma: float, path: Path, rho_step: float = 0.01) -> None:
+def plot_pareto_curve(
+    s: float, b: float, eta_a: float, gamma: float, path: Path, rho_step: float = 0.01
+) -> None:
     """Fig 4.2: the trade-off curve (P1^2, P2) over rho, with the grid and closed-form knees."""
     plt = _plt()
     rhos = np.linspace(0, 1, 2001)
@@ -373,11 +449,15 @@ def plot_pareto_curve(s: float, b: float, eta_a: float, gamma: float, path: Path
     be = knee_beta_exact(s, b, eta_a, gamma)
     fig, ax = plt.subplots(figsize=(5.4, 4.2))
     ax.plot(p1**2 * 1e6, p2 * 1e6, color="k", lw=1.2, label="beta*(rho), rho in [0, 1]")
-    g1, g2 = bias_and_variance(optimal_beta(rho_grid(rho_step), s, b, eta_a, gamma), s, b, eta_a, gamma)
+    g1, g2 = bias_and_variance(
+        optimal_beta(rho_grid(rho_step), s, b, eta_a, gamma), s, b, eta_a, gamma
+    )
     ax.plot(g1**2 * 1e6, g2 * 1e6, ".", ms=3, color="0.5", label=f"grid T_rho = {rho_step}")
     for beta_k, mk, lab in [(bg, "s", "knee, rho search"), (be, "*", "knee, closed form")]:
         q1, q2 = bias_and_variance(beta_k, s, b, eta_a, gamma)
-        ax.plot(q1**2 * 1e6, q2 * 1e6, mk, ms=9, mfc="none", label=f"{lab} (beta = {float(beta_k):.3f})")
+        ax.plot(
+            q1**2 * 1e6, q2 * 1e6, mk, ms=9, mfc="none", label=f"{lab} (beta = {float(beta_k):.3f})"
+        )
     lim = max(float(np.max(p1**2)), float(np.max(p2))) * 1e6
     ax.plot([0, lim], [0, lim], ":", color="tab:blue", lw=0.8, label="P2 = P1^2")
     ax.set_xlabel("P1^2 [mm^2]")
@@ -396,26 +476,25 @@ def scenario_figures(res: ScenarioResult, out_dir: Path) -> list[Path]:
     label = LAW_LABELS[law.law].lower()
     paths = [out_dir / f"fig4_2_pareto_curve_{res.config.mode}.png"]
     plot_pareto_curve(*law.knee_example, paths[0], res.config.rho_step)
-    if res.config.mode == "sync":
-        p = out_dir / "fig4_3_sync_paths.png"
-        plot_paths(law, p, f"Synchronous case, {label} law")
-        paths.append(p)
-        p = out_dir / "fig4_5_sync_error.png"
-        plot_errors(law, p, f"Synchronous case: error norm ({label})", [("vision", "tab:blue", "--"), ("pareto", "tab:red", "-")])
-        paths.append(p)
-    else:
-        p = out_dir / "fig4_4_async_paths.png"
-        plot_paths(law, p, f"Asynchronous case, {label} law")
-        paths.append(p)
-        p = out_dir / "fig4_6_async_error.png"
-        plot_errors(law, p, f"Asynchronous case: error norm ({label})", [("vision", "tab:blue", "--"), ("pareto", "tab:red", "-")])
-        paths.append(p)
-        p = out_dir / "fig4_7_async_sckf.png"
-        plot_errors(
-            law, p, f"Asynchronous case: SC-KF and Pareto ({label})",
-            [("sckf", "k", "-."), ("sckf_known", "0.5", ":"), ("pareto", "tab:red", "-")],
-        )
-        paths.append(p)
+    mode = res.config.mode
+    name = "Synchronous" if mode == "sync" else "Asynchronous"
+    # thesis figure numbers: paths 4.3 / 4.4, error norms 4.5 / 4.6, SC-KF comparison 4.7 (async)
+    names = ("fig4_3", "fig4_5", "fig") if mode == "sync" else ("fig4_4", "fig4_6", "fig4_7")
+    p = out_dir / f"{names[0]}_{mode}_paths.png"
+    plot_paths(law, p, f"{name} case, {label} law")
+    paths.append(p)
+    p = out_dir / f"{names[1]}_{mode}_error.png"
+    plot_errors(
+        law,
+        p,
+        f"{name} case: error norm ({label})",
+        [("vision", "tab:blue", "--"), ("pareto", "tab:red", "-")],
+    )
+    paths.append(p)
+    p = out_dir / f"{names[2]}_{mode}_sckf.png"
+    methods = [("sckf", "k", "-."), ("sckf_known", "0.5", ":"), ("pareto", "tab:red", "-")]
+    plot_errors(law, p, f"{name} case: SC-KF and Pareto ({label})", methods)
+    paths.append(p)
     return paths
 
 

@@ -43,7 +43,9 @@ class StochasticCloningKF:
         if dt_imu <= 0:
             raise ValueError(f"IMU period must be positive, got {dt_imu}")
         self.dt = float(dt_imu)
-        self.bias_prior_mean = np.broadcast_to(np.asarray(bias_prior_mean, dtype=float), (3,)).copy()
+        self.bias_prior_mean = np.broadcast_to(
+            np.asarray(bias_prior_mean, dtype=float), (3,)
+        ).copy()
         self.bias_prior_std = np.broadcast_to(np.asarray(bias_prior_std, dtype=float), (3,)).copy()
         if np.any(self.bias_prior_std < 0) or velocity_std < 0:
             raise ValueError("prior standard deviations must be non-negative")
@@ -51,7 +53,9 @@ class StochasticCloningKF:
         self.x: FloatArray = np.zeros((1, 12))
         self.P: FloatArray = np.zeros((1, 12, 12))
 
-    def reset(self, batch: int = 1, position: ArrayLike | None = None, velocity: ArrayLike | None = None) -> None:
+    def reset(
+        self, batch: int = 1, position: ArrayLike | None = None, velocity: ArrayLike | None = None
+    ) -> None:
         """Start B runs at a known position (default origin) and velocity (default rest)."""
         self.x = np.zeros((batch, 12))
         if position is not None:
@@ -95,16 +99,22 @@ class StochasticCloningKF:
 
     def update(self, z: ArrayLike, var: ArrayLike) -> None:
         """Relative-position update ``z = p - p_clone + b_V + n``, ``n ~ N(0, diag(var))``,
-        then re-clone the position. ``z`` (B, 3); ``var`` (B, 3) or (3,)."""
+        then re-clone the position. ``z`` (B, 3), NaN rows for runs without this frame
+        (they are only re-cloned); ``var`` (B, 3) or (3,)."""
         x, P = self.x, self.P
+        z = np.asarray(z, dtype=float)
+        missing = np.isnan(z).any(axis=-1)
         R = np.broadcast_to(np.asarray(var, dtype=float), x[:, :3].shape)
         # P H^T with H = [I, 0, I, -I]
         PHt = P[:, :, P_] + P[:, :, B_] - P[:, :, C_]
         S = PHt[:, P_, :] + PHt[:, B_, :] - PHt[:, C_, :]
         S = S + R[:, :, None] * np.eye(3)
-        y = np.asarray(z, dtype=float) - (x[:, P_] + x[:, B_] - x[:, C_])
+        y = z - (x[:, P_] + x[:, B_] - x[:, C_])
         K = np.linalg.solve(S, np.swapaxes(PHt, -1, -2))  # (B, 3, 12) = S^-1 H P
         K = np.swapaxes(K, -1, -2)  # (B, 12, 3), S symmetric
+        if missing.any():  # no gain, no innovation for those runs
+            K = np.where(missing[:, None, None], 0.0, K)
+            y = np.where(missing[:, None], 0.0, y)
         x += np.einsum("bij,bj->bi", K, y)
         P -= K @ np.swapaxes(PHt, -1, -2)  # P - K S K^T = P - K H P
         P[:] = 0.5 * (P + np.swapaxes(P, -1, -2))

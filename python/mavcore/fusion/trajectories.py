@@ -14,7 +14,9 @@ TimeLaw = Literal["trapezoidal", "cubic", "quintic"]
 TIME_LAWS: tuple[TimeLaw, ...] = ("trapezoidal", "cubic", "quintic")
 
 
-def time_law(kind: TimeLaw, tau: ArrayLike, accel_fraction: float = 0.25) -> tuple[FloatArray, FloatArray, FloatArray]:
+def time_law(
+    kind: TimeLaw, tau: ArrayLike, accel_fraction: float = 0.25
+) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Path parameter s(tau) in [0, 1] and its first two derivatives w.r.t. tau in [0, 1].
 
     - ``trapezoidal``: constant acceleration for ``accel_fraction`` of the time, cruise,
@@ -26,7 +28,11 @@ def time_law(kind: TimeLaw, tau: ArrayLike, accel_fraction: float = 0.25) -> tup
     if kind == "cubic":
         return 3 * t**2 - 2 * t**3, 6 * t - 6 * t**2, 6 - 12 * t
     if kind == "quintic":
-        return 10 * t**3 - 15 * t**4 + 6 * t**5, 30 * t**2 - 60 * t**3 + 30 * t**4, 60 * t - 180 * t**2 + 120 * t**3
+        return (
+            10 * t**3 - 15 * t**4 + 6 * t**5,
+            30 * t**2 - 60 * t**3 + 30 * t**4,
+            60 * t - 180 * t**2 + 120 * t**3,
+        )
     if kind == "trapezoidal":
         ta = float(accel_fraction)
         if not 0 < ta <= 0.5:
@@ -34,7 +40,11 @@ def time_law(kind: TimeLaw, tau: ArrayLike, accel_fraction: float = 0.25) -> tup
         vmax = 1.0 / (1.0 - ta)  # area of the trapezoid is 1
         acc = vmax / ta
         up, down = t < ta, t > 1 - ta
-        s = np.where(up, 0.5 * acc * t**2, np.where(down, 1 - 0.5 * acc * (1 - t) ** 2, 0.5 * acc * ta**2 + vmax * (t - ta)))
+        s = np.where(
+            up,
+            0.5 * acc * t**2,
+            np.where(down, 1 - 0.5 * acc * (1 - t) ** 2, 0.5 * acc * ta**2 + vmax * (t - ta)),
+        )
         ds = np.where(up, acc * t, np.where(down, acc * (1 - t), vmax))
         dds = np.where(up, acc, np.where(down, -acc, 0.0))
         return s, ds, dds

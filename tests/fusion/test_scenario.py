@@ -1,0 +1,119 @@
+"""Scenario of thesis 4.4: time laws, circle, configuration, outputs, CLI, batch/dropout."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mavcore.fusion.models import ImuNoise, Measurements, VisionNoise, simulate_measurements
+from mavcore.fusion.runner import run_pareto, run_sckf
+from mavcore.fusion.scenario import FusionScenarioConfig, run_scenario, write_outputs
+from mavcore.fusion.trajectories import TIME_LAWS, circle_motion, time_law
+from typer.testing import CliRunner
+
+
+@pytest.mark.parametrize("law", TIME_LAWS)
+def test_time_laws_go_rest_to_rest_with_consistent_derivatives(law: str) -> None:
+    tau = np.linspace(0, 1, 20001)
+    s, ds, dds = time_law(law, tau)  # type: ignore[arg-type]
+    assert s[0] == pytest.approx(0) and s[-1] == pytest.approx(1)
+    assert ds[0] == pytest.approx(0, abs=1e-12) and ds[-1] == pytest.approx(0, abs=1e-12)
+    np.testing.assert_allclose(np.gradient(s, tau), ds, atol=2e-3)
+    inner = slice(10, -10)  # the trapezoid's acceleration jumps; compare away from the ends
+    np.testing.assert_allclose(
+        np.gradient(ds, tau)[inner][::50], dds[inner][::50], atol=0.05 * np.abs(dds).max()
+    )
+
+
+def test_circle_is_closed_and_acceleration_is_second_derivative() -> None:
+    truth = circle_motion("quintic", 30.0, 0.01, radius=1.5, tilt=np.pi / 9)
+    np.testing.assert_allclose(truth.position[0], 0.0, atol=1e-12)
+    np.testing.assert_allclose(truth.position[-1], 0.0, atol=1e-9)
+    acc = np.gradient(np.gradient(truth.position, 0.01, axis=0), 0.01, axis=0)
+    np.testing.assert_allclose(acc[5:-5], truth.acceleration[5:-5], atol=1e-4)
+    centre = np.array([-1.5, 0.0, 0.0])
+    np.testing.assert_allclose(np.linalg.norm(truth.position - centre, axis=1), 1.5, atol=1e-12)
+
+
+def test_config_presets_validation_and_yaml(tmp_path: Path) -> None:
+    a = FusionScenarioConfig.preset("async")
+    assert a.samples_per_frame == 10 and a.sigma_v_max == 4e-4
+    assert FusionScenarioConfig.preset("sync").samples_per_frame == 1
+    with pytest.raises(ValueError, match="unknown mode"):
+        FusionScenarioConfig.preset("fast")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="whole multiple"):
+        _ = FusionScenarioConfig(dt_imu=0.03).samples_per_frame
+    a.to_yaml(tmp_path / "c.yaml")
+    assert FusionScenarioConfig.from_yaml(tmp_path / "c.yaml") == a
+
+
+def test_small_scenario_writes_tables_and_figures(tmp_path: Path) -> None:
+    cfg = FusionScenarioConfig.preset("async").model_copy(update={"runs": 3, "duration_s": 6.0})
+    res = run_scenario(cfg, laws=("cubic",), timing=False)
+    law = res.laws[0]
+    for key in ("vision", "pareto", "sckf", "sckf_known", "vision_debiased"):
+        assert law.mean_error[key].shape == (3,) and np.all(np.isfinite(law.mean_error[key]))
+    # the visual bias drifts: vision-only error grows about linearly, ~ sqrt(3) b_V per frame
+    drift = law.error_norm["vision"][:, -1].mean() / (len(law.t_frames) - 1)
+    assert drift == pytest.approx(np.sqrt(3) * cfg.vision_bias, rel=0.2)
+    tables, figures = write_outputs(res, tmp_path)
+    assert {t.name for t in tables} == {"table4_2", "table4_3"}
+    for t in tables:
+        assert (tmp_path / f"{t.name}.md").read_text().count("\n") == len(t.rows) + 4
+        assert (tmp_path / f"{t.name}.csv").is_file()
+    assert all(p.is_file() and p.stat().st_size > 10_000 for p in figures)
+
+
+def _two_runs_with_dropout() -> Measurements:
+    truth = circle_motion("cubic", 4.0, 0.02)
+    meas = simulate_measurements(
+        truth,
+        5,
+        ImuNoise(0.3, [0.02, 0.03, 0.01]),
+        VisionNoise(1e-4, 4e-4, 3e-4, 0.0, 5.0),
+        [1.5, 3.0, 0.0],
+        2,
+        np.random.default_rng(4),
+        dropout=0.3,
+    )
+    assert np.isnan(meas.vision[0]).any() and not np.array_equal(
+        np.isnan(meas.vision[0]), np.isnan(meas.vision[1])
+    )
+    return meas
+
+
+def _single(meas: Measurements, b: int) -> Measurements:
+    pick = slice(b, b + 1)
+    return Measurements(
+        meas.dt_imu,
+        meas.samples_per_frame,
+        meas.acc_body[pick],
+        meas.euler[pick],
+        meas.imu_noise,
+        meas.vision[pick],
+        meas.vision_var[pick],
+        meas.vision_bias,
+    )
+
+
+def test_batched_runs_with_dropouts_equal_single_runs() -> None:
+    # each run's missing frames are its own: batching must not mix them
+    meas = _two_runs_with_dropout()
+    for run in (run_pareto, lambda m: run_sckf(m, 0.0, 1e-3)):
+        batch = run(meas)
+        for b in range(2):
+            np.testing.assert_allclose(
+                batch.positions[b], run(_single(meas, b)).positions[0], atol=1e-13
+            )
+
+
+def test_cli_fusion_smoke(tmp_path: Path) -> None:
+    from mavcore.cli.main import app
+
+    result = CliRunner().invoke(
+        app, ["scenario", "fusion", "--runs", "2", "--no-timing", "--out", str(tmp_path)]
+    )
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / "table4_1.md").is_file() and (tmp_path / "fig4_5_sync_error.png").is_file()
+    assert "Table 4.1" in result.output
