@@ -60,3 +60,19 @@ def test_cli_errors_are_one_line_and_non_zero(tmp_path: Path) -> None:
     )
     assert busy.returncode != 0 and "not empty" in busy.stderr
     assert (tmp_path / "full" / "keep.txt").is_file()
+
+
+def test_cli_recipe_reproduces_a_sequence_byte_for_byte(tmp_path: Path) -> None:
+    runner = CliRunner()
+    first = tmp_path / "first"
+    again = tmp_path / "again"
+    args = ["synth", "xyz", "-o", str(first), "-n", "2", "--camera", "freiburg3", "--no-plot"]
+    assert runner.invoke(app, [*args, "--seed", "4"]).exit_code == 0
+    result = runner.invoke(
+        app, ["synth", "--recipe", str(first / "synth.yaml"), "-o", str(again), "--no-plot"]
+    )
+    assert result.exit_code == 0, result.output
+    files = sorted(p.relative_to(first) for p in first.rglob("*") if p.is_file())
+    assert files == sorted(p.relative_to(again) for p in again.rglob("*") if p.is_file())
+    assert all((first / f).read_bytes() == (again / f).read_bytes() for f in files)
+    assert "fx: 535.4" in (first / "camera.yaml").read_text()

@@ -11,17 +11,32 @@ import typer
 from mavcore.synth.presets import PRESETS
 
 
+def _camera(spec: str):
+    from mavcore.camera import PinholeCamera
+
+    if spec.endswith((".yaml", ".yml")):
+        return PinholeCamera.from_yaml(spec)
+    return PinholeCamera.preset(spec)
+
+
 def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
     """Add ``mavcore synth`` to the CLI."""
 
     @app.command("synth")
     def synth(
-        preset: str = typer.Argument(..., help=f"trajectory preset: {', '.join(PRESETS)}"),
+        preset: Optional[str] = typer.Argument(
+            None, help=f"trajectory preset: {', '.join(PRESETS)} (or give --recipe)"
+        ),
         out: Path = typer.Option(..., "--out", "-o", help="output folder (TUM layout)"),
         frames: Optional[int] = typer.Option(
             None, "--frames", "-n", min=1, help="RGB-D frames per vehicle [default: the preset's]"
         ),
-        seed: int = typer.Option(0, "--seed", "-s", min=0, help="seed of all random draws"),
+        seed: Optional[int] = typer.Option(
+            None, "--seed", "-s", min=0, help="seed of all random draws [default: 0]"
+        ),
+        camera: str = typer.Option(
+            "ros_default", "--camera", help="ros_default, freiburg1/2/3, or a camera.yaml file"
+        ),
         no_noise: bool = typer.Option(
             False, "--no-noise", help="exact data: no depth, image or IMU noise, no blur"
         ),
@@ -38,6 +53,12 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         image_noise: float = typer.Option(
             2.0, "--image-noise", min=0.0, help="RGB noise std in grey levels"
         ),
+        recipe: Optional[Path] = typer.Option(
+            None,
+            "--recipe",
+            help="render this recipe (a folder's synth.yaml or data/default_sequence.yaml); "
+            "only --frames and --seed override it",
+        ),
         plot: bool = typer.Option(
             True, "--plot/--no-plot", help="write overview.png (top view, altitude, frames)"
         ),
@@ -53,23 +74,33 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         and vehicle2/. Presets: xyz (hand-held, facing a desk), floor (hand-held,
         looking down), mav (quadrotor take-off, loops, climb 0.55 -> 2.5 m),
         two_vehicles (two quadrotors over the same floor)."""
-        from mavcore.synth.sequence import generate_sequence as _generate
+        from mavcore.synth.sequence import generate_sequence, read_recipe_file
 
         started = time.perf_counter()
-        path = _generate(
-            preset,
-            out,
-            seed=seed,
-            n_frames=frames,
-            kinect_noise=not no_kinect_noise,
-            noise=not no_noise,
-            motion_blur_exposure_s=motion_blur,
-            image_noise_levels=image_noise,
-            progress=True,
-            overwrite=overwrite,
-        )
-        seconds = time.perf_counter() - started
-        typer.echo(f"wrote {path} ({seconds:.1f} s)")
+        if recipe is not None:
+            config, _ = read_recipe_file(recipe)
+            overrides = {"n_frames": frames, "seed": seed}
+            config = config.model_copy(update={k: v for k, v in overrides.items() if v is not None})
+            path = generate_sequence(
+                config.preset, out, config=config, progress=True, overwrite=overwrite
+            )
+        elif preset is None:
+            raise ValueError("mavcore synth needs a PRESET or --recipe FILE")
+        else:
+            path = generate_sequence(
+                preset,
+                out,
+                seed=seed or 0,
+                n_frames=frames,
+                kinect_noise=not no_kinect_noise,
+                noise=not no_noise,
+                camera=_camera(camera),
+                motion_blur_exposure_s=motion_blur,
+                image_noise_levels=image_noise,
+                progress=True,
+                overwrite=overwrite,
+            )
+        typer.echo(f"wrote {path} ({time.perf_counter() - started:.1f} s)")
         if plot:
             from mavcore.synth.plots import plot_overview
             from mavcore.synth.sequence import load_scene, vehicle_folders

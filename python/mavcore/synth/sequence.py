@@ -24,10 +24,10 @@ from typing import Any
 import cv2
 import numpy as np
 import yaml
-from pydantic import Field
+from pydantic import Field, ValidationError
 
 from mavcore.camera import PinholeCamera
-from mavcore.config import ConfigModel
+from mavcore.config import ConfigModel, read_yaml
 from mavcore.errors import DataFormatError
 from mavcore.geometry import invert_pose
 from mavcore.io.images import write_depth_png
@@ -352,8 +352,30 @@ def _write_recipe(
         data["vehicle"] = vehicle
     if vehicles is not None:
         data["vehicles"] = vehicles
-    data["recipe"] = yaml.safe_load(config.to_yaml())
+    data["recipe"] = config.model_dump(mode="json")
     path.write_text(yaml.safe_dump(data, sort_keys=False))
+
+
+def read_recipe_file(path: str | Path) -> tuple[SynthConfig, int | None]:
+    """A recipe from a YAML file: a generated folder's ``synth.yaml`` (``recipe:`` plus
+    the vehicle index) or a bare :class:`SynthConfig` mapping such as
+    ``data/default_sequence.yaml``. Returns the recipe and the vehicle index (None for a
+    bare recipe or the parent folder of a multi-vehicle sequence)."""
+    path = Path(path)
+    data = read_yaml(path, "synth recipe")
+    if not isinstance(data, dict):
+        raise DataFormatError(path, "a synth recipe must be a YAML mapping")
+    mapping = data["recipe"] if "recipe" in data else data
+    if not isinstance(mapping, dict):
+        raise DataFormatError(path, "expected 'recipe:' to be a mapping")
+    try:
+        config = SynthConfig.model_validate(mapping)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        where = ".".join(str(p) for p in err["loc"])
+        raise DataFormatError(path, f"invalid recipe: {where}: {err['msg']}") from None
+    vehicle = data.get("vehicle") if "recipe" in data else None
+    return config, None if vehicle is None else int(vehicle)
 
 
 def read_recipe(seq_dir: str | Path) -> tuple[SynthConfig, int | None]:
@@ -362,21 +384,7 @@ def read_recipe(seq_dir: str | Path) -> tuple[SynthConfig, int | None]:
     path = Path(seq_dir) / RECIPE_FILE
     if not path.is_file():
         raise DataFormatError(path, "not a mavcore synth sequence (no synth.yaml)")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        raise DataFormatError(
-            path, f"invalid YAML: {exc}", None if mark is None else mark.line + 1
-        ) from None
-    if not isinstance(data, dict) or not isinstance(data.get("recipe"), dict):
-        raise DataFormatError(path, "expected a 'recipe:' mapping")
-    try:
-        config = SynthConfig.model_validate(data["recipe"])
-    except Exception as exc:
-        raise DataFormatError(path, f"invalid recipe: {exc}") from None
-    vehicle = data.get("vehicle")
-    return config, None if vehicle is None else int(vehicle)
+    return read_recipe_file(path)
 
 
 def vehicle_folders(seq_dir: str | Path) -> list[Path]:
@@ -385,7 +393,7 @@ def vehicle_folders(seq_dir: str | Path) -> list[Path]:
     _, vehicle = read_recipe(seq_dir)
     if vehicle is not None:
         return [seq_dir]
-    data = yaml.safe_load((seq_dir / RECIPE_FILE).read_text())
+    data = read_yaml(seq_dir / RECIPE_FILE, "synth recipe")
     return [seq_dir / name for name in data.get("vehicles", [])]
 
 
@@ -419,7 +427,7 @@ def default_recipe_path() -> Path:
 def default_sequence(progress: bool = True, recipe: str | Path | None = None) -> Path:
     """The embedded default sequence: rendered once from ``data/default_sequence.yaml``
     into :func:`mavcore.paths.cache_dir` (keyed by the recipe's hash) and reused."""
-    config = SynthConfig.from_yaml(recipe if recipe is not None else default_recipe_path())
+    config, _ = read_recipe_file(recipe if recipe is not None else default_recipe_path())
     target = cache_dir() / "synth" / f"{config.preset}-{config.digest()}"
     if (target / RECIPE_FILE).is_file():
         return target
