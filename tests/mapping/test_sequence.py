@@ -18,6 +18,7 @@ from mavcore.mapping import (
     read_ply,
 )
 from mavcore.synth import generate_sequence, load_scene
+from scipy.spatial import cKDTree
 from typer.testing import CliRunner
 
 from .conftest import HALF_SUBSAMPLING, SMALL_CAMERA
@@ -141,3 +142,21 @@ def test_occupancy_from_the_full_cloud(exact_xyz):
     occupied = full.occupancy.cells()
     assert len(occupied) > len(sub.occupancy.cells())
     assert np.all(scene.distance_to_surface(occupied) <= np.sqrt(3) / 2 * 0.1 + 1e-6)
+
+
+def test_cli_map_with_slam(exact_xyz, tmp_path):
+    """`--slam`: the SLAM's poses place the frames and its points become sparse.ply."""
+    config = tmp_path / "map.yaml"
+    HALF.to_yaml(config)
+    out = tmp_path / "out"
+    args = ["map", str(exact_xyz), "--slam", "--out", str(out), "--config", str(config)]
+    result = CliRunner().invoke(app, args + ["--max-frames", "5"])
+    assert result.exit_code == 0, result.output
+    sparse = read_ply(out / "sparse.ply")
+    assert len(sparse) > 50
+    # The SLAM's world is its first camera; the scene is known in the generator's world,
+    # so check the sparse points against the dense ones, which share the SLAM's frame.
+    dense = points_of(out / "dense.ply")
+    sparse_xyz = np.column_stack([sparse["x"], sparse["y"], sparse["z"]])
+    gap, _ = cKDTree(dense).query(sparse_xyz)
+    assert np.median(gap) < 0.05

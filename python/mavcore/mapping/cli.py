@@ -63,6 +63,12 @@ def map_command(
         "--sparse",
         help="SLAM points (N,3)/(N,6) as .npy, .ply or text, written as sparse.ply.",
     ),
+    slam: bool = typer.Option(
+        False,
+        "--slam",
+        help="Run the RGB-D SLAM over the sequence: its poses place the frames (unless "
+        "--trajectory is given) and its map points become sparse.ply.",
+    ),
     full: bool = typer.Option(
         False, "--full", help="No subsampling: every valid pixel (thesis: ~300k points a frame)."
     ),
@@ -88,6 +94,19 @@ def map_command(
     seq = TumSequence(sequence)
     traj = read_tum_trajectory(trajectory) if trajectory else None
     sparse_points = read_points(sparse) if sparse else None
+    if slam:
+        from mavcore.slam import SlamConfig
+        from mavcore.slam.run import open_sequence, run_slam
+
+        if sparse_points is not None:
+            raise ValueError("give either --sparse or --slam, not both")
+        run = run_slam(open_sequence(sequence), SlamConfig(mode="rgbd"), progress=True)
+        tracked = run.count("ok")
+        console.print(f"slam: {tracked} of {len(run.estimates)} frames tracked")
+        if tracked < 2:
+            raise ValueError(f"{sequence}: the SLAM tracked {tracked} frames, too few to map")
+        traj = traj if traj is not None else run.trajectory
+        sparse_points = run.slam.points()
     builder = build_from_sequence(seq, traj, cfg, progress=True, max_frames=max_frames)
     s = builder.stats
     if s.frames_taken == 0:
