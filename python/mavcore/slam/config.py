@@ -11,6 +11,7 @@ from pydantic import Field
 
 from mavcore import _core
 from mavcore.config import ConfigModel
+from mavcore.features import CornerOptions
 
 Mode = Literal["mono", "depth-first-frame", "depth-every-frame", "rgbd"]
 MODES: tuple[str, ...] = ("mono", "depth-first-frame", "depth-every-frame", "rgbd")
@@ -91,14 +92,14 @@ class SlamConfig(ConfigModel):
             )
         if m.min_depth >= m.max_depth:
             raise ValueError(f"mapper.min_depth {m.min_depth} must be below max_depth {m.max_depth}")
-        corners = _core.CornerOptions()
-        corners.detector = _core.CornerDetector.AGAST if t.detector == "agast" else _core.CornerDetector.FAST
-        corners.threshold = t.corner_threshold
-        corners.cell_size = t.corner_cell_size
-        corners.max_per_cell = t.corners_per_cell
-        corners.num_levels = t.pyramid_levels
-        corners.border = _C.border
-        corners.nonmax_suppression = _C.nonmax_suppression
+        corners = CornerOptions(
+            detector=t.detector,
+            threshold=t.corner_threshold,
+            cell_size=t.corner_cell_size,
+            max_per_cell=t.corners_per_cell,
+            num_levels=t.pyramid_levels,
+            border=_C.border,
+        ).to_core()
         tracker = o.tracker
         tracker.corners = corners
         for name in TrackerConfig.model_fields:
