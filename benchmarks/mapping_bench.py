@@ -32,7 +32,7 @@ from mavcore.mapping import (
     select_frames,
 )
 from mavcore.paths import cache_dir
-from mavcore.synth import generate_sequence, load_scene
+from mavcore.synth import SynthConfig, generate_sequence, load_scene
 from rich import box
 from rich.console import Console
 from rich.progress import track
@@ -45,17 +45,11 @@ FIRST_FRAME_S = {"xyz": 3.0, "mav": 6.0, "floor": 3.0}
 
 
 def sequence(preset: str, frames: int) -> Path:
-    out = cache_dir() / "bench" / f"mapping-{preset}-{frames}"
+    """The generated sequence, rendered once per recipe and generator version."""
+    recipe = SynthConfig(preset=preset, n_frames=frames, first_frame_s=FIRST_FRAME_S[preset])
+    out = cache_dir() / "bench" / f"mapping-{preset}-{recipe.digest()}"
     if not (out / "synth.yaml").is_file():
-        generate_sequence(
-            preset,
-            out,
-            seed=0,
-            n_frames=frames,
-            progress=True,
-            overwrite=True,
-            first_frame_s=FIRST_FRAME_S[preset],
-        )
+        generate_sequence(preset, out, config=recipe, progress=True, overwrite=True)
     return out
 
 

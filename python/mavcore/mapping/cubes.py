@@ -2,9 +2,11 @@
 states for the planner, and spatial/temporal vanishing.
 
 States (see ``cpp/mapping/cube_map.h`` for the transitions): UNKNOWN (no cube stored:
-never observed or vanished), FREE (crossed by a ray), OCCUPIED (a point fell in it),
-OBSTACLE (inliers reached the threshold), TARGET (marked), IGNORED (on an optical ray
-from a target view point to the target).
+never observed or vanished), FREE (crossed by a ray, no inliers), OCCUPIED (inliers
+below the threshold), OBSTACLE (inliers at or above the threshold), TARGET (marked),
+IGNORED (on an optical ray from a target view point to the target). Per cloud a cube
+gains the points that fell in it and loses ``round(free_weight x rays that crossed it)``
+(``free_weight=0``: the thesis' pure counting), which keeps stray points out.
 
 File format (``cubes.txt``, text): comment lines starting with ``#`` hold
 ``# mavcore cube map 1``, ``# cube_size <m>``, ``# obstacle_threshold <n>``,
