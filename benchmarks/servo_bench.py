@@ -18,8 +18,13 @@ import argparse
 import time
 
 import numpy as np
-
-from mavcore.servo import CylinderGeometry, CylinderTracker, PlanarQuadrotor, PlanLimits, plan_image_trajectory
+from mavcore.servo import (
+    CylinderGeometry,
+    CylinderTracker,
+    PlanarQuadrotor,
+    PlanLimits,
+    plan_image_trajectory,
+)
 from mavcore.servo.camera_sim import CylinderCamera
 from mavcore.servo.flatness import flat_to_inputs
 from mavcore.servo.scenarios import ServoScenarioConfig, robustness_sweep, run_scenario
@@ -27,10 +32,14 @@ from mavcore.servo.scenarios import ServoScenarioConfig, robustness_sweep, run_s
 
 def tracker_table(frames: int) -> None:
     geom, veh = CylinderGeometry(), PlanarQuadrotor()
-    traj = plan_image_trajectory(geom, veh, [(-0.25, 1.6), (0.0, 0.6), (0.25, 1.6)], [0.0, 2.0, 4.0])
+    traj = plan_image_trajectory(
+        geom, veh, [(-0.25, 1.6), (0.0, 0.6), (0.25, 1.6)], [0.0, 2.0, 4.0]
+    )
     ts = np.linspace(0, 4, frames)
     flat = flat_to_inputs(geom, veh, traj.derivatives(ts))
-    print("| background | frames | lost | edge RMSE [px] | edge max [px] | track [ms] | rate [Hz] | render [ms] |")
+    print(
+        "| background | frames | lost | edge RMSE [px] | edge max [px] | track [ms] | rate [Hz] | render [ms] |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     for background in ("hubble_deep_field", "grass"):
         cam = CylinderCamera(geom, background_texture=background, noise_levels=2.0)
@@ -51,8 +60,10 @@ def tracker_table(frames: int) -> None:
             errs.append(np.abs(e.u - cam.true_edges_px(r, th)))
         err = np.array(errs)
         ms = 1e3 * np.mean(elapsed)
-        print(f"| {background} | {frames} | {lost} | {np.sqrt(np.mean(err**2)):.3f} | {err.max():.3f} | "
-              f"{ms:.2f} | {1e3 / ms:.0f} | {render_ms:.1f} |")
+        print(
+            f"| {background} | {frames} | {lost} | {np.sqrt(np.mean(err**2)):.3f} | {err.max():.3f} | "
+            f"{ms:.2f} | {1e3 / ms:.0f} | {render_ms:.1f} |"
+        )
 
 
 def planner_table() -> None:
@@ -65,9 +76,14 @@ def planner_table() -> None:
     free_pitch = np.degrees(np.abs(flat_to_inputs(geom, veh, free.derivatives(ts)).theta).max())
     for label, limits in (
         ("closed form (KKT), equalities only", None),
-        (f"OSQP, pitch <= {0.8 * free_pitch:.2f} deg", PlanLimits(max_pitch=np.radians(0.8 * free_pitch))),
-        (f"OSQP, pitch <= {0.8 * free_pitch:.2f} deg + half FOV 14 deg",
-         PlanLimits(max_pitch=np.radians(0.8 * free_pitch), half_fov=np.radians(14.0))),
+        (
+            f"OSQP, pitch <= {0.8 * free_pitch:.2f} deg",
+            PlanLimits(max_pitch=np.radians(0.8 * free_pitch)),
+        ),
+        (
+            f"OSQP, pitch <= {0.8 * free_pitch:.2f} deg + half FOV 14 deg",
+            PlanLimits(max_pitch=np.radians(0.8 * free_pitch), half_fov=np.radians(14.0)),
+        ),
     ):
         n = 20 if limits is None else 3
         t0 = time.perf_counter()
@@ -76,31 +92,40 @@ def planner_table() -> None:
         ms = 1e3 * (time.perf_counter() - t0) / n
         d = traj.derivatives(ts)
         pitch = np.degrees(np.abs(flat_to_inputs(geom, veh, d).theta).max())
-        print(f"| {label} | {ms:.1f} | {traj.snap_cost():.4g} | {pitch:.2f} | {np.abs(d[:, 0]).max():.4f} |")
+        print(
+            f"| {label} | {ms:.1f} | {traj.snap_cost():.4g} | {pitch:.2f} | {np.abs(d[:, 0]).max():.4f} |"
+        )
 
 
 def closed_loop_table() -> None:
-    print("| scenario | measurement | converged | image RMSE | x RMSE [m] | z RMSE [m] | vision pos. RMSE [m] "
-          "| peak pitch [deg] |")
+    print(
+        "| scenario | measurement | converged | image RMSE | x RMSE [m] | z RMSE [m] | vision pos. RMSE [m] "
+        "| peak pitch [deg] |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     for name in ("swoop", "hover", "moving-target"):
         for tracker in (False, True):
             cfg = ServoScenarioConfig(tracker=tracker)
             m = run_scenario(name, cfg).metrics
-            print(f"| {name} | {'ViSP tracker on rendered images' if tracker else 'exact geometry'} | "
-                  f"{m['converged']} | {m['image_rmse']:.2e} | {m['x_rmse']:.4f} | {m['z_rmse']:.4f} | "
-                  f"{m['vision_position_rmse']:.4f} | {m['peak_pitch_deg']:.1f} |")
+            print(
+                f"| {name} | {'ViSP tracker on rendered images' if tracker else 'exact geometry'} | "
+                f"{m['converged']} | {m['image_rmse']:.2e} | {m['x_rmse']:.4f} | {m['z_rmse']:.4f} | "
+                f"{m['vision_position_rmse']:.4f} | {m['peak_pitch_deg']:.1f} |"
+            )
 
 
 def sweep_table() -> None:
-    delays = [0.0, 0.01, 0.02, 0.04, 0.06, 0.08, 0.1]
+    delays = [0.0, 0.01, 0.02, 0.04, 0.06, 0.08, 0.1, 0.15]
     noises = [0.0, 3e-4, 1e-3, 2e-3, 3e-3]
     rows = robustness_sweep(ServoScenarioConfig(), delays, noises, "swoop")
     print("| delay [ms] | " + " | ".join(f"noise {n:g}" for n in noises) + " |")
     print("|---|" + "---|" * len(noises))
     for d in delays:
-        cells = [f"yes ({r['image_rmse']:.1e})" if r["converged"] else "**no**"
-                 for r in rows if r["delay_ms"] == 1e3 * d]
+        cells = [
+            f"yes ({r['image_rmse']:.1e})" if r["converged"] else "**no**"
+            for r in rows
+            if r["delay_ms"] == 1e3 * d
+        ]
         print(f"| {1e3 * d:g} | " + " | ".join(cells) + " |")
 
 

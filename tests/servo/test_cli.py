@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import yaml
-from typer.testing import CliRunner
-
 from mavcore.cli.main import app
+from typer.testing import CliRunner
 
 
 def test_scenario_swoop_writes_plots_and_metrics(tmp_path):
     out = tmp_path / "swoop"
-    result = CliRunner().invoke(app, ["scenario", "swoop", "--out", str(out)])
+    result = CliRunner().invoke(app, ["scenario", "swoop", "--no-tracker", "--out", str(out)])
     assert result.exit_code == 0, result.output
     metrics = yaml.safe_load((out / "metrics.yaml").read_text())
     assert metrics["converged"] is True
@@ -21,7 +20,9 @@ def test_scenario_swoop_writes_plots_and_metrics(tmp_path):
 
 def test_scenario_moving_target_and_bad_config(tmp_path):
     out = tmp_path / "mt"
-    result = CliRunner().invoke(app, ["scenario", "moving-target", "--out", str(out), "--delay-ms", "20"])
+    result = CliRunner().invoke(
+        app, ["scenario", "moving-target", "--out", str(out), "--delay-ms", "20"]
+    )
     assert result.exit_code == 0, result.output
     assert yaml.safe_load((out / "config.yaml").read_text())["delay"] == 0.02
     bad = tmp_path / "bad.yaml"

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from mavcore.servo.control import (
     ServoGains,
     attitude_errors,
@@ -64,7 +63,9 @@ def test_ibvs_error_dynamics_are_the_designed_linear_ones():
         cmd = ibvs_command(GEOM, VEH, GAINS, v, vdot, v_d, vdot_d, vddot_d, 0.0)
         acc = VEH.image_acceleration(GEOM, v, vdot, cmd.theta_c, cmd.thrust_at(cmd.theta_c))
         e, edot = v - v_d, vdot - vdot_d
-        np.testing.assert_allclose(VEH.mass * (acc - vddot_d), -GAINS.k_p * e - GAINS.k_d * edot, atol=1e-9)
+        np.testing.assert_allclose(
+            VEH.mass * (acc - vddot_d), -GAINS.k_p * e - GAINS.k_d * edot, atol=1e-9
+        )
 
 
 def test_closed_loop_converges_from_initial_error_of_0_1():
@@ -91,11 +92,17 @@ def test_swoop_tracking_with_noise_stays_bounded():
     assert m["peak_pitch_deg"] < 30
 
 
-def test_large_delay_is_reported_not_silently_diverging():
+def test_delay_margin_small_delay_converges_large_delay_does_not():
     v_goal = GEOM.gamma([0.0, 1.0])
     traj = min_snap(np.array([v_goal, v_goal]), [0.0, 3.0])
-    res = simulate(GEOM, VEH, GAINS, traj, SimulationConfig(delay=0.6), initial_image_error=0.1)
-    assert not res.converged or np.linalg.norm(res.v[-1] - res.v_d[-1]) > 0.05
+    errors = {}
+    for delay in (0.02, 0.15):
+        res = simulate(
+            GEOM, VEH, GAINS, traj, SimulationConfig(delay=delay), initial_image_error=0.1
+        )
+        errors[delay] = np.linalg.norm(res.v[-1] - res.v_d[-1]) if res.converged else np.inf
+    assert errors[0.02] < 1e-3
+    assert errors[0.15] > 0.05  # diverged or stopped: reported, not hidden
 
 
 def test_stability_report_names_each_condition():
@@ -108,7 +115,11 @@ def test_stability_report_names_each_condition():
     assert by["(2.47)"].holds and by["(A.11)"].holds
     assert by["(A.14)"].holds  # 0.014 is well inside V
     assert not stability_conditions(GEOM, VEH, GAINS, d, e_v0=[5.0, 5.0]).conditions[-1].holds
-    assert not stability_conditions(GEOM, VEH, GAINS, d, e_v0=[0, 0], attitude_error0=3.0).conditions[5].holds
+    assert (
+        not stability_conditions(GEOM, VEH, GAINS, d, e_v0=[0, 0], attitude_error0=3.0)
+        .conditions[5]
+        .holds
+    )
     assert "holds" in str(rep) or "FAILS" in str(rep)
 
 

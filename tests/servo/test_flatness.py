@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from mavcore.servo import jets
 from mavcore.servo.dynamics import PlanarQuadrotor
 from mavcore.servo.flatness import cartesian_jet, flat_to_inputs, image_jet
@@ -30,10 +29,14 @@ def test_jets_are_exact_taylor_coefficients():
     s, c = jets.sincos(tj)
     one = np.array([1.0, 0, 0, 0, 0])
     tt = jets.mul(tj, tj)
-    jet = jets.atan2(jets.mul(s, jets.sqrt(one + tt)), c + jets.div(2 * one, one + tt)) + jets.atan(jets.mul(tt, tj))
+    jet = jets.atan2(jets.mul(s, jets.sqrt(one + tt)), c + jets.div(2 * one, one + tt)) + jets.atan(
+        jets.mul(tt, tj)
+    )
 
     def f(t):
-        return np.arctan2(np.sin(t) * np.sqrt(1 + t * t), np.cos(t) + 2 / (1 + t * t)) + np.arctan(t**3)
+        return np.arctan2(np.sin(t) * np.sqrt(1 + t * t), np.cos(t) + 2 / (1 + t * t)) + np.arctan(
+            t**3
+        )
 
     errs = [abs(f(t0 + h) - sum(jet[k] * h**k for k in range(5))) for h in (1e-2, 5e-3)]
     assert errs[0] < 1e-9 and errs[0] / errs[1] > 25  # O(h^5) remainder
@@ -48,7 +51,9 @@ def test_image_and_cartesian_jets_invert_each_other_and_match_J():
     Jd = GEOM.jacobian_dot(rd[:, 0], rd[:, 1])
     np.testing.assert_allclose(vd[:, 1], np.einsum("nij,nj->ni", J, rd[:, 1]), atol=1e-12)  # (2.29)
     np.testing.assert_allclose(  # (2.32) rearranged: v̈ = J r̈ + J̇ ṙ
-        vd[:, 2], np.einsum("nij,nj->ni", J, rd[:, 2]) + np.einsum("nij,nj->ni", Jd, rd[:, 1]), atol=1e-10
+        vd[:, 2],
+        np.einsum("nij,nj->ni", J, rd[:, 2]) + np.einsum("nij,nj->ni", Jd, rd[:, 1]),
+        atol=1e-10,
     )
 
 
@@ -57,9 +62,13 @@ def test_flat_inputs_satisfy_forward_dynamics():
     rd = circle_path(t)
     fs = flat_to_inputs(GEOM, VEH, image_jet(GEOM, rd))
     # (2.30): m r̈ = f R e2 - G at the recovered (f, θ)
-    np.testing.assert_allclose(VEH.cartesian_acceleration(fs.theta, fs.thrust), rd[:, 2], atol=1e-10)
+    np.testing.assert_allclose(
+        VEH.cartesian_acceleration(fs.theta, fs.thrust), rd[:, 2], atol=1e-10
+    )
     # (2.38)-(2.40) against jet derivatives of θ = atan2(F1, F2), computed independently
-    Fj = jets.from_derivatives(np.swapaxes(VEH.mass * rd[:, 2:5] + np.array([[0, 0], [0, 0], [0, 0]]), 1, 2))
+    Fj = jets.from_derivatives(
+        np.swapaxes(VEH.mass * rd[:, 2:5] + np.array([[0, 0], [0, 0], [0, 0]]), 1, 2)
+    )
     Fj[:, 1, 0] += VEH.mass * VEH.gravity
     th = jets.to_derivatives(jets.atan2(Fj[:, 0], Fj[:, 1]))
     np.testing.assert_allclose(fs.theta, th[:, 0], atol=1e-12)

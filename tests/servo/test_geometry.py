@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from mavcore.servo.geometry import (
     CylinderGeometry,
     OutsideValidSetError,
@@ -103,7 +102,14 @@ def test_measured_to_virtual_mapping_matches_pitched_camera():
         vm = np.empty(len(r))
         for n in range(len(r)):
             R = pitch_rotation(theta[n])
-            optical, image_axis = -R[:, 1], -R[:, 0]  # camera looks along -body z, image axis -body x
+            optical, image_axis = (
+                -R[:, 1],
+                -R[:, 0],
+            )  # camera looks along -body z, image axis -body x
             vm[n] = (d[n] @ image_axis) / (d[n] @ optical)
-        np.testing.assert_allclose(virtual_from_measured(vm, theta), GEOM.gamma(r)[:, i], rtol=1e-9, atol=1e-12)
-        np.testing.assert_allclose(measured_from_virtual(GEOM.gamma(r)[:, i], theta), vm, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(
+            virtual_from_measured(vm, theta), GEOM.gamma(r)[:, i], rtol=1e-9, atol=1e-12
+        )
+        np.testing.assert_allclose(
+            measured_from_virtual(GEOM.gamma(r)[:, i], theta), vm, rtol=1e-9, atol=1e-12
+        )

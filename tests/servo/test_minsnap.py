@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.integrate
-
 from mavcore.servo.dynamics import PlanarQuadrotor
 from mavcore.servo.flatness import flat_to_inputs
 from mavcore.servo.geometry import CylinderGeometry
@@ -47,11 +46,22 @@ def _naive_baselines(W: np.ndarray) -> list[PiecewisePolynomial]:
     (b) piecewise degree 7 that stops (zero derivatives 1..3) at the pickup."""
     A = []
     b = []
-    for t, order, val in [(0, 0, W[0]), (0, 1, 0), (0, 2, 0), (0, 3, 0), (4, 0, W[2]), (4, 1, 0), (4, 2, 0),
-                          (4, 3, 0), (2, 0, W[1])]:
+    for t, order, val in [
+        (0, 0, W[0]),
+        (0, 1, 0),
+        (0, 2, 0),
+        (0, 3, 0),
+        (4, 0, W[2]),
+        (4, 1, 0),
+        (4, 2, 0),
+        (4, 3, 0),
+        (2, 0, W[1]),
+    ]:
         tau = t / 4.0
         row = [
-            (np.prod(range(k, k - order, -1)) if k >= order else 0) * tau ** max(k - order, 0) / 4.0**order
+            (np.prod(range(k, k - order, -1)) if k >= order else 0)
+            * tau ** max(k - order, 0)
+            / 4.0**order
             for k in range(9)
         ]
         A.append(row)
@@ -99,4 +109,6 @@ def test_attitude_and_visibility_limits_are_met():
 
 def test_waypoint_outside_visibility_bound_is_a_clear_error():
     with pytest.raises(RuntimeError, match="fixed waypoint"):
-        plan_image_trajectory(GEOM, VEH, SWOOP, TIMES, PlanLimits(max_pitch=0.02, half_fov=np.radians(10)))
+        plan_image_trajectory(
+            GEOM, VEH, SWOOP, TIMES, PlanLimits(max_pitch=0.02, half_fov=np.radians(10))
+        )

@@ -5,8 +5,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from mavcore.servo import CylinderGeometry, CylinderTracker, PlanarQuadrotor, ServoGains, SimulationConfig, simulate
+from mavcore.servo import (
+    CylinderGeometry,
+    CylinderTracker,
+    PlanarQuadrotor,
+    ServoGains,
+    SimulationConfig,
+    simulate,
+)
 from mavcore.servo.camera_sim import CylinderCamera, default_camera, tracker_measure
 from mavcore.servo.minsnap import min_snap
 from mavcore.servo.simulation import filter_for_noise
@@ -52,7 +58,9 @@ def test_tracker_rejects_bad_images():
         tracker.track(np.zeros((240, 320), np.float32))
     with pytest.raises(ValueError, match="320x240"):
         tracker.track(np.zeros((100, 100), np.uint8))
-    assert not tracker.track(np.full((240, 320), 80, np.uint8)).ok  # no cylinder: not found, no guess
+    assert not tracker.track(
+        np.full((240, 320), 80, np.uint8)
+    ).ok  # no cylinder: not found, no guess
 
 
 def test_closed_loop_with_tracker_in_the_loop_converges(camera_sim):
@@ -61,8 +69,15 @@ def test_closed_loop_with_tracker_in_the_loop_converges(camera_sim):
     traj = min_snap(np.array([v_goal, v_goal]), [0.0, 2.5])
     cfg = filter_for_noise(SimulationConfig(noise=0.3 / 300.0)).model_copy(update={"noise": 0.0})
     log: list = []
-    res = simulate(geom, veh, ServoGains(), traj, cfg, initial_image_error=0.1,
-                   measure=tracker_measure(camera_sim, log=log))
+    res = simulate(
+        geom,
+        veh,
+        ServoGains(),
+        traj,
+        cfg,
+        initial_image_error=0.1,
+        measure=tracker_measure(camera_sim, log=log),
+    )
     assert res.converged, res.failed
     err = np.linalg.norm(res.v - res.v_d, axis=1)
     assert err[-10:].mean() < 0.1 * err[0]

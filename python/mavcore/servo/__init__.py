@@ -14,7 +14,13 @@
 
 from __future__ import annotations
 
-from mavcore.servo.control import ServoGains, StabilityReport, attitude_moment, ibvs_command, stability_conditions
+from mavcore.servo.control import (
+    ServoGains,
+    StabilityReport,
+    attitude_moment,
+    ibvs_command,
+    stability_conditions,
+)
 from mavcore.servo.dynamics import PlanarQuadrotor
 from mavcore.servo.flatness import FlatState, flat_to_inputs
 from mavcore.servo.geometry import (

@@ -29,7 +29,9 @@ SERVO_TO_SYNTH = np.column_stack([np.cross([0.0, 0.0, 1.0], _UP), [0.0, 0.0, 1.0
 
 def default_camera() -> PinholeCamera:
     """320x240 undistorted camera, f = 300 px (about 56° across the cylinder)."""
-    return PinholeCamera(fx=300.0, fy=300.0, cx=159.5, cy=119.5, width=320, height=240, name="servo_down")
+    return PinholeCamera(
+        fx=300.0, fy=300.0, cx=159.5, cy=119.5, width=320, height=240, name="servo_down"
+    )
 
 
 def camera_pose(r_rel: FloatArray, theta: float) -> FloatArray:
@@ -65,11 +67,21 @@ class CylinderCamera:
         from mavcore.synth import Cylinder, Scene, TexturedPlane
 
         h = self.length
-        cyl = Cylinder(base=(0.0, 0.0, -h / 2), radius=self.geometry.radius, height=h,
-                       texture=self.cylinder_texture, tile=self.cylinder_tile)
-        ground = TexturedPlane(center=tuple(-self.background_depth * SERVO_TO_SYNTH[:, 2]),
-                               x_axis=tuple(SERVO_TO_SYNTH[:, 0]), y_axis=(0.0, 0.0, 1.0), size=(8.0, 8.0),
-                               texture=self.background_texture, tile=1.0)
+        cyl = Cylinder(
+            base=(0.0, 0.0, -h / 2),
+            radius=self.geometry.radius,
+            height=h,
+            texture=self.cylinder_texture,
+            tile=self.cylinder_tile,
+        )
+        ground = TexturedPlane(
+            center=tuple(-self.background_depth * SERVO_TO_SYNTH[:, 2]),
+            x_axis=tuple(SERVO_TO_SYNTH[:, 0]),
+            y_axis=(0.0, 0.0, 1.0),
+            size=(8.0, 8.0),
+            texture=self.background_texture,
+            tile=1.0,
+        )
         self.scene = Scene([ground, cyl], name="servo_cylinder")
         self._rng = np.random.default_rng(self.seed)
 
@@ -89,14 +101,19 @@ class CylinderCamera:
 
 
 def tracker_measure(
-    camera_sim: CylinderCamera, options: TrackerOptions | None = None, log: list | None = None
+    camera_sim: CylinderCamera,
+    options: TrackerOptions | None = None,
+    log: list | None = None,
+    keep_every: int = 0,
 ) -> Measure:
     """A :data:`~mavcore.servo.simulation.Measure` that renders the frame and runs the C++
     ViSP tracker on it: returns (v_1,m, v_2,m) = (x_right, x_left) or None when lost.
-    ``log`` collects (t, true edges px, tracked edges px, tracker seconds) per frame."""
+    ``log`` collects (t, true edges px, tracked edges px or None, tracker seconds, image or
+    None) per frame; the image is kept every ``keep_every`` frames (0: never)."""
     import time
 
     tracker = CylinderTracker(camera_sim.camera, options)
+    count = [0]
 
     def measure(t: float, r_rel: FloatArray, theta: float) -> FloatArray | None:
         img = camera_sim.render(r_rel, theta)
@@ -104,7 +121,17 @@ def tracker_measure(
         e = tracker.track(img)
         elapsed = time.perf_counter() - t0
         if log is not None:
-            log.append((t, camera_sim.true_edges_px(r_rel, theta), e.u.copy() if e.ok else None, elapsed))
+            keep = keep_every > 0 and count[0] % keep_every == 0
+            log.append(
+                (
+                    t,
+                    camera_sim.true_edges_px(r_rel, theta),
+                    e.u.copy() if e.ok else None,
+                    elapsed,
+                    img if keep else None,
+                )
+            )
+        count[0] += 1
         if not e.ok:
             return None
         return np.array([e.x[1], e.x[0]])  # v_1 > v_2: the right edge is v_1
@@ -112,4 +139,42 @@ def tracker_measure(
     return measure
 
 
-__all__ = ["CylinderCamera", "camera_pose", "default_camera", "tracker_measure", "SERVO_TO_SYNTH"]
+def plot_tracked_frames(log: list, path, columns: int = 4) -> bool:
+    """PNG montage of kept frames with the exact (green) and tracked (red) edges; False if
+    no frame was kept."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    frames = [entry for entry in log if entry[4] is not None]
+    if not frames:
+        return False
+    step = max(1, len(frames) // columns)
+    frames = frames[::step][:columns]
+    fig, axes = plt.subplots(1, len(frames), figsize=(3.2 * len(frames), 2.8), squeeze=False)
+    for ax, (t, truth, tracked, _, img) in zip(axes[0], frames):
+        ax.imshow(img, cmap="gray", vmin=0, vmax=255)
+        for u in truth:
+            ax.axvline(u, color="lime", lw=1.0)
+        if tracked is not None:
+            for u in tracked:
+                ax.axvline(u, color="red", lw=0.8, ls="--")
+        ax.set_title(f"t = {t:.2f} s", fontsize=9)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.suptitle("rendered frames: exact edges (green) and ViSP tracker (red, dashed)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
+
+
+__all__ = [
+    "CylinderCamera",
+    "camera_pose",
+    "default_camera",
+    "tracker_measure",
+    "plot_tracked_frames",
+    "SERVO_TO_SYNTH",
+]

@@ -13,12 +13,28 @@ from rich.table import Table
 console = Console()
 
 
-def _run(name: str, out: Path, config: Optional[Path], tracker: bool, delay_ms: Optional[float],
-         noise: Optional[float], initial_error: Optional[float], sweep: bool) -> None:
-    from mavcore.servo.scenarios import ServoScenarioConfig, robustness_sweep, run_scenario, write_outputs
+def _run(
+    name: str,
+    out: Path,
+    config: Optional[Path],
+    tracker: Optional[bool],
+    delay_ms: Optional[float],
+    noise: Optional[float],
+    initial_error: Optional[float],
+    sweep: bool,
+) -> None:
+    from mavcore.servo.scenarios import (
+        ServoScenarioConfig,
+        robustness_sweep,
+        run_scenario,
+        write_outputs,
+    )
 
     cfg = ServoScenarioConfig.from_yaml(config) if config else ServoScenarioConfig()
-    updates = {"tracker": tracker} if tracker else {}
+    # The swoop flies with the tracker in the loop unless told otherwise (thesis 2.10).
+    if tracker is None and name == "swoop" and config is None:
+        tracker = True
+    updates = {} if tracker is None else {"tracker": tracker}
     if delay_ms is not None:
         updates["delay"] = delay_ms / 1e3
     if noise is not None:
@@ -26,14 +42,20 @@ def _run(name: str, out: Path, config: Optional[Path], tracker: bool, delay_ms: 
     if initial_error is not None:
         updates["initial_error"] = initial_error
     cfg = ServoScenarioConfig.model_validate({**cfg.model_dump(), **updates})
-    columns = (TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.completed:.1f}/{task.total:.1f}"),
-               TimeRemainingColumn())
+    columns = (
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed:.1f}/{task.total:.1f}"),
+        TimeRemainingColumn(),
+    )
     from mavcore.servo.scenarios import build_trajectory
 
     duration = build_trajectory(name, cfg).duration + (cfg.hold if name == "swoop" else 0.0)
     with Progress(*columns, console=console, transient=True) as bar:
-        task = bar.add_task(f"{name} ({'tracker' if cfg.tracker else 'geometric'} measurement), sim s",
-                            total=duration)
+        task = bar.add_task(
+            f"{name} ({'tracker' if cfg.tracker else 'geometric'} measurement), sim s",
+            total=duration,
+        )
         outcome = run_scenario(name, cfg, progress=lambda t: bar.update(task, completed=t))
     files = write_outputs(outcome, cfg, out)
     table = Table(title=f"mavcore scenario {name}")
@@ -60,9 +82,13 @@ def _run(name: str, out: Path, config: Optional[Path], tracker: bool, delay_ms: 
             cells = []
             for r in rows:
                 if r["delay_ms"] == 1e3 * d:
-                    cells.append(f"yes ({r['image_rmse']:.2g})" if r["converged"] else "[red]no[/red]")
-                    lines.append(f"{r['delay_ms']:g},{r['noise']:g},{r['converged']},{r['image_rmse']:.6g},"
-                                 f"{r['z_rmse']:.6g},\"{r['failure']}\"")
+                    cells.append(
+                        f"yes ({r['image_rmse']:.2g})" if r["converged"] else "[red]no[/red]"
+                    )
+                    lines.append(
+                        f"{r['delay_ms']:g},{r['noise']:g},{r['converged']},{r['image_rmse']:.6g},"
+                        f'{r["z_rmse"]:.6g},"{r["failure"]}"'
+                    )
             sweep_table.add_row(f"{1e3 * d:g}", *cells)
         console.print(sweep_table)
         (out / "robustness.csv").write_text("\n".join(lines) + "\n")
@@ -76,15 +102,30 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
     def make(name: str, help_text: str):
         def command(
             out: Path = typer.Option(Path(f"out/{name}"), "--out", "-o", help="Output folder."),
-            config: Optional[Path] = typer.Option(None, "--config", "-c", help="ServoScenarioConfig YAML."),
-            tracker: bool = typer.Option(False, "--tracker", help="Render images and track the cylinder "
-                                         "with the ViSP tracker in the loop (else exact geometry)."),
-            delay_ms: Optional[float] = typer.Option(None, "--delay-ms", help="Measurement delay [ms]."),
-            noise: Optional[float] = typer.Option(None, "--noise", help="Std of measured calibrated edges."),
-            initial_error: Optional[float] = typer.Option(None, "--initial-error",
-                                                          help="Initial error per image coordinate."),
-            sweep: bool = typer.Option(False, "--sweep", help="Also sweep delay x noise (geometric "
-                                       "measurement) and report where the loop stops converging."),
+            config: Optional[Path] = typer.Option(
+                None, "--config", "-c", help="ServoScenarioConfig YAML."
+            ),
+            tracker: Optional[bool] = typer.Option(
+                None,
+                "--tracker/--no-tracker",
+                help="Render images and track the cylinder with the ViSP "
+                "tracker in the loop, or measure the exact geometry (default: tracker for swoop).",
+            ),
+            delay_ms: Optional[float] = typer.Option(
+                None, "--delay-ms", help="Measurement delay [ms]."
+            ),
+            noise: Optional[float] = typer.Option(
+                None, "--noise", help="Std of measured calibrated edges."
+            ),
+            initial_error: Optional[float] = typer.Option(
+                None, "--initial-error", help="Initial error per image coordinate."
+            ),
+            sweep: bool = typer.Option(
+                False,
+                "--sweep",
+                help="Also sweep delay x noise (geometric "
+                "measurement) and report where the loop stops converging.",
+            ),
         ) -> None:
             _run(name, out, config, tracker, delay_ms, noise, initial_error, sweep)
 

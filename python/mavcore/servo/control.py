@@ -40,7 +40,9 @@ class ServoGains:
             raise ValueError(f"all gains must be > 0, got {self}")
 
 
-def attitude_errors(theta: float, theta_dot: float, theta_d: float, theta_dot_d: float) -> tuple[float, float]:
+def attitude_errors(
+    theta: float, theta_dot: float, theta_d: float, theta_dot_d: float
+) -> tuple[float, float]:
     """(2.43) e_R = sin(θ - θ_d), (2.44) e_Ω = θ̇ - θ̇_d."""
     return float(np.sin(theta - theta_d)), float(theta_dot - theta_dot_d)
 
@@ -51,8 +53,13 @@ def configuration_error(theta: float, theta_d: float) -> float:
 
 
 def attitude_moment(
-    gains: ServoGains, inertia: float, theta: float, theta_dot: float,
-    theta_d: float, theta_dot_d: float = 0.0, theta_ddot_d: float = 0.0,
+    gains: ServoGains,
+    inertia: float,
+    theta: float,
+    theta_dot: float,
+    theta_d: float,
+    theta_dot_d: float = 0.0,
+    theta_ddot_d: float = 0.0,
 ) -> float:
     """(2.46) M = -K_R e_R - K_Ω e_Ω + J_q θ̈_d."""
     e_r, e_w = attitude_errors(theta, theta_dot, theta_d, theta_dot_d)
@@ -74,8 +81,15 @@ class PositionCommand:
 
 
 def ibvs_command(
-    geometry: CylinderGeometry, vehicle: PlanarQuadrotor, gains: ServoGains,
-    v: ArrayLike, v_dot: ArrayLike, v_d: ArrayLike, v_dot_d: ArrayLike, v_ddot_d: ArrayLike, theta: float,
+    geometry: CylinderGeometry,
+    vehicle: PlanarQuadrotor,
+    gains: ServoGains,
+    v: ArrayLike,
+    v_dot: ArrayLike,
+    v_d: ArrayLike,
+    v_dot_d: ArrayLike,
+    v_ddot_d: ArrayLike,
+    theta: float,
 ) -> PositionCommand:
     """(2.49)-(2.53) from the estimated image state (v, v̇) and the desired (v_d, v̇_d, v̈_d)."""
     v = np.asarray(v, float)
@@ -90,7 +104,9 @@ def ibvs_command(
         wanted -= vehicle.mass * geometry.jacobian_dot(r, r_dot) @ r_dot
     A = vehicle.gravity_force + np.linalg.solve(J, wanted)  # (2.52)
     if A[1] <= 0:
-        raise ValueError(f"commanded force {A.tolist()} points downwards: the image error is too large")
+        raise ValueError(
+            f"commanded force {A.tolist()} points downwards: the image error is too large"
+        )
     theta_c = float(np.arctan2(A[0], A[1]))  # (2.53) R_c e_2 = A / |A|
     return PositionCommand(A, theta_c, float(A[0] * np.sin(theta) + A[1] * np.cos(theta)))
 
@@ -121,22 +137,32 @@ class StabilityReport:
         return all(c.holds for c in self.conditions)
 
     def __str__(self) -> str:
-        head = f"c1={self.c1:.4g} c2={self.c2:.4g}; " + ", ".join(f"{k}={v:.4g}" for k, v in self.bounds.items())
+        head = f"c1={self.c1:.4g} c2={self.c2:.4g}; " + ", ".join(
+            f"{k}={v:.4g}" for k, v in self.bounds.items()
+        )
         return "\n".join([head] + [str(c) for c in self.conditions])
 
 
 def _w_theta(gains: ServoGains, inertia: float, c2: float) -> FloatArray:
     """W_θ of (A.3), the attitude matrix of [65, Prop. 1] for a scalar inertia J_q."""
-    return np.array([
-        [c2 * gains.k_r / inertia, -c2 * gains.k_omega / (2 * inertia)],
-        [-c2 * gains.k_omega / (2 * inertia), gains.k_omega - c2],
-    ])
+    return np.array(
+        [
+            [c2 * gains.k_r / inertia, -c2 * gains.k_omega / (2 * inertia)],
+            [-c2 * gains.k_omega / (2 * inertia), gains.k_omega - c2],
+        ]
+    )
 
 
 def stability_conditions(
-    geometry: CylinderGeometry, vehicle: PlanarQuadrotor, gains: ServoGains,
-    v_d_derivs: ArrayLike, e_v0: ArrayLike, attitude_error0: float = 0.0, rate_error0: float = 0.0,
-    c1: float | None = None, c2: float | None = None,
+    geometry: CylinderGeometry,
+    vehicle: PlanarQuadrotor,
+    gains: ServoGains,
+    v_d_derivs: ArrayLike,
+    e_v0: ArrayLike,
+    attitude_error0: float = 0.0,
+    rate_error0: float = 0.0,
+    c1: float | None = None,
+    c2: float | None = None,
 ) -> StabilityReport:
     """Which of the sufficient conditions hold along a desired trajectory.
 
@@ -158,11 +184,17 @@ def stability_conditions(
     alpha = float(np.sqrt(max(psi0 * (2.0 - psi0), 0.0)))
     Kp_ = m * gamma1 * gamma2 * gains.k_p  # (A.4)
     Kd_ = gamma1 * (m * gamma2 * gains.k_d + gamma2)  # (A.5)
-    B = gamma1 * (np.linalg.norm(vehicle.gravity_force) + m * gamma2 * vddot_max + gamma2 * vdot_max)  # (A.6)
+    B = gamma1 * (
+        np.linalg.norm(vehicle.gravity_force) + m * gamma2 * vddot_max + gamma2 * vdot_max
+    )  # (A.6)
 
     def matrices(c1_: float, c2_: float) -> tuple[FloatArray, FloatArray, FloatArray]:
-        Wv1 = np.array([[c1_ * gains.k_p / m, c1_ * gains.k_d / (2 * m)],
-                        [c1_ * gains.k_d / (2 * m), gains.k_d - c1_]])  # (A.8)
+        Wv1 = np.array(
+            [
+                [c1_ * gains.k_p / m, c1_ * gains.k_d / (2 * m)],
+                [c1_ * gains.k_d / (2 * m), gains.k_d - c1_],
+            ]
+        )  # (A.8)
         off = 0.5 * alpha * (c1_ / m * Kd_ + Kp_)
         Wv2 = np.array([[c1_ * alpha * Kp_ / m, off], [off, alpha * Kd_]])  # (A.9)
         Wvt = np.array([[c1_ * B / m, 0.0], [B, 0.0]])  # (A.8)
@@ -190,13 +222,23 @@ def stability_conditions(
     dist = _distance_to_boundary(geometry, vd[:, 0])
     conds = [
         Condition("(2.47)", psi0 < 2, psi0, 2.0, "initial attitude configuration error Ψ(0) < 2"),
-        Condition("(2.48)", rate_error0**2 < 2 / Jq * gains.k_r * (2 - psi0), rate_error0**2,
-                  2 / Jq * gains.k_r * (2 - psi0), "initial rate error |e_Ω(0)|^2 bound"),
+        Condition(
+            "(2.48)",
+            rate_error0**2 < 2 / Jq * gains.k_r * (2 - psi0),
+            rate_error0**2,
+            2 / Jq * gains.k_r * (2 - psi0),
+            "initial rate error |e_Ω(0)|^2 bound",
+        ),
         Condition("(A.11)", gains.k_p > c1**2 / m, gains.k_p, c1**2 / m, "K_p > c1^2 / m"),
         Condition("W_v>0", lv > 0, lv, 0.0, "λmin(W_v) > 0, needed by (A.12)"),
         Condition("(A.12)", lt > rhs12, lt, rhs12, "λmin(W_θ) > 4 |W_vθ|^2 / λmin(W_v)"),
-        Condition("(A.13)", alpha < 1 / (m * gamma1 * gamma2), alpha, 1 / (m * gamma1 * gamma2),
-                  "α < 1 / (m γ1 γ2)"),
+        Condition(
+            "(A.13)",
+            alpha < 1 / (m * gamma1 * gamma2),
+            alpha,
+            1 / (m * gamma1 * gamma2),
+            "α < 1 / (m γ1 γ2)",
+        ),
         Condition("(A.14)", dist > e0, dist, e0, "dist(v_d, V^c) > |e_v(0)|"),
     ]
     bounds = {"gamma1": gamma1, "gamma2": gamma2, "alpha": alpha, "B": float(B), "dist_Vc": dist}

@@ -50,7 +50,9 @@ def cartesian_jet(geometry: CylinderGeometry, v_derivs: ArrayLike) -> FloatArray
     return np.swapaxes(jets.to_derivatives(r), 1, 2)
 
 
-def flat_to_inputs(geometry: CylinderGeometry, vehicle: PlanarQuadrotor, v_derivs: ArrayLike) -> FlatState:
+def flat_to_inputs(
+    geometry: CylinderGeometry, vehicle: PlanarQuadrotor, v_derivs: ArrayLike
+) -> FlatState:
     """State and inputs (f, θ, θ̇, M) from v, v̇, v̈, v^(3), v^(4): array (N, 5, 2).
 
     (2.36) F = m r̈ + G with r̈ = J^-1 (v̈ - J̇ J^-1 v̇) (2.32); (2.37) f = |F|, θ = arctan(F_1/F_2);
@@ -59,7 +61,9 @@ def flat_to_inputs(geometry: CylinderGeometry, vehicle: PlanarQuadrotor, v_deriv
     if vd.ndim == 2:
         vd = vd[None]
     if vd.shape[1:] != (5, 2):
-        raise ValueError(f"flatness needs v and its first 4 derivatives, shape (N, 5, 2), got {vd.shape}")
+        raise ValueError(
+            f"flatness needs v and its first 4 derivatives, shape (N, 5, 2), got {vd.shape}"
+        )
     rj = cartesian_jet(geometry, vd)
     m = vehicle.mass
     F = m * rj[:, 2] + vehicle.gravity_force  # (2.36)
@@ -74,8 +78,15 @@ def flat_to_inputs(geometry: CylinderGeometry, vehicle: PlanarQuadrotor, v_deriv
     thetadot = np.sum(Re1 * Fd, axis=-1) / f  # (2.39)
     thetaddot = (np.sum(Re1 * Fdd, axis=-1) - 2 * fdot * thetadot) / f  # (2.40)
     return FlatState(
-        r=rj[:, 0], rdot=rj[:, 1], racc=rj[:, 2], force=F, thrust=f, thrust_dot=fdot,
-        theta=theta, theta_dot=thetadot, theta_ddot=thetaddot,
+        r=rj[:, 0],
+        rdot=rj[:, 1],
+        racc=rj[:, 2],
+        force=F,
+        thrust=f,
+        thrust_dot=fdot,
+        theta=theta,
+        theta_dot=thetadot,
+        theta_ddot=thetaddot,
         moment=vehicle.inertia * thetaddot,  # (2.41)
     )
 

@@ -43,7 +43,9 @@ class CylinderGeometry:
         if not self.radius > 0:
             raise ValueError(f"cylinder radius must be > 0, got {self.radius}")
         if not self.max_range > 2 * self.radius:
-            raise ValueError(f"max_range B_r must exceed 2 R_t = {2 * self.radius}, got {self.max_range}")
+            raise ValueError(
+                f"max_range B_r must exceed 2 R_t = {2 * self.radius}, got {self.max_range}"
+            )
         if not self.focal > 0:
             raise ValueError(f"focal length must be > 0, got {self.focal}")
 
@@ -163,7 +165,9 @@ class CylinderGeometry:
 
     def image_state(self, r_q: ArrayLike, rdot_q: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """(v, v̇) of a position and velocity."""
-        return self.gamma(r_q), np.einsum("...ij,...j->...i", self.jacobian(r_q), np.asarray(rdot_q, float))
+        return self.gamma(r_q), np.einsum(
+            "...ij,...j->...i", self.jacobian(r_q), np.asarray(rdot_q, float)
+        )
 
     def cartesian_state(self, v: ArrayLike, vdot: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """(r_q, ṙ_q) from (v, v̇) through Γ^-1 and (2.31) ṙ_q = J^-1 v̇."""

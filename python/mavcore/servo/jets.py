@@ -42,7 +42,11 @@ def div(a: FloatArray, b: FloatArray) -> FloatArray:
     a, b = np.broadcast_arrays(np.asarray(a, float), np.asarray(b, float))
     out = np.zeros_like(a)
     for k in range(a.shape[-1]):
-        acc = a[..., k] - np.sum(b[..., 1 : k + 1] * out[..., k - 1 :: -1][..., :k], axis=-1) if k else a[..., 0]
+        acc = (
+            a[..., k] - np.sum(b[..., 1 : k + 1] * out[..., k - 1 :: -1][..., :k], axis=-1)
+            if k
+            else a[..., 0]
+        )
         out[..., k] = acc / b[..., 0]
     return out
 

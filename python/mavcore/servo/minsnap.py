@@ -66,7 +66,9 @@ class PiecewisePolynomial:
         tau = (tt - self.times[seg]) / T
         out = np.zeros((tt.size, self.coeffs.shape[2]))
         for k in range(order, self.degree + 1):
-            out += (_falling(k, order) * tau ** (k - order) / T**order)[:, None] * self.coeffs[seg, k]
+            out += (_falling(k, order) * tau ** (k - order) / T**order)[:, None] * self.coeffs[
+                seg, k
+            ]
         return out
 
     def derivatives(self, t: ArrayLike, max_order: int = SNAP) -> FloatArray:
@@ -91,7 +93,9 @@ def _validate(waypoints: ArrayLike, times: ArrayLike) -> tuple[FloatArray, Float
     if W.shape[0] < 2:
         raise ValueError("need at least two waypoints")
     if t.shape != (W.shape[0],):
-        raise ValueError(f"times must have one entry per waypoint ({W.shape[0]}), got shape {t.shape}")
+        raise ValueError(
+            f"times must have one entry per waypoint ({W.shape[0]}), got shape {t.shape}"
+        )
     if np.any(np.diff(t) <= 0):
         raise ValueError(f"waypoint times must increase strictly, got {t.tolist()}")
     if not (np.all(np.isfinite(W)) and np.all(np.isfinite(t))):
@@ -129,7 +133,9 @@ def equality_constraints(
     start = _boundary(start_derivatives, dim, 3, "start_derivatives")
     end = _boundary(end_derivatives, dim, 3, "end_derivatives")
     if continuity < SNAP:
-        raise ValueError(f"continuity must be at least C{SNAP} (2.41 needs v^(4)), got C{continuity}")
+        raise ValueError(
+            f"continuity must be at least C{SNAP} (2.41 needs v^(4)), got C{continuity}"
+        )
     n = degree + 1
     rows, rhs = [], []
 
@@ -174,7 +180,9 @@ def min_snap(
 ) -> PiecewisePolynomial:
     """(2.42) with equality constraints only, in closed form: one KKT solve
     [[2Q, A^T], [A, 0]] [c; λ] = [0; b] for all output dimensions at once."""
-    A, b, Q = equality_constraints(waypoints, times, start_derivatives, end_derivatives, degree, continuity)
+    A, b, Q = equality_constraints(
+        waypoints, times, start_derivatives, end_derivatives, degree, continuity
+    )
     nv, nc = Q.shape[0], A.shape[0]
     K = np.zeros((nv + nc, nv + nc))
     K[:nv, :nv] = 2 * Q
@@ -182,10 +190,14 @@ def min_snap(
     K[nv:, :nv] = A
     rhs = np.vstack([np.zeros((nv, b.shape[1])), b])
     if np.linalg.matrix_rank(K) < K.shape[0]:
-        raise ValueError("the minimum-snap KKT system is singular: lower the degree or add constraints")
+        raise ValueError(
+            "the minimum-snap KKT system is singular: lower the degree or add constraints"
+        )
     sol = np.linalg.solve(K, rhs)[:nv]
     n_seg = len(np.asarray(times)) - 1
-    return PiecewisePolynomial(np.asarray(times, float), sol.reshape(n_seg, degree + 1, -1), {"solver": "kkt"})
+    return PiecewisePolynomial(
+        np.asarray(times, float), sol.reshape(n_seg, degree + 1, -1), {"solver": "kkt"}
+    )
 
 
 def sample_rows(traj_times: FloatArray, degree: int, t: ArrayLike, order: int) -> FloatArray:
@@ -201,8 +213,13 @@ def sample_rows(traj_times: FloatArray, degree: int, t: ArrayLike, order: int) -
 
 
 def solve_qp(
-    A_eq: FloatArray, b_eq: FloatArray, Q: FloatArray, G: FloatArray, h: FloatArray,
-    dim: int, warm_start: FloatArray | None = None,
+    A_eq: FloatArray,
+    b_eq: FloatArray,
+    Q: FloatArray,
+    G: FloatArray,
+    h: FloatArray,
+    dim: int,
+    warm_start: FloatArray | None = None,
 ) -> FloatArray:
     """min x^T blkdiag(Q) x s.t. blkdiag(A_eq) x = b_eq, G x <= h with OSQP.
 
@@ -214,7 +231,6 @@ def solve_qp(
     import scipy.linalg
     import scipy.sparse as sp
 
-    nv = Q.shape[0]
     x0 = np.linalg.lstsq(A_eq, b_eq, rcond=None)[0]  # (nv, dim) particular solution
     N = scipy.linalg.null_space(A_eq)  # (nv, nf)
     nf = N.shape[1]
@@ -227,20 +243,33 @@ def solve_qp(
     row_norm = np.linalg.norm(Gz, axis=1)
     fixed = row_norm < 1e-12 * max(row_norm.max(initial=0.0), 1.0)  # rows on fixed waypoint values
     if np.any(hz[fixed] < -1e-9):
-        raise RuntimeError("an inequality is violated at a fixed waypoint (e.g. a waypoint outside the "
-                           "visibility bound): move the waypoint or relax the limit")
+        raise RuntimeError(
+            "an inequality is violated at a fixed waypoint (e.g. a waypoint outside the "
+            "visibility bound): move the waypoint or relax the limit"
+        )
     Gz, hz, row_norm = Gz[~fixed], hz[~fixed], row_norm[~fixed]  # unit rows: better conditioning
     solver = osqp.OSQP()
-    solver.setup(P=sp.triu(P, format="csc"), q=q, A=sp.csc_matrix(Gz / row_norm[:, None]),
-                 l=np.full(len(hz), -np.inf), u=hz / row_norm, verbose=False,
-                 eps_abs=1e-9, eps_rel=1e-9, max_iter=50000, polishing=True)
+    solver.setup(
+        P=sp.triu(P, format="csc"),
+        q=q,
+        A=sp.csc_matrix(Gz / row_norm[:, None]),
+        l=np.full(len(hz), -np.inf),
+        u=hz / row_norm,
+        verbose=False,
+        eps_abs=1e-9,
+        eps_rel=1e-9,
+        max_iter=50000,
+        polishing=True,
+    )
     if warm_start is not None:
         z0 = np.concatenate([N.T @ (warm_start[:, d] - x0[:, d]) for d in range(dim)])
         solver.warm_start(x=z0)
     res = solver.solve(raise_error=False)  # status checked below with a clearer message
     status = str(res.info.status).lower()
     if "infeasible" in status:
-        raise RuntimeError(f"the trajectory constraints cannot be met ({res.info.status}): allow more time")
+        raise RuntimeError(
+            f"the trajectory constraints cannot be met ({res.info.status}): allow more time"
+        )
     if status != "solved" and not status.startswith("solved"):
         raise RuntimeError(f"OSQP did not solve the minimum-snap QP: {res.info.status}")
     z = res.x.reshape(dim, nf).T

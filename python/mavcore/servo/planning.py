@@ -65,7 +65,10 @@ def plan_image_trajectory(
     A, b, Q = equality_constraints(W, t, degree=degree)
     nv = Q.shape[0]
     ts = np.concatenate(
-        [np.linspace(t[i], t[i + 1], limits.samples_per_segment, endpoint=False) for i in range(len(t) - 1)]
+        [
+            np.linspace(t[i], t[i + 1], limits.samples_per_segment, endpoint=False)
+            for i in range(len(t) - 1)
+        ]
         + [t[-1:]]
     )
     M0 = sample_rows(t, degree, ts, 0)
@@ -83,9 +86,9 @@ def plan_image_trajectory(
     G_vis = np.vstack(rows) if rows else np.zeros((0, 2 * nv))
     h_vis = np.concatenate(rhs) if rhs else np.zeros(0)
     coeffs = traj.coeffs.transpose(0, 1, 2).reshape(nv, 2)
-    iterations = 0
     target = limits.max_pitch
-    for iterations in range(1, limits.max_iterations + 1):
+    for passes in range(1, limits.max_iterations + 1):
+        traj_info_passes = passes
         G, h = G_vis, h_vis
         if limits.max_pitch is not None:
             G_att, h_att = _attitude_rows(geometry, vehicle, traj, ts, M2, target)
@@ -104,13 +107,17 @@ def plan_image_trajectory(
             f"attitude limit {np.degrees(limits.max_pitch):.1f} deg not met after "
             f"{limits.max_iterations} passes (peak {np.degrees(pitch):.1f} deg): allow more time"
         )
-    traj.info["iterations"] = iterations
+    traj.info["iterations"] = traj_info_passes
     return traj
 
 
 def _attitude_rows(
-    geometry: CylinderGeometry, vehicle: PlanarQuadrotor, traj: PiecewisePolynomial,
-    ts: FloatArray, M2: FloatArray, max_pitch: float,
+    geometry: CylinderGeometry,
+    vehicle: PlanarQuadrotor,
+    traj: PiecewisePolynomial,
+    ts: FloatArray,
+    M2: FloatArray,
+    max_pitch: float,
 ) -> tuple[FloatArray, FloatArray]:
     """|F_1| <= tan(θ_max) F_2 with F = m J^-1 (v̈ - J̇ ṙ) + G (2.36), J and J̇ṙ frozen at traj."""
     d = traj.derivatives(ts, 2)

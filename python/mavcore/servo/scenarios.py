@@ -36,16 +36,22 @@ class ServoScenarioConfig(ConfigModel):
     attitude_rate: float = Field(1000.0, gt=0, description="Hz (thesis 2.8)")
     delay: float = Field(0.0, ge=0, description="measurement delay [s]")
     noise: float = Field(0.0, ge=0, description="std of measured calibrated edge coordinates")
-    initial_error: float = Field(0.1, description="initial error in each image coordinate (Fig 2.16)")
+    initial_error: float = Field(
+        0.1, description="initial error in each image coordinate (Fig 2.16)"
+    )
     tracker: bool = Field(False, description="render images and run the ViSP tracker in the loop")
     image_noise: float = Field(2.0, ge=0, description="grey-level noise of rendered images")
-    tracker_noise_px: float = Field(0.3, ge=0, description="edge noise the filter assumes with the tracker [px]")
+    tracker_noise_px: float = Field(
+        0.3, ge=0, description="edge noise the filter assumes with the tracker [px]"
+    )
     background: str = "hubble_deep_field"
     # swoop: 0.5 m of x and 1 m of z (Figs 2.17-2.18)
     start: tuple[float, float] = (-0.25, 1.6)
     pickup: tuple[float, float] = (0.0, 0.6)
     finish: tuple[float, float] = (0.25, 1.6)
-    segment_time: float = Field(2.0, gt=0, description="s from start to pickup and pickup to finish")
+    segment_time: float = Field(
+        2.0, gt=0, description="s from start to pickup and pickup to finish"
+    )
     hold: float = Field(1.0, ge=0, description="s of hover after the trajectory")
     max_pitch_deg: Optional[float] = Field(None, gt=0, description="planner attitude limit")
     half_fov_deg: Optional[float] = Field(None, gt=0, description="planner visibility limit")
@@ -67,12 +73,21 @@ class ServoScenarioConfig(ConfigModel):
         return ServoGains(self.k_p, self.k_d, self.k_r, self.k_omega)
 
     def simulation(self, fx: float = 300.0) -> SimulationConfig:
-        cfg = SimulationConfig(vision_rate=self.vision_rate, attitude_rate=self.attitude_rate,
-                               delay=self.delay, noise=self.noise, seed=self.seed)
+        cfg = SimulationConfig(
+            vision_rate=self.vision_rate,
+            attitude_rate=self.attitude_rate,
+            delay=self.delay,
+            noise=self.noise,
+            seed=self.seed,
+        )
         assumed = self.tracker_noise_px / fx if self.tracker else self.noise
-        return filter_for_noise(cfg.model_copy(update={"noise": assumed})).model_copy(
-            update={"noise": self.noise}
-        ) if assumed > 0 else cfg
+        return (
+            filter_for_noise(cfg.model_copy(update={"noise": assumed})).model_copy(
+                update={"noise": self.noise}
+            )
+            if assumed > 0
+            else cfg
+        )
 
 
 @dataclass
@@ -96,12 +111,16 @@ def build_trajectory(name: ScenarioName, cfg: ServoScenarioConfig) -> PiecewiseP
                 half_fov=None if cfg.half_fov_deg is None else np.radians(cfg.half_fov_deg),
             )
         T = cfg.segment_time
-        return plan_image_trajectory(geom, veh, [cfg.start, cfg.pickup, cfg.finish], [0.0, T, 2 * T], limits)
+        return plan_image_trajectory(
+            geom, veh, [cfg.start, cfg.pickup, cfg.finish], [0.0, T, 2 * T], limits
+        )
     v = geom.gamma(np.array(cfg.hover))
     return min_snap(np.array([v, v]), [0.0, cfg.hover_time])
 
 
-def target_motion(name: ScenarioName, cfg: ServoScenarioConfig) -> Callable[[float], tuple[np.ndarray, np.ndarray]]:
+def target_motion(
+    name: ScenarioName, cfg: ServoScenarioConfig
+) -> Callable[[float], tuple[np.ndarray, np.ndarray]]:
     w = 2 * np.pi * cfg.target_frequency
     a = cfg.target_amplitude if name == "moving-target" else 0.0
 
@@ -122,12 +141,24 @@ def run_scenario(
     if cfg.tracker:
         from mavcore.servo.camera_sim import CylinderCamera, tracker_measure
 
-        cam = CylinderCamera(geom, background_texture=cfg.background, noise_levels=cfg.image_noise, seed=cfg.seed)
+        cam = CylinderCamera(
+            geom, background_texture=cfg.background, noise_levels=cfg.image_noise, seed=cfg.seed
+        )
         log = []
-        measure = tracker_measure(cam, log=log)
+        measure = tracker_measure(cam, log=log, keep_every=40)
     motion = target_motion(name, cfg)
-    res = simulate(geom, veh, gains, traj, cfg.simulation(), initial_image_error=cfg.initial_error,
-                   duration=duration, measure=measure, target=motion, progress=progress)
+    res = simulate(
+        geom,
+        veh,
+        gains,
+        traj,
+        cfg.simulation(),
+        initial_image_error=cfg.initial_error,
+        duration=duration,
+        measure=measure,
+        target=motion,
+        progress=progress,
+    )
     d = traj.derivatives(np.linspace(traj.times[0], traj.times[-1], 400))
     stab = stability_conditions(geom, veh, gains, d, e_v0=np.full(2, cfg.initial_error))
     metrics = res.metrics(skip=1.5) if len(res.t) else {}
@@ -136,23 +167,33 @@ def run_scenario(
         metrics["peak_pitch_deg"] = res.metrics()["peak_pitch_deg"]
     if len(res.t):
         last = res.t >= res.t[-1] - 0.5
-        metrics["final_image_error"] = float(np.mean(np.linalg.norm(res.v[last] - res.v_d[last], axis=1)))
+        metrics["final_image_error"] = float(
+            np.mean(np.linalg.norm(res.v[last] - res.v_d[last], axis=1))
+        )
     completed = bool(res.converged and res.t[-1] >= traj.times[0] + duration - 0.05)
     if name == "moving-target":
         # A PD law lags a moving target (no model of its motion): bounded tracking, not zero error.
         half = res.t >= res.t[0] + 0.5 * duration
-        worst = float(np.max(np.linalg.norm(res.v[half] - res.v_d[half], axis=1))) if len(res.t) else np.inf
+        worst = (
+            float(np.max(np.linalg.norm(res.v[half] - res.v_d[half], axis=1)))
+            if len(res.t)
+            else np.inf
+        )
         metrics["max_image_error_2nd_half"] = worst
         metrics["converged"] = bool(completed and worst < 5 * cfg.converge_tol)
     else:
         # Flew to the end inside S with the features in view and ended within the tolerance.
-        metrics["converged"] = bool(completed and metrics.get("final_image_error", np.inf) < cfg.converge_tol)
+        metrics["converged"] = bool(
+            completed and metrics.get("final_image_error", np.inf) < cfg.converge_tol
+        )
     if log:
         ok = [entry for entry in log if entry[2] is not None]
         err = np.array([np.abs(e[2] - e[1]) for e in ok]) if ok else np.zeros((0, 2))
         metrics["tracker_frames"] = len(log)
         metrics["tracker_lost"] = len(log) - len(ok)
-        metrics["tracker_edge_rmse_px"] = float(np.sqrt(np.mean(err**2))) if len(err) else float("nan")
+        metrics["tracker_edge_rmse_px"] = (
+            float(np.sqrt(np.mean(err**2))) if len(err) else float("nan")
+        )
         metrics["tracker_edge_max_px"] = float(err.max()) if len(err) else float("nan")
         metrics["tracker_ms"] = float(1e3 * np.mean([entry[3] for entry in log]))
     return ScenarioOutcome(name, res, traj, metrics, stab, log, motion)
@@ -164,13 +205,33 @@ def write_outputs(outcome: ScenarioOutcome, cfg: ServoScenarioConfig, out: Path)
 
     out.mkdir(parents=True, exist_ok=True)
     cfg.to_yaml(out / "config.yaml")
-    (out / "metrics.yaml").write_text(yaml.safe_dump({k: (float(v) if isinstance(v, (float, np.floating)) else v)
-                                                      for k, v in outcome.metrics.items()}, sort_keys=False))
+    (out / "metrics.yaml").write_text(
+        yaml.safe_dump(
+            {
+                k: (float(v) if isinstance(v, (float, np.floating)) else v)
+                for k, v in outcome.metrics.items()
+            },
+            sort_keys=False,
+        )
+    )
     (out / "stability.txt").write_text(str(outcome.stability) + "\n")
     res = outcome.result
-    np.savez(out / "log.npz", **{k: getattr(res, k) for k in res.__dataclass_fields__ if k != "failed"})
-    return [out / "config.yaml", out / "metrics.yaml", out / "stability.txt", out / "log.npz",
-            *plot_outcome(outcome, out)]
+    np.savez(
+        out / "log.npz", **{k: getattr(res, k) for k in res.__dataclass_fields__ if k != "failed"}
+    )
+    files = [
+        out / "config.yaml",
+        out / "metrics.yaml",
+        out / "stability.txt",
+        out / "log.npz",
+        *plot_outcome(outcome, out),
+    ]
+    if outcome.tracker_log:
+        from mavcore.servo.camera_sim import plot_tracked_frames
+
+        if plot_tracked_frames(outcome.tracker_log, out / "tracked_frames.png"):
+            files.append(out / "tracked_frames.png")
+    return files
 
 
 def plot_outcome(outcome: ScenarioOutcome, out: Path) -> list[Path]:
@@ -188,13 +249,17 @@ def plot_outcome(outcome: ScenarioOutcome, out: Path) -> list[Path]:
         ax[0].plot(t, res.v[:, i], c, label=f"$v_{i + 1}$")
         ax[0].plot(t, res.v_d[:, i], c, ls="--", label=f"$v_{{{i + 1},d}}$")
         ax[1].plot(t, res.v[:, i] - res.v_d[:, i], c, label=f"$e_{{v,{i + 1}}}$")
-        ax[1].plot(t, res.v_dot[:, i] - res.v_dot_d[:, i], c, ls=":", label=fr"$\dot e_{{v,{i + 1}}}$")
+        ax[1].plot(
+            t, res.v_dot[:, i] - res.v_dot_d[:, i], c, ls=":", label=rf"$\dot e_{{v,{i + 1}}}$"
+        )
     ax[0].set_ylabel("virtual image coordinate")
     ax[1].set_ylabel("error, error rate [1/s]")
     ax[1].set_xlabel("t [s]")
     ax[0].legend(ncol=4, fontsize=8)
     ax[1].legend(ncol=4, fontsize=8)
-    ax[0].set_title(f"{outcome.name}: image features" + ("" if res.converged else f" (FAILED: {res.failed})"))
+    ax[0].set_title(
+        f"{outcome.name}: image features" + ("" if res.converged else f" (FAILED: {res.failed})")
+    )
     for a in ax:
         a.grid(alpha=0.3)
     fig.tight_layout()
@@ -205,7 +270,9 @@ def plot_outcome(outcome: ScenarioOutcome, out: Path) -> list[Path]:
     fig, ax = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
     for i, lbl in enumerate(("x", "z")):
         ax[i].plot(t, res.r[:, i], "k", label=f"${lbl}_q$ (truth)")
-        ax[i].plot(t, res.r_vision[:, i], "tab:orange", label=f"${lbl}_v$ (vision, $\\Gamma^{{-1}}$)")
+        ax[i].plot(
+            t, res.r_vision[:, i], "tab:orange", label=f"${lbl}_v$ (vision, $\\Gamma^{{-1}}$)"
+        )
         ax[i].plot(t, res.r_d[:, i], "tab:green", ls="--", label=f"${lbl}_d$ (plan)")
         ax[i].set_ylabel(f"{lbl} rel. to cylinder [m]")
         ax[i].legend(fontsize=8)
@@ -228,7 +295,10 @@ def plot_outcome(outcome: ScenarioOutcome, out: Path) -> list[Path]:
 
 
 def robustness_sweep(
-    cfg: ServoScenarioConfig, delays: list[float], noises: list[float], name: ScenarioName = "swoop",
+    cfg: ServoScenarioConfig,
+    delays: list[float],
+    noises: list[float],
+    name: ScenarioName = "swoop",
     progress: Callable[[], None] | None = None,
 ) -> list[dict]:
     """Converged or not, and image RMSE, for each (delay, noise) with the geometric measurement."""
@@ -238,14 +308,28 @@ def robustness_sweep(
             c = cfg.model_copy(update={"delay": delay, "noise": noise, "tracker": False})
             o = run_scenario(name, c)
             m = o.metrics
-            rows.append({"delay_ms": 1e3 * delay, "noise": noise, "converged": m["converged"],
-                         "image_rmse": m.get("image_rmse", float("nan")) if o.result.converged else float("nan"),
-                         "z_rmse": m.get("z_rmse", float("nan")) if o.result.converged else float("nan"),
-                         "failure": o.result.failed})
+            rows.append(
+                {
+                    "delay_ms": 1e3 * delay,
+                    "noise": noise,
+                    "converged": m["converged"],
+                    "image_rmse": m.get("image_rmse", float("nan"))
+                    if o.result.converged
+                    else float("nan"),
+                    "z_rmse": m.get("z_rmse", float("nan")) if o.result.converged else float("nan"),
+                    "failure": o.result.failed,
+                }
+            )
             if progress:
                 progress()
     return rows
 
 
-__all__ = ["ServoScenarioConfig", "ScenarioOutcome", "run_scenario", "write_outputs", "robustness_sweep",
-           "build_trajectory"]
+__all__ = [
+    "ServoScenarioConfig",
+    "ScenarioOutcome",
+    "run_scenario",
+    "write_outputs",
+    "robustness_sweep",
+    "build_trajectory",
+]

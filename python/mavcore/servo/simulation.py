@@ -16,7 +16,12 @@ from mavcore.config import ConfigModel
 from mavcore.servo.control import ServoGains, attitude_moment, ibvs_command
 from mavcore.servo.dynamics import PlanarQuadrotor
 from mavcore.servo.flatness import flat_to_inputs
-from mavcore.servo.geometry import CylinderGeometry, OutsideValidSetError, measured_from_virtual, virtual_from_measured
+from mavcore.servo.geometry import (
+    CylinderGeometry,
+    OutsideValidSetError,
+    measured_from_virtual,
+    virtual_from_measured,
+)
 from mavcore.servo.minsnap import PiecewisePolynomial
 
 FloatArray = NDArray[np.float64]
@@ -69,6 +74,8 @@ class SimulationResult:
         """Tracking RMSE in the image and in Cartesian space (after ``skip`` seconds), the
         final image error and the peak pitch."""
         keep = self.t >= self.t[0] + skip
+        if not np.any(keep):  # the run stopped before ``skip``: score what there is
+            keep = np.ones_like(self.t, dtype=bool)
         ev = self.v[keep] - self.v_d[keep]
         er = self.r[keep] - self.r_d[keep]
         return {
@@ -77,7 +84,9 @@ class SimulationResult:
             "image_rmse_v2": float(np.sqrt(np.mean(ev[:, 1] ** 2))),
             "x_rmse": float(np.sqrt(np.mean(er[:, 0] ** 2))),
             "z_rmse": float(np.sqrt(np.mean(er[:, 1] ** 2))),
-            "vision_position_rmse": float(np.sqrt(np.mean(np.sum((self.r_vision - self.r) ** 2, axis=1)))),
+            "vision_position_rmse": float(
+                np.sqrt(np.mean(np.sum((self.r_vision - self.r) ** 2, axis=1)))
+            ),
             "final_image_error": float(np.linalg.norm(self.v[-1] - self.v_d[-1])),
             "peak_pitch_deg": float(np.degrees(np.max(np.abs(self.theta)))),
             "duration": float(self.t[-1] - self.t[0]),
@@ -100,13 +109,17 @@ def alpha_beta_gains(noise: float, accel: float, dt: float) -> tuple[float, floa
     return float(alpha), float(beta)
 
 
-def filter_for_noise(config: "SimulationConfig", accel: tuple[float, float] = (5.0, 0.2)) -> "SimulationConfig":
+def filter_for_noise(
+    config: SimulationConfig, accel: tuple[float, float] = (5.0, 0.2)
+) -> SimulationConfig:
     """``config`` with α-β gains of the (s, d) modes tuned to its noise; ``accel`` is the
     expected acceleration std of each mode (image units/s^2; d moves slowly)."""
     dt = 1.0 / config.vision_rate
     noise = config.noise / np.sqrt(2)  # std of a half-sum / half-difference of two edges
     gs = [alpha_beta_gains(noise, a, dt) for a in accel]
-    return config.model_copy(update={"filter_alpha": (gs[0][0], gs[1][0]), "filter_beta": (gs[0][1], gs[1][1])})
+    return config.model_copy(
+        update={"filter_alpha": (gs[0][0], gs[1][0]), "filter_beta": (gs[0][1], gs[1][1])}
+    )
 
 
 def geometric_measure(geometry: CylinderGeometry, noise: float = 0.0, seed: int = 0) -> Measure:
@@ -216,12 +229,25 @@ def simulate(
             d_now, flat_now = desired(t)
             if update or cmd is None:
                 try:
-                    cmd = ibvs_command(geometry, vehicle, gains, v_hat, vdot_hat, d_now[0], d_now[1], d_now[2],
-                                       float(state[2]))
+                    cmd = ibvs_command(
+                        geometry,
+                        vehicle,
+                        gains,
+                        v_hat,
+                        vdot_hat,
+                        d_now[0],
+                        d_now[1],
+                        d_now[2],
+                        float(state[2]),
+                    )
                 except (OutsideValidSetError, ValueError) as exc:
                     failed = f"controller failed at t={t:.2f} s: {exc}"
                     break
-                theta_ff = (cmd.theta_c, float(flat_now.theta_dot[0]), float(flat_now.theta_ddot[0]))
+                theta_ff = (
+                    cmd.theta_c,
+                    float(flat_now.theta_dot[0]),
+                    float(flat_now.theta_ddot[0]),
+                )
             v_true = geometry.gamma(r_rel)
             vdot_true = geometry.jacobian(r_rel) @ (state[3:5] - pdot_tgt)
             try:
@@ -229,9 +255,18 @@ def simulate(
             except OutsideValidSetError:
                 r_vis = np.full(2, np.nan)
             for key, val in (
-                ("t", t), ("r", r_rel), ("r_world", state[:2].copy()), ("theta", state[2]), ("v", v_true),
-                ("v_est", v_hat.copy()), ("v_d", d_now[0]), ("v_dot", vdot_true), ("v_dot_d", d_now[1]),
-                ("r_vision", r_vis), ("r_d", geometry.gamma_inv(d_now[0])), ("theta_c", cmd.theta_c),
+                ("t", t),
+                ("r", r_rel),
+                ("r_world", state[:2].copy()),
+                ("theta", state[2]),
+                ("v", v_true),
+                ("v_est", v_hat.copy()),
+                ("v_d", d_now[0]),
+                ("v_dot", vdot_true),
+                ("v_dot_d", d_now[1]),
+                ("r_vision", r_vis),
+                ("r_d", geometry.gamma_inv(d_now[0])),
+                ("theta_c", cmd.theta_c),
                 ("thrust", cmd.thrust_at(state[2])),
             ):
                 logs[key].append(np.array(val, dtype=float))

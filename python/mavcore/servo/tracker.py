@@ -51,10 +51,14 @@ class CylinderTracker:
 
     def __init__(self, camera: PinholeCamera, options: TrackerOptions | None = None):
         if camera.distortion and any(abs(k) > 0 for k in camera.distortion):
-            raise ValueError("CylinderTracker needs undistorted images: undistort first (camera has distortion)")
+            raise ValueError(
+                "CylinderTracker needs undistorted images: undistort first (camera has distortion)"
+            )
         self.camera = camera
         self.options = options or TrackerOptions()
-        self._core = _core.CylinderEdgeTracker(camera.fx, camera.fy, camera.cx, camera.cy, self.options.to_core())
+        self._core = _core.CylinderEdgeTracker(
+            camera.fx, camera.fy, camera.cx, camera.cy, self.options.to_core()
+        )
 
     def track(self, image: NDArray[np.uint8]) -> EdgeMeasurement:
         """Edges in a grey (H, W) or RGB (H, W, 3) uint8 image."""
@@ -66,8 +70,11 @@ class CylinderTracker:
             )
         e = self._core.track(gray)
         return EdgeMeasurement(
-            ok=e.ok, u=np.array([e.u_left, e.u_right]), x=np.array([e.x_left, e.x_right]),
-            redetected=e.redetected, sites=(e.sites_left, e.sites_right),
+            ok=e.ok,
+            u=np.array([e.u_left, e.u_right]),
+            x=np.array([e.x_left, e.x_right]),
+            redetected=e.redetected,
+            sites=(e.sites_left, e.sites_right),
         )
 
     def reset(self) -> None:
