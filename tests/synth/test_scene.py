@@ -112,3 +112,15 @@ def test_motion_blur_and_image_noise() -> None:
     noisy = add_image_noise(sharp, 3.0, np.random.default_rng(0))
     assert (noisy - sharp).std() * 255 == pytest.approx(3.0, rel=0.05)
     assert add_image_noise(sharp, 0.0, np.random.default_rng(0)) is sharp
+
+
+def test_lab_posters_and_rugs_lie_flat_on_a_supporting_surface() -> None:
+    """No poster or rug overhangs its wall, floor or desk top (no floating sheets)."""
+    from mavcore.synth import lab_scene
+
+    prims = lab_scene().primitives
+    sheets = [i for i, p in enumerate(prims) if isinstance(p, TexturedPlane) and max(p.size) < 2.0]
+    assert len(sheets) >= 10
+    for i in sheets:
+        others = Scene([p for j, p in enumerate(prims) if j != i])
+        assert others.distance_to_surface(prims[i].corners()).max() < 3e-3, prims[i]

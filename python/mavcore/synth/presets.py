@@ -83,7 +83,7 @@ def lab_scene() -> Scene:
         _rug((1.6, 0.8, eps), (0.8, 0.8), "retina", 0.0),
         # Desk against the +x wall with things on it.
         Box((2.4, 0.0, 0.375), (0.8, 1.6, 0.75), 0.0, "immunohistochemistry", 0.6),
-        _rug((2.4, 0.0, 0.75 + eps), (0.75, 1.1), "coffee", np.pi / 2),
+        _rug((2.4, 0.0, 0.75 + eps), (1.1, 0.7), "coffee", np.pi / 2),
         Box((2.3, -0.5, 0.85), (0.25, 0.35, 0.2), 0.2, "camera", 0.3),
         Box((2.45, 0.45, 0.80), (0.3, 0.22, 0.1), -0.3, "text", 0.25),
         Box((2.7, 0.0, 1.0), (0.05, 0.6, 0.4), 0.0, "hubble_deep_field", 0.6),

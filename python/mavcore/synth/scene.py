@@ -71,6 +71,13 @@ class TexturedPlane:
     def normal(self) -> NDArray[np.float64]:
         return np.cross(_unit(self.x_axis), _unit(self.y_axis))
 
+    def corners(self) -> NDArray[np.float64]:
+        """(4, 3) corners, counter-clockwise about the normal."""
+        ex = 0.5 * self.size[0] * _unit(self.x_axis)
+        ey = 0.5 * self.size[1] * _unit(self.y_axis)
+        c = np.asarray(self.center, dtype=float)
+        return np.array([c - ex - ey, c + ex - ey, c + ex + ey, c - ex + ey])
+
 
 @dataclass(frozen=True)
 class Box:
@@ -188,6 +195,7 @@ class Scene:
         self._half = np.zeros((n, 2))
         self._one_sided = np.zeros(n, bool)
         self._plane_shade = np.zeros(n)
+        self._corners = np.array([p.corners() for p in planes]).reshape(n, 4, 3)
         for i, p in enumerate(planes):
             self._centers[i] = p.center
             self._ex[i] = _unit(p.x_axis)
@@ -209,7 +217,7 @@ class Scene:
                 self._surface(cyl.texture, cyl.tile, (2 * cyl.radius, 2 * cyl.radius))
             )
         corners = np.concatenate(
-            [self._plane_corners().reshape(-1, 3)]
+            [self._corners.reshape(-1, 3)]
             + [self._cylinder_corners(c) for c in self.cylinders]
         )
         self.bounds = np.stack([corners.min(axis=0), corners.max(axis=0)])
@@ -221,12 +229,6 @@ class Scene:
         if tile is None:
             return _Surface(tex, 1.0 / size[0], 1.0 / size[1])
         return _Surface(tex, 1.0 / tile, w / (tile * h))
-
-    def _plane_corners(self) -> NDArray[np.float64]:
-        signs = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], float)
-        hx = self._half[:, None, 0:1] * signs[None, :, 0:1]
-        hy = self._half[:, None, 1:2] * signs[None, :, 1:2]
-        return self._centers[:, None] + hx * self._ex[:, None] + hy * self._ey[:, None]
 
     @staticmethod
     def _cylinder_corners(cyl: Cylinder) -> NDArray[np.float64]:
@@ -261,7 +263,7 @@ class Scene:
         t = np.zeros((h, w), np.float32)
         cos_inc = np.zeros((h, w), np.float32)
         shade = np.zeros((h, w), np.float32)
-        corners = self._plane_corners()
+        corners = self._corners
         rect_edges = np.array([[0, 1], [1, 2], [2, 3], [3, 0]])
         for i in range(len(self.planes)):
             num = float(self._normals[i] @ (self._centers[i] - origin))
