@@ -59,6 +59,8 @@ def test_cli_errors_are_one_line_and_non_zero(tmp_path: Path) -> None:
         text=True,
     )
     assert busy.returncode != 0 and "not empty" in busy.stderr
+    forced = subprocess.run([*busy.args, "--overwrite"], capture_output=True, text=True)
+    assert forced.returncode != 0 and "refusing" in forced.stderr
     assert (tmp_path / "full" / "keep.txt").is_file()
 
 

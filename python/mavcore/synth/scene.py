@@ -217,8 +217,7 @@ class Scene:
                 self._surface(cyl.texture, cyl.tile, (2 * cyl.radius, 2 * cyl.radius))
             )
         corners = np.concatenate(
-            [self._corners.reshape(-1, 3)]
-            + [self._cylinder_corners(c) for c in self.cylinders]
+            [self._corners.reshape(-1, 3)] + [self._cylinder_corners(c) for c in self.cylinders]
         )
         self.bounds = np.stack([corners.min(axis=0), corners.max(axis=0)])
 

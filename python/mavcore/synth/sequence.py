@@ -192,6 +192,9 @@ def generate_sequence(
             raise ValueError(
                 f"{out_dir} is not empty (pass overwrite=True / --overwrite to replace it)"
             )
+        if not (out_dir / RECIPE_FILE).is_file():
+            # Only ever delete what this generator wrote.
+            raise ValueError(f"{out_dir} is not a mavcore synth output; refusing to replace it")
         shutil.rmtree(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     scene = preset_obj.make_scene()
@@ -434,7 +437,9 @@ def default_sequence(progress: bool = True, recipe: str | Path | None = None) ->
     # Render under a private name and rename at the end: a concurrent or interrupted run
     # never leaves a half-written folder where a complete one is expected.
     partial = target.with_name(f"{target.name}.partial-{os.getpid()}")
-    generate_sequence(config.preset, partial, config=config, progress=progress, overwrite=True)
+    if partial.exists():  # left by an interrupted run of a process with our pid
+        shutil.rmtree(partial)
+    generate_sequence(config.preset, partial, config=config, progress=progress)
     try:
         partial.rename(target)
     except OSError:

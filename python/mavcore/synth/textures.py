@@ -75,10 +75,16 @@ class Texture:
         t = np.asarray(t, dtype=np.float32).ravel()
         level = np.log2(np.maximum(np.asarray(texel_footprint, dtype=np.float32).ravel(), 1.0))
         level = np.clip(np.rint(level).astype(np.int32), 0, len(self.levels) - 1)
+        if level.size == 0:
+            return np.empty((0, 3), np.float32)
+        lo, hi = int(level.min()), int(level.max())
+        if lo == hi:
+            return _bilinear_mirrored(self.levels[lo], s, t)
         out = np.empty((s.size, 3), np.float32)
-        for lv in np.unique(level):
+        for lv in range(lo, hi + 1):
             sel = np.flatnonzero(level == lv)
-            out[sel] = _bilinear_mirrored(self.levels[lv], s[sel], t[sel])
+            if len(sel):
+                out[sel] = _bilinear_mirrored(self.levels[lv], s[sel], t[sel])
         return out
 
 
