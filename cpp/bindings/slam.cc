@@ -43,6 +43,7 @@ py::dict TimingsDict(const slam::StageTimings& t) {
   d["scale_ms"] = t.scale_ms;
   d["keyframe_ms"] = t.keyframe_ms;
   d["total_ms"] = t.total_ms;
+  d["cpu_ms"] = t.cpu_ms;
   return d;
 }
 

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <unordered_map>
 
@@ -22,6 +23,12 @@ using Clock = std::chrono::steady_clock;
 
 double Millis(Clock::time_point since) {
   return std::chrono::duration<double, std::milli>(Clock::now() - since).count();
+}
+
+double ThreadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
 }
 
 // Evenly spread subset of `n` indices of `pool` (deterministic).
@@ -126,6 +133,13 @@ std::vector<Tracker::Match> Tracker::Search(const Frame& frame, const std::vecto
 }
 
 TrackingResult Tracker::Track(const cv::Mat& gray, const cv::Mat& depth, double timestamp) {
+  const double cpu_start = ThreadCpuMs();
+  TrackingResult result = TrackImpl(gray, depth, timestamp);
+  result.timings.cpu_ms = ThreadCpuMs() - cpu_start;
+  return result;
+}
+
+TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, double timestamp) {
   const auto start = Clock::now();
   TrackingResult result;
   result.timestamp = timestamp;

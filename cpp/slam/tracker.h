@@ -28,6 +28,7 @@ struct StageTimings {
   double scale_ms = 0.0;       // Algorithm 1
   double keyframe_ms = 0.0;    // keyframe decision (and insertion when synchronous)
   double total_ms = 0.0;
+  double cpu_ms = 0.0;         // CPU time of the tracking thread (one core, load-independent)
 };
 
 struct TrackingResult {
@@ -101,6 +102,7 @@ class Tracker {
     int level;
   };
 
+  TrackingResult TrackImpl(const cv::Mat& gray, const cv::Mat& depth, double timestamp);
   bool Project(const Pose& T_cam_world, const std::vector<KeyFrameRef>& keyframes, Candidate* c) const;
   std::vector<Match> Search(const Frame& frame, const std::vector<KeyFrameRef>& keyframes,
                             std::vector<Candidate>& candidates, const std::vector<int>& chosen,
