@@ -9,11 +9,10 @@ from mavcore.fusion import pareto as pa
 from mavcore.fusion.models import (
     GroundTruth,
     ImuNoise,
-    Measurements,
     VisionNoise,
     simulate_measurements,
 )
-from mavcore.fusion.moments import specific_force
+from mavcore.fusion.montecarlo import check_recursions
 from mavcore.fusion.runner import run_pareto, run_sckf
 
 
@@ -110,66 +109,39 @@ def _polynomial_truth(
     return GroundTruth(t, pos, acc, np.broadcast_to(np.asarray(euler), pos.shape).copy())
 
 
-def _truth_moments(meas: Measurements, truth: GroundTruth) -> None:
-    K = meas.acc_body.shape[1]
-    meas.moment_acc_body = specific_force(truth.acceleration[:K], truth.euler[:K])[None]
-    meas.moment_euler = truth.euler[:K][None]
-
-
 @pytest.mark.parametrize(
     "N,kernel,cubic", [(1, "triangular", True), (4, "triangular", True), (4, "zoh", False)]
 )
 def test_recursions_match_monte_carlo(N: int, kernel: str, cubic: bool) -> None:
     # The derived (4.25)/(4.27) predict the bias and variance of every fused displacement;
     # 20000 runs estimate them to ~1 % (variance) and ~0.5 % (mean); the bar is 5 %.
-    dt = 0.1 / N
-    truth = _polynomial_truth(14, N, dt, cubic, (-np.pi / 4, np.pi / 8, -np.pi / 6))
-    imu = ImuNoise(0.3, [0.02, 0.03, 0.01])
+    # Polynomial motions on which each kernel is exact (cubic: triangular; quadratic: zoh).
+    truth = _polynomial_truth(14, N, 0.1 / N, cubic, (-np.pi / 4, np.pi / 8, -np.pi / 6))
     # visual noise comparable to the inertial prediction's, so that beta is far from 0
     vis = (
         VisionNoise(1e-3, 4e-3, 3e-4, 0.0, 10.0)
         if N == 1
         else VisionNoise(2e-4, 6e-4, 3e-4, 0.0, 10.0)
     )
-    runs = 20_000
-    meas = simulate_measurements(
-        truth, N, imu, vis, [5.0, 0.0, 0.0], runs, np.random.default_rng(7)
-    )
-    _truth_moments(meas, truth)
-    est = run_pareto(meas, kernel=kernel)  # type: ignore[arg-type]
-    frames = truth.position[::N]
-    err = np.diff(est.positions, axis=1) - np.diff(frames, axis=0)
-    p1, p2 = est.extras["p1"][0], est.extras["p2"][0]
-    beta = est.extras["beta"][0]
-    assert np.all(np.ptp(est.extras["beta"], axis=0) == 0)  # true moments: same beta in every run
-    assert np.any(np.abs(beta[2:]) > 0.05)  # the inertial branch really contributes
-    var_ratio = err.var(axis=0) / p2
-    assert np.all(np.abs(var_ratio - 1) < 0.05), var_ratio
-    mean_gap = np.abs(err.mean(axis=0) - p1)
-    assert np.all(mean_gap < 0.05 * np.abs(p1) + 4 * np.sqrt(p2 / runs)), mean_gap / np.abs(p1)
+    imu = ImuNoise(0.3, [0.02, 0.03, 0.01])
+    chk = check_recursions(truth, N, imu, vis, [5.0, 0.0, 0.0], 20_000, seed=7, kernel=kernel)  # type: ignore[arg-type]
+    assert np.any(np.abs(chk.beta[2:]) > 0.05)  # the inertial branch really contributes
+    assert np.all(np.abs(chk.variance_ratio - 1) < 0.05), chk.variance_ratio
+    assert np.all(chk.mean_gap < 0.05 + 4 * chk.mean_sampling_error), chk.mean_gap
 
 
 def test_thesis_independence_assumption_mispredicts_async_variance() -> None:
     # The thesis treats w(m-1) and this period's acceleration noise as independent
     # (before (4.27)); with N > 1 the kernels overlap and that variance is off.
-    N, runs = 4, 20_000
-    truth = _polynomial_truth(14, N, 0.025, True, (-np.pi / 4, np.pi / 8, -np.pi / 6))
-    # noisy vision: beta ~ 0.6, so the overlap term matters
-    meas = simulate_measurements(
-        truth,
-        N,
-        ImuNoise(0.3, [0.02, 0.03, 0.01]),
-        VisionNoise(3e-3, 6e-3, 3e-4, 0.0, 10.0),
-        [5.0, 0.0, 0.0],
-        runs,
-        np.random.default_rng(8),
-    )
-    _truth_moments(meas, truth)
+    truth = _polynomial_truth(14, 4, 0.025, True, (-np.pi / 4, np.pi / 8, -np.pi / 6))
+    imu = ImuNoise(0.3, [0.02, 0.03, 0.01])
+    vis = VisionNoise(3e-3, 6e-3, 3e-4, 0.0, 10.0)  # noisy vision: beta ~ 0.6, the term matters
     worst = {}
     for overlap in (True, False):
-        est = run_pareto(meas, overlap_covariance=overlap)
-        err = np.diff(est.positions, axis=1) - np.diff(truth.position[::N], axis=0)
-        worst[overlap] = np.max(np.abs(err.var(axis=0) / est.extras["p2"][0] - 1))
+        chk = check_recursions(
+            truth, 4, imu, vis, [5.0, 0.0, 0.0], 20_000, seed=8, overlap_covariance=overlap
+        )
+        worst[overlap] = np.max(np.abs(chk.variance_ratio - 1))
     assert worst[True] < 0.05 and worst[False] > 0.10, worst
 
 

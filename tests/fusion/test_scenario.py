@@ -58,7 +58,7 @@ def test_small_scenario_writes_tables_and_figures(tmp_path: Path) -> None:
     drift = law.error_norm["vision"][:, -1].mean() / (len(law.t_frames) - 1)
     assert drift == pytest.approx(np.sqrt(3) * cfg.vision_bias, rel=0.2)
     tables, figures = write_outputs(res, tmp_path)
-    assert {t.name for t in tables} == {"table4_2", "table4_3"}
+    assert {t.name for t in tables} == {"table4_2", "table4_3", "table_knee_async"}
     for t in tables:
         assert (tmp_path / f"{t.name}.md").read_text().count("\n") == len(t.rows) + 4
         assert (tmp_path / f"{t.name}.csv").is_file()
@@ -112,7 +112,18 @@ def test_cli_fusion_smoke(tmp_path: Path) -> None:
     from mavcore.cli.main import app
 
     result = CliRunner().invoke(
-        app, ["scenario", "fusion", "--runs", "2", "--no-timing", "--out", str(tmp_path)]
+        app,
+        [
+            "scenario",
+            "fusion",
+            "--runs",
+            "2",
+            "--no-timing",
+            "--recursion-runs",
+            "1000",
+            "--out",
+            str(tmp_path),
+        ],
     )
     assert result.exit_code == 0, result.output
     assert (tmp_path / "table4_1.md").is_file() and (tmp_path / "fig4_5_sync_error.png").is_file()

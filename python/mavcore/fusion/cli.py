@@ -40,15 +40,23 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         timing: bool = typer.Option(
             True, "--timing/--no-timing", help="measure Table 4.4 (single-run step times)"
         ),
+        recursion_runs: int = typer.Option(
+            20_000,
+            "--recursion-runs",
+            min=0,
+            help="Monte-Carlo runs of the P1/P2 recursion check (0 = skip)",
+        ),
     ) -> None:
         """Monte-Carlo comparison of vision only, Pareto fusion and SC-KF on a 3D circle under
         three time laws: Tables 4.1 (sync), 4.2 and 4.3 (async), 4.4 (time per step) as
-        markdown + CSV, Figs 4.2-4.7 as PNG, the configuration as YAML."""
+        markdown + CSV, Figs 4.2-4.7 as PNG, the configuration as YAML; the Monte-Carlo
+        check of the bias/variance recursions and the knee comparison."""
         from rich.console import Console
 
         from mavcore.fusion.scenario import (
             FusionScenarioConfig,
             TableData,
+            recursion_table,
             run_scenario,
             timing_table,
             write_outputs,
@@ -63,7 +71,9 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         timings: dict[str, dict[str, float]] = {}
         all_tables: list[TableData] = []
         with _progress() as bar:
-            task = bar.add_task("fusion", total=len(modes) * (3 + int(timing)))
+            task = bar.add_task(
+                "fusion", total=len(modes) * (3 + int(timing) + int(recursion_runs > 0))
+            )
             for mode in modes:
                 cfg = (
                     FusionScenarioConfig.from_yaml(config)
@@ -76,6 +86,11 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
                 )
                 tables, figures = write_outputs(res, out)
                 all_tables += [t for t in tables if not t.name.startswith("table4_4")]
+                if recursion_runs > 0:
+                    rec = recursion_table(cfg, runs=recursion_runs)
+                    rec.write(out)
+                    all_tables.append(rec)
+                    bar.update(task, advance=1, description=f"{mode} recursions")
                 timings.update(res.timing_ms)
                 agreement = max(r.knee_agreement for r in res.laws)
                 console.log(

@@ -25,7 +25,14 @@ from numpy.typing import NDArray
 from pydantic import Field
 
 from mavcore.config import ConfigModel
-from mavcore.fusion.models import ImuNoise, Measurements, VisionNoise, simulate_measurements
+from mavcore.fusion.models import (
+    GroundTruth,
+    ImuNoise,
+    Measurements,
+    VisionNoise,
+    simulate_measurements,
+)
+from mavcore.fusion.montecarlo import check_recursions
 from mavcore.fusion.pareto import (
     bias_and_variance,
     knee_beta_exact,
@@ -177,10 +184,13 @@ def run_methods(cfg: FusionScenarioConfig, meas: Measurements) -> dict[str, Esti
     }
 
 
-def measure_step_times(cfg: FusionScenarioConfig, repeats: int = 3) -> dict[str, float]:
-    """Median wall time per vision period (ms) of each method on a single run (B = 1),
-    IMU processing of the period included; also the moment computation both share."""
-    meas, _ = simulate_law(cfg, "trapezoidal", 1, cfg.seed + 1_000)
+def measure_step_times(
+    cfg: FusionScenarioConfig, repeats: int = 3, batch: int = 1
+) -> dict[str, float]:
+    """Median wall time per vision period (ms) of each method, IMU processing of the period
+    included, plus the acceleration-error moments that both methods compute. With
+    ``batch`` > 1 the filters run B runs at once and the time is per run (amortised)."""
+    meas, _ = simulate_law(cfg, "trapezoidal", batch, cfg.seed + 1_000)
     variants: dict[str, Callable[[], Estimate]] = {
         "pareto": lambda: run_pareto(meas),
         "pareto_grid": lambda: run_pareto(meas, knee="grid", rho_step=cfg.rho_step),
@@ -195,9 +205,9 @@ def measure_step_times(cfg: FusionScenarioConfig, repeats: int = 3) -> dict[str,
     for name, fn in variants.items():
         fn()  # warm-up
         runs = [fn() for _ in range(repeats)]
-        out[name] = float(np.median([np.median(r.step_seconds) for r in runs]) * 1e3)
+        out[name] = float(np.median([np.median(r.step_seconds) for r in runs]) * 1e3 / batch)
         moments.extend(float(np.median(r.moment_seconds)) for r in runs)
-    out["moments"] = float(np.median(moments) * 1e3)
+    out["moments"] = float(np.median(moments) * 1e3 / batch)
     return out
 
 
@@ -249,6 +259,75 @@ def run_scenario(
         if advance is not None:
             advance(f"{cfg.mode} timing")
     return res
+
+
+def recursion_table(
+    cfg: FusionScenarioConfig, runs: int = 20_000, seconds: float = 3.0
+) -> TableData:
+    """Monte-Carlo check of (4.25)/(4.27) with this mode's noise on the first ``seconds``
+    of the cubic-law circle: the derived recursion and the thesis' independence
+    assumption (no kernel-overlap covariance)."""
+    truth = circle_motion("cubic", cfg.duration_s, cfg.dt_imu, cfg.radius, cfg.tilt, cfg.euler)
+    n = int(round(seconds / cfg.dt_imu)) + 1
+    truth = GroundTruth(truth.t[:n], truth.position[:n], truth.acceleration[:n], truth.euler[:n])
+    imu = ImuNoise(cfg.sigma_acc, cfg.sigma_euler)
+    vis = _vision_noise(cfg, truth.position)
+    rows = []
+    for overlap, label in (
+        (True, "derived (with kernel overlap)"),
+        (False, "thesis independence assumption"),
+    ):
+        chk = check_recursions(
+            truth,
+            cfg.samples_per_frame,
+            imu,
+            vis,
+            cfg.target,
+            runs,
+            cfg.seed,
+            overlap_covariance=overlap,
+        )
+        z = chk.mean_gap / chk.mean_sampling_error
+        rows.append(
+            [
+                label,
+                f"{100 * np.max(np.abs(chk.variance_ratio - 1)):.2f} %",
+                f"{100 * np.max(chk.mean_gap):.2f} %",
+                f"{np.max(z):.2f}",
+                f"{np.mean(chk.beta[1:]):.3f}",
+            ]
+        )
+    mean_std = 100 * np.max(chk.mean_sampling_error)
+    header = [
+        "P1, P2 recursion",
+        f"max |var / P2 - 1| (sampling std {100 * np.sqrt(2 / runs):.1f} %)",
+        f"max |mean - P1| / |P1| (sampling std up to {mean_std:.1f} %)",
+        "max |mean - P1| / sampling std",
+        "mean beta",
+    ]
+    title = (
+        f"Bias/variance recursions against {runs} Monte-Carlo runs ({cfg.mode}, N = "
+        f"{cfg.samples_per_frame}, {len(chk.p1)} fused displacements x 3 axes)"
+    )
+    return TableData(f"table_recursions_{cfg.mode}", title, header, rows)
+
+
+def knee_table(res: ScenarioResult) -> TableData:
+    """Closed-form knee against the thesis' rho search: beta gap and effect on the error."""
+    header = ["Case"] + [LAW_LABELS[r.law] for r in res.laws]
+    rows = [
+        [f"max |beta_exact - beta_grid| (T_rho = {res.config.rho_step})"]
+        + [f"{r.knee_agreement:.2e}" for r in res.laws],
+        [f"{METHOD_LABELS['pareto']} [m]"] + [_cell(r.mean_error["pareto"]) for r in res.laws],
+        [f"{METHOD_LABELS['pareto_grid']} [m]"]
+        + [_cell(r.mean_error["pareto_grid"]) for r in res.laws],
+    ]
+    return TableData(
+        f"table_knee_{res.config.mode}",
+        f"Knee point: closed form against rho search ({res.config.mode})",
+        header,
+        rows,
+    )
 
 
 # ----------------------------------------------------------------------------- tables
@@ -348,6 +427,7 @@ def scenario_tables(res: ScenarioResult) -> list[TableData]:
         t3.rows.append(improvement_row(res, "pareto", "sckf"))
         t3.rows.append(improvement_row(res, "pareto", "sckf_known"))
         tables.append(t3)
+    tables.append(knee_table(res))
     if res.timing_ms:
         tables.append(timing_table(res.timing_ms, f"table4_4_{res.config.mode}"))
     return tables
