@@ -6,3 +6,4 @@ endfunction()
 
 mavcore_add_benchmark(bench_corners bench_corners.cc)
 mavcore_add_benchmark(bench_slam bench_slam.cc)
+mavcore_add_benchmark(bench_mapping bench_mapping.cc)
