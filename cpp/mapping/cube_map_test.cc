@@ -16,7 +16,7 @@ std::vector<float> Repeated(float x, float y, float z, int n) {
 
 const Eigen::Vector3d kCamera(0.05, 0.05, 0.05);
 
-TEST(CubeMap, PointsTurnFreeIntoOccupiedThenObstacle) {
+TEST(MappingCubeMap, PointsTurnFreeIntoOccupiedThenObstacle) {
   CubeMapOptions o;
   o.obstacle_threshold = 3;
   CubeMap map(o);
@@ -38,7 +38,7 @@ TEST(CubeMap, PointsTurnFreeIntoOccupiedThenObstacle) {
   EXPECT_DOUBLE_EQ(cube->last_time, 0.2);
 }
 
-TEST(CubeMap, ThesisCountingNeverClearsACube) {
+TEST(MappingCubeMap, ThesisCountingNeverClearsACube) {
   CubeMapOptions o;
   o.free_weight = 0.0;
   CubeMap map(o);
@@ -49,7 +49,7 @@ TEST(CubeMap, ThesisCountingNeverClearsACube) {
   EXPECT_EQ(map.StateAt({0.05, 0.05, 0.55}), CubeState::kOccupied);
 }
 
-TEST(CubeMap, RaysThroughACubeWearItsCountDown) {
+TEST(MappingCubeMap, RaysThroughACubeWearItsCountDown) {
   CubeMapOptions o;
   o.obstacle_threshold = 3;
   o.free_weight = 1.0;  // one inlier a ray, to follow the count step by step
@@ -71,7 +71,7 @@ TEST(CubeMap, RaysThroughACubeWearItsCountDown) {
   EXPECT_EQ(map.Find(Eigen::Vector3d(0.05, 0.05, 0.55))->inliers, 1u);
 }
 
-TEST(CubeMap, DefaultWeightNeedsManyRaysPerPoint) {
+TEST(MappingCubeMap, DefaultWeightNeedsManyRaysPerPoint) {
   CubeMap map;  // free_weight 0.1
   auto near = Repeated(0.05f, 0.05f, 0.55f, 5);
   map.Insert(near.data(), 5, kCamera, 0.0);
@@ -83,7 +83,7 @@ TEST(CubeMap, DefaultWeightNeedsManyRaysPerPoint) {
   EXPECT_EQ(map.Find(Eigen::Vector3d(0.05, 0.05, 0.55))->inliers, 3u);
 }
 
-TEST(CubeMap, TargetAndIgnoredCubesAlongTheRay) {
+TEST(MappingCubeMap, TargetAndIgnoredCubesAlongTheRay) {
   CubeMap map;
   auto wall = Repeated(0.05f, 0.05f, 0.55f, 20);  // an obstacle on the way
   map.Insert(wall.data(), 20, kCamera, 0.0);
@@ -100,7 +100,7 @@ TEST(CubeMap, TargetAndIgnoredCubesAlongTheRay) {
   EXPECT_EQ(map.StateAt({0.05, 0.05, 0.55}), CubeState::kIgnored);
 }
 
-TEST(CubeMap, VanishingDropsStaleCubesByTime) {
+TEST(MappingCubeMap, VanishingDropsStaleCubesByTime) {
   CubeMapOptions o;
   o.vanish_time = 1.0;
   CubeMap map(o);
@@ -115,7 +115,7 @@ TEST(CubeMap, VanishingDropsStaleCubesByTime) {
   EXPECT_EQ(map.StateAt({1.05, 0.05, 1.05}), CubeState::kOccupied);
 }
 
-TEST(CubeMap, VanishingDropsStaleCubesByTravelledDistance) {
+TEST(MappingCubeMap, VanishingDropsStaleCubesByTravelledDistance) {
   CubeMapOptions o;
   o.vanish_distance = 2.0;
   o.mark_free = false;
@@ -131,7 +131,7 @@ TEST(CubeMap, VanishingDropsStaleCubesByTravelledDistance) {
   EXPECT_EQ(map.size(), 0u);
 }
 
-TEST(CubeMap, QueriesAlongASegmentAndInABox) {
+TEST(MappingCubeMap, QueriesAlongASegmentAndInABox) {
   CubeMap map;
   auto a = Repeated(0.05f, 0.05f, 1.05f, 1);
   map.Insert(a.data(), 1, kCamera, 0.0);
@@ -144,7 +144,7 @@ TEST(CubeMap, QueriesAlongASegmentAndInABox) {
   EXPECT_THROW(map.KeysInBox({1, 1, 1}, {0, 0, 0}), std::invalid_argument);
 }
 
-TEST(CubeMap, RejectsBadInput) {
+TEST(MappingCubeMap, RejectsBadInput) {
   CubeMapOptions o;
   o.cube_size = -1.0;
   EXPECT_THROW(CubeMap{o}, std::invalid_argument);

@@ -31,7 +31,7 @@ bool SameCells(std::vector<Eigen::Vector3d> a, std::vector<Eigen::Vector3d> b) {
   return true;
 }
 
-TEST(OccupancyMap, WallIsOccupiedRaysFreeBehindUnknown) {
+TEST(MappingOccupancyMap, WallIsOccupiedRaysFreeBehindUnknown) {
   OccupancyMap map;
   const auto wall = Wall();
   map.Insert(wall.data(), wall.size() / 3, Eigen::Vector3d(0.05, 0.05, 0.05));
@@ -44,7 +44,7 @@ TEST(OccupancyMap, WallIsOccupiedRaysFreeBehindUnknown) {
   EXPECT_EQ(map.At({3.0, 0.05, 1.0}), Occupancy::kUnknown);    // never seen
 }
 
-TEST(OccupancyMap, AlongASegmentReportsEveryCellInOrder) {
+TEST(MappingOccupancyMap, AlongASegmentReportsEveryCellInOrder) {
   OccupancyMap map;
   const auto wall = Wall();
   map.Insert(wall.data(), wall.size() / 3, Eigen::Vector3d(0.05, 0.05, 0.05));
@@ -60,7 +60,7 @@ TEST(OccupancyMap, AlongASegmentReportsEveryCellInOrder) {
   }
 }
 
-TEST(OccupancyMap, FilesReadBackEqual) {
+TEST(MappingOccupancyMap, FilesReadBackEqual) {
   OccupancyMap map;
   const auto wall = Wall();
   map.Insert(wall.data(), wall.size() / 3, Eigen::Vector3d(0.05, 0.05, 0.05));
@@ -76,7 +76,7 @@ TEST(OccupancyMap, FilesReadBackEqual) {
   }
 }
 
-TEST(OccupancyMap, RejectsBadOptionsAndNames) {
+TEST(MappingOccupancyMap, RejectsBadOptionsAndNames) {
   OccupancyOptions o;
   o.resolution = 0.0;
   EXPECT_THROW(OccupancyMap{o}, std::invalid_argument);

@@ -10,7 +10,7 @@ namespace {
 
 cv::Mat Plane(int rows, int cols, float z) { return cv::Mat(rows, cols, CV_32FC1, cv::Scalar(z)); }
 
-TEST(StepsForDepth, EndsAndMiddleOfTheLaw) {
+TEST(MappingStepsForDepth, EndsAndMiddleOfTheLaw) {
   SubsamplingOptions o;  // near 5/10, far 10/20, Z in [0.5, 4]
   EXPECT_EQ(StepsForDepth(o, 0.5).rows, 5);
   EXPECT_EQ(StepsForDepth(o, 0.5).cols, 10);
@@ -24,7 +24,7 @@ TEST(StepsForDepth, EndsAndMiddleOfTheLaw) {
   EXPECT_EQ(StepsForDepth(o, 9.0).cols, 20);
 }
 
-TEST(StepsForDepth, AsPrintedNearSparse) {
+TEST(MappingStepsForDepth, AsPrintedNearSparse) {
   SubsamplingOptions o;
   std::swap(o.step_rows_near, o.step_rows_far);
   std::swap(o.step_cols_near, o.step_cols_far);
@@ -35,7 +35,7 @@ TEST(StepsForDepth, AsPrintedNearSparse) {
   }
 }
 
-TEST(StepsForDepth, RejectsBadOptions) {
+TEST(MappingStepsForDepth, RejectsBadOptions) {
   SubsamplingOptions o;
   o.z_max = o.z_min;
   EXPECT_THROW(StepsForDepth(o, 1.0), std::invalid_argument);
@@ -44,7 +44,7 @@ TEST(StepsForDepth, RejectsBadOptions) {
   EXPECT_THROW(StepsForDepth(o, 1.0), std::invalid_argument);
 }
 
-TEST(SubsampleDepth, FullDensityBackProjectsEveryPixel) {
+TEST(MappingSubsampleDepth, FullDensityBackProjectsEveryPixel) {
   const cv::Mat depth = Plane(48, 64, 2.0f);
   PinholeIntrinsics K{50.0, 50.0, 31.5, 23.5};
   SubsamplingOptions o = FullDensityOptions();
@@ -60,7 +60,7 @@ TEST(SubsampleDepth, FullDensityBackProjectsEveryPixel) {
   EXPECT_FLOAT_EQ(p[2], 2.0f);
 }
 
-TEST(SubsampleDepth, CountsFollowTheSteps) {
+TEST(MappingSubsampleDepth, CountsFollowTheSteps) {
   SubsamplingOptions o;  // 40x40 cells
   PinholeIntrinsics K;
   // Near plane: steps 5 x 10 -> 8 x 4 samples per cell, 12 x 16 cells in 480x640.
@@ -71,7 +71,7 @@ TEST(SubsampleDepth, CountsFollowTheSteps) {
             12u * 16u * 4u * 2u);
 }
 
-TEST(SubsampleDepth, SkipsInvalidPixelsAndEmptyCells) {
+TEST(MappingSubsampleDepth, SkipsInvalidPixelsAndEmptyCells) {
   cv::Mat depth = Plane(80, 80, 1.0f);
   depth(cv::Rect(0, 0, 40, 40)).setTo(0.0f);                              // an empty cell
   depth.at<float>(45, 45) = std::numeric_limits<float>::quiet_NaN();      // one bad pixel
@@ -81,7 +81,7 @@ TEST(SubsampleDepth, SkipsInvalidPixelsAndEmptyCells) {
   for (float v : full.xyz) EXPECT_TRUE(std::isfinite(v));
 }
 
-TEST(SubsampleDepth, ColoursAndWorldFrame) {
+TEST(MappingSubsampleDepth, ColoursAndWorldFrame) {
   const cv::Mat depth = Plane(40, 40, 1.0f);
   cv::Mat rgb(40, 40, CV_8UC3, cv::Scalar(10, 20, 30));
   Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
@@ -99,7 +99,7 @@ TEST(SubsampleDepth, ColoursAndWorldFrame) {
   }
 }
 
-TEST(SubsampleDepth, RejectsWrongImages) {
+TEST(MappingSubsampleDepth, RejectsWrongImages) {
   const cv::Mat depth16(10, 10, CV_16UC1, cv::Scalar(1000));
   EXPECT_THROW(SubsampleDepth(depth16, cv::Mat(), PinholeIntrinsics(), Eigen::Matrix4d::Identity(),
                               SubsamplingOptions()),
