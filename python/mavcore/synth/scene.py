@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Union
 
 import cv2
 import numpy as np
@@ -135,7 +136,7 @@ class Cylinder:
             )
 
 
-Primitive = TexturedPlane | Box | Cylinder
+Primitive = Union[TexturedPlane, Box, Cylinder]
 
 
 @dataclass

@@ -19,7 +19,7 @@ import hashlib
 import os
 import shutil
 from pathlib import Path
-from typing import Any
+from typing import Any, Optional
 
 import cv2
 import numpy as np
@@ -99,7 +99,7 @@ class SynthConfig(ConfigModel):
 
     preset: str = Field("xyz", description="trajectory preset: xyz, floor, mav, two_vehicles")
     seed: int = Field(0, ge=0, description="seed of every random draw (noise, timestamp jitter)")
-    n_frames: int | None = Field(
+    n_frames: Optional[int] = Field(  # noqa: UP007 (pydantic evaluates it on Python 3.9)
         None, gt=0, description="RGB-D frames per vehicle (None: the preset's)"
     )
     fps: float = Field(30.0, gt=0, description="RGB-D frame rate, Hz")
