@@ -37,6 +37,7 @@ def _register() -> None:
     from mavcore.flow import cli as flow_cli; flow_cli.register(app, scenario_app)  # noqa: E702
     from mavcore.fusion import cli as fusion_cli; fusion_cli.register(app, scenario_app)  # noqa: E702
     from mavcore.slam import cli as slam_cli; slam_cli.register(app, scenario_app)  # noqa: E702
+    from mavcore.cli import demo; demo.register(app, scenario_app)  # noqa: E702
 
 
 _register()

@@ -1,0 +1,57 @@
+"""``mavcore demo``: the main job on the embedded default sequence.
+
+Renders the default sequence once (recipe ``data/default_sequence.yaml``, cached), tracks
+it with the RGB-D SLAM, evaluates the trajectory against the ground truth, and builds the
+dense, sparse, occupancy and cube maps from the SLAM poses.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+console = Console()
+
+
+def demo(
+    out: Path = typer.Option(Path("out/demo"), "--out", "-o", help="Output folder."),
+    mode: str = typer.Option("rgbd", "--mode", "-m", help="SLAM use of depth (see `mavcore slam --help`)."),
+    no_progress: bool = typer.Option(False, "--no-progress", help="No progress bars."),
+) -> None:
+    """Render (once) the embedded default sequence, run SLAM on it, evaluate, and map it."""
+    from mavcore.io.tum import TumSequence
+    from mavcore.mapping.builder import build_from_sequence
+    from mavcore.slam import SlamConfig
+    from mavcore.slam.cli import write_outputs
+    from mavcore.slam.run import open_sequence, run_slam
+    from mavcore.synth import default_sequence
+
+    sequence = default_sequence(progress=not no_progress)
+    console.print(f"default sequence: {sequence}")
+    data = open_sequence(sequence)
+    run = run_slam(data, SlamConfig(mode=mode), progress=not no_progress)  # type: ignore[arg-type]
+    slam_out = out / "slam"
+    metrics = write_outputs(run, data, slam_out)
+    if run.count("ok") < 2:
+        raise ValueError(f"{sequence}: SLAM tracked {run.count('ok')} frames, too few to map")
+    builder = build_from_sequence(TumSequence(sequence), run.trajectory, progress=not no_progress)
+    map_paths = builder.write(out / "map", run.slam.points())
+
+    table = Table(title=f"mavcore demo: {data.name} [{mode}]", show_header=False)
+    for key in ("frames", "tracked", "lost", "keyframes", "points", "frames_per_second",
+                "tracking_ms_median", "ate_rmse_m", "rpe_frame_rmse_m"):
+        if key in metrics:
+            value = metrics[key]
+            table.add_row(key, f"{value:.4f}" if isinstance(value, float) else str(value))
+    table.add_row("SLAM outputs", str(slam_out))
+    for name, path in map_paths.items():
+        table.add_row(name, str(path))
+    console.print(table)
+    console.print(f"outputs in {out.resolve()}")
+
+
+def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
+    app.command("demo")(demo)
