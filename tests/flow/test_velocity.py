@@ -173,3 +173,25 @@ def test_bad_input_raises(motion):
         solve_velocity(fk, fs[:, :1], R_s, a_bar, st, N, T)
     with pytest.raises(ValueError, match="formulation"):
         solve_velocity(fk, fs, R_s, a_bar, st, N, T, formulation="polar")
+
+
+def test_bias_terms_match_monte_carlo(motion):
+    """The expected noise contribution to the normal equations used to remove the
+    errors-in-variables bias equals its Monte-Carlo estimate."""
+    from mavcore.flow.velocity import _bias_terms
+
+    fk, _, fs, R_s, a_bar, st = problem(motion, 240, 3, POINTS[:3])
+    A, b = build_system(fk, fs, R_s, a_bar, st, N, T)
+    sigma, n = 1e-4, 3000
+    rng = np.random.default_rng(0)
+    E_AA = np.zeros((A.shape[1], A.shape[1]))
+    for _ in range(n):
+
+        def noisy(f):
+            g = f + rng.normal(0, sigma, f.shape)
+            return g / np.linalg.norm(g, axis=-1, keepdims=True)
+
+        dA = build_system(noisy(fk), noisy(fs), R_s, a_bar, st, N, T)[0] - A
+        E_AA += dA.T @ dA / n
+    model, _ = _bias_terms(fk, fs, R_s, a_bar, st, N, T, np.ones(len(b)), sigma)
+    np.testing.assert_allclose(model, E_AA, atol=0.08 * np.abs(E_AA).max())

@@ -27,6 +27,7 @@ from mavcore.flow.velocity import (
     propagate_velocity,
     solve_velocity,
     station_terms,
+    tracked_station_bearings,
 )
 
 FloatArray = NDArray[np.float64]
@@ -402,32 +403,19 @@ def _estimate(
     """Closed-form velocity from the ``n_f`` features with the most parallax tracked over
     all ``n_s + 1`` images."""
     n_s, N = cfg.n_s, cfg.N
-    ids_k, f_k = history[-1]
-    common = ids_k
-    for ids, _ in history[:-1]:
-        common = np.intersect1d(common, ids)
     R_s, a_bar, stations = station_terms(R_k_from, acc, N, n_s)
-    if len(common) < cfg.n_f:
+    picked = tracked_station_bearings(history, R_s, cfg.n_f)
+    if picked is None:
         return VelocityEstimate(
             "degenerate",
             np.full(3, np.nan),
             np.full(cfg.n_f, np.nan),
-            f"only {len(common)} features tracked over {n_s + 1} images",
+            f"fewer than {cfg.n_f} features tracked over {n_s + 1} images",
         )
-
-    def rows(ids: NDArray, f: FloatArray) -> FloatArray:
-        return f[np.searchsorted(ids, common)]
-
-    fk = rows(ids_k, f_k)
-    # history[-1 - s] is station s (k_s = k - s N)
-    fs = np.stack([rows(*history[-1 - s]) for s in range(1, n_s + 1)])
-    # Parallax over the longest baseline, after rotation compensation (2.3).
-    f_old_in_k = fs[-1] @ R_s[-1].T
-    parallax = np.arccos(np.clip(np.einsum("ij,ij->i", f_old_in_k, fk), -1, 1))
-    best = np.argsort(parallax)[::-1][: cfg.n_f]
+    fk, fs = picked
     return solve_velocity(
-        fk[best],
-        fs[:, best],
+        fk,
+        fs,
         R_s,
         a_bar,
         stations,

@@ -149,7 +149,6 @@ def build_system(
         raise ValueError("need at least one station and one feature")
     A = np.zeros((2 * n_s * n_f, 3 + n_f))
     b = np.zeros(2 * n_s * n_f)
-    row = 0
     for s_idx in range(n_s):
         if formulation == "image_plane":
             z = fs[s_idx, :, 2]
@@ -168,13 +167,13 @@ def build_system(
             raise ValueError(f"formulation must be 'bearing' or 'image_plane', got {formulation!r}")
         # Rows in frame k: (R e)^T w = 0; for image_plane R e_x-row is r_x - X r_z.
         rows_k = np.einsum("ab,fib->fia", R[s_idx], e)  # (n_f, 2, 3)
-        for i in range(n_f):
-            for c in range(2):
-                g = rows_k[i, c]
-                A[row, :3] = st[s_idx] * N * T * g
-                A[row, 3 + i] = g @ fk[i]
-                b[row] = 0.5 * T**2 * (g @ ab[s_idx])
-                row += 1
+        block = slice(2 * n_f * s_idx, 2 * n_f * (s_idx + 1))  # rows: feature-major, 2 each
+        A[block, :3] = st[s_idx] * N * T * rows_k.reshape(-1, 3)
+        feature = np.repeat(np.arange(n_f), 2)
+        A[np.arange(block.start, block.stop), 3 + feature] = np.einsum(
+            "fic,fc->fi", rows_k, fk
+        ).reshape(-1)
+        b[block] = 0.5 * T**2 * (rows_k.reshape(-1, 3) @ ab[s_idx])
     return A, b
 
 
@@ -233,22 +232,28 @@ def _bias_terms(
     dim = 3 + n_f
     E_AA = np.zeros((dim, dim))
     E_Ab = np.zeros(dim)
-    row = 0
+    idx = np.arange(n_f)
     for s_idx in range(n_s):
         f_in_k = bearings_s[s_idx] @ R_k_from_s[s_idx].T  # station bearings in frame k
         tangents = np.einsum("ab,fib->fia", R_k_from_s[s_idx], tangent_basis(bearings_s[s_idx]))
-        for i in range(n_f):
-            u = np.zeros(dim)
-            u[:3] = stations[s_idx] * N * T * f_in_k[i]
-            u[3 + i] = f_in_k[i] @ bearings_k[i]
-            c = 0.5 * T**2 * (f_in_k[i] @ a_bar[s_idx])
-            for t in range(2):
-                g = tangents[i, t]
-                g_perp = g - (g @ bearings_k[i]) * bearings_k[i]
-                E_AA += w2[row] * sigma**2 * np.outer(u, u)
-                E_AA[3 + i, 3 + i] += w2[row] * sigma**2 * (g_perp @ g_perp)
-                E_Ab += w2[row] * sigma**2 * c * u
-                row += 1
+        # Row weights of this station (feature-major, 2 tangents each), summed per feature.
+        w_rows = w2[2 * n_f * s_idx : 2 * n_f * (s_idx + 1)].reshape(n_f, 2)
+        w_f = sigma**2 * w_rows.sum(axis=1)
+        u_v = stations[s_idx] * N * T * f_in_k  # (n_f, 3) velocity part of u
+        u_d = np.einsum("fc,fc->f", f_in_k, bearings_k)  # depth entry of u
+        c = 0.5 * T**2 * (f_in_k @ a_bar[s_idx])
+        E_AA[:3, :3] += np.einsum("f,fa,fb->ab", w_f, u_v, u_v)
+        cross = w_f[:, None] * u_v * u_d[:, None]  # (n_f, 3)
+        E_AA[:3, 3 + idx] += cross.T
+        E_AA[3 + idx, :3] += cross
+        g_perp = (
+            tangents
+            - np.einsum("fic,fc->fi", tangents, bearings_k)[..., None] * bearings_k[:, None]
+        )
+        perp2 = np.einsum("fic,fic->fi", g_perp, g_perp)
+        E_AA[3 + idx, 3 + idx] += w_f * u_d**2 + sigma**2 * np.sum(w_rows * perp2, axis=1)
+        E_Ab[:3] += np.einsum("f,f,fa->a", w_f, c, u_v)
+        E_Ab[3 + idx] += w_f * c * u_d
     return E_AA, E_Ab
 
 
@@ -268,6 +273,7 @@ def solve_velocity(
     min_excitation: float = 1e-6,
     min_conditioning: float = 1e-7,
     sigma_bearing: float = 0.0,
+    sigma_acc_bias: float = 0.0,
 ) -> VelocityEstimate:
     """Solve (2.15) for the current velocity and the feature distances.
 
@@ -276,7 +282,10 @@ def solve_velocity(
     excitation_sigmas * displacement_noise_std(...))`` the velocity is constant over the
     window and its scale cannot be recovered (thesis 2.1.2, last paragraph). A
     rank-deficient system (e.g. features along the motion direction) is ``degenerate``
-    and a solution with a non-positive distance is ``negative_depth``.
+    and a solution with a non-positive distance is ``negative_depth``. On a real IMU the
+    gravity and bias compensation leaves a constant acceleration error; its standard
+    deviation ``sigma_acc_bias`` (m/s^2) adds ``T^2/2 n^2 sigma_acc_bias`` to the noise
+    of the acceleration term, so that a vehicle at rest is not mistaken for an excited one.
 
     ``method="auto"`` uses the dense solver up to 8 features and the Schur-complement
     elimination of the depths beyond.
@@ -297,15 +306,17 @@ def solve_velocity(
     longest = int(np.argmax(st))
     n_long = int(round(st[longest] * N))
     excitation = 0.5 * T**2 * float(np.linalg.norm(np.atleast_2d(a_bar)[longest]))
-    threshold = max(
-        min_excitation, excitation_sigmas * displacement_noise_std(n_long, T, sigma_acc)
+    noise = np.hypot(
+        displacement_noise_std(n_long, T, sigma_acc), 0.5 * T**2 * n_long**2 * sigma_acc_bias
     )
+    threshold = max(min_excitation, excitation_sigmas * float(noise))
     # Column scaling makes the singular-value test independent of units.
     scale = np.linalg.norm(A, axis=0)
     if np.any(scale == 0):
         sv_ratio = 0.0
     else:
-        sv = np.linalg.svd(A / scale, compute_uv=False)
+        # Same singular values as A / scale, from the small triangular factor (fast).
+        sv = np.linalg.svd(np.linalg.qr(A / scale, mode="r"), compute_uv=False)
         sv_ratio = float(sv[-1] / sv[0])
     common = dict(excitation=excitation, excitation_threshold=threshold, conditioning=sv_ratio)
     if excitation <= threshold:
@@ -434,3 +445,30 @@ def station_terms(
     R_s = np.stack([R[s * N] for s in stations])
     a_bar = np.stack([acceleration_moments(acc, R, s * N) for s in stations])
     return R_s, a_bar, stations.astype(float)
+
+
+def tracked_station_bearings(
+    frames: list[tuple[NDArray, FloatArray]], R_k_from_s: FloatArray, n_f: int | None = None
+) -> tuple[FloatArray, FloatArray] | None:
+    """Inputs of :func:`solve_velocity` from feature tracks.
+
+    ``frames`` holds ``(sorted track ids, unit vectors)`` of station ``n_s``, ..., station 1
+    and the current image last (oldest first). Keeps the tracks seen in every frame and,
+    when ``n_f`` is given, the ``n_f`` with the largest rotation-compensated (2.3)
+    parallax over the longest baseline. Returns ``(f_k (n_f, 3), f_s (n_s, n_f, 3))``, or
+    None when fewer than ``n_f`` (or 1) tracks span the window.
+    """
+    ids_k, f_k = frames[-1]
+    common = ids_k
+    for ids, _ in frames[:-1]:
+        common = np.intersect1d(common, ids)
+    if len(common) < (n_f or 1):
+        return None
+    fk = f_k[np.searchsorted(ids_k, common)]
+    # frames[-1 - s] is station s (k_s = k - s N)
+    fs = np.stack([f[np.searchsorted(ids, common)] for ids, f in reversed(frames[:-1])])
+    if n_f is not None:
+        cos_parallax = np.einsum("ij,ij->i", fs[-1] @ np.asarray(R_k_from_s)[-1].T, fk)
+        best = np.argsort(cos_parallax)[:n_f]  # smallest cosine = largest angle
+        fk, fs = fk[best], fs[:, best]
+    return fk, fs
