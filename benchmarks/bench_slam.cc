@@ -57,6 +57,8 @@ void BM_TrackFrame(benchmark::State& state) {
   const Frames& f = RoomFrames();
   SlamOptions options;
   options.mode = static_cast<DepthMode>(state.range(0));
+  options.tracker.corners.detector = state.range(1) ? mavcore::features::CornerDetector::kAgast
+                                                    : mavcore::features::CornerDetector::kFast;
   std::unique_ptr<SlamSystem> slam;
   size_t i = 0;
   int lost = 0;
@@ -75,12 +77,13 @@ void BM_TrackFrame(benchmark::State& state) {
   }
   if (slam) slam->WaitForMapper();
   state.counters["lost"] = lost;
-  state.SetLabel(DepthModeName(options.mode));
+  state.SetLabel(std::string(DepthModeName(options.mode)) + (state.range(1) ? ", AGAST" : ", FAST"));
 }
 BENCHMARK(BM_TrackFrame)
-    ->Arg(static_cast<int>(DepthMode::kRgbd))
-    ->Arg(static_cast<int>(DepthMode::kDepthFirstFrame))
-    ->Arg(static_cast<int>(DepthMode::kMono))
+    ->Args({static_cast<int>(DepthMode::kRgbd), 1})
+    ->Args({static_cast<int>(DepthMode::kRgbd), 0})
+    ->Args({static_cast<int>(DepthMode::kDepthFirstFrame), 1})
+    ->Args({static_cast<int>(DepthMode::kMono), 1})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(300);
 

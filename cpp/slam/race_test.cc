@@ -12,6 +12,8 @@ namespace mavcore::slam {
 namespace {
 
 TEST(SlamRace, TwoTrackersAndTheMapperThreadShareOneMap) {
+  // OpenCV's own worker pool is not instrumented: keep its calls on this thread.
+  cv::setNumThreads(0);
   const Intrinsics K{262.5, 262.5, 159.5, 119.5, 320, 240};
   testing::Room room(2);
   const auto first = testing::SwayTrajectory(40, 2.0);

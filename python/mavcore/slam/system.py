@@ -98,10 +98,17 @@ class Slam:
         self._system = _system or _core.SlamSystem(_intrinsics(camera), self.config.to_core())
 
     def track(
-        self, rgb: NDArray[np.uint8], depth: NDArray[np.float32] | None, t: float
+        self,
+        rgb: NDArray[np.uint8],
+        depth: NDArray[np.float32] | None,
+        t: float,
+        tracker: int = 0,
     ) -> SlamEstimate:
         """Track one frame: ``rgb`` uint8 (H, W, 3) RGB or (H, W) grey; ``depth`` float32
-        metres (0 = no reading) of the same size, or None (needed except in mono mode)."""
+        metres (0 = no reading) of the same size, or None (needed except in mono mode).
+        ``tracker`` selects the camera (see :meth:`add_tracker`); the C++ work runs
+        without the GIL, so trackers of different cameras can run in parallel threads.
+        Extra trackers must have the primary camera's image size."""
         rgb = np.asarray(rgb)
         if rgb.dtype != np.uint8 or rgb.ndim not in (2, 3) or (rgb.ndim == 3 and rgb.shape[2] != 3):
             raise ValueError(f"image must be uint8 (H, W, 3) or (H, W), got {rgb.dtype} {rgb.shape}")
@@ -120,7 +127,20 @@ class Slam:
             rgb = cv2.remap(rgb, *self._undistort, cv2.INTER_LINEAR)
             if depth is not None:
                 depth = cv2.remap(depth, *self._undistort, cv2.INTER_NEAREST)
-        return SlamEstimate.from_core(self._system.track(rgb, depth, float(t)))
+        return SlamEstimate.from_core(self._system.track(rgb, depth, float(t), tracker))
+
+    def add_tracker(self, camera: PinholeCamera | None = None) -> int:
+        """Add a tracker (another camera or vehicle) that tracks against and extends
+        the same map (thesis 3.1.3). It needs a pose first: :meth:`set_tracker_pose`
+        (e.g. from the relocalizer). Returns its id."""
+        camera = camera or self.camera
+        if (camera.width, camera.height) != (self.camera.width, self.camera.height):
+            raise ValueError("extra trackers must have the primary camera's image size")
+        return self._system.add_tracker(_intrinsics(camera))
+
+    def set_tracker_pose(self, tracker: int, T_world_cam: NDArray[np.float64]) -> None:
+        """Register tracker ``tracker`` in the map at ``T_world_cam`` (4x4)."""
+        self._system.set_tracker_pose(tracker, np.asarray(T_world_cam, dtype=float))
 
     def keyframes(self) -> list[Keyframe]:
         """The map's keyframes (after the mapper's latest bundle adjustment)."""

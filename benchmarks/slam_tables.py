@@ -1,0 +1,244 @@
+"""Thesis Tables 3.1 and 3.2 for mavcore's RGB-D keyframe SLAM, with speed and memory.
+
+Runs every mode (mono, depth-first-frame, depth-every-frame, rgbd) over the generated
+presets with Kinect noise (xyz, floor, mav), the noise-free xyz, and the real EuRoC
+V1_01 frames, plus Open3D's RGB-D odometry on the RGB-D sequences, and prints:
+
+- Table 3.1: RMSE of the translational RPE over 1 s (m/s), RGB only (mono, scale as
+  estimated) against RGB+Depth (depth-every-frame), and the reduction;
+- Table 3.2: RMSE of the ATE (m), depth from the first frame only, every frame, rgbd
+  (depth in tracking and BA) and Open3D, with the every-frame reduction;
+- speed and memory: tracking time per frame (median; wall and tracking-thread CPU),
+  whole-process frames/s (PNG decoding to trajectory; wall and per CPU-second over all
+  threads) and peak resident memory. Each run is a separate process, so its peak memory
+  is its own.
+
+    .venv/bin/python benchmarks/slam_tables.py [--frames 300] [--out results.md]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+MODES = ("mono", "depth-first-frame", "depth-every-frame", "rgbd")
+PRESETS = (("xyz", True), ("floor", True), ("mav", True), ("xyz", False))
+
+
+def generated(preset: str, noise: bool, frames: int) -> Path:
+    """A generated sequence in the cache (rendered once)."""
+    from mavcore.paths import cache_dir
+    from mavcore.synth import generate_sequence
+
+    folder = cache_dir() / "slam-bench" / f"{preset}-{frames}-{'kinect' if noise else 'exact'}"
+    if not (folder / "synth.yaml").is_file():
+        generate_sequence(preset, folder, seed=0, n_frames=frames, noise=noise, progress=True, overwrite=True)
+    return folder
+
+
+def worker(seq_path: str, mode: str, detector: str) -> dict:
+    """One SLAM run (in its own process)."""
+    from mavcore.eval import ate, rpe
+    from mavcore.slam import SlamConfig
+    from mavcore.slam.run import open_sequence, run_slam
+
+    seq = open_sequence(seq_path)
+    config = SlamConfig(mode=mode)
+    config.tracker.detector = detector
+    cpu0 = time.process_time()
+    run = run_slam(seq, config, progress=False)
+    cpu = time.process_time() - cpu0
+    wall_ms = run.tracking_ms()
+    cpu_ms = np.array([e.timings["cpu_ms"] for e in run.estimates])
+    out = {
+        "frames": len(run.estimates),
+        "ok": run.count("ok"),
+        "lost": run.count("lost"),
+        "fps_wall": run.frames_per_second,
+        "fps_cpu": len(run.estimates) / cpu,
+        "track_ms_wall": float(np.median(wall_ms)),
+        "track_ms_cpu": float(np.median(cpu_ms)),
+        "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+    }
+    traj = run.trajectory
+    if seq.groundtruth is not None and len(traj) > 10:
+        mono = mode == "mono"
+        out["ate"] = ate(seq.groundtruth, traj, align="sim3" if mono else "se3").rmse
+        out["rpe_1s"] = rpe(seq.groundtruth, traj, 1.0, "seconds").rmse
+        out["rpe_1s_sim3"] = rpe(seq.groundtruth, traj, 1.0, "seconds", scale_align=True).rmse
+        # Drift: displacement from the first tracked frame, estimate against truth.
+        gt = seq.groundtruth.interpolate(traj.timestamps)
+        d_est = np.linalg.inv(traj.poses[0]) @ traj.poses
+        d_gt = np.linalg.inv(gt[0]) @ gt
+        out["drift_max"] = float(np.max(np.linalg.norm(d_est[:, :3, 3] - d_gt[:, :3, 3], axis=1)))
+    return out
+
+
+def open3d_worker(seq_path: str) -> dict:
+    """Open3D's frame-to-frame RGB-D odometry (hybrid term), poses chained."""
+    import open3d as o3d
+
+    from mavcore.eval import ate
+    from mavcore.io.trajectory import Trajectory
+    from mavcore.slam.run import open_sequence, prefetch
+
+    seq = open_sequence(seq_path)
+    cam = seq.camera
+    intr = o3d.camera.PinholeCameraIntrinsic(cam.width, cam.height, cam.fx, cam.fy, cam.cx, cam.cy)
+    option = o3d.pipelines.odometry.OdometryOption()
+    jac = o3d.pipelines.odometry.RGBDOdometryJacobianFromHybridTerm()
+    T = np.eye(4)
+    poses, stamps, failures = [], [], 0
+    prev = None
+    start, cpu0 = time.perf_counter(), time.process_time()
+    for t, image, depth in prefetch(seq):
+        color = np.dstack([image] * 3) if image.ndim == 2 else image
+        rgbd = o3d.geometry.RGBDImage.create_from_color_and_depth(
+            o3d.geometry.Image(np.ascontiguousarray(color)),
+            o3d.geometry.Image(np.ascontiguousarray(depth)),
+            depth_scale=1.0, depth_trunc=8.0, convert_rgb_to_intensity=True,
+        )
+        if prev is not None:
+            ok, T_prev_cur, _ = o3d.pipelines.odometry.compute_rgbd_odometry(
+                rgbd, prev, intr, np.eye(4), jac, option
+            )
+            # compute_rgbd_odometry(source, target) maps source (current) into target (previous).
+            if ok:
+                T = T @ T_prev_cur
+            else:
+                failures += 1
+        prev = rgbd
+        poses.append(T.copy())
+        stamps.append(t)
+    wall = time.perf_counter() - start
+    cpu = time.process_time() - cpu0
+    traj = Trajectory(np.array(stamps), np.array(poses))
+    out = {
+        "frames": len(stamps),
+        "failures": failures,
+        "fps_wall": len(stamps) / wall,
+        "fps_cpu": len(stamps) / cpu,
+        "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+    }
+    if seq.groundtruth is not None:
+        out["ate"] = ate(seq.groundtruth, traj, align="se3").rmse
+    return out
+
+
+def spawn(*args: str) -> dict:
+    res = subprocess.run(
+        [sys.executable, __file__, "--worker", *args], capture_output=True, text=True, check=False
+    )
+    if res.returncode != 0:
+        return {"error": res.stderr.strip().splitlines()[-1] if res.stderr.strip() else "failed"}
+    return json.loads(res.stdout.strip().splitlines()[-1])
+
+
+def fmt(value, digits: int = 4) -> str:
+    return "-" if value is None else f"{value:.{digits}f}"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--frames", type=int, default=300, help="frames per generated sequence")
+    parser.add_argument("--detector", default="agast", choices=("agast", "fast"))
+    parser.add_argument("--no-open3d", action="store_true")
+    parser.add_argument("--no-euroc", action="store_true")
+    parser.add_argument("--out", type=Path, help="also write the tables (markdown) here")
+    parser.add_argument("--worker", nargs="+", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.worker:
+        if args.worker[0] == "open3d":
+            result = open3d_worker(args.worker[1])
+        else:
+            result = worker(args.worker[0], args.worker[1], args.worker[2])
+        print(json.dumps(result))
+        return
+
+    from rich.progress import Progress
+
+    from mavcore.paths import shared_data_dir
+
+    sequences: list[tuple[str, Path, bool]] = []
+    for preset, noise in PRESETS:
+        name = f"{preset} ({'Kinect noise' if noise else 'exact'})"
+        sequences.append((name, generated(preset, noise, args.frames), True))
+    data = shared_data_dir()
+    if not args.no_euroc and data is not None and (data / "euroc" / "V1_01_easy").is_dir():
+        sequences.append(("EuRoC V1_01 (real, SGBM depth)", data / "euroc" / "V1_01_easy", False))
+
+    results: dict[tuple[str, str], dict] = {}
+    jobs = [(n, p, m) for n, p, _ in sequences for m in MODES]
+    if not args.no_open3d:
+        jobs += [(n, p, "open3d") for n, p, rgbd in sequences if rgbd]
+    with Progress() as progress:
+        task = progress.add_task("SLAM runs", total=len(jobs))
+        for name, path, mode in jobs:
+            progress.update(task, description=f"{name} [{mode}]")
+            if mode == "open3d":
+                results[(name, mode)] = spawn("open3d", str(path))
+            else:
+                results[(name, mode)] = spawn(str(path), mode, args.detector)
+            progress.advance(task)
+
+    lines: list[str] = []
+    get = lambda n, m, k: results.get((n, m), {}).get(k)  # noqa: E731
+    lines += ["", f"Table 3.1 - RMSE of the translational RPE over 1 s (m/s); detector {args.detector}", ""]
+    lines += ["| sequence | RGB (mono) | RGB (mono, Sim3-scaled) | RGB+Depth (every frame) | reduction |", "|---|---|---|---|---|"]
+    reductions = []
+    for name, _, _ in sequences:
+        mono, depth = get(name, "mono", "rpe_1s"), get(name, "depth-every-frame", "rpe_1s")
+        red = None if not mono or depth is None else 100 * (1 - depth / mono)
+        if red is not None:
+            reductions.append(red)
+        lines.append(f"| {name} | {fmt(mono)} | {fmt(get(name, 'mono', 'rpe_1s_sim3'))} | {fmt(depth)} | {fmt(red, 0)}% |")
+    lines.append(f"| avg. reduction | | | | {fmt(np.mean(reductions) if reductions else None, 0)}% |")
+
+    lines += ["", "Table 3.2 - RMSE of the ATE (m; SE(3)-aligned; mono Sim(3))", ""]
+    lines += ["| sequence | RGB+D 1st frame | RGB+D every frame | rgbd | mono (Sim3) | Open3D RGB-D odometry | every-frame reduction |",
+              "|---|---|---|---|---|---|---|"]
+    reductions = []
+    for name, _, _ in sequences:
+        first, every = get(name, "depth-first-frame", "ate"), get(name, "depth-every-frame", "ate")
+        red = None if not first or every is None else 100 * (1 - every / first)
+        if red is not None:
+            reductions.append(red)
+        lines.append(
+            f"| {name} | {fmt(first)} | {fmt(every)} | {fmt(get(name, 'rgbd', 'ate'))} | {fmt(get(name, 'mono', 'ate'))} "
+            f"| {fmt(get(name, 'open3d', 'ate'))} | {fmt(red, 0)}% |"
+        )
+    lines.append(f"| avg. reduction | | | | | | {fmt(np.mean(reductions) if reductions else None, 0)}% |")
+
+    lines += ["", "Speed and memory (this machine; wall times include other users' load)", ""]
+    lines += ["| sequence | mode | tracked / frames | lost | track ms median (wall) | track ms median (CPU) "
+              "| frames/s (wall) | frames/s per CPU-s | peak MB | max drift (m) |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
+    for name, _, _ in sequences:
+        for mode in (*MODES, "open3d"):
+            r = results.get((name, mode))
+            if r is None:
+                continue
+            if "error" in r:
+                lines.append(f"| {name} | {mode} | error: {r['error']} | | | | | | | |")
+                continue
+            tracked = f"{r.get('ok', r['frames'] - r.get('failures', 0))} / {r['frames']}"
+            lines.append(
+                f"| {name} | {mode} | {tracked} | {r.get('lost', r.get('failures', 0))} | {fmt(r.get('track_ms_wall'), 2)} "
+                f"| {fmt(r.get('track_ms_cpu'), 2)} | {fmt(r['fps_wall'], 1)} | {fmt(r['fps_cpu'], 1)} "
+                f"| {fmt(r['peak_mb'], 0)} | {fmt(r.get('drift_max'))} |"
+            )
+    text = "\n".join(lines)
+    print(text)
+    if args.out:
+        args.out.write_text(text + "\n")
+
+
+if __name__ == "__main__":
+    main()
