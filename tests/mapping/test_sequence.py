@@ -15,6 +15,7 @@ from mavcore.mapping import (
     MappingConfig,
     OccupancyMap,
     build_from_sequence,
+    frame_poses,
     read_ply,
 )
 from mavcore.synth import generate_sequence, load_scene
@@ -160,3 +161,12 @@ def test_cli_map_with_slam(exact_xyz, tmp_path):
     sparse_xyz = np.column_stack([sparse["x"], sparse["y"], sparse["z"]])
     gap, _ = cKDTree(dense).query(sparse_xyz)
     assert np.median(gap) < 0.05
+
+
+def test_frames_in_a_trajectory_gap_have_no_pose():
+    poses = np.tile(np.eye(4), (4, 1, 1))
+    traj = Trajectory(np.array([0.0, 0.1, 1.0, 1.1]), poses)  # 0.9 s lost in the middle
+    idx, got = frame_poses([0.0, 0.05, 0.5, 1.05, 1.1, 2.0], traj, max_gap=0.2)
+    assert idx.tolist() == [0, 1, 3, 4] and got.shape == (4, 4, 4)
+    single = Trajectory(np.array([3.0]), poses[:1])
+    assert frame_poses([3.0, 3.1], single)[0].tolist() == [0]

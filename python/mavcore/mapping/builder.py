@@ -100,14 +100,20 @@ class MapBuilder:
 
 
 def frame_poses(
-    frame_times: ArrayLike, trajectory: Trajectory
+    frame_times: ArrayLike, trajectory: Trajectory, max_gap: float = 0.2
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-    """Indices of the frames inside the trajectory's time span and their poses
-    T_world_cam (interpolated)."""
+    """Indices of the frames that have a pose and their poses T_world_cam, interpolated
+    between the two trajectory samples around each frame. A frame outside the
+    trajectory's span, or in a gap longer than ``max_gap`` seconds between two samples
+    (a SLAM trajectory leaves out its lost frames), has no pose."""
     t = np.asarray(frame_times, dtype=float)
-    inside = np.flatnonzero(
-        (t >= trajectory.timestamps[0] - 1e-9) & (t <= trajectory.timestamps[-1] + 1e-9)
-    )
+    stamps = trajectory.timestamps
+    last = len(stamps) - 1
+    after = np.searchsorted(stamps, t)  # first sample at or after each frame
+    hi, lo = np.clip(after, 0, last), np.clip(after - 1, 0, last)
+    on_sample = np.isclose(stamps[hi], t, rtol=0.0, atol=1e-9)
+    in_span = (t >= stamps[0] - 1e-9) & (t <= stamps[-1] + 1e-9)
+    inside = np.flatnonzero(in_span & (on_sample | (stamps[hi] - stamps[lo] <= max_gap)))
     poses = trajectory.interpolate(t[inside]) if len(inside) else np.zeros((0, 4, 4))
     return inside, poses
 
