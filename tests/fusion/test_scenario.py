@@ -50,7 +50,7 @@ def test_config_presets_validation_and_yaml(tmp_path: Path) -> None:
 
 def test_small_scenario_writes_tables_and_figures(tmp_path: Path) -> None:
     cfg = FusionScenarioConfig.preset("async").model_copy(update={"runs": 3, "duration_s": 6.0})
-    res = run_scenario(cfg, laws=("cubic",), timing=False)
+    res = run_scenario(cfg, laws=("cubic",), timing=False, prior_sweep=False)
     law = res.laws[0]
     for key in ("vision", "pareto", "sckf", "sckf_known", "vision_debiased"):
         assert law.mean_error[key].shape == (3,) and np.all(np.isfinite(law.mean_error[key]))

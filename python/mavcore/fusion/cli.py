@@ -72,7 +72,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         all_tables: list[TableData] = []
         with _progress() as bar:
             task = bar.add_task(
-                "fusion", total=len(modes) * (3 + int(timing) + int(recursion_runs > 0))
+                "fusion", total=len(modes) * (4 + int(timing) + int(recursion_runs > 0))
             )
             for mode in modes:
                 cfg = (

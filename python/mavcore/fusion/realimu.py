@@ -79,7 +79,7 @@ class RealImuConfig(ConfigModel):
     rest_speed: float = Field(
         0.02, gt=0, description="speed below which the vehicle counts as at rest (m/s)"
     )
-    sckf_bias_prior_std: float = Field(1e-3, gt=0)
+    sckf_bias_prior_std: float = Field(3e-4, gt=0, description="bias prior std when estimated (m)")
     sckf_known_bias_std: float = Field(1e-5, gt=0)
 
 

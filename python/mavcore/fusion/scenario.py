@@ -8,8 +8,9 @@ visual variance sigma_V^2(d) of every frame and its bias E{w_V}.
 SC-KF variants (both honest, both reported):
 
 - ``sckf``: the thesis' set-up, the visual bias an augmented constant state estimated
-  online from a zero-mean prior of std ``sckf_bias_prior_std`` (1 mm, three times the true
-  bias);
+  online from a zero-mean prior of std ``sckf_bias_prior_std``. Its default, 0.3 mm =
+  |E{w_V}|, is the prior whose second moment equals the true bias squared; the result is
+  sensitive to this choice, so :func:`sckf_prior_table` sweeps it (0.1-3 mm);
 - ``sckf_known``: the filter is told E{w_V} (prior mean = the true bias, std 1e-5 m), the
   same knowledge the Pareto estimator uses in P1.
 """
@@ -50,7 +51,7 @@ METHOD_LABELS = {
     "vision": "Vision only",
     "pareto": "Pareto (proposed)",
     "pareto_grid": "Pareto, rho grid search",
-    "sckf": "SC-KF, bias estimated (prior 0 +- 1 mm)",
+    "sckf": "SC-KF, bias estimated",
     "sckf_known": "SC-KF, bias mean known",
     "vision_debiased": "Vision minus known bias (reference)",
 }
@@ -86,7 +87,7 @@ class FusionScenarioConfig(ConfigModel):
     )
     rho_step: float = Field(0.01, gt=0, le=1, description="T_rho of the thesis' knee search")
     sckf_bias_prior_std: float = Field(
-        1e-3, gt=0, description="SC-KF bias prior std when estimated (m)"
+        3e-4, gt=0, description="SC-KF bias prior std when estimated: |E{w_V}| (m)"
     )
     sckf_known_bias_std: float = Field(
         1e-5, gt=0, description="SC-KF bias prior std when known (m)"
@@ -142,6 +143,7 @@ class ScenarioResult:
     config: FusionScenarioConfig
     laws: list[LawResult]
     timing_ms: dict[str, dict[str, float]] = field(default_factory=dict)
+    sckf_prior: TableData | None = None  # SC-KF bias-prior sensitivity
 
 
 def _vision_noise(cfg: FusionScenarioConfig, path: FloatArray) -> VisionNoise:
@@ -227,6 +229,7 @@ def run_scenario(
     laws: tuple[TimeLaw, ...] = TIME_LAWS,
     advance: Callable[[str], None] | None = None,
     timing: bool = True,
+    prior_sweep: bool = True,
 ) -> ScenarioResult:
     """Monte-Carlo comparison over the time laws; ``advance(description)`` is called
     after each law (progress bars)."""
@@ -254,6 +257,10 @@ def run_scenario(
         if advance is not None:
             advance(f"{cfg.mode} {law}")
     res = ScenarioResult(cfg, results)
+    if prior_sweep:
+        res.sckf_prior = sckf_prior_table(cfg)
+        if advance is not None:
+            advance(f"{cfg.mode} SC-KF prior")
     if timing:
         res.timing_ms = {cfg.mode: measure_step_times(cfg)}
         if advance is not None:
@@ -312,6 +319,29 @@ def recursion_table(
     return TableData(f"table_recursions_{cfg.mode}", title, header, rows)
 
 
+def sckf_prior_table(
+    cfg: FusionScenarioConfig,
+    stds_m: tuple[float, ...] = (1e-4, 3e-4, 1e-3, 3e-3),
+    law: TimeLaw = "cubic",
+) -> TableData:
+    """Sensitivity of the bias-estimating SC-KF to its bias prior std, next to Pareto and
+    vision only on the same runs."""
+    meas, frames = simulate_law(cfg, law, cfg.runs, cfg.seed)
+    rows = [
+        [METHOD_LABELS["vision"], _cell(error_norms(vision_only(meas), frames).mean(axis=1))],
+        [METHOD_LABELS["pareto"], _cell(error_norms(run_pareto(meas), frames).mean(axis=1))],
+    ]
+    for sd in stds_m:
+        est = run_sckf(meas, 0.0, sd, cfg.sckf_velocity_std)
+        rows.append(
+            [f"SC-KF, bias prior 0 ± {sd * 1e3:g} mm", _cell(error_norms(est, frames).mean(axis=1))]
+        )
+    title = f"SC-KF bias prior sensitivity ({cfg.mode}, {LAW_LABELS[law].lower()}, {cfg.runs} runs)"
+    return TableData(
+        f"table_sckf_prior_{cfg.mode}", title, ["Method", "average error norm [m]"], rows
+    )
+
+
 def knee_table(res: ScenarioResult) -> TableData:
     """Closed-form knee against the thesis' rho search: beta gap and effect on the error."""
     header = ["Case"] + [LAW_LABELS[r.law] for r in res.laws]
@@ -343,13 +373,11 @@ class TableData:
     rows: list[list[str]]
 
     def markdown(self) -> str:
-        lines = [
-            f"**{self.title}**",
-            "",
-            "| " + " | ".join(self.header) + " |",
-            "|" + "---|" * len(self.header),
-        ]
-        lines += ["| " + " | ".join(r) + " |" for r in self.rows]
+        def row(cells: list[str]) -> str:  # a literal | inside a cell must be escaped
+            return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"
+
+        lines = [f"**{self.title}**", "", row(self.header), "|" + "---|" * len(self.header)]
+        lines += [row(r) for r in self.rows]
         return "\n".join(lines) + "\n"
 
     def write(self, out_dir: Path) -> None:
@@ -398,13 +426,14 @@ def improvement_row(res: ScenarioResult, better: str, worse: str) -> list[str]:
 def scenario_tables(res: ScenarioResult) -> list[TableData]:
     """Table 4.1 (sync) or 4.2 + 4.3 (async) and this mode's Table 4.4 column."""
     runs = res.config.runs
+    prior = f"SC-KF bias prior 0 ± {res.config.sckf_bias_prior_std * 1e3:g} mm"
     tables = []
     all_methods = ["vision", "pareto", "sckf", "sckf_known", "vision_debiased"]
     if res.config.mode == "sync":
         t = error_table(
             res,
             "table4_1",
-            f"Table 4.1: average error norm, synchronous case ({runs} runs, mean ± std)",
+            f"Table 4.1: average error norm, synchronous case ({runs} runs, mean ± std; {prior})",
             all_methods,
         )
         t.rows.append(improvement_row(res, "pareto", "vision"))
@@ -421,13 +450,15 @@ def scenario_tables(res: ScenarioResult) -> list[TableData]:
         t3 = error_table(
             res,
             "table4_3",
-            f"Table 4.3: Pareto against SC-KF, asynchronous case ({runs} runs)",
+            f"Table 4.3: Pareto against SC-KF, asynchronous case ({runs} runs; {prior})",
             ["pareto", "sckf", "sckf_known", "vision_debiased"],
         )
         t3.rows.append(improvement_row(res, "pareto", "sckf"))
         t3.rows.append(improvement_row(res, "pareto", "sckf_known"))
         tables.append(t3)
     tables.append(knee_table(res))
+    if res.sckf_prior is not None:
+        tables.append(res.sckf_prior)
     if res.timing_ms:
         tables.append(timing_table(res.timing_ms, f"table4_4_{res.config.mode}"))
     return tables
