@@ -39,7 +39,9 @@ def generated(preset: str, noise: bool, frames: int) -> Path:
 
     folder = cache_dir() / "slam-bench" / f"{preset}-{frames}-{'kinect' if noise else 'exact'}"
     if not (folder / "synth.yaml").is_file():
-        generate_sequence(preset, folder, seed=0, n_frames=frames, noise=noise, progress=True, overwrite=True)
+        generate_sequence(
+            preset, folder, seed=0, n_frames=frames, noise=noise, progress=True, overwrite=True
+        )
     return folder
 
 
@@ -84,7 +86,6 @@ def worker(seq_path: str, mode: str, detector: str) -> dict:
 def open3d_worker(seq_path: str) -> dict:
     """Open3D's frame-to-frame RGB-D odometry (hybrid term), poses chained."""
     import open3d as o3d
-
     from mavcore.eval import ate
     from mavcore.io.trajectory import Trajectory
     from mavcore.slam.run import open_sequence, prefetch
@@ -103,7 +104,9 @@ def open3d_worker(seq_path: str) -> dict:
         rgbd = o3d.geometry.RGBDImage.create_from_color_and_depth(
             o3d.geometry.Image(np.ascontiguousarray(color)),
             o3d.geometry.Image(np.ascontiguousarray(depth)),
-            depth_scale=1.0, depth_trunc=8.0, convert_rgb_to_intensity=True,
+            depth_scale=1.0,
+            depth_trunc=8.0,
+            convert_rgb_to_intensity=True,
         )
         if prev is not None:
             ok, T_prev_cur, _ = o3d.pipelines.odometry.compute_rgbd_odometry(
@@ -146,7 +149,9 @@ def fmt(value, digits: int = 4) -> str:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--frames", type=int, default=300, help="frames per generated sequence")
     parser.add_argument("--detector", default="agast", choices=("agast", "fast"))
     parser.add_argument("--no-open3d", action="store_true")
@@ -162,9 +167,8 @@ def main() -> None:
         print(json.dumps(result))
         return
 
-    from rich.progress import Progress
-
     from mavcore.paths import shared_data_dir
+    from rich.progress import Progress
 
     sequences: list[tuple[str, Path, bool]] = []
     for preset, noise in PRESETS:
@@ -190,20 +194,33 @@ def main() -> None:
 
     lines: list[str] = []
     get = lambda n, m, k: results.get((n, m), {}).get(k)  # noqa: E731
-    lines += ["", f"Table 3.1 - RMSE of the translational RPE over 1 s (m/s); detector {args.detector}", ""]
-    lines += ["| sequence | RGB (mono) | RGB (mono, Sim3-scaled) | RGB+Depth (every frame) | reduction |", "|---|---|---|---|---|"]
+    lines += [
+        "",
+        f"Table 3.1 - RMSE of the translational RPE over 1 s (m/s); detector {args.detector}",
+        "",
+    ]
+    lines += [
+        "| sequence | RGB (mono) | RGB (mono, Sim3-scaled) | RGB+Depth (every frame) | reduction |",
+        "|---|---|---|---|---|",
+    ]
     reductions = []
     for name, _, _ in sequences:
         mono, depth = get(name, "mono", "rpe_1s"), get(name, "depth-every-frame", "rpe_1s")
         red = None if not mono or depth is None else 100 * (1 - depth / mono)
         if red is not None:
             reductions.append(red)
-        lines.append(f"| {name} | {fmt(mono)} | {fmt(get(name, 'mono', 'rpe_1s_sim3'))} | {fmt(depth)} | {fmt(red, 0)}% |")
-    lines.append(f"| avg. reduction | | | | {fmt(np.mean(reductions) if reductions else None, 0)}% |")
+        lines.append(
+            f"| {name} | {fmt(mono)} | {fmt(get(name, 'mono', 'rpe_1s_sim3'))} | {fmt(depth)} | {fmt(red, 0)}% |"  # noqa: E501
+        )
+    lines.append(
+        f"| avg. reduction | | | | {fmt(np.mean(reductions) if reductions else None, 0)}% |"
+    )
 
     lines += ["", "Table 3.2 - RMSE of the ATE (m; SE(3)-aligned; mono Sim(3))", ""]
-    lines += ["| sequence | RGB+D 1st frame | RGB+D every frame | rgbd | mono (Sim3) | Open3D RGB-D odometry | every-frame reduction |",
-              "|---|---|---|---|---|---|---|"]
+    lines += [
+        "| sequence | RGB+D 1st frame | RGB+D every frame | rgbd | mono (Sim3) | Open3D RGB-D odometry | every-frame reduction |",  # noqa: E501
+        "|---|---|---|---|---|---|---|",
+    ]
     reductions = []
     for name, _, _ in sequences:
         first, every = get(name, "depth-first-frame", "ate"), get(name, "depth-every-frame", "ate")
@@ -211,15 +228,19 @@ def main() -> None:
         if red is not None:
             reductions.append(red)
         lines.append(
-            f"| {name} | {fmt(first)} | {fmt(every)} | {fmt(get(name, 'rgbd', 'ate'))} | {fmt(get(name, 'mono', 'ate'))} "
+            f"| {name} | {fmt(first)} | {fmt(every)} | {fmt(get(name, 'rgbd', 'ate'))} | {fmt(get(name, 'mono', 'ate'))} "  # noqa: E501
             f"| {fmt(get(name, 'open3d', 'ate'))} | {fmt(red, 0)}% |"
         )
-    lines.append(f"| avg. reduction | | | | | | {fmt(np.mean(reductions) if reductions else None, 0)}% |")
+    lines.append(
+        f"| avg. reduction | | | | | | {fmt(np.mean(reductions) if reductions else None, 0)}% |"
+    )
 
     lines += ["", "Speed and memory (this machine; wall times include other users' load)", ""]
-    lines += ["| sequence | mode | tracked / frames | lost | track ms median (wall) | track ms median (CPU) "
-              "| frames/s (wall) | frames/s per CPU-s | peak MB | max drift (m) |",
-              "|---|---|---|---|---|---|---|---|---|---|"]
+    lines += [
+        "| sequence | mode | tracked / frames | lost | track ms median (wall) | track ms median (CPU) "  # noqa: E501
+        "| frames/s (wall) | frames/s per CPU-s | peak MB | max drift (m) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for name, _, _ in sequences:
         for mode in (*MODES, "open3d"):
             r = results.get((name, mode))
@@ -230,8 +251,8 @@ def main() -> None:
                 continue
             tracked = f"{r.get('ok', r['frames'] - r.get('failures', 0))} / {r['frames']}"
             lines.append(
-                f"| {name} | {mode} | {tracked} | {r.get('lost', r.get('failures', 0))} | {fmt(r.get('track_ms_wall'), 2)} "
-                f"| {fmt(r.get('track_ms_cpu'), 2)} | {fmt(r['fps_wall'], 1)} | {fmt(r['fps_cpu'], 1)} "
+                f"| {name} | {mode} | {tracked} | {r.get('lost', r.get('failures', 0))} | {fmt(r.get('track_ms_wall'), 2)} "  # noqa: E501
+                f"| {fmt(r.get('track_ms_cpu'), 2)} | {fmt(r['fps_wall'], 1)} | {fmt(r['fps_cpu'], 1)} "  # noqa: E501
                 f"| {fmt(r['peak_mb'], 0)} | {fmt(r.get('drift_max'))} |"
             )
     text = "\n".join(lines)

@@ -7,10 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from typer.testing import CliRunner
-
 from mavcore.slam import SlamConfig
 from mavcore.slam.run import open_sequence, run_slam
+from typer.testing import CliRunner
 
 
 def test_cli_writes_trajectory_timings_metrics_and_plot(xyz_clean: Path, tmp_path: Path) -> None:
@@ -20,8 +19,18 @@ def test_cli_writes_trajectory_timings_metrics_and_plot(xyz_clean: Path, tmp_pat
     config = tmp_path / "slam.yaml"
     SlamConfig(mode="depth-every-frame").to_yaml(config)
     result = CliRunner().invoke(
-        app, ["slam", str(xyz_clean), "--config", str(config), "--out", str(out), "--no-progress",
-              "--save-map", str(tmp_path / "map.mavmap")]
+        app,
+        [
+            "slam",
+            str(xyz_clean),
+            "--config",
+            str(config),
+            "--out",
+            str(out),
+            "--no-progress",
+            "--save-map",
+            str(tmp_path / "map.mavmap"),
+        ],
     )
     assert result.exit_code == 0, result.output
     for name in ("trajectory.txt", "timings.csv", "metrics.yaml", "trajectory.png", "config.yaml"):

@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from mavcore.errors import DataFormatError
 from mavcore.eval import ate
 from mavcore.slam import Slam, SlamConfig, estimate_scale

@@ -23,7 +23,9 @@ def write_outputs(run, seq, out: Path) -> dict:
     config = run.slam.config
     traj = run.trajectory
     write_tum_trajectory(
-        out / "trajectory.txt", traj, header=f"mavcore slam {seq.name} mode {config.mode}: T_world_cam"
+        out / "trajectory.txt",
+        traj,
+        header=f"mavcore slam {seq.name} mode {config.mode}: T_world_cam",
     )
     config.to_yaml(out / "config.yaml")
     stages = list(run.estimates[0].timings) if run.estimates else []
@@ -32,7 +34,14 @@ def write_outputs(run, seq, out: Path) -> dict:
         w.writerow(["timestamp", "state", "inliers", "matched", "keyframe", "scale", *stages])
         for e in run.estimates:
             w.writerow(
-                [f"{e.timestamp:.6f}", e.state, e.inliers, e.matched, int(e.keyframe_added), f"{e.scale:.5f}"]
+                [
+                    f"{e.timestamp:.6f}",
+                    e.state,
+                    e.inliers,
+                    e.matched,
+                    int(e.keyframe_added),
+                    f"{e.scale:.5f}",
+                ]
                 + [f"{e.timings[s]:.3f}" for s in stages]
             )
     ms = run.tracking_ms()
@@ -59,7 +68,9 @@ def write_outputs(run, seq, out: Path) -> dict:
         metrics["rpe_frame_rmse_m"] = float(ev.rpe_frame.rmse)
         if ev.rpe_second is not None:
             metrics["rpe_second_rmse_m"] = float(ev.rpe_second.rmse)
-        plot_evaluation(seq.groundtruth, ev.ate, out / "trajectory.png", title=f"{seq.name} [{config.mode}]")
+        plot_evaluation(
+            seq.groundtruth, ev.ate, out / "trajectory.png", title=f"{seq.name} [{config.mode}]"
+        )
     (out / "metrics.yaml").write_text(yaml.safe_dump(metrics, sort_keys=False))
     return metrics
 
@@ -70,7 +81,8 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
     @app.command("slam")
     def slam(
         seq: Optional[Path] = typer.Argument(
-            None, help="TUM-format RGB-D folder or EuRoC/ASL folder [default: the embedded sequence]"
+            None,
+            help="TUM-format RGB-D folder or EuRoC/ASL folder [default: the embedded sequence]",
         ),
         mode: Optional[str] = typer.Option(
             None, "--mode", "-m", help=f"use of depth: {', '.join(MODES)} [default: rgbd]"
@@ -79,8 +91,12 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         out: Optional[Path] = typer.Option(
             None, "--out", "-o", help="output folder [default: ./slam-<sequence>-<mode>]"
         ),
-        frames: Optional[int] = typer.Option(None, "--frames", "-n", min=1, help="first N frames only"),
-        save_map: Optional[Path] = typer.Option(None, "--save-map", help="write the final map here"),
+        frames: Optional[int] = typer.Option(
+            None, "--frames", "-n", min=1, help="first N frames only"
+        ),
+        save_map: Optional[Path] = typer.Option(
+            None, "--save-map", help="write the final map here"
+        ),
         no_progress: bool = typer.Option(False, "--no-progress", help="no progress bar"),
     ) -> None:
         """Track a sequence with the RGB-D keyframe SLAM (thesis 3.1-3.2); writes the

@@ -23,7 +23,13 @@ _C = _T.corners
 
 
 # TrackerConfig fields that go into the corner detector options instead.
-_CORNER_FIELDS = {"detector", "corner_threshold", "corner_cell_size", "corners_per_cell", "pyramid_levels"}
+_CORNER_FIELDS = {
+    "detector",
+    "corner_threshold",
+    "corner_cell_size",
+    "corners_per_cell",
+    "pyramid_levels",
+}
 
 
 class TrackerConfig(ConfigModel):
@@ -91,7 +97,9 @@ class SlamConfig(ConfigModel):
                 f"{t.pyramid_levels}"
             )
         if m.min_depth >= m.max_depth:
-            raise ValueError(f"mapper.min_depth {m.min_depth} must be below max_depth {m.max_depth}")
+            raise ValueError(
+                f"mapper.min_depth {m.min_depth} must be below max_depth {m.max_depth}"
+            )
         corners = CornerOptions(
             detector=t.detector,
             threshold=t.corner_threshold,

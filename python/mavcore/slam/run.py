@@ -48,7 +48,9 @@ def open_sequence(path: str | Path, max_frames: int | None = None) -> SlamInput:
     elif (path / "mav0" / "cam0").is_dir() or (path / "cam0").is_dir():
         seq = _open_euroc(path)
     else:
-        raise DataFormatError(path, "neither a TUM folder (rgb.txt) nor an EuRoC folder (mav0/cam0)")
+        raise DataFormatError(
+            path, "neither a TUM folder (rgb.txt) nor an EuRoC folder (mav0/cam0)"
+        )
     if len(seq) == 0:
         raise DataFormatError(path, "sequence has no frames")
     if max_frames is not None:
@@ -88,7 +90,8 @@ def _open_euroc(path: Path) -> SlamInput:
 
     gt = None
     if euroc.groundtruth is not None:
-        # The SLAM tracks the rectified left camera: T_world_rect = T_world_body T_body_cam0 T_cam0_rect.
+        # The SLAM tracks the rectified left camera:
+        # T_world_rect = T_world_body T_body_cam0 T_cam0_rect.
         gt = euroc.groundtruth.with_body_to_sensor(euroc.cam0.T_body_cam @ rectifier.T_cam0_rect)
     stamps = np.array([euroc.cam0.timestamps[i] for i, _ in pairs])
     return SlamInput(euroc.path.name, "euroc", rectifier.camera, stamps, load, gt)
@@ -120,7 +123,10 @@ class SlamRun:
     def trajectory(self) -> Trajectory:
         """Poses of the frames tracked OK (LOST / initializing frames are left out)."""
         ok = [e for e in self.estimates if e.ok]
-        return Trajectory(np.array([e.timestamp for e in ok]), np.array([e.T_world_cam for e in ok]).reshape(-1, 4, 4))
+        return Trajectory(
+            np.array([e.timestamp for e in ok]),
+            np.array([e.T_world_cam for e in ok]).reshape(-1, 4, 4),
+        )
 
     @property
     def frames_per_second(self) -> float:
@@ -149,7 +155,13 @@ def run_slam(
     start = time.perf_counter()
     frames = prefetch(seq)
     if progress:
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeRemainingColumn,
+        )
 
         bar = Progress(
             TextColumn(f"slam {seq.name} [{config.mode}]"),

@@ -8,7 +8,9 @@ from numpy.typing import ArrayLike, NDArray
 from mavcore import _core
 
 
-def disparity_to_depth(disparity: float, reference_depth: float, focal: float, baseline: float) -> float:
+def disparity_to_depth(
+    disparity: float, reference_depth: float, focal: float, baseline: float
+) -> float:
     """(3.3): depth (m) of a disparity against the reference plane at ``reference_depth``."""
     return _core.disparity_to_depth(disparity, reference_depth, focal, baseline)
 

@@ -94,7 +94,9 @@ class Slam:
         if any(abs(d) > 0 for d in camera.distortion):
             dist = np.array(camera.distortion, dtype=float)
             size = (camera.width, camera.height)
-            self._undistort = cv2.initUndistortRectifyMap(camera.K, dist, None, camera.K, size, cv2.CV_32FC1)
+            self._undistort = cv2.initUndistortRectifyMap(
+                camera.K, dist, None, camera.K, size, cv2.CV_32FC1
+            )
         self._system = _system or _core.SlamSystem(_intrinsics(camera), self.config.to_core())
 
     def track(
@@ -111,7 +113,9 @@ class Slam:
         Extra trackers must have the primary camera's image size."""
         rgb = np.asarray(rgb)
         if rgb.dtype != np.uint8 or rgb.ndim not in (2, 3) or (rgb.ndim == 3 and rgb.shape[2] != 3):
-            raise ValueError(f"image must be uint8 (H, W, 3) or (H, W), got {rgb.dtype} {rgb.shape}")
+            raise ValueError(
+                f"image must be uint8 (H, W, 3) or (H, W), got {rgb.dtype} {rgb.shape}"
+            )
         if rgb.shape[:2] != (self.camera.height, self.camera.width):
             raise ValueError(
                 f"image is {rgb.shape[1]}x{rgb.shape[0]} but the camera is "
@@ -199,8 +203,15 @@ class Slam:
             config = SlamConfig.model_validate(meta["config"])
             cam = meta["camera"]
             camera = PinholeCamera(
-                cam["fx"], cam["fy"], cam["cx"], cam["cy"], cam["width"], cam["height"],
-                tuple(cam["distortion"]), cam["depth_factor"], cam["name"],
+                cam["fx"],
+                cam["fy"],
+                cam["cx"],
+                cam["cy"],
+                cam["width"],
+                cam["height"],
+                tuple(cam["distortion"]),
+                cam["depth_factor"],
+                cam["name"],
             )
             system = _core.SlamSystem.load(str(path), config.to_core())
         except RuntimeError as exc:
