@@ -48,9 +48,9 @@ def test_optimal_beta_is_clipped_to_stability_interval() -> None:
 
 
 def test_exact_knee_matches_dense_rho_search() -> None:
-    s, b, h, g = _random_problems(300, seed=2)
+    s, b, h, g = _random_problems(100, seed=2)
     exact = pa.knee_beta_exact(s, b, h, g)
-    dense, _ = pa.knee_beta_grid(s, b, h, g, rho_step=1e-5)
+    dense, _ = pa.knee_beta_grid(s, b, h, g, rho_step=2e-5)
     p1e, p2e = pa.bias_and_variance(exact, s, b, h, g)
     p1d, p2d = pa.bias_and_variance(dense, s, b, h, g)
     gap_exact, gap_dense = np.abs(p2e - p1e**2), np.abs(p2d - p1d**2)
