@@ -166,3 +166,35 @@ def test_estimate_scale_rejects_outliers() -> None:
     assert sigma < 0.05
     with pytest.raises(ValueError):
         estimate_scale([1.0, 2.0], [1.0])
+
+
+def test_coarse_level_map_with_fast_corners(xyz_clean: Path) -> None:
+    """Thesis 3.1.2 options: map points only on the 3 coarsest levels, FAST corners."""
+    seq = open_sequence(xyz_clean)
+    config = SlamConfig(mode="rgbd")
+    config.mapper.map_min_level = 1
+    config.tracker.detector = "fast"
+    run = run_slam(seq, config, progress=False)
+    assert run.count("ok") == len(seq)
+    assert ate(seq.groundtruth, run.trajectory, align="se3").rmse < 0.005
+
+
+def test_second_tracker_registered_into_the_map(xyz_clean: Path) -> None:
+    """A second camera joins the first one's map at a known pose and tracks in it."""
+    seq = open_sequence(xyz_clean)
+    slam = Slam(seq.camera, SlamConfig())
+    frames = [seq.load(i) for i in range(30)]
+    t0, rgb0, depth0 = frames[0]
+    assert slam.track(rgb0, depth0, t0).ok
+    other = slam.add_tracker()
+    assert other == 1
+    with pytest.raises(ValueError):
+        slam.set_tracker_pose(other, np.zeros((4, 4)))
+    # Unregistered, the new tracker cannot place itself (relocalization is elsewhere).
+    assert slam.track(rgb0, depth0, t0, tracker=other).state == "not_initialized"
+    slam.set_tracker_pose(other, np.eye(4))
+    for t, rgb, depth in frames[1:]:
+        a = slam.track(rgb, depth, t)
+        b = slam.track(rgb, depth, t, tracker=other)
+        assert a.ok and b.ok
+        np.testing.assert_allclose(a.T_world_cam[:3, 3], b.T_world_cam[:3, 3], atol=0.003)
