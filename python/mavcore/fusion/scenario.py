@@ -59,7 +59,13 @@ LAW_LABELS = {"trapezoidal": "Trapez. velocity", "cubic": "Cubic poly", "quintic
 
 
 class FusionScenarioConfig(ConfigModel):
-    """Parameters of one fusion scenario (defaults: the thesis' synchronous case)."""
+    """Parameters of one fusion scenario (defaults: the thesis' synchronous case).
+
+    The thesis gives the noise, rates, attitudes and the 30 s duration; it does not give
+    the circle's size, its plane or the observed target, so radius 1.5 m, a plane tilted by
+    20 deg, the target at (1.5, 3, 0) m (d from 2.8 to 5.7 m) and the bias E{w_V} on
+    every axis are this implementation's choices.
+    """
 
     mode: Mode = "sync"
     duration_s: float = Field(30.0, gt=0, description="time of one lap of the circle")
@@ -470,7 +476,7 @@ TIMING_LABELS = {
     "pareto_grid_fine": "Pareto, rho search T_rho = 0.001",
     "sckf": "SC-KF (one propagation per period)",
     "sckf_per_sample": "SC-KF (propagation per IMU sample)",
-    "moments": "of which: acceleration-error moments (both methods)",
+    "moments": "of which: gravity-compensated acceleration and its error moments (both)",
 }
 
 
