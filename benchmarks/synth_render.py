@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/synth_render.py [--frames 60] [--preset mav]
 
-Prints a markdown table: per-frame time and frames/s of the ray cast alone, the
+Prints a markdown table: per-frame wall and CPU time and frames/s of the ray cast alone, the
 textured RGB render, the Kinect depth model, and of writing a whole TUM folder (RGB +
 depth render at their own stamps, noise, PNG encoding, IMU and ground truth), at 640x480.
 """
@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -21,12 +22,22 @@ from mavcore.synth import KinectModel, generate_sequence, get_preset, kinect_dep
 from mavcore.synth.render import render_depth, render_hits
 
 
-def _per_frame(fn, poses) -> float:
+def _timed(fn, n: int) -> tuple[float, float]:
+    """(wall, CPU) seconds per item of ``fn()`` doing ``n`` items. CPU time tells the
+    speed on an idle machine when other processes share the cores."""
+    wall, cpu = time.perf_counter(), time.process_time()
+    fn()
+    return (time.perf_counter() - wall) / n, (time.process_time() - cpu) / n
+
+
+def _per_frame(fn, poses) -> tuple[float, float]:
     fn(poses[0])  # warm-up: texture pyramids, ray cache
-    start = time.perf_counter()
-    for T in poses:
-        fn(T)
-    return (time.perf_counter() - start) / len(poses)
+
+    def run() -> None:
+        for T in poses:
+            fn(T)
+
+    return _timed(run, len(poses))
 
 
 def main() -> None:
@@ -62,15 +73,22 @@ def main() -> None:
     ):
         with tempfile.TemporaryDirectory() as tmp:
             n = max(args.frames // (3 if "blur" in label else 1), 2)
-            start = time.perf_counter()
-            generate_sequence(args.preset, Path(tmp) / "seq", n_frames=n, **options)
-            rows.append((label, (time.perf_counter() - start) / n))
+            out = Path(tmp) / "seq"
+
+            def write(out=out, n=n, options=options) -> None:
+                generate_sequence(args.preset, out, n_frames=n, **options)
+
+            rows.append((label, _timed(write, n)))
     size = f"{camera.width}x{camera.height}"
-    print(f"\nmavcore synth, {size}, preset {args.preset}, {args.frames} frames\n")
-    print("| stage | ms / frame | frames / s |")
-    print("|---|---:|---:|")
-    for label, seconds in rows:
-        print(f"| {label} | {seconds * 1000:.1f} | {1.0 / seconds:.1f} |")
+    load = os.getloadavg()[0]
+    print(f"\nmavcore synth, {size}, preset {args.preset}, {args.frames} frames")
+    print(f"{os.cpu_count()} cores, load average {load:.1f} during the run\n")
+    print("| stage | wall ms / frame | frames / s (wall) | CPU ms / frame | frames / s (CPU) |")
+    print("|---|---:|---:|---:|---:|")
+    for label, (wall, cpu) in rows:
+        print(
+            f"| {label} | {wall * 1000:.1f} | {1 / wall:.1f} | {cpu * 1000:.1f} | {1 / cpu:.1f} |"
+        )
 
 
 if __name__ == "__main__":
