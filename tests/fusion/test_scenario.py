@@ -128,3 +128,13 @@ def test_cli_fusion_smoke(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     assert (tmp_path / "table4_1.md").is_file() and (tmp_path / "fig4_5_sync_error.png").is_file()
     assert "Table 4.1" in result.output
+
+
+def test_cli_bad_options_are_value_errors(tmp_path: Path) -> None:
+    from mavcore.cli.main import app
+
+    runner = CliRunner()
+    bad = runner.invoke(app, ["scenario", "fusion-euroc", "--biases", "abc", "--out", str(tmp_path)])
+    assert isinstance(bad.exception, ValueError) and "--biases" in str(bad.exception)
+    both = runner.invoke(app, ["scenario", "fusion", "--both", "--config", str(tmp_path / "c.yaml")])
+    assert isinstance(both.exception, ValueError) and "one case" in str(both.exception)

@@ -18,7 +18,8 @@ def _progress():  # noqa: ANN202 - rich imported lazily
 
 
 def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
-    """Add the fusion scenarios to the CLI."""
+    """Add the fusion scenarios to the CLI. Bad options raise ValueError, which the
+    entry point turns into a one-line error."""
 
     @scenario_app.command("fusion")
     def fusion(
@@ -64,9 +65,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
 
         modes = ["sync", "async"] if both else (["async"] if asynchronous else ["sync"])
         if config is not None and both:
-            raise typer.BadParameter(
-                "--config describes one case; drop --both", param_hint="--config"
-            )
+            raise ValueError("--config describes one case; drop --both")
         console = Console()
         timings: dict[str, dict[str, float]] = {}
         all_tables: list[TableData] = []
@@ -139,16 +138,13 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         if sequence is None:
             data = shared_data_dir()
             if data is None:
-                raise typer.BadParameter(
-                    "no shared data found: set MAVCORE_DATA or pass --sequence",
-                    param_hint="--sequence",
-                )
+                raise ValueError("no shared data found: set MAVCORE_DATA or pass --sequence")
             sequence = data / "euroc" / "V1_01_easy"
         try:
             biases = [float(b) * 1e-3 for b in biases_mm.split(",") if b.strip()]
         except ValueError:
-            raise typer.BadParameter(
-                f"not a comma-separated list of numbers: {biases_mm!r}", param_hint="--biases"
+            raise ValueError(
+                f"--biases: not a comma-separated list of numbers: {biases_mm!r}"
             ) from None
         console = Console()
         results = []
