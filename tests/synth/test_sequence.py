@@ -271,3 +271,15 @@ def test_distorted_camera_renders_exact_rays(tmp_path: Path) -> None:
     pinhole = PinholeCamera(camera.fx, camera.fy, camera.cx, camera.cy, camera.width, camera.height)
     flat = generate_sequence("xyz", tmp_path / "pin", n_frames=1, noise=False, camera=pinhole)
     assert np.abs(TumSequence(flat).load_depth(0) - depth).max() > 0.05
+
+
+def test_recipes_that_would_break_the_timestamps_are_refused() -> None:
+    from mavcore.synth import SynthConfig
+    from pydantic import ValidationError
+
+    with pytest.raises(ValidationError, match="quarter of the frame period"):
+        SynthConfig(fps=500.0, timestamp_jitter_s=0.001)
+    with pytest.raises(ValidationError, match="precede"):
+        SynthConfig(first_frame_s=0.0, depth_offset_s=-0.01)
+    with pytest.raises(ValidationError, match="extra"):
+        SynthConfig(presett="xyz")

@@ -24,7 +24,7 @@ from typing import Any, Optional
 import cv2
 import numpy as np
 import yaml
-from pydantic import Field, ValidationError
+from pydantic import Field, ValidationError, model_validator
 
 from mavcore.camera import PinholeCamera
 from mavcore.config import ConfigModel, read_yaml
@@ -125,6 +125,15 @@ class SynthConfig(ConfigModel):
     imu_noise: bool = Field(True, description="add IMU white noise and bias random walk")
     imu: ImuModel = Field(default_factory=ImuModel)
     tail_s: float = Field(0.1, ge=0.05, description="ground truth / IMU beyond the last frame, s")
+
+    @model_validator(mode="after")
+    def _stamps_stay_ordered_and_covered(self) -> SynthConfig:
+        if self.timestamp_jitter_s >= 0.25 / self.fps:
+            raise ValueError("timestamp_jitter_s must stay below a quarter of the frame period")
+        earliest = self.first_frame_s + min(self.depth_offset_s, 0.0) - self.timestamp_jitter_s
+        if earliest < 0:
+            raise ValueError("first_frame_s too small: frames would precede the trajectory start")
+        return self
 
     def without_noise(self) -> SynthConfig:
         """The same recipe with every noise source off (exact data)."""
