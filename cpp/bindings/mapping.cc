@@ -64,22 +64,22 @@ py::array_t<uint8_t> StatesAt(const DoublePoints& points, Lookup lookup) {
   const size_t n = PointCount(points);
   std::vector<uint8_t> out(n);
   auto p = points.unchecked<2>();
-  for (size_t i = 0; i < n; ++i) out[i] = static_cast<uint8_t>(lookup(Eigen::Vector3d(p(i, 0), p(i, 1), p(i, 2))));
+  {
+    py::gil_scoped_release release;  // the maps lock themselves; `points` stays alive
+    for (size_t i = 0; i < n; ++i) out[i] = static_cast<uint8_t>(lookup(Eigen::Vector3d(p(i, 0), p(i, 1), p(i, 2))));
+  }
   return Adopt(std::move(out), 1);
 }
 
-// Cubes of `keys` as a dict of arrays (the layout of the cube map file).
-py::dict CubeArrays(const CubeMap& map, const std::vector<CubeMap::Key>& keys) {
+// Cubes as a dict of arrays (the layout of the cube map file).
+py::dict CubeArrays(const CubeMap& map, const std::vector<CubeMap::Entry>& entries) {
   std::vector<double> centres, times, odometers;
   std::vector<float> cameras;
   std::vector<uint8_t> states;
   std::vector<uint32_t> inliers;
-  for (const auto& key : keys) {
+  for (const auto& [key, q] : entries) {
     const Eigen::Vector3d c = map.Centre(key);
     centres.insert(centres.end(), {c.x(), c.y(), c.z()});
-    const mapping::Cube* cube = map.Find(key);
-    const mapping::Cube empty{0, Eigen::Vector3f::Zero(), 0.0, 0.0, CubeState::kUnknown};
-    const mapping::Cube& q = cube ? *cube : empty;
     states.push_back(static_cast<uint8_t>(q.state));
     inliers.push_back(q.inliers);
     cameras.insert(cameras.end(), {q.last_camera.x(), q.last_camera.y(), q.last_camera.z()});
@@ -196,8 +196,10 @@ void BindMapping(py::module_& m) {
       .def_property_readonly("resolution", &OccupancyMap::resolution)
       .def_property_readonly("num_leaves", &OccupancyMap::num_leaves)
       .def_property_readonly("memory_bytes", &OccupancyMap::memory_bytes)
-      .def("save", &OccupancyMap::Save, py::arg("path"), "Write .bt (binary) or .ot (full).")
-      .def_static("load", &OccupancyMap::Load, py::arg("path"), "Read a .bt or .ot file.");
+      .def("save", &OccupancyMap::Save, py::arg("path"), py::call_guard<py::gil_scoped_release>(),
+           "Write .bt (binary) or .ot (full).")
+      .def_static("load", &OccupancyMap::Load, py::arg("path"),
+                  py::call_guard<py::gil_scoped_release>(), "Read a .bt or .ot file.");
 
   py::enum_<CubeState>(m, "CubeState")
       .value("UNKNOWN", CubeState::kUnknown)
@@ -231,32 +233,47 @@ void BindMapping(py::module_& m) {
       .def(
           "mark_target",
           [](CubeMap& self, const FloatPoints& points, const Eigen::Vector3d& camera, double time) {
-            self.MarkTarget(points.data(), PointCount(points), camera, time);
+            const size_t n = PointCount(points);
+            py::gil_scoped_release release;
+            self.MarkTarget(points.data(), n, camera, time);
           },
           py::arg("points"), py::arg("camera"), py::arg("time"))
-      .def("update_pose", &CubeMap::UpdatePose, py::arg("camera"), py::arg("time"))
-      .def("vanish", &CubeMap::Vanish)
+      .def("update_pose", &CubeMap::UpdatePose, py::arg("camera"), py::arg("time"),
+           py::call_guard<py::gil_scoped_release>())
+      .def("vanish", &CubeMap::Vanish, py::call_guard<py::gil_scoped_release>())
       .def(
           "state_at", [](const CubeMap& self, const DoublePoints& p) { return StatesAt(p, [&](const Eigen::Vector3d& q) { return self.StateAt(q); }); },
           py::arg("points"))
       .def(
           "along",
           [](const CubeMap& self, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-            return CubeArrays(self, self.KeysAlong(a, b));
+            std::vector<CubeMap::Entry> entries;
+            {
+              py::gil_scoped_release release;
+              entries = self.Along(a, b);
+            }
+            return CubeArrays(self, entries);
           },
           py::arg("a"), py::arg("b"))
       .def(
           "in_box",
           [](const CubeMap& self, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
-            return CubeArrays(self, self.KeysInBox(lo, hi));
+            std::vector<CubeMap::Entry> entries;
+            {
+              py::gil_scoped_release release;
+              entries = self.InBox(lo, hi);
+            }
+            return CubeArrays(self, entries);
           },
           py::arg("lo"), py::arg("hi"))
       .def("cubes",
            [](const CubeMap& self) {
-             std::vector<CubeMap::Key> keys;
-             keys.reserve(self.size());
-             for (const auto& [key, cube] : self.cubes()) keys.push_back(key);
-             return CubeArrays(self, keys);
+             std::vector<CubeMap::Entry> entries;
+             {
+               py::gil_scoped_release release;
+               entries = self.Snapshot();
+             }
+             return CubeArrays(self, entries);
            })
       .def(
           "restore",

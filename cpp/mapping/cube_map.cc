@@ -2,20 +2,31 @@
 
 #include <algorithm>
 #include <cmath>
+#include <mutex>
 
 #include "common/check.h"
 
 namespace mavcore::mapping {
 
-CubeMap::CubeMap(const CubeMapOptions& options) : options_(options), grid_(options.cube_size) {
-  MAVCORE_CHECK(options.cube_size > 0.0, "cube_size must be positive, got " << options.cube_size);
+namespace {
+
+// Checked before the key grid is built with it.
+double CheckedCubeSize(const CubeMapOptions& o) {
+  MAVCORE_CHECK(o.cube_size > 0.0, "cube_size must be positive, got " << o.cube_size);
+  return o.cube_size;
+}
+
+}  // namespace
+
+CubeMap::CubeMap(const CubeMapOptions& options)
+    : options_(options), grid_(CheckedCubeSize(options)) {
   MAVCORE_CHECK(options.obstacle_threshold >= 1, "obstacle_threshold must be >= 1");
   MAVCORE_CHECK(options.free_weight >= 0.0, "free_weight must be >= 0, got " << options.free_weight);
   MAVCORE_CHECK(options.vanish_distance >= 0.0 && options.vanish_time >= 0.0,
                 "vanishing distance and time must be >= 0 (0 = off)");
 }
 
-void CubeMap::UpdatePose(const Eigen::Vector3d& camera, double time) {
+void CubeMap::MovePose(const Eigen::Vector3d& camera, double time) {
   MAVCORE_CHECK(camera.allFinite() && std::isfinite(time), "camera position and time must be finite");
   MAVCORE_CHECK(!has_pose_ || time >= time_,
                 "time must not decrease: " << time << " after " << time_);
@@ -25,9 +36,45 @@ void CubeMap::UpdatePose(const Eigen::Vector3d& camera, double time) {
   has_pose_ = true;
 }
 
+void CubeMap::UpdatePose(const Eigen::Vector3d& camera, double time) {
+  std::unique_lock lock(mutex_);
+  MovePose(camera, time);
+}
+
+size_t CubeMap::Vanish() {
+  std::unique_lock lock(mutex_);
+  return DropStale();
+}
+
 void CubeMap::SetClock(double odometer, double time) {
+  std::unique_lock lock(mutex_);
   odometer_ = odometer;
   time_ = time;
+}
+
+void CubeMap::Set(const Key& key, const Cube& cube) {
+  std::unique_lock lock(mutex_);
+  cubes_[key] = cube;
+}
+
+void CubeMap::Clear() {
+  std::unique_lock lock(mutex_);
+  cubes_.clear();
+}
+
+size_t CubeMap::size() const {
+  std::shared_lock lock(mutex_);
+  return cubes_.size();
+}
+
+double CubeMap::odometer() const {
+  std::shared_lock lock(mutex_);
+  return odometer_;
+}
+
+double CubeMap::time() const {
+  std::shared_lock lock(mutex_);
+  return time_;
 }
 
 CubeMap::Key CubeMap::KeyOf(const Eigen::Vector3d& p) const {
@@ -77,7 +124,8 @@ void CubeMap::SetStateFromCount(Cube& cube) const {
 }
 
 void CubeMap::Insert(const float* xyz, size_t n, const Eigen::Vector3d& camera, double time) {
-  UpdatePose(camera, time);
+  std::unique_lock lock(mutex_);
+  MovePose(camera, time);
   KeyCounts hits, crossings;
   for (size_t i = 0; i < n; ++i) {
     const Eigen::Vector3d p(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
@@ -106,11 +154,12 @@ void CubeMap::Insert(const float* xyz, size_t n, const Eigen::Vector3d& camera, 
     cube.inliers -= std::min(cube.inliers, loss(key));
     SetStateFromCount(cube);
   }
-  Vanish();
+  DropStale();
 }
 
 void CubeMap::MarkTarget(const float* xyz, size_t n, const Eigen::Vector3d& camera, double time) {
-  UpdatePose(camera, time);
+  std::unique_lock lock(mutex_);
+  MovePose(camera, time);
   KeyCounts crossed;
   octomap::KeySet ends;
   Rays(xyz, n, camera, crossed, &ends);
@@ -120,7 +169,7 @@ void CubeMap::MarkTarget(const float* xyz, size_t n, const Eigen::Vector3d& came
   for (const Key& key : ends) Touch(key).state = CubeState::kTarget;
 }
 
-size_t CubeMap::Vanish() {
+size_t CubeMap::DropStale() {
   if (options_.vanish_distance <= 0.0 && options_.vanish_time <= 0.0) return 0;
   size_t dropped = 0;
   for (auto it = cubes_.begin(); it != cubes_.end();) {
@@ -138,59 +187,70 @@ size_t CubeMap::Vanish() {
   return dropped;
 }
 
-const Cube* CubeMap::Find(const Key& key) const {
+std::optional<Cube> CubeMap::FindLocked(const Key& key) const {
   auto it = cubes_.find(key);
-  return it == cubes_.end() ? nullptr : &it->second;
+  if (it == cubes_.end()) return std::nullopt;
+  return it->second;
 }
 
-const Cube* CubeMap::Find(const Eigen::Vector3d& p) const {
+std::optional<Cube> CubeMap::Find(const Eigen::Vector3d& p) const {
   Key key;
-  if (!grid_.coordToKeyChecked(p.x(), p.y(), p.z(), key)) return nullptr;
-  return Find(key);
+  if (!grid_.coordToKeyChecked(p.x(), p.y(), p.z(), key)) return std::nullopt;
+  std::shared_lock lock(mutex_);
+  return FindLocked(key);
 }
 
 CubeState CubeMap::StateAt(const Eigen::Vector3d& p) const {
-  const Cube* c = Find(p);
+  const std::optional<Cube> c = Find(p);
   return c ? c->state : CubeState::kUnknown;
 }
 
-std::vector<CubeMap::Key> CubeMap::KeysAlong(const Eigen::Vector3d& a,
-                                             const Eigen::Vector3d& b) const {
+std::vector<CubeMap::Entry> CubeMap::Along(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const {
   octomap::KeyRay ray;
   MAVCORE_CHECK(grid_.computeRayKeys(octomap::point3d(a.x(), a.y(), a.z()),
                                      octomap::point3d(b.x(), b.y(), b.z()), ray),
                 "segment leaves the cube map's range");
   std::vector<Key> keys(ray.begin(), ray.end());
   keys.push_back(KeyOf(b));  // computeRayKeys stops before the end cube
-  return keys;
+  Cube unknown;
+  unknown.state = CubeState::kUnknown;
+  std::vector<Entry> out;
+  out.reserve(keys.size());
+  std::shared_lock lock(mutex_);
+  for (const Key& k : keys) out.emplace_back(k, FindLocked(k).value_or(unknown));
+  return out;
 }
 
-std::vector<CubeMap::Key> CubeMap::KeysInBox(const Eigen::Vector3d& lo,
-                                             const Eigen::Vector3d& hi) const {
+std::vector<CubeMap::Entry> CubeMap::InBox(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) const {
   MAVCORE_CHECK((lo.array() <= hi.array()).all(), "box needs lo <= hi on every axis");
   const Key klo = KeyOf(lo), khi = KeyOf(hi);
-  std::vector<Key> out;
-  const double cells = double(khi[0] - klo[0] + 1) * (khi[1] - klo[1] + 1) * (khi[2] - klo[2] + 1);
   auto inside = [&](const Key& k) {
     const Eigen::Vector3d c = Centre(k);
     return (c.array() >= lo.array()).all() && (c.array() <= hi.array()).all();
   };
+  const double cells = double(khi[0] - klo[0] + 1) * (khi[1] - klo[1] + 1) * (khi[2] - klo[2] + 1);
+  std::vector<Entry> out;
+  std::shared_lock lock(mutex_);
   if (cells < static_cast<double>(cubes_.size())) {
     // A small box: visit its cubes instead of the whole map.
     for (unsigned x = klo[0]; x <= khi[0]; ++x)
       for (unsigned y = klo[1]; y <= khi[1]; ++y)
         for (unsigned z = klo[2]; z <= khi[2]; ++z) {
           const Key k(x, y, z);
-          if (cubes_.count(k) && inside(k)) out.push_back(k);
+          auto it = cubes_.find(k);
+          if (it != cubes_.end() && inside(k)) out.emplace_back(k, it->second);
         }
   } else {
     for (const auto& [k, cube] : cubes_) {
-      if (inside(k)) out.push_back(k);
+      if (inside(k)) out.emplace_back(k, cube);
     }
   }
   return out;
 }
 
-void CubeMap::Set(const Key& key, const Cube& cube) { cubes_[key] = cube; }
+std::vector<CubeMap::Entry> CubeMap::Snapshot() const {
+  std::shared_lock lock(mutex_);
+  return {cubes_.begin(), cubes_.end()};
+}
 
 }  // namespace mavcore::mapping

@@ -32,7 +32,10 @@
 #include <octomap/OcTreeKey.h>
 
 #include <cstdint>
+#include <optional>
+#include <shared_mutex>
 #include <unordered_map>
+#include <utility>
 #include <vector>
 
 namespace mavcore::mapping {
@@ -64,9 +67,12 @@ struct CubeMapOptions {
   double vanish_time = 0.0;        // tau: drop cubes not refreshed in this time (s); 0: off
 };
 
+// Thread-safe: one thread may insert while others query (a planner); every query
+// returns copies, taken under a shared lock.
 class CubeMap {
  public:
   using Key = octomap::OcTreeKey;
+  using Entry = std::pair<Key, Cube>;
 
   explicit CubeMap(const CubeMapOptions& options = {});
 
@@ -87,40 +93,46 @@ class CubeMap {
   size_t Vanish();
 
   CubeState StateAt(const Eigen::Vector3d& point) const;
-  const Cube* Find(const Eigen::Vector3d& point) const;
-  // Keys of the cubes from the cube of a to the cube of b, both included, in ray order.
-  std::vector<Key> KeysAlong(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const;
-  // Stored cubes whose centre lies in the axis-aligned box [lo, hi].
-  std::vector<Key> KeysInBox(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) const;
+  std::optional<Cube> Find(const Eigen::Vector3d& point) const;
+  // The cubes from the cube of a to the cube of b, both included, in ray order; cubes
+  // not stored come with state unknown.
+  std::vector<Entry> Along(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const;
+  // The stored cubes whose centre lies in the axis-aligned box [lo, hi].
+  std::vector<Entry> InBox(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) const;
+  // Every stored cube.
+  std::vector<Entry> Snapshot() const;
 
-  const Cube* Find(const Key& key) const;
   Eigen::Vector3d Centre(const Key& key) const;
   Key KeyOf(const Eigen::Vector3d& point) const;
   // Restores a cube (used when a saved map is read back).
   void Set(const Key& key, const Cube& cube);
-  void Clear() { cubes_.clear(); }
+  void Clear();
 
-  const std::unordered_map<Key, Cube, Key::KeyHash>& cubes() const { return cubes_; }
-  size_t size() const { return cubes_.size(); }
-  double odometer() const { return odometer_; }
-  double time() const { return time_; }
+  size_t size() const;
+  double odometer() const;
+  double time() const;
   const CubeMapOptions& options() const { return options_; }
   // Restores the vehicle's odometer and clock (used when a saved map is read back).
   void SetClock(double odometer, double time);
 
  private:
+  using KeyCounts = std::unordered_map<Key, uint32_t, Key::KeyHash>;
+  // The unlocked parts of the public calls (the caller holds the lock).
+  void MovePose(const Eigen::Vector3d& camera, double time);
+  size_t DropStale();
   Cube& Touch(const Key& key);
   void Refresh(Cube& cube) const;
-  using KeyCounts = std::unordered_map<Key, uint32_t, Key::KeyHash>;
   // Counts, per cube, the rays from `camera` to the points that cross it (end cube not
   // included); `ends` (optional) receives the end cubes.
   void Rays(const float* xyz, size_t n, const Eigen::Vector3d& camera, KeyCounts& crossings,
             octomap::KeySet* ends) const;
   void SetStateFromCount(Cube& cube) const;
+  std::optional<Cube> FindLocked(const Key& key) const;
 
-  CubeMapOptions options_;
+  const CubeMapOptions options_;
   // An empty octree used only for its key arithmetic and ray traversal (no nodes).
-  octomap::OcTree grid_;
+  const octomap::OcTree grid_;
+  mutable std::shared_mutex mutex_;
   std::unordered_map<Key, Cube, Key::KeyHash> cubes_;
   Eigen::Vector3d last_camera_ = Eigen::Vector3d::Zero();
   bool has_pose_ = false;

@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <stdexcept>
+#include <thread>
 
 namespace mavcore::mapping {
 namespace {
@@ -30,8 +32,8 @@ TEST(MappingCubeMap, PointsTurnFreeIntoOccupiedThenObstacle) {
   map.Insert(one.data(), 1, kCamera, 0.1);
   EXPECT_EQ(map.StateAt({0.05, 0.05, 1.05}), CubeState::kOccupied);
   map.Insert(one.data(), 1, kCamera, 0.2);
-  const Cube* cube = map.Find(Eigen::Vector3d(0.05, 0.05, 1.05));
-  ASSERT_NE(cube, nullptr);
+  const std::optional<Cube> cube = map.Find(Eigen::Vector3d(0.05, 0.05, 1.05));
+  ASSERT_TRUE(cube.has_value());
   EXPECT_EQ(cube->state, CubeState::kObstacle);
   EXPECT_EQ(cube->inliers, 3u);
   EXPECT_EQ(cube->last_camera, kCamera.cast<float>());
@@ -135,13 +137,35 @@ TEST(MappingCubeMap, QueriesAlongASegmentAndInABox) {
   CubeMap map;
   auto a = Repeated(0.05f, 0.05f, 1.05f, 1);
   map.Insert(a.data(), 1, kCamera, 0.0);
-  const auto keys = map.KeysAlong({0.05, 0.05, 0.05}, {0.05, 0.05, 1.25});
-  ASSERT_EQ(keys.size(), 13u);
-  EXPECT_EQ(map.Find(keys[10])->state, CubeState::kOccupied);
-  EXPECT_EQ(map.Find(keys[12]), nullptr);
-  const auto in_box = map.KeysInBox({-0.2, -0.2, 0.5}, {0.2, 0.2, 1.2});
+  const auto line = map.Along({0.05, 0.05, 0.05}, {0.05, 0.05, 1.25});
+  ASSERT_EQ(line.size(), 13u);
+  EXPECT_EQ(line[10].second.state, CubeState::kOccupied);
+  EXPECT_EQ(line[12].second.state, CubeState::kUnknown);  // not stored
+  EXPECT_NEAR(map.Centre(line[12].first).z(), 1.25, 1e-6);
+  const auto in_box = map.InBox({-0.2, -0.2, 0.5}, {0.2, 0.2, 1.2});
   EXPECT_EQ(in_box.size(), 6u);  // z = 0.55 ... 1.05 on the ray
-  EXPECT_THROW(map.KeysInBox({1, 1, 1}, {0, 0, 0}), std::invalid_argument);
+  EXPECT_EQ(map.Snapshot().size(), map.size());
+  EXPECT_THROW(map.InBox({1, 1, 1}, {0, 0, 0}), std::invalid_argument);
+}
+
+TEST(MappingCubeMap, OneThreadInsertsWhileAnotherQueries) {
+  CubeMap map;
+  std::atomic<bool> done{false};
+  std::thread planner([&] {
+    // At least 100 queries, and on until the inserts are done, whatever the scheduling.
+    for (int queries = 0; queries < 100 || !done; ++queries) {
+      EXPECT_EQ(map.Along(kCamera, {0.05, 0.05, 2.05}).size(), 21u);
+      const auto cubes = map.Snapshot();
+      for (const auto& [key, cube] : cubes) EXPECT_NE(cube.state, CubeState::kUnknown);
+    }
+  });
+  for (int k = 0; k < 300; ++k) {
+    auto wall = Repeated(0.05f + 0.1f * (k % 7), 0.05f, 1.05f + 0.1f * (k % 5), 3);
+    map.Insert(wall.data(), 3, kCamera, 0.01 * k);
+  }
+  done = true;
+  planner.join();
+  EXPECT_EQ(map.StateAt({0.05, 0.05, 1.05}), CubeState::kObstacle);
 }
 
 TEST(MappingCubeMap, RejectsBadInput) {

@@ -3,6 +3,7 @@
 #include <octomap/AbstractOcTree.h>
 
 #include <iostream>
+#include <mutex>
 #include <sstream>
 #include <stdexcept>
 
@@ -70,9 +71,20 @@ void OccupancyMap::Insert(const float* xyz, size_t n, const Eigen::Vector3d& ori
   octomap::Pointcloud scan;
   scan.reserve(n);
   for (size_t i = 0; i < n; ++i) scan.push_back(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
+  std::unique_lock lock(mutex_);
   tree_->insertPointCloud(scan, octomap::point3d(origin.x(), origin.y(), origin.z()),
                           options_.max_range > 0.0 ? options_.max_range : -1.0,
                           /*lazy_eval=*/false, options_.discretize);
+}
+
+size_t OccupancyMap::num_leaves() const {
+  std::shared_lock lock(mutex_);
+  return tree_->getNumLeafNodes();
+}
+
+size_t OccupancyMap::memory_bytes() const {
+  std::shared_lock lock(mutex_);
+  return tree_->memoryUsage();
 }
 
 Occupancy OccupancyMap::Classify(const octomap::OcTreeKey& key) const {
@@ -84,6 +96,7 @@ Occupancy OccupancyMap::Classify(const octomap::OcTreeKey& key) const {
 Occupancy OccupancyMap::At(const Eigen::Vector3d& p) const {
   octomap::OcTreeKey key;
   if (!tree_->coordToKeyChecked(p.x(), p.y(), p.z(), key)) return Occupancy::kUnknown;
+  std::shared_lock lock(mutex_);
   return Classify(key);
 }
 
@@ -97,6 +110,7 @@ std::vector<Occupancy> OccupancyMap::Along(const Eigen::Vector3d& a, const Eigen
   std::vector<Occupancy> states;
   states.reserve(keys.size());
   if (centres) centres->clear();
+  std::shared_lock lock(mutex_);
   for (const auto& key : keys) {
     states.push_back(Classify(key));
     if (centres) {
@@ -110,6 +124,7 @@ std::vector<Occupancy> OccupancyMap::Along(const Eigen::Vector3d& a, const Eigen
 std::vector<Eigen::Vector3d> OccupancyMap::Cells(Occupancy state) const {
   std::vector<Eigen::Vector3d> out;
   const double res = tree_->getResolution();
+  std::shared_lock lock(mutex_);
   for (auto it = tree_->begin_leafs(), end = tree_->end_leafs(); it != end; ++it) {
     const bool occupied = tree_->isNodeOccupied(*it);
     if ((state == Occupancy::kOccupied) != occupied || state == Occupancy::kUnknown) continue;
@@ -129,12 +144,13 @@ std::vector<Eigen::Vector3d> OccupancyMap::Cells(Occupancy state) const {
 void OccupancyMap::Save(const std::string& path) const {
   MAVCORE_CHECK(EndsWith(path, ".bt") || EndsWith(path, ".ot"),
                 "occupancy file must end in .bt or .ot: " << path);
+  std::shared_lock lock(mutex_);
   CaptureCerr capture;
   const bool ok = EndsWith(path, ".bt") ? tree_->writeBinaryConst(path) : tree_->write(path);
   if (!ok) throw std::runtime_error("cannot write occupancy map " + path + Reason(capture));
 }
 
-OccupancyMap OccupancyMap::Load(const std::string& path) {
+std::unique_ptr<OccupancyMap> OccupancyMap::Load(const std::string& path) {
   MAVCORE_CHECK(EndsWith(path, ".bt") || EndsWith(path, ".ot"),
                 "occupancy file must end in .bt or .ot: " << path);
   CaptureCerr capture;
@@ -161,7 +177,7 @@ OccupancyMap OccupancyMap::Load(const std::string& path) {
   options.clamp_min = tree->getClampingThresMin();
   options.clamp_max = tree->getClampingThresMax();
   options.occupied_threshold = tree->getOccupancyThres();
-  return OccupancyMap(std::move(tree), options);
+  return std::unique_ptr<OccupancyMap>(new OccupancyMap(std::move(tree), options));
 }
 
 }  // namespace mavcore::mapping

@@ -11,6 +11,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <shared_mutex>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,7 @@ struct OccupancyOptions {
   bool discretize = false;     // one ray per end cell (OctoMap computeDiscreteUpdate)
 };
 
+// Thread-safe: one thread may insert while others query (a planner).
 class OccupancyMap {
  public:
   explicit OccupancyMap(const OccupancyOptions& options = {});
@@ -45,18 +47,16 @@ class OccupancyMap {
   // expanded so that two maps of the same resolution compare cell by cell.
   std::vector<Eigen::Vector3d> Cells(Occupancy state) const;
 
-  double resolution() const { return tree_->getResolution(); }
-  size_t num_leaves() const { return tree_->getNumLeafNodes(); }
-  size_t memory_bytes() const { return tree_->memoryUsage(); }
+  double resolution() const { return options_.resolution; }
+  size_t num_leaves() const;
+  size_t memory_bytes() const;
   const OccupancyOptions& options() const { return options_; }
 
   // Writes .bt (binary) or .ot (full) by the file extension; throws std::runtime_error
   // when the file cannot be written.
   void Save(const std::string& path) const;
   // Reads a .bt or .ot file written by Save or by any OctoMap tool.
-  static OccupancyMap Load(const std::string& path);
-
-  const octomap::OcTree& tree() const { return *tree_; }
+  static std::unique_ptr<OccupancyMap> Load(const std::string& path);
 
  private:
   OccupancyMap(std::unique_ptr<octomap::OcTree> tree, const OccupancyOptions& options);
@@ -64,6 +64,7 @@ class OccupancyMap {
 
   OccupancyOptions options_;
   std::unique_ptr<octomap::OcTree> tree_;
+  mutable std::shared_mutex mutex_;
 };
 
 }  // namespace mavcore::mapping

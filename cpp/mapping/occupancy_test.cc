@@ -68,10 +68,10 @@ TEST(MappingOccupancyMap, FilesReadBackEqual) {
   for (const char* name : {"mavcore_occupancy_test.bt", "mavcore_occupancy_test.ot"}) {
     const std::string path = (dir / name).string();
     map.Save(path);
-    const OccupancyMap back = OccupancyMap::Load(path);
-    EXPECT_DOUBLE_EQ(back.resolution(), 0.1);
-    EXPECT_TRUE(SameCells(back.Cells(Occupancy::kOccupied), map.Cells(Occupancy::kOccupied))) << name;
-    EXPECT_TRUE(SameCells(back.Cells(Occupancy::kFree), map.Cells(Occupancy::kFree))) << name;
+    const auto back = OccupancyMap::Load(path);
+    EXPECT_DOUBLE_EQ(back->resolution(), 0.1);
+    EXPECT_TRUE(SameCells(back->Cells(Occupancy::kOccupied), map.Cells(Occupancy::kOccupied))) << name;
+    EXPECT_TRUE(SameCells(back->Cells(Occupancy::kFree), map.Cells(Occupancy::kFree))) << name;
     std::remove(path.c_str());
   }
 }

@@ -147,3 +147,31 @@ def test_outliers_in_a_long_hover(box_views, free_weight, clean):
     in_free = np.sum(scene.distance_to_surface(obstacles) > np.sqrt(3) / 2 * 0.1 + 1e-6)
     assert (in_free == 0) == clean
     assert len(obstacles) > 30  # the box itself stays an obstacle
+
+
+def test_planner_thread_queries_while_mapping(box_views):
+    """Inserts release the GIL; a second thread's queries meanwhile see whole cubes."""
+    import threading
+
+    _, views = box_views
+    cubes = CubeMap()
+    clouds = [depth_to_cloud(d, SMALL_CAMERA, T) for d, T in views]
+    stop = threading.Event()
+    seen: list[int] = []
+
+    unknown: list[int] = []  # asserts in a thread would not fail the test
+
+    def planner() -> None:
+        while not stop.is_set() or not seen:
+            c = cubes.cubes()
+            unknown.append(c.count(CubeState.UNKNOWN))
+            seen.append(len(c))
+
+    thread = threading.Thread(target=planner)
+    thread.start()
+    for k in range(3):
+        for i, cloud in enumerate(clouds):
+            cubes.insert(cloud, time=k * 10.0 + i)
+    stop.set()
+    thread.join()
+    assert seen and max(seen) <= len(cubes) and not any(unknown)

@@ -68,7 +68,7 @@ class Cubes:
 
 class CubeMap:
     """Sparse cube map; feed it sampled clouds with their time, query it by point, box
-    or segment."""
+    or segment. Thread-safe like :class:`OccupancyMap` (queries return copies)."""
 
     def __init__(self, config: CubeConfig | None = None):
         self.config = config or CubeConfig()

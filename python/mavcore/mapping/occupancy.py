@@ -30,7 +30,10 @@ def _points3(points: ArrayLike, name: str = "points") -> NDArray[np.float64]:
 
 
 class OccupancyMap:
-    """Probabilistic octree of the space (OctoMap); ``.bt``/``.ot`` files open in octovis."""
+    """Probabilistic octree of the space (OctoMap); ``.bt``/``.ot`` files open in octovis.
+
+    Thread-safe: a mapping thread may insert while a planner thread queries (the C++
+    calls release the GIL and lock the map)."""
 
     def __init__(
         self, config: OccupancyConfig | None = None, _tree: _core.OccupancyMap | None = None
