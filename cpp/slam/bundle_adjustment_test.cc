@@ -57,7 +57,7 @@ void ExpectRecovered(const BaProblem& problem, const std::map<int, Pose>& cams,
   for (const auto& [id, p] : problem.points) EXPECT_LT((p.position - points.at(id)).norm(), 10 * tol) << id;
 }
 
-TEST(BundleAdjustment, NoiseFreeReprojectionWithTwoFixedCamerasIsExact) {
+TEST(SlamBundleAdjustment, NoiseFreeReprojectionWithTwoFixedCamerasIsExact) {
   std::map<int, Pose> cams;
   std::map<int, Eigen::Vector3d> points;
   BaProblem problem = MakeProblem(false, &cams, &points);
@@ -72,7 +72,7 @@ TEST(BundleAdjustment, NoiseFreeReprojectionWithTwoFixedCamerasIsExact) {
   ExpectRecovered(problem, cams, points, 1e-6);
 }
 
-TEST(BundleAdjustment, DepthResidualsFixTheScaleWithOneFixedCamera) {
+TEST(SlamBundleAdjustment, DepthResidualsFixTheScaleWithOneFixedCamera) {
   std::map<int, Pose> cams;
   std::map<int, Eigen::Vector3d> points;
   BaProblem problem = MakeProblem(true, &cams, &points);
@@ -85,7 +85,7 @@ TEST(BundleAdjustment, DepthResidualsFixTheScaleWithOneFixedCamera) {
   ExpectRecovered(problem, cams, points, 1e-6);
 }
 
-TEST(BundleAdjustment, FlagsAGrossOutlierObservation) {
+TEST(SlamBundleAdjustment, FlagsAGrossOutlierObservation) {
   std::map<int, Pose> cams;
   std::map<int, Eigen::Vector3d> points;
   BaProblem problem = MakeProblem(true, &cams, &points);
@@ -101,7 +101,7 @@ TEST(BundleAdjustment, FlagsAGrossOutlierObservation) {
   EXPECT_EQ(flagged, 1);
 }
 
-TEST(BundleAdjustment, MissingPointIsAnError) {
+TEST(SlamBundleAdjustment, MissingPointIsAnError) {
   BaProblem problem;
   problem.cameras[0] = BaCamera{};
   problem.observations.push_back(BaObservation{0, 42, Eigen::Vector2d(1, 1)});

@@ -405,10 +405,8 @@ void Mapper::BundleAdjust(const std::vector<int>& keyframes, int iterations, boo
   BaProblem problem;
   std::vector<int> observation_point;    // point id per BA observation
   std::vector<int> observation_keyframe;
-  long long version_before = 0;
   {
     auto lock = map_->ReadLock();
-    version_before = map_->version;
     const std::set<int> window(keyframes.begin(), keyframes.end());
     for (const auto& [pid, p] : map_->points) {
       bool in_window = false;
@@ -457,7 +455,6 @@ void Mapper::BundleAdjust(const std::vector<int>& keyframes, int iterations, boo
   int culled = 0;
   {
     auto lock = map_->WriteLock();
-    (void)version_before;
     for (const auto& [kid, cam] : problem.cameras) {
       if (cam.fixed) continue;
       auto it = map_->keyframes.find(kid);
@@ -511,28 +508,35 @@ void Mapper::BundleAdjust(const std::vector<int>& keyframes, int iterations, boo
 
 void Mapper::CullKeyFrames(const std::vector<int>& candidates) {
   // Never the first keyframe (the gauge) nor the two newest (still being extended).
-  int removed = 0;
-  auto lock = map_->WriteLock();
-  if (map_->keyframes.size() < 4) return;
-  const int first = map_->keyframes.begin()->first;
-  const int newest = map_->keyframes.rbegin()->first;
-  for (int kid : candidates) {
-    if (kid == first || kid >= newest - 1 || map_->keyframes.count(kid) == 0) continue;
-    int seen = 0, redundant = 0;
-    for (const auto& [pid, p] : map_->points) {
-      bool observed = false;
-      for (const Observation& o : p.observations) observed |= o.keyframe == kid;
-      if (!observed) continue;
-      ++seen;
-      if (p.observations.size() >= 4) ++redundant;
-    }
-    if (seen > 0 && redundant >= options_.mapper.redundant_keyframe_ratio * seen) {
-      map_->RemoveKeyFrame(kid);
-      ++removed;
+  // The redundancy count runs under the shared lock; only removal is exclusive.
+  std::vector<int> redundant_keyframes;
+  {
+    auto lock = map_->ReadLock();
+    if (map_->keyframes.size() < 4) return;
+    const int first = map_->keyframes.begin()->first;
+    const int newest = map_->keyframes.rbegin()->first;
+    for (int kid : candidates) {
+      if (kid == first || kid >= newest - 1 || map_->keyframes.count(kid) == 0) continue;
+      int seen = 0, redundant = 0;
+      for (const auto& [pid, p] : map_->points) {
+        bool observed = false;
+        for (const Observation& o : p.observations) observed |= o.keyframe == kid;
+        if (!observed) continue;
+        ++seen;
+        if (p.observations.size() >= 4) ++redundant;  // seen by >= 3 other keyframes
+      }
+      if (seen > 0 && redundant >= options_.mapper.redundant_keyframe_ratio * seen) {
+        redundant_keyframes.push_back(kid);
+      }
     }
   }
+  if (redundant_keyframes.empty()) return;
+  {
+    auto lock = map_->WriteLock();
+    for (int kid : redundant_keyframes) map_->RemoveKeyFrame(kid);
+  }
   std::lock_guard<std::mutex> stats_lock(stats_mutex_);
-  stats_.keyframes_culled += removed;
+  stats_.keyframes_culled += static_cast<int>(redundant_keyframes.size());
 }
 
 }  // namespace mavcore::slam

@@ -16,7 +16,7 @@ cv::Mat Shifted(const cv::Mat& image, double dx, double dy) {
   return out;
 }
 
-TEST(Patch, SubPixelRefinementRecoversAKnownShift) {
+TEST(SlamPatch, SubPixelRefinementRecoversAKnownShift) {
   cv::Mat tex;
   testing::MakeTexture(256, 3).convertTo(tex, CV_8UC1);
   // Camera optics blur: bilinear interpolation is then accurate to a few hundredths.
@@ -31,7 +31,7 @@ TEST(Patch, SubPixelRefinementRecoversAKnownShift) {
   EXPECT_NEAR(uv.y(), 127.4, 0.05);
 }
 
-TEST(Patch, ZmssdIsZeroOnTheSourceAndInvariantToBrightness) {
+TEST(SlamPatch, ZmssdIsZeroOnTheSourceAndInvariantToBrightness) {
   cv::Mat tex;
   testing::MakeTexture(128, 4).convertTo(tex, CV_8UC1);
   const PatchTemplate t = WarpTemplate(tex, Eigen::Vector2d(60, 70), Eigen::Matrix2d::Identity());
@@ -42,7 +42,7 @@ TEST(Patch, ZmssdIsZeroOnTheSourceAndInvariantToBrightness) {
   EXPECT_GT(Zmssd(t, tex, 66, 70), 1000.f);
 }
 
-TEST(Patch, FlatPatchIsInvalid) {
+TEST(SlamPatch, FlatPatchIsInvalid) {
   cv::Mat flat(64, 64, CV_8UC1, cv::Scalar(100));
   EXPECT_FALSE(WarpTemplate(flat, Eigen::Vector2d(32, 32), Eigen::Matrix2d::Identity()).valid);
   EXPECT_FALSE(WarpTemplate(flat, Eigen::Vector2d(1, 1), Eigen::Matrix2d::Identity()).valid);

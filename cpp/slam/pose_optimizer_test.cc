@@ -35,7 +35,7 @@ Pose Perturbed(const Pose& T, double dt, double dr) {
   return ExpSE3(xi) * T;
 }
 
-TEST(PoseOptimizer, AnalyticJacobianMatchesNumeric) {
+TEST(SlamPoseOptimizer, AnalyticJacobianMatchesNumeric) {
   const Intrinsics K = testing::TestCamera();
   const Pose T = Perturbed(Pose::Identity(), 0.1, 0.05);
   PoseMeasurement m;
@@ -56,13 +56,13 @@ TEST(PoseOptimizer, AnalyticJacobianMatchesNumeric) {
   }
 }
 
-TEST(PoseOptimizer, ExpLogRoundTrip) {
+TEST(SlamPoseOptimizer, ExpLogRoundTrip) {
   Eigen::Matrix<double, 6, 1> xi;
   xi << 0.3, -0.1, 0.7, 0.4, -0.2, 0.9;
   EXPECT_NEAR((LogSE3(ExpSE3(xi)) - xi).norm(), 0.0, 1e-12);
 }
 
-TEST(PoseOptimizer, RecoversExactPoseFromNoiseFreeProjections) {
+TEST(SlamPoseOptimizer, RecoversExactPoseFromNoiseFreeProjections) {
   const Intrinsics K = testing::TestCamera();
   const Pose truth = Perturbed(Pose::Identity(), 0.2, 0.1);
   const auto ms = Measurements(K, truth, 80, 0.0, 3);
@@ -73,7 +73,7 @@ TEST(PoseOptimizer, RecoversExactPoseFromNoiseFreeProjections) {
   EXPECT_LT(Eigen::AngleAxisd(est.T_cam_world.linear() * truth.linear().transpose()).angle(), 1e-9);
 }
 
-TEST(PoseOptimizer, TukeyRejectsGrossOutliers) {
+TEST(SlamPoseOptimizer, TukeyRejectsGrossOutliers) {
   const Intrinsics K = testing::TestCamera();
   const Pose truth = Perturbed(Pose::Identity(), -0.1, 0.05);
   auto ms = Measurements(K, truth, 100, 0.5, 4);
@@ -84,7 +84,7 @@ TEST(PoseOptimizer, TukeyRejectsGrossOutliers) {
   EXPECT_GE(est.num_inliers, 70);
 }
 
-TEST(PoseOptimizer, CovarianceMatchesMonteCarloSpread) {
+TEST(SlamPoseOptimizer, CovarianceMatchesMonteCarloSpread) {
   const Intrinsics K = testing::TestCamera();
   const Pose truth = Perturbed(Pose::Identity(), 0.1, 0.05);
   const double noise = 1.0;
@@ -113,7 +113,7 @@ TEST(PoseOptimizer, CovarianceMatchesMonteCarloSpread) {
   }
 }
 
-TEST(PoseOptimizer, TooFewMeasurementsIsNotConverged) {
+TEST(SlamPoseOptimizer, TooFewMeasurementsIsNotConverged) {
   const Intrinsics K = testing::TestCamera();
   const auto ms = Measurements(K, Pose::Identity(), 2, 0.0, 7);
   EXPECT_FALSE(OptimizePose(K, ms, Pose::Identity(), 5).converged);

@@ -7,7 +7,7 @@
 namespace mavcore::slam {
 namespace {
 
-TEST(Scale, DisparityDepthRoundTrip) {
+TEST(SlamScale, DisparityDepthRoundTrip) {
   // Kinect-like: reference plane 1.5 m, f = 580 px, b = 7.5 cm.
   for (double z : {0.6, 1.0, 1.5, 3.0, 6.0}) {
     const double d = DepthToDisparity(z, 1.5, 580.0, 0.075);
@@ -17,14 +17,14 @@ TEST(Scale, DisparityDepthRoundTrip) {
   EXPECT_THROW(DisparityToDepth(1.0, 1.5, -1.0, 0.075), std::invalid_argument);
 }
 
-TEST(Scale, DepthPixelToPointIsThePinholeInverse) {
+TEST(SlamScale, DepthPixelToPointIsThePinholeInverse) {
   const Intrinsics K{500, 510, 320, 240, 640, 480};
   const Eigen::Vector3d p = DepthPixelToPoint(K, 400, 100, 2.0);
   EXPECT_NEAR((K.Project(p) - Eigen::Vector2d(400, 100)).norm(), 0.0, 1e-12);
   EXPECT_DOUBLE_EQ(p.z(), 2.0);
 }
 
-TEST(Scale, RegisterDepthAppliesTheExtrinsics) {
+TEST(SlamScale, RegisterDepthAppliesTheExtrinsics) {
   const Intrinsics K{500, 500, 31.5, 23.5, 64, 48};
   cv::Mat depth(48, 64, CV_32FC1, cv::Scalar(2.0f));
   Pose T_rgb_ir = Pose::Identity();
@@ -33,7 +33,7 @@ TEST(Scale, RegisterDepthAppliesTheExtrinsics) {
   EXPECT_FLOAT_EQ(reg.at<float>(24, 32), 2.5f);
 }
 
-TEST(Scale, Algorithm1RecoversScaleAndRejectsOutliers) {
+TEST(SlamScale, Algorithm1RecoversScaleAndRejectsOutliers) {
   std::mt19937 rng(1);
   std::normal_distribution<double> noise(0.0, 0.01);
   std::vector<double> visual, depth;
@@ -52,13 +52,13 @@ TEST(Scale, Algorithm1RecoversScaleAndRejectsOutliers) {
   EXPECT_GT(s.num_kept, 100);
 }
 
-TEST(Scale, EqualRatiosAreAllKept) {
+TEST(SlamScale, EqualRatiosAreAllKept) {
   const ScaleEstimate s = EstimateScale({2, 4, 6}, {1, 2, 3});
   EXPECT_DOUBLE_EQ(s.scale, 2.0);
   EXPECT_EQ(s.num_kept, 3);
 }
 
-TEST(Scale, MissingDepthIsIgnoredAndSizesMustMatch) {
+TEST(SlamScale, MissingDepthIsIgnoredAndSizesMustMatch) {
   const ScaleEstimate s = EstimateScale({2, 4, 6}, {1, 0, 3});
   EXPECT_EQ(s.num_kept, 2);
   EXPECT_FALSE(s.kept[1]);

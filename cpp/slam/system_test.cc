@@ -58,13 +58,13 @@ double Ate(const std::vector<TrackingResult>& results, const std::vector<Pose>& 
   return est.empty() ? 1e9 : testing::TranslationRmse(est, gt);
 }
 
-class DepthModes : public ::testing::TestWithParam<DepthMode> {};
+class SlamDepthModes : public ::testing::TestWithParam<DepthMode> {};
 
 // Depth from the first frame only leaves the monocular scale drift of the
 // triangulated points (thesis Table 3.2, first column): a looser bound there.
 double AteBound(DepthMode mode) { return mode == DepthMode::kDepthFirstFrame ? 0.015 : 0.005; }
 
-TEST_P(DepthModes, NoiseFreeRoomIsTrackedWithinBound) {
+TEST_P(SlamDepthModes, NoiseFreeRoomIsTrackedWithinBound) {
   const Sequence& seq = Room90();
   SlamSystem slam(testing::TestCamera(), Options(GetParam()));
   const auto results = TrackFrames(slam, seq, 0, seq.gray.size());
@@ -80,7 +80,7 @@ TEST_P(DepthModes, NoiseFreeRoomIsTrackedWithinBound) {
   EXPECT_LT(std::sqrt(cov(0, 0)), 0.01);
 }
 
-INSTANTIATE_TEST_SUITE_P(Slam, DepthModes,
+INSTANTIATE_TEST_SUITE_P(Slam, SlamDepthModes,
                          ::testing::Values(DepthMode::kRgbd, DepthMode::kDepthEveryFrame,
                                            DepthMode::kDepthFirstFrame),
                          [](const auto& info) {
