@@ -28,6 +28,11 @@ Vec3 = tuple[float, float, float]
 # Rays are ignored closer than this to the optical centre (avoids the 1/z blow-up).
 NEAR_CLIP_M = 1e-3
 # Fixed room lighting: mostly from above, so walls, floor and box faces differ in brightness.
+# Vertex pairs of the edges of a rectangle (corners()) and of a box (_cylinder_corners).
+_RECT_EDGES = np.array([[0, 1], [1, 2], [2, 3], [3, 0]])
+_BOX_EDGES = np.array(
+    [[0, 1], [2, 3], [4, 5], [6, 7], [0, 2], [1, 3], [4, 6], [5, 7], [0, 4], [1, 5], [2, 6], [3, 7]]
+)
 _LIGHT_DIR = np.array([0.35, 0.25, 1.0]) / np.linalg.norm([0.35, 0.25, 1.0])
 _AMBIENT = 0.55
 
@@ -263,13 +268,13 @@ class Scene:
         t = np.zeros((h, w), np.float32)
         cos_inc = np.zeros((h, w), np.float32)
         shade = np.zeros((h, w), np.float32)
+        hits = RayHits(depth, surface, s, t, cos_inc, shade)
         corners = self._corners
-        rect_edges = np.array([[0, 1], [1, 2], [2, 3], [3, 0]])
         for i in range(len(self.planes)):
             num = float(self._normals[i] @ (self._centers[i] - origin))
             if self._one_sided[i] and num >= 0.0:
                 continue  # camera behind an outward face of a solid: never its first hit
-            box = _pixel_bbox(corners[i], rect_edges, R, origin, cam_rays)
+            box = _pixel_bbox(corners[i], _RECT_EDGES, R, origin, cam_rays)
             if box is None:
                 continue
             v0, v1, u0, u1 = box
@@ -294,43 +299,13 @@ class Scene:
             t[v0:v1, u0:u1][hit] = (b[hit] + hy) * surf.t_per_m
             cos_inc[v0:v1, u0:u1][hit] = np.abs(dn[hit]) / ray_norm[v0:v1, u0:u1][hit]
             shade[v0:v1, u0:u1][hit] = self._plane_shade[i]
-        box_edges = np.array(
-            [
-                [0, 1],
-                [2, 3],
-                [4, 5],
-                [6, 7],
-                [0, 2],
-                [1, 3],
-                [4, 6],
-                [5, 7],
-                [0, 4],
-                [1, 5],
-                [2, 6],
-                [3, 7],
-            ]
-        )
         for k, cyl in enumerate(self.cylinders):
-            box = _pixel_bbox(self._cylinder_corners(cyl), box_edges, R, origin, cam_rays)
+            box = _pixel_bbox(self._cylinder_corners(cyl), _BOX_EDGES, R, origin, cam_rays)
             if box is None:
                 continue
             side_id = len(self.planes) + 2 * k
-            _cast_cylinder(
-                cyl,
-                side_id,
-                self.surfaces,
-                box,
-                dirs,
-                ray_norm,
-                origin,
-                depth,
-                surface,
-                s,
-                t,
-                cos_inc,
-                shade,
-            )
-        return RayHits(depth, surface, s, t, cos_inc, shade)
+            _cast_cylinder(cyl, side_id, self.surfaces, box, dirs, ray_norm, origin, hits)
+        return hits
 
     # ------------------------------------------------------------------ distances
     def distance_to_surface(self, points_world: ArrayLike) -> NDArray[np.float64]:
@@ -463,14 +438,11 @@ def _cast_cylinder(
     dirs: NDArray,
     ray_norm: NDArray,
     origin: NDArray,
-    depth: NDArray,
-    surface: NDArray,
-    s: NDArray,
-    t: NDArray,
-    cos_inc: NDArray,
-    shade: NDArray,
+    hits: RayHits,
 ) -> None:
     v0, v1, u0, u1 = box
+    depth, surface, s, t = hits.depth, hits.surface, hits.s, hits.t
+    cos_inc, shade = hits.cos_incidence, hits.shade
     # Float64 here: the quadratic loses precision near tangent rays in float32.
     d = dirs[v0:v1, u0:u1].astype(np.float64)
     cx, cy, z0 = cyl.base
