@@ -4,8 +4,9 @@
 
 Sequences come from mavcore.synth (Kinect depth noise on, 640x480, 30 Hz), cached under
 mavcore's cache folder. Poses are the ground truth, so the numbers measure the maps and
-not a tracker. Times are medians over the frames taken by the (3.13) time law, measured
-around the C++ calls from Python on this (shared) machine.
+not a tracker. Times are medians over the frames taken by the (3.13) time law: CPU time
+of the calling thread around the (single-threaded) C++ calls, so that other work on a
+shared machine does not inflate them.
 """
 
 from __future__ import annotations
@@ -54,9 +55,11 @@ def sequence(preset: str, frames: int) -> Path:
 
 
 def timed(fn, *args):
-    t0 = time.perf_counter()
+    """(result, CPU seconds of this thread). The C++ calls run single-threaded in the
+    calling thread, so CPU time measures them without the waits a shared machine adds."""
+    t0 = time.thread_time()
     out = fn(*args)
-    return out, time.perf_counter() - t0
+    return out, time.thread_time() - t0
 
 
 def keys(centres: np.ndarray, res: float) -> set[tuple[int, int, int]]:
@@ -225,14 +228,14 @@ def main() -> None:
             ["seq", "cloud", "points/frame", "map MB (15 B/pt)", "mean mm", "p95 mm"],
         ),
         "time": (
-            f"OctoMap at 10 cm: time per frame (median; load average {load:.1f} on "
+            f"OctoMap at 10 cm: CPU time per frame (median; load average {load:.1f} on "
             f"{os.cpu_count()} cores) and occupied cells against the full cloud's",
             [
                 "seq",
                 "cloud",
                 "points/frame",
-                "cloud ms (C++)",
-                "OctoMap ms",
+                "cloud CPU ms (C++)",
+                "OctoMap CPU ms",
                 "Mpts/s",
                 "cloud+OctoMap Hz",
                 "insertion speed-up",
@@ -243,7 +246,7 @@ def main() -> None:
         ),
         "frames": (
             "Time law (3.13) and cube map",
-            ["seq", "frames", "taken", "taken Hz", "cube map ms/frame", "cubes"],
+            ["seq", "frames", "taken", "taken Hz", "cube map CPU ms/frame", "cubes"],
         ),
         "outliers": (
             "1% outliers in front of the surfaces: obstacle cubes in free space (centre "
