@@ -65,3 +65,8 @@ def test_info_on_real_euroc(euroc_v101: Path) -> None:
     out = run("info", str(euroc_v101))
     assert out.returncode == 0, out.stderr
     assert "95 frames" in out.stdout and "29120 samples" in out.stdout
+
+
+def test_usage_errors_exit_2() -> None:
+    assert run("eval").returncode == 2
+    assert run("no-such-command").returncode == 2

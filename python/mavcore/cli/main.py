@@ -44,27 +44,16 @@ _register()
 
 
 def main() -> None:
-    """Console entry point: clean one-line errors instead of tracebacks for bad input."""
+    """Console entry point: usage errors are reported by typer (exit 2); bad input
+    ends with a one-line reason naming the file and line (exit 2) instead of a traceback."""
     try:
-        app(standalone_mode=False)
+        app()
     except (DataFormatError, ValueError, FileNotFoundError) as exc:
         typer.secho(f"mavcore: error: {exc}", err=True, fg=typer.colors.RED)
         sys.exit(2)
-    except typer.Exit as exc:
-        sys.exit(exc.exit_code)
-    except typer.Abort:
-        typer.secho("mavcore: aborted", err=True)
-        sys.exit(130)
     except KeyboardInterrupt:
         typer.secho("mavcore: interrupted", err=True)
         sys.exit(130)
-    except Exception as exc:  # click usage errors and the like
-        import click
-
-        if isinstance(exc, click.ClickException):
-            exc.show()
-            sys.exit(exc.exit_code)
-        raise
 
 
 if __name__ == "__main__":
