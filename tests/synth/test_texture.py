@@ -47,3 +47,17 @@ def test_rendered_frames_have_corners_everywhere(name: str) -> None:
     assert len(corners) > 500
     cells = {(int(x) // 80, int(y) // 80) for x, y in corners[:, :2]}
     assert len(cells) >= 0.9 * (640 // 80) * (480 // 80)
+
+
+def test_detail_fades_continuously_across_mip_levels() -> None:
+    """Trilinear filtering: no jump where the pixel footprint crosses a power of two."""
+    tex = photo_texture("gravel")
+    rng = np.random.default_rng(2)
+    s, t = rng.random(5000), rng.random(5000)
+    for footprint in (2.0, 4.0, 8.0):
+        below = tex.sample(s, t, np.full_like(s, footprint * 0.999))
+        above = tex.sample(s, t, np.full_like(s, footprint * 1.001))
+        assert np.abs(below - above).max() < 0.01
+    half_way = tex.sample(s, t, np.full_like(s, 2**1.5))
+    ends = tex.sample(s, t, np.full_like(s, 2.0)), tex.sample(s, t, np.full_like(s, 4.0))
+    np.testing.assert_allclose(half_way, 0.5 * (ends[0] + ends[1]), atol=1e-5)

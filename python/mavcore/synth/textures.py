@@ -70,21 +70,26 @@ class Texture:
         """Colours at texture coordinates ``s, t`` (in units of the full image: 1.0 is one
         image width / height; values outside [0, 1) repeat the image mirrored, so tiles join
         without seams). ``texel_footprint`` is the size of the pixel on the surface in
-        full-resolution texels and selects the mip level. Returns (N, 3) float32."""
+        full-resolution texels and selects the mip levels. Returns (N, 3) float32."""
         s = np.asarray(s, dtype=np.float32).ravel()
         t = np.asarray(t, dtype=np.float32).ravel()
+        # Trilinear filtering: blend the two mip levels around log2(footprint), so detail
+        # fades smoothly with distance instead of jumping where the level changes (which
+        # would make corners flicker from frame to frame).
+        top = len(self.levels) - 1
         level = np.log2(np.maximum(np.asarray(texel_footprint, dtype=np.float32).ravel(), 1.0))
-        level = np.clip(np.rint(level).astype(np.int32), 0, len(self.levels) - 1)
-        if level.size == 0:
-            return np.empty((0, 3), np.float32)
-        lo, hi = int(level.min()), int(level.max())
-        if lo == hi:
-            return _bilinear_mirrored(self.levels[lo], s, t)
+        level = np.minimum(level, np.float32(top))
+        base = np.minimum(level.astype(np.int32), max(top - 1, 0))
+        frac = (level - base)[:, None]
         out = np.empty((s.size, 3), np.float32)
-        for lv in range(lo, hi + 1):
-            sel = np.flatnonzero(level == lv)
-            if len(sel):
-                out[sel] = _bilinear_mirrored(self.levels[lv], s[sel], t[sel])
+        for lv in np.unique(base):
+            sel = np.flatnonzero(base == lv)
+            fine = _bilinear_mirrored(self.levels[lv], s[sel], t[sel])
+            if top == 0:
+                out[sel] = fine
+                continue
+            coarse = _bilinear_mirrored(self.levels[lv + 1], s[sel], t[sel])
+            out[sel] = fine + frac[sel] * (coarse - fine)
         return out
 
 
