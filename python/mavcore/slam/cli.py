@@ -31,7 +31,17 @@ def write_outputs(run, seq, out: Path) -> dict:
     stages = list(run.estimates[0].timings) if run.estimates else []
     with (out / "timings.csv").open("w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["timestamp", "state", "inliers", "matched", "keyframe", "scale", *stages])
+        # position_sigma_m: sqrt of the trace of the pose covariance's position block.
+        header = [
+            "timestamp",
+            "state",
+            "inliers",
+            "matched",
+            "keyframe",
+            "scale",
+            "position_sigma_m",
+        ]
+        w.writerow([*header, *stages])
         for e in run.estimates:
             w.writerow(
                 [
@@ -41,6 +51,7 @@ def write_outputs(run, seq, out: Path) -> dict:
                     e.matched,
                     int(e.keyframe_added),
                     f"{e.scale:.5f}",
+                    f"{np.sqrt(np.trace(e.covariance[:3, :3])):.6f}",
                 ]
                 + [f"{e.timings[s]:.3f}" for s in stages]
             )
