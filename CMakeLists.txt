@@ -44,3 +44,8 @@ if(MAVCORE_BUILD_PYTHON)
   endif()
   add_subdirectory(cpp/bindings)
 endif()
+
+# Small data the package needs at run time (the default sequence recipe).
+if(MAVCORE_BUILD_PYTHON)
+  install(FILES data/default_sequence.yaml DESTINATION mavcore/data)
+endif()

@@ -32,7 +32,7 @@ from mavcore.errors import DataFormatError
 from mavcore.geometry import invert_pose
 from mavcore.io.images import write_depth_png
 from mavcore.io.trajectory import write_tum_trajectory
-from mavcore.paths import cache_dir, project_root
+from mavcore.paths import PACKAGE_DIR, cache_dir, project_root
 from mavcore.synth.imu import ImuModel, simulate_imu
 from mavcore.synth.presets import get_preset
 from mavcore.synth.render import (
@@ -427,13 +427,18 @@ def load_trajectory(seq_dir: str | Path) -> RigidTrajectory:
 
 
 def default_recipe_path() -> Path:
-    """``data/default_sequence.yaml`` of the source checkout."""
+    """``data/default_sequence.yaml``: the source checkout's, else the copy installed in
+    the package (``mavcore/data``) by ``pip install``."""
     root = project_root()
-    if root is None:
-        raise FileNotFoundError(
-            "default sequence recipe data/default_sequence.yaml not found (ships with the source)"
-        )
-    return root / "data" / "default_sequence.yaml"
+    candidates = [] if root is None else [root / "data" / "default_sequence.yaml"]
+    candidates.append(PACKAGE_DIR / "data" / "default_sequence.yaml")
+    for path in candidates:
+        if path.is_file():
+            return path
+    raise FileNotFoundError(
+        "default sequence recipe not found (looked in "
+        + ", ".join(str(c) for c in candidates) + "); reinstall mavcore"
+    )
 
 
 def default_sequence(progress: bool = True, recipe: str | Path | None = None) -> Path:
