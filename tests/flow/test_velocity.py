@@ -193,5 +193,26 @@ def test_bias_terms_match_monte_carlo(motion):
 
         dA = build_system(noisy(fk), noisy(fs), R_s, a_bar, st, N, T)[0] - A
         E_AA += dA.T @ dA / n
-    model, _ = _bias_terms(fk, fs, R_s, a_bar, st, N, T, np.ones(len(b)), sigma)
+    m = _bias_terms(fk, fs, R_s, a_bar, st, N, T, np.ones(len(b)), sigma)
+    model = np.block([[m.Hvv, m.Hvd], [m.Hvd.T, np.diag(m.hdd)]])
     np.testing.assert_allclose(model, E_AA, atol=0.08 * np.abs(E_AA).max())
+
+
+def test_robust_solver_ignores_mismatched_tracks(motion):
+    """Three of twelve tracks are mismatches (wrong bearing at one station): the plain
+    closed form is pulled off, RANSAC keeps the nine consistent tracks and is exact."""
+    from mavcore.flow.velocity import solve_velocity_robust
+
+    fk, _, fs, R_s, a_bar, st = problem(motion, 250, 2, POINTS)
+    bad = fs.copy()
+    rng = np.random.default_rng(4)
+    for i in (1, 5, 9):
+        bad[0, i] = bad[0, i] + rng.normal(0, 0.05, 3)
+        bad[0, i] /= np.linalg.norm(bad[0, i])
+    truth = motion.velocity_body(250)
+    plain = solve_velocity(fk, bad, R_s, a_bar, st, N, T)
+    assert not plain.ok or np.linalg.norm(plain.velocity - truth) > 0.05
+    robust = solve_velocity_robust(fk, bad, R_s, a_bar, st, N, T, rng=rng, inlier_angle=1e-4)
+    assert robust.ok
+    np.testing.assert_allclose(robust.velocity, truth, atol=1e-9)
+    assert len(robust.depths) == 9

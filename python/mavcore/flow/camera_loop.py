@@ -24,7 +24,9 @@ from mavcore.synth import Scene, TexturedPlane, render_rgbd
 FloatArray = NDArray[np.float64]
 # Corridor (z down) to synth (z up) world: half turn about x.
 T_SYNTH_NED = np.diag([1.0, -1.0, -1.0, 1.0])
-WALL_TEXTURES = ("brick", "gravel", "grass", "coffee", "text", "moon", "coins", "page")
+# Non-periodic photographs only: on brick or text LK can lock onto the wrong repeat of
+# the pattern and still pass the forward-backward check.
+WALL_TEXTURES = ("gravel", "grass", "moon", "coffee", "chelsea", "astronaut")
 
 
 def corridor_scene(corridor: Corridor, wall_height: float = 3.0, tile: float = 1.0) -> Scene:
@@ -43,6 +45,22 @@ def corridor_scene(corridor: Corridor, wall_height: float = 3.0, tile: float = 1
                     tuple(centre), tuple(ex), (0.0, 0.0, -1.0), (length, wall_height), texture, tile
                 )
             )
+    # Floor and ceiling: no black background, so no spurious corners on wall edges.
+    left, right = corridor.walls()
+    ys = -np.concatenate([left[:, 1], right[:, 1]])
+    x0, x1 = corridor.x[0] - 5.0, corridor.x[-1] + 5.0
+    centre_y, span_y = 0.5 * (ys.min() + ys.max()), ys.max() - ys.min() + 2.0
+    for z, texture in ((-0.5 * wall_height, "gravel"), (0.5 * wall_height, "moon")):
+        planes.append(
+            TexturedPlane(
+                (0.5 * (x0 + x1), centre_y, z),
+                (1.0, 0.0, 0.0),
+                (0.0, 1.0, 0.0),
+                (x1 - x0, span_y),
+                texture,
+                2.0 * tile,
+            )
+        )
     return Scene(planes, name=f"corridor-{corridor.name}")
 
 

@@ -10,6 +10,7 @@ Frame: a gravity-levelled navigation frame with the world axes of (1.1), z down
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -49,6 +50,13 @@ class NavigationConfig(ConfigModel):
     advanced_features: int = Field(5, ge=1, description="most advanced features averaged in (2.20)")
     max_direction_correction_deg: float = Field(
         45.0, gt=0, description="bound of the planned direction offset"
+    )
+    distance_quantile: Optional[float] = Field(
+        None,
+        gt=0,
+        lt=1,
+        description="use this quantile of each side's distances instead of the minimum "
+        "(robust to a few wrong depths from real feature tracks); None: thesis minimum",
     )
     distance_lowpass: float = Field(
         1.0, gt=0, le=1, description="weight of the new distance (1 = no LP filter)"
@@ -265,6 +273,13 @@ class NavigationController:
             self._d_filt[i] = a * value + (1 - a) * prev
         return self._d_filt[i]
 
+    def _side_distance(self, s: FloatArray, d: FloatArray) -> float:
+        q = self.config.distance_quantile
+        finite = np.isfinite(d)
+        if q is None or not finite.any():
+            return min_mean_distance(s[finite], d[finite], self.config.spatial_window)
+        return float(np.quantile(d[finite], q))
+
     def update(self, points: ArrayLike, velocity: ArrayLike) -> ControlOutput:
         cfg = self.config
         v = np.asarray(velocity, dtype=float).reshape(3)
@@ -277,8 +292,8 @@ class NavigationController:
         left, right = select_roi(P, v_hat, theta_of, cfg.roi_extent_deg, cfg.roi_elevation_deg)
         sL, dL = axis_distances(P[left], v_hat) if left.any() else (np.zeros(0), np.zeros(0))
         sR, dR = axis_distances(P[right], v_hat) if right.any() else (np.zeros(0), np.zeros(0))
-        d_left = self._lowpass(0, min_mean_distance(sL, dL, cfg.spatial_window))
-        d_right = self._lowpass(1, min_mean_distance(sR, dR, cfg.spatial_window))
+        d_left = self._lowpass(0, self._side_distance(sL, dL))
+        d_right = self._lowpass(1, self._side_distance(sR, dR))
         e = lateral_error(d_left, d_right, cfg.d_lateral_safety)  # (2.17)
         f_lat = float(np.clip(self._pd(e), -cfg.f_max, cfg.f_max))  # (2.23)
         f_cru = cruise_force(speed, min(d_left, d_right), cfg)  # (2.18)-(2.19)

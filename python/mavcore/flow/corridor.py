@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, Optional
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,6 +26,7 @@ from mavcore.flow.velocity import (
     VelocityEstimate,
     propagate_velocity,
     solve_velocity,
+    solve_velocity_robust,
     station_terms,
     tracked_station_bearings,
 )
@@ -151,8 +152,18 @@ class CorridorConfig(ConfigModel):
         "points",
         description="simulated feature points, or rendered images + LK (camera in the loop)",
     )
-    camera_yaw_deg: float = Field(65.0, description="yaw of the two side cameras from the nose")
+    camera_yaw_deg: float = Field(60.0, description="yaw of the two side cameras from the nose")
+    camera_hfov_deg: float = Field(90.0, gt=0, lt=170, description="horizontal field of view")
+    camera_width: int = Field(800, gt=0, description="image width (px); height is 5/8 of it")
     image_noise: float = Field(2.0, ge=0, description="std of the image noise (grey levels)")
+    camera_bearing_sigma: float = Field(
+        5e-4,
+        gt=0,
+        description="LK direction accuracy assumed by the estimator in camera mode (rad)",
+    )
+    camera_distance_quantile: Optional[float] = Field(
+        0.1, gt=0, lt=1, description="navigation.distance_quantile used in camera mode"
+    )
     seed: int = 0
     T: float = Field(0.01, gt=0, description="IMU period (s)")
     N: int = Field(10, ge=1, description="IMU samples per image")
@@ -168,6 +179,10 @@ class CorridorConfig(ConfigModel):
     start_offset: float = Field(-0.6, description="start y relative to the centre line (m)")
     vehicle_radius: float = Field(0.15, gt=0, description="collision radius (m)")
     max_time: float = Field(60.0, gt=0, description="give up after this long (s)")
+    stop_on_collision: bool = Field(True, description="end the run when the vehicle hits a wall")
+    robust_features: Optional[int] = Field(
+        None, ge=2, description="RANSAC among this many tracked features (None: thesis, no RANSAC)"
+    )
     velocity_filter: bool = Field(
         True,
         description="fuse closed-form estimates with the IMU prediction "
@@ -246,16 +261,22 @@ def run_corridor(
     corridor = CORRIDORS[cfg.corridor]
     rng = np.random.default_rng(cfg.seed)
     if sensor is None and cfg.sensing == "camera":
-        from mavcore.flow.camera_loop import CameraSensor
+        from mavcore.flow.camera_loop import CameraSensor, wide_camera
 
-        sensor = CameraSensor(corridor, rng, cfg.camera_yaw_deg, image_noise=cfg.image_noise)
+        camera = wide_camera(cfg.camera_hfov_deg, cfg.camera_width, cfg.camera_width * 5 // 8)
+        sensor = CameraSensor(
+            corridor, rng, cfg.camera_yaw_deg, camera, image_noise=cfg.image_noise
+        )
     elif sensor is None:
         sensor, _ = _point_sensor(corridor, cfg, rng)
     T, N, n_s = cfg.T, cfg.N, cfg.n_s
     dt = N * T
     y0 = float(corridor.centre_at(0.0)) + cfg.start_offset
     quad = PointMassQuadrotor(T, position=np.array([0.0, y0, 0.0]))
-    ctrl = NavigationController(cfg.navigation, dt)
+    nav = cfg.navigation
+    if cfg.sensing == "camera" and cfg.camera_distance_quantile is not None:
+        nav = nav.model_copy(update={"distance_quantile": cfg.camera_distance_quantile})
+    ctrl = NavigationController(nav, dt)
     imu = ImuWindowBuffer(T, n_s * N)
     R_est = quad.attitude.copy()  # attitude from gyro integration, known at start
     v_est = np.zeros(3)  # the vehicle starts at rest: a known initial velocity
@@ -294,6 +315,11 @@ def run_corridor(
         if quad.position[0] >= corridor.x[-1]:
             completed = True
             break
+        if (
+            cfg.stop_on_collision
+            and corridor.clearance(quad.position[None, :2])[0] < cfg.vehicle_radius
+        ):
+            break  # crashed: the run ends incomplete, the metrics count the collision
         if step % N == 0:
             ids, f = sensor(frame, quad.position.copy(), quad.attitude)
             history.append((ids, f))
@@ -308,7 +334,7 @@ def run_corridor(
                     N * T**2 * cfg.acc_noise**2 + cfg.velocity_process_noise**2
                 ) * np.eye(3)
                 if len(history) == n_s + 1:
-                    est = _estimate(history, R_k_from, acc, cfg)
+                    est = _estimate(history, R_k_from, acc, cfg, rng)
                     status = est.status
                     if est.ok and not cfg.velocity_filter:
                         v_est = est.velocity
@@ -399,12 +425,15 @@ def _estimate(
     R_k_from: FloatArray,
     acc: FloatArray,
     cfg: CorridorConfig,
+    rng: np.random.Generator,
 ) -> VelocityEstimate:
     """Closed-form velocity from the ``n_f`` features with the most parallax tracked over
-    all ``n_s + 1`` images."""
+    all ``n_s + 1`` images, or RANSAC with ``n_f``-feature samples among the
+    ``robust_features`` with the most parallax."""
     n_s, N = cfg.n_s, cfg.N
     R_s, a_bar, stations = station_terms(R_k_from, acc, N, n_s)
-    picked = tracked_station_bearings(history, R_s, cfg.n_f)
+    robust = cfg.robust_features is not None
+    picked = tracked_station_bearings(history, R_s, cfg.robust_features if robust else cfg.n_f)
     if picked is None:
         return VelocityEstimate(
             "degenerate",
@@ -413,17 +442,23 @@ def _estimate(
             f"fewer than {cfg.n_f} features tracked over {n_s + 1} images",
         )
     fk, fs = picked
-    return solve_velocity(
-        fk,
-        fs,
-        R_s,
-        a_bar,
-        stations,
-        N,
-        cfg.T,
-        sigma_acc=cfg.acc_noise,
-        sigma_bearing=cfg.bearing_noise_rad,
-    )
+    sigma_bearing = cfg.camera_bearing_sigma if cfg.sensing == "camera" else cfg.bearing_noise_rad
+    options = dict(sigma_acc=cfg.acc_noise, sigma_bearing=sigma_bearing)
+    if robust:
+        return solve_velocity_robust(
+            fk,
+            fs,
+            R_s,
+            a_bar,
+            stations,
+            N,
+            cfg.T,
+            rng=rng,
+            sample_size=cfg.n_f,
+            inlier_angle=3 * sigma_bearing,
+            **options,
+        )
+    return solve_velocity(fk, fs, R_s, a_bar, stations, N, cfg.T, **options)
 
 
 def corridor_metrics(run: CorridorRun) -> dict:

@@ -90,8 +90,8 @@ class VelocityEstimate:
     ``velocity`` is ``v_k`` in the current camera frame and ``depths`` the distances
     ``d_k`` of the features at frame ``k``; both are NaN unless ``status == "ok"``.
     ``excitation`` is ``|T^2/2 a_bar|`` of the longest station (m) and
-    ``excitation_threshold`` what it had to exceed; ``conditioning`` is the smallest
-    over largest singular value of the column-scaled system matrix.
+    ``excitation_threshold`` what it had to exceed; ``conditioning`` (0..1) measures how
+    well the velocity is determined once the depths are eliminated (0 = rank-deficient).
     """
 
     status: Status
@@ -109,7 +109,120 @@ class VelocityEstimate:
         return self.status == "ok"
 
 
-def build_system(
+@dataclass
+class LinearSystem:
+    """(2.15) in block form: row ``r`` reads ``V[r] . v + c[r] d[feature[r]] = b[r]``.
+
+    Each depth appears only in its own feature's rows, so ``A`` is block sparse; this
+    form keeps it that way (dense ``A`` on request)."""
+
+    V: FloatArray
+    c: FloatArray
+    feature: NDArray[np.int64]
+    b: FloatArray
+    n_f: int
+
+    def dense(self) -> tuple[FloatArray, FloatArray]:
+        A = np.zeros((len(self.b), 3 + self.n_f))
+        A[:, :3] = self.V
+        A[np.arange(len(self.b)), 3 + self.feature] = self.c
+        return A, self.b.copy()
+
+    def residual(self, x: FloatArray) -> FloatArray:
+        return self.V @ x[:3] + self.c * x[3 + self.feature] - self.b
+
+    def conditioning(self) -> float:
+        """Smallest singular value of the velocity columns (scaled to unit norm) once each
+        feature's depth column is projected out: 0 for a rank-deficient system, at most 1.
+        Computed from the projected rows, without forming normal equations (no loss of
+        precision by cancellation), in O(rows)."""
+        dv = np.linalg.norm(self.V, axis=0)
+        cc = np.bincount(self.feature, self.c**2, self.n_f)
+        if np.any(dv == 0) or np.any(cc == 0):
+            return 0.0
+        Vs = self.V / dv
+        k = (
+            np.stack(
+                [np.bincount(self.feature, self.c * Vs[:, a], self.n_f) for a in range(3)], axis=1
+            )
+            / cc[:, None]
+        )
+        M = Vs - self.c[:, None] * k[self.feature]
+        return float(np.linalg.svd(M, compute_uv=False)[-1])
+
+    def feature_residuals(self, v: FloatArray) -> FloatArray:
+        """Per feature: RMS row residual for velocity ``v`` with the best depth, divided by
+        that depth (an angle for the bearing formulation); inf for a non-positive depth."""
+        r0 = self.b - self.V @ v
+        cc = np.bincount(self.feature, self.c**2, self.n_f)
+        d = np.bincount(self.feature, self.c * r0, self.n_f) / cc
+        res = r0 - self.c * d[self.feature]
+        rows = np.bincount(self.feature, minlength=self.n_f)
+        rms = np.sqrt(np.bincount(self.feature, res**2, self.n_f) / rows)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(d > 0, rms / d, np.inf)
+
+    def normal(self, w2: FloatArray | None = None) -> NormalEquations:
+        """``A^T W A`` and ``A^T W b`` as blocks, in O(rows)."""
+        w2 = np.ones(len(self.b)) if w2 is None else w2
+        Vw = self.V * w2[:, None]
+        Hvd = np.zeros((3, self.n_f))
+        for a in range(3):
+            Hvd[a] = np.bincount(self.feature, Vw[:, a] * self.c, self.n_f)
+        return NormalEquations(
+            Vw.T @ self.V,
+            Hvd,
+            np.bincount(self.feature, w2 * self.c**2, self.n_f),
+            Vw.T @ self.b,
+            np.bincount(self.feature, w2 * self.c * self.b, self.n_f),
+        )
+
+
+@dataclass
+class NormalEquations:
+    """Normal equations of (2.15) with a diagonal depth block (arrow structure)."""
+
+    Hvv: FloatArray
+    Hvd: FloatArray
+    hdd: FloatArray
+    gv: FloatArray
+    gd: FloatArray
+
+    def scaled(self, factor: float) -> NormalEquations:
+        return NormalEquations(
+            factor * self.Hvv,
+            factor * self.Hvd,
+            factor * self.hdd,
+            factor * self.gv,
+            factor * self.gd,
+        )
+
+    def __sub__(self, other: NormalEquations) -> NormalEquations:
+        return NormalEquations(
+            self.Hvv - other.Hvv,
+            self.Hvd - other.Hvd,
+            self.hdd - other.hdd,
+            self.gv - other.gv,
+            self.gd - other.gd,
+        )
+
+    def schur(self) -> FloatArray:
+        """Velocity information left once the depths are eliminated (3x3)."""
+        return self.Hvv - (self.Hvd / self.hdd) @ self.Hvd.T
+
+    def solve(self) -> FloatArray:
+        """Eliminate the depths in closed form, solve 3x3 for the velocity, back-substitute:
+        cost linear in n_f instead of cubic."""
+        v = np.linalg.solve(self.schur(), self.gv - self.Hvd @ (self.gd / self.hdd))
+        return np.concatenate([v, (self.gd - self.Hvd.T @ v) / self.hdd])
+
+    def min_schur_eig(self) -> float:
+        if np.any(self.hdd <= 0):
+            return -np.inf
+        return float(np.linalg.eigvalsh(self.schur())[0])
+
+
+def _compact_system(
     bearings_k: ArrayLike,
     bearings_s: ArrayLike,
     R_k_from_s: ArrayLike,
@@ -118,22 +231,7 @@ def build_system(
     N: int,
     T: float,
     formulation: Literal["bearing", "image_plane"] = "bearing",
-) -> tuple[FloatArray, FloatArray]:
-    """The linear system ``A [v_k; d_k] = b`` of (2.15).
-
-    bearings_k: (n_f, 3) unit feature vectors at frame k (2.2).
-    bearings_s: (n_s, n_f, 3) the same features seen at station frames ``k_s``.
-    R_k_from_s: (n_s, 3, 3) ``R_{k_s}^k``. a_bar: (n_s, 3) ``a_bar_{k_s}^k`` (2.12).
-    stations: (n_s,) the station numbers ``s`` (``k_s = k - s N``).
-
-    Each feature and station gives two rows. (2.5) with (2.11) says that
-    ``w = d f_k + s N T v - T^2/2 a_bar`` is parallel to ``R_{k_s}^k f_{k_s}``; with
-    ``formulation="image_plane"`` the two rows are (2.13)-(2.14) multiplied out,
-    ``(r_x - X r_z)^T w = 0`` and ``(r_y - Y r_z)^T w = 0`` (X, Y the normalized image
-    coordinates at ``k_s``, needs ``z > 0``); with ``"bearing"`` they use two unit
-    vectors orthogonal to the bearing instead, which works for any field of view
-    (omnidirectional cameras) and weighs every row as an angular error.
-    """
+) -> LinearSystem:
     fk = np.atleast_2d(np.asarray(bearings_k, dtype=float))
     fs = np.asarray(bearings_s, dtype=float)
     R = np.asarray(R_k_from_s, dtype=float)
@@ -147,64 +245,57 @@ def build_system(
         raise ValueError(f"need {n_s} rotations (3x3) and {n_s} a_bar vectors")
     if n_s < 1 or n_f < 1:
         raise ValueError("need at least one station and one feature")
-    A = np.zeros((2 * n_s * n_f, 3 + n_f))
-    b = np.zeros(2 * n_s * n_f)
-    for s_idx in range(n_s):
-        if formulation == "image_plane":
-            z = fs[s_idx, :, 2]
-            if np.any(z <= 1e-12):
-                raise ValueError("image_plane formulation needs features in front of the camera")
-            X = fs[s_idx, :, 0] / z
-            Y = fs[s_idx, :, 1] / z
-            e = np.zeros((n_f, 2, 3))
-            e[:, 0, 0] = 1.0
-            e[:, 0, 2] = -X
-            e[:, 1, 1] = 1.0
-            e[:, 1, 2] = -Y
-        elif formulation == "bearing":
-            e = tangent_basis(fs[s_idx])
-        else:
-            raise ValueError(f"formulation must be 'bearing' or 'image_plane', got {formulation!r}")
-        # Rows in frame k: (R e)^T w = 0; for image_plane R e_x-row is r_x - X r_z.
-        rows_k = np.einsum("ab,fib->fia", R[s_idx], e)  # (n_f, 2, 3)
-        block = slice(2 * n_f * s_idx, 2 * n_f * (s_idx + 1))  # rows: feature-major, 2 each
-        A[block, :3] = st[s_idx] * N * T * rows_k.reshape(-1, 3)
-        feature = np.repeat(np.arange(n_f), 2)
-        A[np.arange(block.start, block.stop), 3 + feature] = np.einsum(
-            "fic,fc->fi", rows_k, fk
-        ).reshape(-1)
-        b[block] = 0.5 * T**2 * (rows_k.reshape(-1, 3) @ ab[s_idx])
-    return A, b
+    if formulation == "image_plane":
+        z = fs[..., 2]
+        if np.any(z <= 1e-12):
+            raise ValueError("image_plane formulation needs features in front of the camera")
+        e = np.zeros((n_s, n_f, 2, 3))
+        e[..., 0, 0] = 1.0
+        e[..., 0, 2] = -fs[..., 0] / z
+        e[..., 1, 1] = 1.0
+        e[..., 1, 2] = -fs[..., 1] / z
+    elif formulation == "bearing":
+        e = tangent_basis(fs.reshape(-1, 3)).reshape(n_s, n_f, 2, 3)
+    else:
+        raise ValueError(f"formulation must be 'bearing' or 'image_plane', got {formulation!r}")
+    # Rows in frame k: (R e)^T w = 0; for image_plane the x row is r_x - X r_z (2.13).
+    rows_k = np.einsum("sab,sfib->sfia", R, e)  # (n_s, n_f, 2, 3)
+    V = (st[:, None, None, None] * N * T * rows_k).reshape(-1, 3)
+    c = np.einsum("sfic,fc->sfi", rows_k, fk).reshape(-1)
+    b = (0.5 * T**2 * np.einsum("sfic,sc->sfi", rows_k, ab)).reshape(-1)
+    feature = np.broadcast_to(np.arange(n_f)[None, :, None], (n_s, n_f, 2)).reshape(-1)
+    return LinearSystem(V, c, feature, b, n_f)
 
 
-def _arrow_solve(H: FloatArray, g: FloatArray) -> FloatArray:
-    """Solve normal equations ``H x = g`` whose depth block is diagonal (each ``d_i``
-    appears only in its own feature's rows): the depths are eliminated in closed form
-    (Schur complement) and the velocity solves a 3x3 system, so the cost grows linearly
-    with n_f instead of cubically."""
-    Hvv, Hvd, hdd = H[:3, :3], H[:3, 3:], np.diag(H)[3:]
-    gv, gd = g[:3], g[3:]
-    S = Hvv - (Hvd / hdd) @ Hvd.T
-    v = np.linalg.solve(S, gv - Hvd @ (gd / hdd))
-    d = (gd - Hvd.T @ v) / hdd
-    return np.concatenate([v, d])
-
-
-def _min_schur_eig(H: FloatArray) -> float:
-    """Smallest eigenvalue of the velocity block once the depths are eliminated."""
-    hdd = np.diag(H)[3:]
-    if np.any(hdd <= 0):
-        return -np.inf
-    S = H[:3, :3] - (H[:3, 3:] / hdd) @ H[:3, 3:].T
-    return float(np.linalg.eigvalsh(S)[0])
-
-
-def _normal_equations(
-    A: FloatArray, b: FloatArray, w: FloatArray | None = None
+def build_system(
+    bearings_k: ArrayLike,
+    bearings_s: ArrayLike,
+    R_k_from_s: ArrayLike,
+    a_bar: ArrayLike,
+    stations: ArrayLike,
+    N: int,
+    T: float,
+    formulation: Literal["bearing", "image_plane"] = "bearing",
 ) -> tuple[FloatArray, FloatArray]:
-    Aw = A if w is None else A * w[:, None]
-    bw = b if w is None else b * w
-    return Aw.T @ Aw, Aw.T @ bw
+    """The linear system ``A [v_k; d_k] = b`` of (2.15), dense.
+
+    bearings_k: (n_f, 3) unit feature vectors at frame k (2.2).
+    bearings_s: (n_s, n_f, 3) the same features seen at station frames ``k_s``.
+    R_k_from_s: (n_s, 3, 3) ``R_{k_s}^k``. a_bar: (n_s, 3) ``a_bar_{k_s}^k`` (2.12).
+    stations: (n_s,) the station numbers ``s`` (``k_s = k - s N``).
+
+    Each feature and station gives two rows (station-major, then feature). (2.5) with
+    (2.11) says that ``w = d f_k + s N T v - T^2/2 a_bar`` is parallel to
+    ``R_{k_s}^k f_{k_s}``; with ``formulation="image_plane"`` the two rows are
+    (2.13)-(2.14) multiplied out, ``(r_x - X r_z)^T w = 0`` and ``(r_y - Y r_z)^T w = 0``
+    (X, Y the normalized image coordinates at ``k_s``, needs ``z > 0``); with
+    ``"bearing"`` they use two unit vectors orthogonal to the bearing instead, which works
+    for any field of view (omnidirectional cameras) and weighs every row as an angular
+    error.
+    """
+    return _compact_system(
+        bearings_k, bearings_s, R_k_from_s, a_bar, stations, N, T, formulation
+    ).dense()
 
 
 def _bias_terms(
@@ -217,7 +308,7 @@ def _bias_terms(
     T: float,
     w2: FloatArray,
     sigma: float,
-) -> tuple[FloatArray, FloatArray]:
+) -> NormalEquations:
     """Expected contribution of the bearing noise to ``A^T W A`` and ``A^T W b``.
 
     Noise ``delta f`` on a station bearing tilts each of its tangent rows by ``eps f``
@@ -229,10 +320,9 @@ def _bias_terms(
     from the normal equations removes the bias to first order.
     """
     n_s, n_f = bearings_s.shape[:2]
-    dim = 3 + n_f
-    E_AA = np.zeros((dim, dim))
-    E_Ab = np.zeros(dim)
-    idx = np.arange(n_f)
+    out = NormalEquations(
+        np.zeros((3, 3)), np.zeros((3, n_f)), np.zeros(n_f), np.zeros(3), np.zeros(n_f)
+    )
     for s_idx in range(n_s):
         f_in_k = bearings_s[s_idx] @ R_k_from_s[s_idx].T  # station bearings in frame k
         tangents = np.einsum("ab,fib->fia", R_k_from_s[s_idx], tangent_basis(bearings_s[s_idx]))
@@ -242,19 +332,17 @@ def _bias_terms(
         u_v = stations[s_idx] * N * T * f_in_k  # (n_f, 3) velocity part of u
         u_d = np.einsum("fc,fc->f", f_in_k, bearings_k)  # depth entry of u
         c = 0.5 * T**2 * (f_in_k @ a_bar[s_idx])
-        E_AA[:3, :3] += np.einsum("f,fa,fb->ab", w_f, u_v, u_v)
-        cross = w_f[:, None] * u_v * u_d[:, None]  # (n_f, 3)
-        E_AA[:3, 3 + idx] += cross.T
-        E_AA[3 + idx, :3] += cross
         g_perp = (
             tangents
             - np.einsum("fic,fc->fi", tangents, bearings_k)[..., None] * bearings_k[:, None]
         )
         perp2 = np.einsum("fic,fic->fi", g_perp, g_perp)
-        E_AA[3 + idx, 3 + idx] += w_f * u_d**2 + sigma**2 * np.sum(w_rows * perp2, axis=1)
-        E_Ab[:3] += np.einsum("f,f,fa->a", w_f, c, u_v)
-        E_Ab[3 + idx] += w_f * c * u_d
-    return E_AA, E_Ab
+        out.Hvv += np.einsum("f,fa,fb->ab", w_f, u_v, u_v)
+        out.Hvd += (w_f[:, None] * u_v * u_d[:, None]).T
+        out.hdd += w_f * u_d**2 + sigma**2 * np.sum(w_rows * perp2, axis=1)
+        out.gv += np.einsum("f,f,fa->a", w_f, c, u_v)
+        out.gd += w_f * c * u_d
+    return out
 
 
 def solve_velocity(
@@ -287,8 +375,8 @@ def solve_velocity(
     deviation ``sigma_acc_bias`` (m/s^2) adds ``T^2/2 n^2 sigma_acc_bias`` to the noise
     of the acceleration term, so that a vehicle at rest is not mistaken for an excited one.
 
-    ``method="auto"`` uses the dense solver up to 8 features and the Schur-complement
-    elimination of the depths beyond.
+    ``method="auto"`` uses dense least squares up to 8 features and the Schur-complement
+    elimination of the depths beyond (cost linear in n_f; the system is never densified).
 
     With ``sigma_bearing`` (rad, bearing formulation) the rows are reweighted by their
     first-order noise (``2 sigma_bearing^2 d_i^2`` plus the accelerometer term), the
@@ -300,7 +388,9 @@ def solve_velocity(
     n_f = len(fk)
     if len(st) < 2:
         raise ValueError(f"the closed form needs n_s >= 2 visual stations, got {len(st)}")
-    A, b = build_system(bearings_k, bearings_s, R_k_from_s, a_bar, stations, N, T, formulation)
+    if method not in ("auto", "dense", "schur"):
+        raise ValueError(f"method must be 'auto', 'dense' or 'schur', got {method!r}")
+    system = _compact_system(bearings_k, bearings_s, R_k_from_s, a_bar, stations, N, T, formulation)
     nan_v = np.full(3, np.nan)
     nan_d = np.full(n_f, np.nan)
     longest = int(np.argmax(st))
@@ -310,15 +400,9 @@ def solve_velocity(
         displacement_noise_std(n_long, T, sigma_acc), 0.5 * T**2 * n_long**2 * sigma_acc_bias
     )
     threshold = max(min_excitation, excitation_sigmas * float(noise))
-    # Column scaling makes the singular-value test independent of units.
-    scale = np.linalg.norm(A, axis=0)
-    if np.any(scale == 0):
-        sv_ratio = 0.0
-    else:
-        # Same singular values as A / scale, from the small triangular factor (fast).
-        sv = np.linalg.svd(np.linalg.qr(A / scale, mode="r"), compute_uv=False)
-        sv_ratio = float(sv[-1] / sv[0])
-    common = dict(excitation=excitation, excitation_threshold=threshold, conditioning=sv_ratio)
+    normal = system.normal()
+    conditioning = system.conditioning()
+    common = dict(excitation=excitation, excitation_threshold=threshold, conditioning=conditioning)
     if excitation <= threshold:
         return VelocityEstimate(
             "unobservable",
@@ -328,33 +412,30 @@ def solve_velocity(
             "over the window, scale unobservable",
             **common,
         )
-    if sv_ratio < min_conditioning:
+    if conditioning < min_conditioning:
         return VelocityEstimate(
             "degenerate",
             nan_v,
             nan_d,
-            f"system rank-deficient (singular value ratio {sv_ratio:.3g})",
+            f"system rank-deficient (conditioning {conditioning:.3g})",
             **common,
         )
-    if method not in ("auto", "dense", "schur"):
-        raise ValueError(f"method must be 'auto', 'dense' or 'schur', got {method!r}")
     use_schur = method == "schur" or (method == "auto" and n_f > 8)
     if use_schur:
-        x = _arrow_solve(*_normal_equations(A, b))
+        x = normal.solve()
     else:
-        x, *_ = np.linalg.lstsq(A, b, rcond=None)
+        x, *_ = np.linalg.lstsq(*system.dense(), rcond=None)
     cov = np.full((3, 3), np.nan)
     if sigma_bearing > 0 and formulation == "bearing" and np.all(x[3:] > 0):
         # Weight each row by its first-order noise (bearing noise grows with the
         # distance, plus the accelerometer term), remove the errors-in-variables bias.
-        n_s = len(st)
-        depth_rows = np.tile(np.repeat(x[3:], 2), n_s)
+        depth_rows = x[3 + system.feature]
         sigma_r = np.repeat(
             [displacement_noise_std(int(round(s * N)), T, sigma_acc) for s in st], 2 * n_f
         )
         w2 = 1.0 / (2.0 * sigma_bearing**2 * depth_rows**2 + sigma_r**2)
-        H, g = _normal_equations(A, b, np.sqrt(w2))
-        E_AA, E_Ab = _bias_terms(
+        weighted = system.normal(w2)
+        bias = _bias_terms(
             fk,
             np.asarray(bearings_s, float),
             np.asarray(R_k_from_s, float),
@@ -365,23 +446,26 @@ def solve_velocity(
             w2,
             sigma_bearing,
         )
-        Hc = H - E_AA
-        # The correction is first order: trust it only while it leaves the system well
-        # posed (it removes less than half of any direction's information); otherwise
-        # keep the weighted least-squares solution.
-        if _min_schur_eig(Hc) > 0.5 * _min_schur_eig(H):
-            x = _arrow_solve(Hc, g - E_Ab)
-        else:
-            x = _arrow_solve(H, g)
-        cov = np.linalg.inv(H)[:3, :3]
-    residual = float(np.sqrt(np.mean((A @ x - b) ** 2)))
+        # The correction is first order: apply the largest fraction of it (1, 1/2, 1/4,
+        # ...) that leaves the system well posed, i.e. removes less than half of the
+        # information of any velocity direction; none at all for hopeless windows.
+        floor = 0.5 * weighted.min_schur_eig()
+        x = weighted.solve()
+        for fraction in (1.0, 0.5, 0.25, 0.125):
+            corrected = weighted - bias.scaled(fraction)
+            if corrected.min_schur_eig() > floor:
+                x = corrected.solve()
+                break
+        # The velocity block of the inverse normal matrix is the inverse Schur complement.
+        cov = np.linalg.inv(weighted.schur())
+    residual = float(np.sqrt(np.mean(system.residual(x) ** 2)))
     v, d = x[:3], x[3:]
     if np.any(d <= 0):
         return VelocityEstimate(
             "negative_depth",
             nan_v,
             nan_d,
-            f"solution puts feature(s) {np.flatnonzero(d <= 0).tolist()} behind the camera",
+            f"solution puts feature(s) {np.flatnonzero(d <= 0).tolist()[:10]} behind the camera",
             residual_rms=residual,
             **common,
         )
@@ -472,3 +556,58 @@ def tracked_station_bearings(
         best = np.argsort(cos_parallax)[:n_f]  # smallest cosine = largest angle
         fk, fs = fk[best], fs[:, best]
     return fk, fs
+
+
+def solve_velocity_robust(
+    bearings_k: ArrayLike,
+    bearings_s: ArrayLike,
+    R_k_from_s: ArrayLike,
+    a_bar: ArrayLike,
+    stations: ArrayLike,
+    N: int,
+    T: float,
+    *,
+    rng: np.random.Generator,
+    sample_size: int = 3,
+    iterations: int = 40,
+    inlier_angle: float = 3e-3,
+    **solve_options,
+) -> VelocityEstimate:
+    """RANSAC around :func:`solve_velocity` for real feature tracks, where a few LK
+    mismatches would otherwise dominate the closed form: minimal solves on random
+    ``sample_size``-feature subsets, each feature scored by its angular residual with its
+    best depth, then one solve (weighted if ``sigma_bearing`` is given) on the largest
+    consensus set. The observability checks of :func:`solve_velocity` apply to every
+    solve, so an unobservable window stays unobservable.
+    """
+    fk = np.atleast_2d(np.asarray(bearings_k, dtype=float))
+    fs = np.asarray(bearings_s, dtype=float)
+    n_f = len(fk)
+    if n_f <= sample_size:
+        return solve_velocity(fk, fs, R_k_from_s, a_bar, stations, N, T, **solve_options)
+    system = _compact_system(fk, fs, R_k_from_s, a_bar, stations, N, T)
+    minimal = {k: v for k, v in solve_options.items() if k != "sigma_bearing"}
+    best: NDArray[np.bool_] | None = None
+    first: VelocityEstimate | None = None
+    for _ in range(iterations):
+        pick = rng.choice(n_f, sample_size, replace=False)
+        est = solve_velocity(fk[pick], fs[:, pick], R_k_from_s, a_bar, stations, N, T, **minimal)
+        first = first or est
+        if est.status == "unobservable":
+            return est  # the acceleration test does not depend on the features
+        if not est.ok:
+            continue
+        inliers = system.feature_residuals(est.velocity) < inlier_angle
+        if best is None or inliers.sum() > best.sum():
+            best = inliers
+    if best is None or best.sum() < sample_size:
+        assert first is not None
+        return VelocityEstimate(
+            "degenerate",
+            np.full(3, np.nan),
+            np.full(n_f, np.nan),
+            f"no consensus among {n_f} features ({first.status}: {first.reason})",
+            excitation=first.excitation,
+            excitation_threshold=first.excitation_threshold,
+        )
+    return solve_velocity(fk[best], fs[:, best], R_k_from_s, a_bar, stations, N, T, **solve_options)
