@@ -130,6 +130,27 @@ def test_recursions_match_monte_carlo(N: int, kernel: str, cubic: bool) -> None:
     assert np.all(chk.mean_gap < 0.05 + 4 * chk.mean_sampling_error), chk.mean_gap
 
 
+@pytest.mark.parametrize("N", [1, 4])
+def test_bias_recursion_carries_the_acceleration_error_mean(N: int) -> None:
+    # With the scenarios' small attitude noise the E{w_a} term of (4.25) is below the
+    # Monte-Carlo resolution of P1, so a wrong sign or a dropped E{cos}/E{sin} factor
+    # (Lemma A.2.1) would pass the 5 % test above. Large attitude noise makes that term
+    # many sampling errors wide; the empirical mean must still sit on P1.
+    truth = _polynomial_truth(14, N, 0.1 / N, True, (-np.pi / 4, np.pi / 8, -np.pi / 6))
+    bias = 3e-4
+    vis = (
+        VisionNoise(1e-3, 4e-3, bias, 0.0, 10.0)
+        if N == 1
+        else VisionNoise(2e-4, 6e-4, bias, 0.0, 10.0)
+    )
+    imu = ImuNoise(0.3, [0.15, 0.2, 0.1])
+    chk = check_recursions(truth, N, imu, vis, [5.0, 0.0, 0.0], 4000, seed=9)
+    standard_error = np.sqrt(chk.p2 / chk.runs)
+    # the acceleration term is visible: the error mean is far from the visual bias alone
+    assert np.max(np.abs(chk.mean - bias) / standard_error) > 15
+    assert np.max(np.abs(chk.mean - chk.p1) / standard_error) < 4.5
+
+
 def test_thesis_independence_assumption_mispredicts_async_variance() -> None:
     # The thesis treats w(m-1) and this period's acceleration noise as independent
     # (before (4.27)); with N > 1 the kernels overlap and that variance is off.
