@@ -64,6 +64,17 @@ def test_exact_knee_matches_dense_rho_search() -> None:
     np.testing.assert_allclose(pa.optimal_beta(rho, s, b, h, g)[inside], exact[inside], atol=1e-9)
 
 
+def test_exact_knee_when_the_gap_is_linear_in_beta() -> None:
+    # s + eta_a = gamma^2 makes P2 - P1^2 linear in beta (no quadratic term): the knee is
+    # its root, where P2 = P1^2, as the dense search finds
+    s, b, h, g = 1.0, 0.5, 3.0, 2.0
+    exact = pa.knee_beta_exact(s, b, h, g)
+    dense, _ = pa.knee_beta_grid(s, b, h, g, rho_step=1e-5)
+    p1, p2 = pa.bias_and_variance(exact, s, b, h, g)
+    assert p2 == pytest.approx(p1 * p1, abs=1e-12)
+    assert float(exact) == pytest.approx(float(dense), abs=1e-4)
+
+
 def test_kernels_integrate_constant_and_linear_acceleration() -> None:
     N, T = 7, 0.01
     for kind in ("triangular", "zoh"):

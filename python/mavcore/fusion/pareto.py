@@ -159,7 +159,8 @@ def knee_beta_exact(
     f_b = (A * beta_b + B) * beta_b + C
     # roots by the cancellation-free pair q/A, C/q (C/q stays the root as A -> 0)
     q = -0.5 * (B + np.copysign(np.sqrt(np.maximum(B * B - 4.0 * A * C, 0.0)), B))
-    r1 = np.divide(q, A, out=np.array(beta_v, dtype=float), where=A != 0)
+    # A = 0 (s + eta_a = gamma^2): f is linear, its only root is C/q; r1 must not be taken
+    r1 = np.divide(q, A, out=np.full(np.shape(A), np.inf), where=A != 0)
     r2 = np.divide(C, q, out=np.array(beta_v, dtype=float), where=q != 0)
     inside = (r1 - beta_v) * (r1 - beta_b) <= 0
     root = np.where(inside, r1, r2)
