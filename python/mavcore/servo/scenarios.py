@@ -13,6 +13,7 @@ from pydantic import Field
 from mavcore.config import ConfigModel
 from mavcore.servo.control import ServoGains, StabilityReport, stability_conditions
 from mavcore.servo.dynamics import PlanarQuadrotor
+from mavcore.servo.flatness import flat_to_inputs
 from mavcore.servo.geometry import CylinderGeometry
 from mavcore.servo.minsnap import PiecewisePolynomial, min_snap
 from mavcore.servo.planning import PlanLimits, plan_image_trajectory
@@ -160,7 +161,21 @@ def run_scenario(
         progress=progress,
     )
     d = traj.derivatives(np.linspace(traj.times[0], traj.times[-1], 400))
-    stab = stability_conditions(geom, veh, gains, d, e_v0=np.full(2, cfg.initial_error))
+    # (2.47)-(2.48), (A.13) need the initial attitude errors: the vehicle starts level and at
+    # rest while the first IBVS command asks for θ_c(0) and the plan for θ̇_d(0).
+    att0, rate0 = 0.0, 0.0
+    if len(res.t):
+        att0 = float(res.theta[0] - res.theta_c[0])
+        rate0 = -float(flat_to_inputs(geom, veh, d[:1]).theta_dot[0])
+    stab = stability_conditions(
+        geom,
+        veh,
+        gains,
+        d,
+        e_v0=np.full(2, cfg.initial_error),
+        attitude_error0=att0,
+        rate_error0=rate0,
+    )
     metrics = res.metrics(skip=1.5) if len(res.t) else {}
     if len(res.t):
         metrics["image_rmse_all"] = res.metrics()["image_rmse"]
