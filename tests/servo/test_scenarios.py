@@ -23,3 +23,13 @@ def test_stability_report_uses_the_initial_attitude_error(hover):
     a13 = {c.name: c for c in hover.stability.conditions}["(A.13)"]
     assert a13.lhs == pytest.approx(alpha, rel=1e-9)
     assert a13.holds == (alpha < a13.rhs)
+
+
+def test_vision_position_rmse_uses_the_same_window_as_the_other_metrics(hover):
+    res = hover.result
+    keep = res.t >= res.t[0] + 1.0
+    want = np.sqrt(np.mean(np.sum((res.r_vision[keep] - res.r[keep]) ** 2, axis=1)))
+    assert res.metrics(skip=1.0)["vision_position_rmse"] == pytest.approx(want, rel=1e-12)
+    assert res.metrics(skip=1.0)["vision_position_rmse"] != pytest.approx(
+        res.metrics()["vision_position_rmse"], rel=1e-3
+    )

@@ -85,7 +85,7 @@ class SimulationResult:
             "x_rmse": float(np.sqrt(np.mean(er[:, 0] ** 2))),
             "z_rmse": float(np.sqrt(np.mean(er[:, 1] ** 2))),
             "vision_position_rmse": float(
-                np.sqrt(np.mean(np.sum((self.r_vision - self.r) ** 2, axis=1)))
+                np.sqrt(np.mean(np.sum((self.r_vision[keep] - self.r[keep]) ** 2, axis=1)))
             ),
             "final_image_error": float(np.linalg.norm(self.v[-1] - self.v_d[-1])),
             "peak_pitch_deg": float(np.degrees(np.max(np.abs(self.theta)))),
