@@ -81,7 +81,10 @@ class ServoScenarioConfig(ConfigModel):
             noise=self.noise,
             seed=self.seed,
         )
-        assumed = self.tracker_noise_px / fx if self.tracker else self.noise
+        # With the tracker the added noise (if any) comes on top of its own edge noise.
+        assumed = (
+            float(np.hypot(self.tracker_noise_px / fx, self.noise)) if self.tracker else self.noise
+        )
         return (
             filter_for_noise(cfg.model_copy(update={"noise": assumed})).model_copy(
                 update={"noise": self.noise}

@@ -134,6 +134,17 @@ def geometric_measure(geometry: CylinderGeometry, noise: float = 0.0, seed: int 
     return measure
 
 
+def _with_noise(measure: Measure, noise: float, seed: int) -> Measure:
+    """``measure`` with Gaussian noise of std ``noise`` added to every returned edge pair."""
+    rng = np.random.default_rng(seed)
+
+    def noisy(t: float, r_rel: FloatArray, theta: float) -> FloatArray | None:
+        vm = measure(t, r_rel, theta)
+        return None if vm is None else vm + rng.normal(0.0, noise, 2)
+
+    return noisy
+
+
 def static_target(t: float) -> tuple[FloatArray, FloatArray]:
     return np.zeros(2), np.zeros(2)
 
@@ -155,14 +166,18 @@ def simulate(
     The vehicle starts at rest at Γ^-1(v_d(0) + e_0) (hovering attitude), so the initial
     image error is ``initial_image_error`` in each coordinate (Fig 2.16). ``measure``
     defaults to :func:`geometric_measure` with the configured noise; pass a tracker-based one
-    to put real image processing in the loop. The run stops early (``failed`` set) if the
+    to put real image processing in the loop (the configured noise is then added on top of
+    what it returns). The run stops early (``failed`` set) if the
     vehicle leaves S or the features are lost for ``max_lost`` frames."""
     cfg = config or SimulationConfig()
     if cfg.vision_rate <= 0 or cfg.attitude_rate < cfg.vision_rate:
         raise ValueError("need attitude_rate >= vision_rate > 0")
     if cfg.delay < 0 or cfg.noise < 0:
         raise ValueError("delay and noise must be >= 0")
-    measure = measure or geometric_measure(geometry, cfg.noise, cfg.seed)
+    if measure is None:
+        measure = geometric_measure(geometry, cfg.noise, cfg.seed)
+    elif cfg.noise > 0:
+        measure = _with_noise(measure, cfg.noise, cfg.seed)
     T_end = trajectory.times[-1] if duration is None else trajectory.times[0] + duration
     dt = 1.0 / cfg.attitude_rate
     t = float(trajectory.times[0])
