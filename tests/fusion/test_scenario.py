@@ -138,3 +138,37 @@ def test_cli_bad_options_are_value_errors(tmp_path: Path) -> None:
     assert isinstance(bad.exception, ValueError) and "--biases" in str(bad.exception)
     both = runner.invoke(app, ["scenario", "fusion", "--both", "--config", str(tmp_path / "c.yaml")])
     assert isinstance(both.exception, ValueError) and "one case" in str(both.exception)
+
+
+def _fusion_only_app():  # noqa: ANN202 - the fusion commands alone, as main.py registers them
+    import typer
+    from mavcore.fusion import cli as fusion_cli
+
+    app, scenario_app = typer.Typer(), typer.Typer()
+    app.add_typer(scenario_app, name="scenario")
+    fusion_cli.register(app, scenario_app)
+    return app
+
+
+def test_cli_config_values_are_not_overridden_by_option_defaults(tmp_path: Path) -> None:
+    # runs/seed/dropout from --config used to be replaced by the options' defaults (50, 0, 0)
+    cfg = FusionScenarioConfig(duration_s=3.0, runs=2, seed=5, dropout=0.2)
+    cfg.to_yaml(tmp_path / "c.yaml")
+    args = ["scenario", "fusion", "--config", str(tmp_path / "c.yaml"), "--no-timing"]
+    args += ["--recursion-runs", "0", "--out", str(tmp_path / "o")]
+    result = CliRunner().invoke(_fusion_only_app(), args)
+    assert result.exit_code == 0, result.output
+    used = FusionScenarioConfig.from_yaml(tmp_path / "o" / "config_sync.yaml")
+    assert (used.runs, used.seed, used.dropout) == (2, 5, 0.2)
+    assert "(2 runs" in (tmp_path / "o" / "table4_1.md").read_text()
+    # and a contradicting --async is an error, not silently ignored
+    bad = CliRunner().invoke(_fusion_only_app(), args + ["--async"])
+    assert isinstance(bad.exception, ValueError) and "--async" in str(bad.exception)
+
+
+def test_cli_empty_bias_list_is_a_value_error(tmp_path: Path) -> None:
+    bad = CliRunner().invoke(
+        _fusion_only_app(),
+        ["scenario", "fusion-euroc", "--sequence", str(tmp_path), "--biases", ","],
+    )
+    assert isinstance(bad.exception, ValueError) and "--biases" in str(bad.exception)

@@ -29,14 +29,25 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         both: bool = typer.Option(
             False, "--both", help="run the synchronous and the asynchronous case"
         ),
-        runs: int = typer.Option(50, "--runs", "-n", min=1, help="Monte-Carlo runs per time law"),
+        runs: Optional[int] = typer.Option(
+            None, "--runs", "-n", min=1, help="Monte-Carlo runs per time law [default: 50]"
+        ),
         out: Path = typer.Option(Path("out/fusion"), "--out", "-o", help="output folder"),
-        seed: int = typer.Option(0, "--seed", min=0, help="seed of all random draws"),
-        dropout: float = typer.Option(
-            0.0, "--dropout", min=0.0, max=0.9, help="probability of a missing visual displacement"
+        seed: Optional[int] = typer.Option(
+            None, "--seed", min=0, help="seed of all random draws [default: 0]"
+        ),
+        dropout: Optional[float] = typer.Option(
+            None,
+            "--dropout",
+            min=0.0,
+            max=0.9,
+            help="probability of a missing visual displacement [default: 0]",
         ),
         config: Optional[Path] = typer.Option(
-            None, "--config", help="YAML FusionScenarioConfig, replaces the preset"
+            None,
+            "--config",
+            help="YAML FusionScenarioConfig, replaces the preset (--runs/--seed/--dropout, "
+            "when given, override its values)",
         ),
         timing: bool = typer.Option(
             True, "--timing/--no-timing", help="measure Table 4.4 (single-run step times)"
@@ -79,7 +90,11 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
                     if config
                     else FusionScenarioConfig.preset(mode)
                 )  # type: ignore[arg-type]
-                cfg = cfg.model_copy(update={"runs": runs, "seed": seed, "dropout": dropout})
+                if config and asynchronous and cfg.mode != "async":
+                    raise ValueError(f"--async contradicts mode {cfg.mode!r} in {config}")
+                # only the options given on the command line replace the config's values
+                given = {"runs": runs, "seed": seed, "dropout": dropout}
+                cfg = cfg.model_copy(update={k: v for k, v in given.items() if v is not None})
                 res = run_scenario(
                     cfg, advance=lambda d: bar.update(task, advance=1, description=d), timing=timing
                 )
@@ -143,9 +158,9 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         try:
             biases = [float(b) * 1e-3 for b in biases_mm.split(",") if b.strip()]
         except ValueError:
-            raise ValueError(
-                f"--biases: not a comma-separated list of numbers: {biases_mm!r}"
-            ) from None
+            biases = []
+        if not biases:
+            raise ValueError(f"--biases: not a comma-separated list of numbers: {biases_mm!r}")
         console = Console()
         results = []
         with _progress() as bar:
