@@ -75,6 +75,37 @@ def test_exact_knee_when_the_gap_is_linear_in_beta() -> None:
     assert float(exact) == pytest.approx(float(dense), abs=1e-4)
 
 
+def test_exact_knee_covers_every_branch() -> None:
+    # The scenarios' problems mostly end at the variance minimiser; draw problems over
+    # decades so that the quadratic root and the clipped bias end are both exercised, and
+    # compare with a dense search along the Pareto path beta_v -> beta_b (4.29).
+    rng = np.random.default_rng(11)
+    n = 400
+
+    def log_uniform(lo: float, hi: float) -> np.ndarray:
+        return 10 ** rng.uniform(lo, hi, n)
+
+    s, h = log_uniform(-9, -5), log_uniform(-9, -5)
+    b = rng.choice([-1.0, 1.0], n) * log_uniform(-4.5, -2.5)
+    g = rng.choice([-1.0, 1.0], n) * log_uniform(-4, -2)
+
+    def gap(beta: np.ndarray) -> np.ndarray:
+        p1, p2 = pa.bias_and_variance(beta, s, b, h, g)
+        return p2 - p1 * p1
+
+    beta_v, beta_b = s / (s + h), np.clip(-b / g, -1.0, 1.0)
+    branch = np.where(gap(beta_v) >= 0, 0, np.where(gap(beta_b) <= 0, 2, 1))
+    assert np.all(np.bincount(branch, minlength=3) >= 30)  # variance end, root, bias end
+    path = beta_v[:, None] + (beta_b - beta_v)[:, None] * np.linspace(0.0, 1.0, 4001)
+    p1, p2 = pa.bias_and_variance(path, s[:, None], b[:, None], h[:, None], g[:, None])
+    dense = path[np.arange(n), np.argmin(np.abs(p2 - p1 * p1), axis=1)]
+    exact = pa.knee_beta_exact(s, b, h, g)
+    spacing = np.abs(beta_b - beta_v) / 4000
+    assert np.all(np.abs(exact - dense) <= spacing + 1e-12)
+    scale = np.maximum(p2.max(axis=1), (p1 * p1).max(axis=1))
+    assert np.all(np.abs(gap(exact)) <= np.abs(gap(dense)) + 1e-9 * scale)
+
+
 def test_kernels_integrate_constant_and_linear_acceleration() -> None:
     N, T = 7, 0.01
     for kind in ("triangular", "zoh"):
