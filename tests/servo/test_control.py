@@ -126,3 +126,21 @@ def test_stability_report_names_each_condition():
 def test_gains_must_be_positive():
     with pytest.raises(ValueError):
         ServoGains(k_p=-1)
+
+
+def test_stability_constant_kp_prime_bounds_the_commanded_force():
+    # (A.4): |J| |A(e_v) - A(0)| <= K'_p |e_v| for the implemented law, tight when γ1, γ2 are
+    # attained at one point (a hover plan) and e_v lies along the top singular vector of J^-1.
+    v_d = GEOM.gamma([0.1, 1.2])
+    d = np.zeros((5, 3, 2))
+    d[:, 0] = v_d
+    rep = stability_conditions(GEOM, VEH, GAINS, d, e_v0=[0.0, 0.0], c1=0.1, c2=1e-4)
+    J = GEOM.jacobian(GEOM.gamma_inv(v_d))
+    _, _, vt = np.linalg.svd(np.linalg.inv(J))
+    e = 1e-7 * vt[0]  # small: J is evaluated at v_d + e
+    zero = np.zeros(2)
+    a0 = ibvs_command(GEOM, VEH, GAINS, v_d, zero, v_d, zero, zero, 0.0).A
+    a1 = ibvs_command(GEOM, VEH, GAINS, v_d + e, zero, v_d, zero, zero, 0.0).A
+    lhs = np.linalg.norm(J, 2) * np.linalg.norm(a1 - a0)
+    assert lhs <= rep.bounds["Kp'"] * np.linalg.norm(e) * (1 + 1e-9)
+    assert lhs >= 0.999 * rep.bounds["Kp'"] * np.linalg.norm(e)

@@ -167,9 +167,10 @@ def stability_conditions(
     """Which of the sufficient conditions hold along a desired trajectory.
 
     ``v_d_derivs`` (N, ≥3, 2) samples v_d, v̇_d, v̈_d; γ1, γ2 bound |J|, |J^-1| over it.
-    Constants are those of A.1.2 as printed, with (A.6) read as |G| + m|J^-1||v̈_d| +
-    |J^-1||v̇_d| and (A.14) read as dist(v_d, V^c) > |e_v(0)| (the initial error must stay
-    inside V; the printed '<' is reversed). α bounds |e_R| from the initial attitude error as
+    Constants are those of A.1.2 (K'_p, K'_d with the gain scale of the law above), with
+    (A.6) read as |G| + m|J^-1||v̈_d| + |J^-1||v̇_d| and (A.14) read as
+    dist(v_d, V^c) > |e_v(0)| (the initial error must stay inside V; the printed '<' is
+    reversed). α bounds |e_R| from the initial attitude error as
     in [65]: α = sqrt(Ψ0 (2 - Ψ0)). When c1/c2 are not given, a grid search looks for a pair
     that satisfies (A.11), W_v > 0 and (A.12)."""
     vd = np.asarray(v_d_derivs, float)
@@ -182,8 +183,11 @@ def stability_conditions(
     m, Jq = vehicle.mass, vehicle.inertia
     psi0 = 1.0 - np.cos(attitude_error0)
     alpha = float(np.sqrt(max(psi0 * (2.0 - psi0), 0.0)))
-    Kp_ = m * gamma1 * gamma2 * gains.k_p  # (A.4)
-    Kd_ = gamma1 * (m * gamma2 * gains.k_d + gamma2)  # (A.5)
+    # (A.4)-(A.5) bound |J| |A(e_v, ė_v) - A(0, 0)| for the law as printed, whose gains sit
+    # inside m J^-1; here they act on m ë_v (A = G + J^-1 [-K_p e_v - K_d ė_v + ...]), so the
+    # m of the printed constants is already in K_p, K_d.
+    Kp_ = gamma1 * gamma2 * gains.k_p  # (A.4)
+    Kd_ = gamma1 * (gamma2 * gains.k_d + gamma2)  # (A.5)
     B = gamma1 * (
         np.linalg.norm(vehicle.gravity_force) + m * gamma2 * vddot_max + gamma2 * vdot_max
     )  # (A.6)
@@ -241,7 +245,15 @@ def stability_conditions(
         ),
         Condition("(A.14)", dist > e0, dist, e0, "dist(v_d, V^c) > |e_v(0)|"),
     ]
-    bounds = {"gamma1": gamma1, "gamma2": gamma2, "alpha": alpha, "B": float(B), "dist_Vc": dist}
+    bounds = {
+        "gamma1": gamma1,
+        "gamma2": gamma2,
+        "alpha": alpha,
+        "Kp'": float(Kp_),
+        "Kd'": float(Kd_),
+        "B": float(B),
+        "dist_Vc": dist,
+    }
     return StabilityReport(conds, float(c1), float(c2), bounds)
 
 
