@@ -112,3 +112,18 @@ def test_waypoint_outside_visibility_bound_is_a_clear_error():
         plan_image_trajectory(
             GEOM, VEH, SWOOP, TIMES, PlanLimits(max_pitch=0.02, half_fov=np.radians(10))
         )
+
+
+def test_active_visibility_bound_clips_an_overshooting_plan():
+    # This plan overshoots its waypoints in v (free max |v| 0.40 > 0.35 at the waypoints), so a
+    # bound of 0.37 must be active (the swoop above never leaves its waypoints' range).
+    wp = [(-0.3, 1.0), (-0.1, 0.5), (0.3, 1.0)]
+    ts = np.linspace(0, 4, 2001)
+    free = plan_image_trajectory(GEOM, VEH, wp, TIMES)
+    assert np.abs(free.derivatives(ts, 0)[:, 0]).max() > 0.39
+    traj = plan_image_trajectory(GEOM, VEH, wp, TIMES, PlanLimits(half_fov=np.arctan(0.37)))
+    v = traj.derivatives(ts, 0)[:, 0]
+    assert np.abs(v).max() <= 0.37 * (1 + 1e-3)
+    assert np.abs(v).max() >= 0.37 * (1 - 1e-3)  # active, not merely satisfied
+    np.testing.assert_allclose(traj.evaluate(TIMES), GEOM.gamma(np.array(wp)), atol=1e-6)
+    assert traj.snap_cost() > free.snap_cost()
