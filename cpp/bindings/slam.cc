@@ -92,6 +92,7 @@ void BindSlam(py::module_& m) {
       MAVCORE_FIELD(TrackerOptions, pixel_sigma, "corner position noise at level 0 (px)")
       MAVCORE_FIELD(TrackerOptions, min_inliers, "fewer inliers means LOST")
       MAVCORE_FIELD(TrackerOptions, min_inlier_ratio, "lower inlier/match ratio means LOST")
+      MAVCORE_FIELD(TrackerOptions, max_scale_deviation, "depth modes: LOST when |Algorithm 1 scale - 1| exceeds this")
       MAVCORE_FIELD(TrackerOptions, depth_sigma_a, "depth noise sigma_z = a + b z^2: a (m)")
       MAVCORE_FIELD(TrackerOptions, depth_sigma_b, "depth noise sigma_z = a + b z^2: b (1/m)");
   py::class_<MapperOptions>(m, "MapperOptions")
@@ -213,6 +214,8 @@ void BindSlam(py::module_& m) {
              d["points_triangulated"] = s.points_triangulated;
              d["points_culled"] = s.points_culled;
              d["keyframes_culled"] = s.keyframes_culled;
+             d["scale_corrections"] = s.scale_corrections;
+             d["last_scale"] = s.last_scale;
              d["last_local_ba_ms"] = s.last_local_ba_ms;
              d["last_global_ba_ms"] = s.last_global_ba_ms;
              return d;

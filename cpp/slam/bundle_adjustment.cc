@@ -33,10 +33,10 @@ struct ReprojectionError {
   template <typename T>
   bool operator()(const T* q, const T* t, const T* point, T* residual) const {
     const Eigen::Matrix<T, 3, 1> p = ToCamera(q, t, point);
-    if (p.z() <= T(1e-6)) {
-      residual[0] = residual[1] = T(0);
-      return true;  // behind the camera: no information (culled afterwards)
-    }
+    // Behind the camera the projection is meaningless: rejecting the evaluation
+    // makes Ceres shrink the step instead of letting points escape behind cameras
+    // (a zero residual there would be a cost-free attractor).
+    if (p.z() <= T(1e-6)) return false;
     // (1.2) pinhole projection
     residual[0] = (T(fx) * p.x() / p.z() + T(cx) - T(uv.x())) * T(inv_sigma);
     residual[1] = (T(fy) * p.y() / p.z() + T(cy) - T(uv.y())) * T(inv_sigma);
@@ -84,12 +84,18 @@ BaSummary SolveBundleAdjustment(BaProblem* problem, const BaOptions& options) {
   ceres::Problem ceres_problem(problem_options);
 
   int residuals = 0;
-  for (const BaObservation& o : problem->observations) {
+  summary.outlier.assign(problem->observations.size(), 0);
+  for (size_t i = 0; i < problem->observations.size(); ++i) {
+    const BaObservation& o = problem->observations[i];
     auto cam_it = cams.find(o.camera);
     auto point_it = points.find(o.point);
     MAVCORE_CHECK(cam_it != cams.end() && point_it != points.end(),
                   "observation refers to a missing camera " << o.camera << " or point " << o.point);
     const BaCamera& cam = problem->cameras.at(o.camera);
+    if ((cam.T_world_cam.inverse() * point_it->second).z() <= 1e-6) {
+      summary.outlier[i] = 1;  // already behind the camera: not a usable measurement
+      continue;
+    }
     ceres_problem.AddResidualBlock(
         new ceres::AutoDiffCostFunction<ReprojectionError, 2, 4, 3, 3>(
             new ReprojectionError(o.uv, cam.K, o.sigma)),
@@ -141,7 +147,6 @@ BaSummary SolveBundleAdjustment(BaProblem* problem, const BaOptions& options) {
   }
   for (auto& [id, p] : problem->points) p.position = points.at(id);
 
-  summary.outlier.assign(problem->observations.size(), 0);
   const double limit = 3.0 * options.huber_sigmas;
   for (size_t i = 0; i < problem->observations.size(); ++i) {
     const BaObservation& o = problem->observations[i];

@@ -8,6 +8,7 @@
 #include "common/check.h"
 #include "slam/bundle_adjustment.h"
 #include "slam/patch.h"
+#include "slam/scale.h"
 
 namespace mavcore::slam {
 
@@ -175,6 +176,7 @@ void Mapper::InitializeFromTwoViews(KeyFrameCandidate first, KeyFrameCandidate s
 void Mapper::Process(KeyFrameCandidate keyframe) {
   std::lock_guard<std::mutex> process(process_mutex_);
   const int id = InsertKeyFrame(keyframe);
+  if (options_.mode == DepthMode::kDepthEveryFrame) CorrectScale(id, keyframe);
   AddPoints(id, keyframe.use_depth_for_points);
   const std::vector<int> window = NewestKeyFrames(options_.mapper.local_ba_keyframes);
   BundleAdjust(window, options_.mapper.local_ba_iterations, false);
@@ -389,6 +391,56 @@ void Mapper::AddPoints(int keyframe_id, bool use_depth) {
   stats_.points_triangulated += triangulated;
 }
 
+void Mapper::CorrectScale(int keyframe_id, const KeyFrameCandidate& keyframe) {
+  // Thesis 3.2: the scale between the visual map and the depth image, (3.7)-(3.9)
+  // with Algorithm 1's rejection, re-estimated at each keyframe; a significant
+  // deviation from 1 rescales the local map to metric before bundle adjustment.
+  const std::vector<int> window = NewestKeyFrames(options_.mapper.local_ba_keyframes);
+  if (window.size() < 3) return;
+  std::vector<double> visual, metric;
+  {
+    auto lock = map_->ReadLock();
+    const KeyFrame& kf = map_->keyframes.at(keyframe_id);
+    const Pose T_cw = kf.T_world_cam.inverse();
+    for (const auto& [point_id, obs] : keyframe.matches) {
+      auto it = map_->points.find(point_id);
+      if (obs.depth <= 0 || it == map_->points.end()) continue;
+      visual.push_back((T_cw * it->second.position).norm());             // (3.7)
+      metric.push_back(kf.camera.Backproject(obs.uv, obs.depth).norm());  // (3.8)
+    }
+  }
+  if (visual.size() < 20) return;
+  const ScaleEstimate s = EstimateScale(visual, metric);
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    stats_.last_scale = s.scale;
+  }
+  if (s.num_kept < 15) return;
+  const double standard_error = s.sigma / std::sqrt(static_cast<double>(s.num_kept));
+  if (std::abs(s.scale - 1.0) < std::max(3.0 * standard_error, 1e-3)) return;
+  // Scaling about the oldest window keyframe's centre leaves its view unchanged;
+  // points also seen by older keyframes stay where those fixed views put them.
+  const std::set<int> in_window(window.begin(), window.end());
+  auto lock = map_->WriteLock();
+  auto anchor = map_->keyframes.find(window.back());
+  if (anchor == map_->keyframes.end()) return;
+  const Eigen::Vector3d centre = anchor->second.T_world_cam.translation();
+  for (int kid : window) {
+    auto it = map_->keyframes.find(kid);
+    if (kid == window.back() || it == map_->keyframes.end()) continue;
+    Pose& T = it->second.T_world_cam;
+    T.translation() = centre + (T.translation() - centre) / s.scale;
+  }
+  for (auto& [pid, p] : map_->points) {
+    const bool local = std::all_of(p.observations.begin(), p.observations.end(),
+                                   [&](const Observation& o) { return in_window.count(o.keyframe) > 0; });
+    if (local) p.position = centre + (p.position - centre) / s.scale;
+  }
+  ++map_->version;
+  std::lock_guard<std::mutex> stats_lock(stats_mutex_);
+  ++stats_.scale_corrections;
+}
+
 std::vector<int> Mapper::NewestKeyFrames(int count) const {
   std::vector<int> ids;
   auto lock = map_->ReadLock();
@@ -401,7 +453,9 @@ std::vector<int> Mapper::NewestKeyFrames(int count) const {
 void Mapper::BundleAdjust(const std::vector<int>& keyframes, int iterations, bool global) {
   if (keyframes.empty()) return;
   const auto start = std::chrono::steady_clock::now();
-  const bool use_depth = options_.mode == DepthMode::kRgbd;
+  // Depth residuals re-anchor the map's scale at every keyframe in depth-every-frame
+  // and rgbd modes; depth-first-frame refines by reprojection only (monocular BA).
+  const bool use_depth = options_.mode == DepthMode::kRgbd || options_.mode == DepthMode::kDepthEveryFrame;
   BaProblem problem;
   std::vector<int> observation_point;    // point id per BA observation
   std::vector<int> observation_keyframe;

@@ -42,6 +42,8 @@ struct MapperStats {
   int points_triangulated = 0;
   int points_culled = 0;
   int keyframes_culled = 0;
+  int scale_corrections = 0;     // depth-every-frame: Algorithm 1 rescalings of the local map
+  double last_scale = 0.0;       // the last keyframe's Algorithm 1 ratio (visual / depth)
   double last_local_ba_ms = 0.0;
   double last_global_ba_ms = 0.0;
 };
@@ -77,6 +79,7 @@ class Mapper {
   void Process(KeyFrameCandidate keyframe);
   int InsertKeyFrame(const KeyFrameCandidate& keyframe);
   void AddPoints(int keyframe_id, bool use_depth);
+  void CorrectScale(int keyframe_id, const KeyFrameCandidate& keyframe);
   void BundleAdjust(const std::vector<int>& keyframes, int iterations, bool global);
   void CullKeyFrames(const std::vector<int>& candidates);
   std::vector<int> NewestKeyFrames(int count) const;

@@ -11,9 +11,12 @@ namespace mavcore::slam {
 // How the depth image is used (thesis 3.2 and beyond).
 enum class DepthMode {
   kMono,             // no depth at all: two-view initialization, scale-free (Table 3.1 "RGB")
-  kDepthFirstFrame,  // depth initializes the map from the first frame only (Table 3.2 "1 fr.")
-  kDepthEveryFrame,  // Algorithm 1 scale check at every frame, depth seeds each keyframe's points
-  kRgbd,             // depth also a measurement in tracking and bundle adjustment
+  kDepthFirstFrame,  // depth initializes the map from the first frame only; afterwards a
+                     // monocular map (triangulation, reprojection-only BA): Table 3.2 "1 fr."
+  kDepthEveryFrame,  // scale from depth at every frame/keyframe: Algorithm 1 check per frame,
+                     // local-map rescaling per keyframe, new points and BA depth residuals
+                     // from each keyframe's depth; tracking by reprojection only
+  kRgbd,             // beyond the thesis: depth also a measurement in tracking
 };
 
 const char* DepthModeName(DepthMode mode);
@@ -44,6 +47,9 @@ struct TrackerOptions {
   // LOST when fewer inliers than this or inlier ratio below min_inlier_ratio.
   int min_inliers = 25;
   double min_inlier_ratio = 0.3;
+  // Depth modes: LOST when Algorithm 1's visual/depth scale ratio of the frame
+  // deviates from 1 by more than this (a metric map cannot be that far off).
+  double max_scale_deviation = 0.25;
   // Depth residual weight in rgbd mode: sigma_z(z) = depth_sigma_a + depth_sigma_b z^2 (m).
   double depth_sigma_a = 0.0015;
   double depth_sigma_b = 0.0025;

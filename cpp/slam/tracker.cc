@@ -300,8 +300,26 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
   result.inliers = est.num_inliers;
   result.quality = result.searched > 0 ? static_cast<double>(est.num_inliers) / result.searched : 0.0;
 
-  const bool good = est.converged && est.num_inliers >= to.min_inliers &&
-                    est.num_inliers >= to.min_inlier_ratio * std::max<int>(1, result.matched);
+  bool good = est.converged && est.num_inliers >= to.min_inliers &&
+              est.num_inliers >= to.min_inlier_ratio * std::max<int>(1, result.matched);
+  // --- Algorithm 1: scale between the visual map and the depth image. On a metric
+  // map it stays near 1; far from 1 the pose is wrong (e.g. a false patch lock).
+  const auto t_scale = Clock::now();
+  if (good && !mono && frame->HasDepth()) {
+    std::vector<double> visual, metric;
+    for (size_t i = 0; i < matches.size(); ++i) {
+      if (!est.inlier[i] || measurements[i].depth <= 0) continue;
+      visual.push_back((est.T_cam_world * measurements[i].point_world).norm());                 // (3.7)
+      metric.push_back(camera_.Backproject(measurements[i].uv, measurements[i].depth).norm());  // (3.8)
+    }
+    if (visual.size() >= 10) {
+      const ScaleEstimate s = EstimateScale(visual, metric);
+      result.scale = s.scale;
+      result.scale_inliers = s.num_kept;
+      if (s.num_kept >= 10 && std::abs(s.scale - 1.0) > to.max_scale_deviation) good = false;
+    }
+  }
+  result.timings.scale_ms = Millis(t_scale);
   {
     // Statistics for point culling: one short exclusive section per frame.
     auto lock = map_->WriteLock();
@@ -350,25 +368,6 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
   result.state = TrackingState::kOk;
   result.T_world_cam = state_.T_world_cam;
   result.covariance = est.covariance;
-
-  // --- Algorithm 1: scale between the visual map and the depth image.
-  const auto t_scale = Clock::now();
-  std::vector<double> visual, metric;
-  std::vector<int> with_depth;
-  if (!mono && frame->HasDepth()) {
-    for (size_t i = 0; i < matches.size(); ++i) {
-      if (!est.inlier[i] || measurements[i].depth <= 0) continue;
-      visual.push_back((T_cw_new * measurements[i].point_world).norm());            // (3.7)
-      metric.push_back(camera_.Backproject(measurements[i].uv, measurements[i].depth).norm());  // (3.8)
-      with_depth.push_back(static_cast<int>(i));
-    }
-    if (visual.size() >= 5) {
-      const ScaleEstimate s = EstimateScale(visual, metric);
-      result.scale = s.scale;
-      result.scale_inliers = s.num_kept;
-    }
-  }
-  result.timings.scale_ms = Millis(t_scale);
 
   // --- Keyframe decision.
   const auto t_kf = Clock::now();
