@@ -81,7 +81,16 @@ class MapperConfig(ConfigModel):
 
 
 class SlamConfig(ConfigModel):
-    """All SLAM parameters; ``mode`` selects how depth is used (thesis 3.2)."""
+    """All SLAM parameters; ``mode`` selects how depth is used (thesis 3.2):
+
+    - ``mono``: no depth; two-view start with an arbitrary scale (Table 3.1 "RGB").
+    - ``depth-first-frame``: the map starts from the first frame's depth, then grows as
+      a monocular map (triangulated points, reprojection-only BA): Table 3.2 "1 fr.".
+    - ``depth-every-frame``: Algorithm 1 every frame (an impossible scale means LOST)
+      and every keyframe (the local map is rescaled to metric); each keyframe's depth
+      seeds its new points and enters BA; tracking uses reprojection only.
+    - ``rgbd`` (default, beyond the thesis): depth also a measurement in tracking.
+    """
 
     mode: Mode = "rgbd"
     tracker: TrackerConfig = Field(default_factory=TrackerConfig)
