@@ -42,6 +42,8 @@ bool Valid(float z) { return std::isfinite(z) && z > 0.0f; }
 
 SamplingSteps StepsForDepth(const SubsamplingOptions& o, double z_c) {
   CheckOptions(o);
+  // std::clamp passes a NaN through and lround(NaN) is undefined (it gave steps 1 x 1).
+  MAVCORE_CHECK(std::isfinite(z_c), "cell depth z_c must be finite, got " << z_c);
   return {Step(o.step_rows_near, o.step_rows_far, z_c, o.z_min, o.z_max),
           Step(o.step_cols_near, o.step_cols_far, z_c, o.z_min, o.z_max)};
 }

@@ -42,6 +42,7 @@ TEST(MappingStepsForDepth, RejectsBadOptions) {
   o = SubsamplingOptions();
   o.step_cols_far = 0;
   EXPECT_THROW(StepsForDepth(o, 1.0), std::invalid_argument);
+  EXPECT_THROW(StepsForDepth(SubsamplingOptions(), std::nan("")), std::invalid_argument);
 }
 
 TEST(MappingSubsampleDepth, FullDensityBackProjectsEveryPixel) {

@@ -108,6 +108,38 @@ def test_bad_images_are_rejected(depth, rgb, message):
         depth_to_cloud(depth, CAMERA, np.eye(4), rgb)
 
 
+def test_raw_sensor_depth_and_bad_poses_are_rejected():
+    # uint16 millimetres would otherwise become points 2 km away.
+    raw = np.full((480, 640), 2000, np.uint16)
+    with pytest.raises(ValueError, match="float metres"):
+        depth_to_cloud(raw, CAMERA, np.eye(4))
+    depth = np.full((480, 640), 2.0, np.float32)
+    scaled = np.diag([2.0, 1.0, 1.0, 1.0])
+    mirrored = np.diag([1.0, 1.0, -1.0, 1.0])
+    broken = np.full((4, 4), np.nan)
+    for T in (scaled, mirrored, broken):
+        with pytest.raises(ValueError, match="rigid"):
+            depth_to_cloud(depth, CAMERA, T)
+    assert len(depth_to_cloud(depth.astype(np.float64), CAMERA, np.eye(4))) > 0
+    with pytest.raises(ValueError, match="finite"):
+        sampling_steps(float("nan"))
+
+
+def test_dense_map_refuses_mixed_colours():
+    depth = np.full((480, 640), 2.0, np.float32)
+    rgb = np.zeros((480, 640, 3), np.uint8)
+    plain, coloured = (depth_to_cloud(depth, CAMERA, np.eye(4), c) for c in (None, rgb))
+    dense = DenseMap()
+    dense.add(plain)
+    with pytest.raises(ValueError, match="coloured cloud added to a map without colours"):
+        dense.add(coloured)
+    dense = DenseMap()
+    dense.add(coloured)
+    with pytest.raises(ValueError, match="without colours added to a coloured map"):
+        dense.add(plain)
+    assert len(dense) == len(dense.colors)
+
+
 def test_bad_config_is_rejected():
     with pytest.raises(ValueError):
         SubsamplingConfig(z_min=3.0, z_max=2.0)

@@ -44,6 +44,13 @@ def depth_to_cloud(
     d = np.asarray(depth)
     if d.ndim != 2:
         raise ValueError(f"depth must be a 2-D image, got shape {d.shape}")
+    if not np.issubdtype(d.dtype, np.floating):
+        # A raw sensor image (uint16 millimetres, TUM's 5000 per metre) would otherwise
+        # become points kilometres away without a word.
+        raise ValueError(
+            f"depth must be float metres (0 = no reading), got {d.dtype}; divide a raw "
+            "sensor image by its depth factor first (TumSequence.load_depth does)"
+        )
     if d.shape != (camera.height, camera.width):
         raise ValueError(
             f"depth is {d.shape[1]}x{d.shape[0]} but the camera is {camera.width}x{camera.height}"
@@ -51,6 +58,15 @@ def depth_to_cloud(
     T = np.asarray(T_world_cam, dtype=float)
     if T.shape != (4, 4):
         raise ValueError(f"T_world_cam must be 4x4, got {T.shape}")
+    R = T[:3, :3]
+    rigid = (
+        np.all(np.isfinite(T))
+        and np.allclose(T[3], [0.0, 0.0, 0.0, 1.0])
+        and np.allclose(R.T @ R, np.eye(3), atol=1e-4)
+        and np.linalg.det(R) > 0
+    )
+    if not rigid:  # a NaN, scaled or mirrored pose would bend the map silently
+        raise ValueError(f"T_world_cam must be a finite rigid transform, got\n{T}")
     image = None
     if rgb is not None:
         image = np.asarray(rgb)
@@ -79,11 +95,17 @@ class DenseMap:
         self.frames = 0
 
     def add(self, cloud: PointCloud) -> None:
+        """Append a cloud; all clouds of a map are coloured, or none is."""
+        if self.frames and (cloud.colors is not None) != bool(self._colors):
+            # Mixing would leave fewer colours than points (a PLY that cannot be written).
+            raise ValueError(
+                "a cloud without colours added to a coloured map"
+                if self._colors
+                else "a coloured cloud added to a map without colours"
+            )
         self._points.append(cloud.points)
         if cloud.colors is not None:
             self._colors.append(cloud.colors)
-        elif self._colors:
-            raise ValueError("a cloud without colours added to a coloured map")
         self.frames += 1
         self._compact()
 
