@@ -2,6 +2,7 @@
 
 #include <octomap/AbstractOcTree.h>
 
+#include <cmath>
 #include <iostream>
 #include <mutex>
 #include <sstream>
@@ -68,9 +69,17 @@ OccupancyMap::OccupancyMap(std::unique_ptr<octomap::OcTree> tree, const Occupanc
     : options_(options), tree_(std::move(tree)) {}
 
 void OccupancyMap::Insert(const float* xyz, size_t n, const Eigen::Vector3d& origin) {
+  // OctoMap itself only prints a warning and skips a ray with a NaN or inf end, and casts
+  // garbage rays from a non-finite origin: refuse both instead of mapping part of a cloud.
+  MAVCORE_CHECK(origin.allFinite(), "sensor origin (" << origin.transpose() << ") is not finite");
   octomap::Pointcloud scan;
   scan.reserve(n);
-  for (size_t i = 0; i < n; ++i) scan.push_back(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
+  for (size_t i = 0; i < n; ++i) {
+    const float x = xyz[3 * i], y = xyz[3 * i + 1], z = xyz[3 * i + 2];
+    MAVCORE_CHECK(std::isfinite(x) && std::isfinite(y) && std::isfinite(z),
+                  "point " << i << " (" << x << " " << y << " " << z << ") is not finite");
+    scan.push_back(x, y, z);
+  }
   std::unique_lock lock(mutex_);
   tree_->insertPointCloud(scan, octomap::point3d(origin.x(), origin.y(), origin.z()),
                           options_.max_range > 0.0 ? options_.max_range : -1.0,

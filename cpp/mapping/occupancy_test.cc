@@ -4,7 +4,9 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cmath>
 #include <filesystem>
+#include <limits>
 #include <stdexcept>
 
 namespace mavcore::mapping {
@@ -85,6 +87,14 @@ TEST(MappingOccupancyMap, RejectsBadOptionsAndNames) {
   EXPECT_THROW(OccupancyMap{o}, std::invalid_argument);
   OccupancyMap map;
   EXPECT_THROW(map.Save("/tmp/map.txt"), std::invalid_argument);
+  // Non-finite points or origins are refused, not skipped with a warning.
+  std::vector<float> wall = Wall();
+  wall[4] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_THROW(map.Insert(wall.data(), wall.size() / 3, Eigen::Vector3d::Zero()), std::invalid_argument);
+  wall = Wall();
+  EXPECT_THROW(map.Insert(wall.data(), wall.size() / 3, Eigen::Vector3d(INFINITY, 0, 0)),
+               std::invalid_argument);
+  EXPECT_EQ(map.num_leaves(), 0u);
   EXPECT_THROW(OccupancyMap::Load("/nonexistent/map.bt"), std::runtime_error);
 }
 

@@ -9,6 +9,7 @@ from mavcore.mapping import (
     Occupancy,
     OccupancyConfig,
     OccupancyMap,
+    PointCloud,
     SubsamplingConfig,
     depth_to_cloud,
 )
@@ -60,6 +61,16 @@ def test_files_read_back_equal(box_views, tmp_path, suffix):
     assert back.resolution == pytest.approx(0.1)
     for state in (Occupancy.OCCUPIED, Occupancy.FREE):
         assert cell_keys(back.cells(state)) == cell_keys(occ.cells(state))
+
+
+def test_non_finite_points_are_refused():
+    occ = OccupancyMap()
+    points = np.array([[0.0, 0.0, 1.0], [np.nan, 0.0, 1.0]], np.float32)
+    with pytest.raises(ValueError, match="point 1 .* not finite"):
+        occ.insert(PointCloud(points, None, np.zeros(3)))
+    with pytest.raises(ValueError, match="origin .* not finite"):
+        occ.insert(PointCloud(points[:1], None, np.array([np.inf, 0.0, 0.0])))
+    assert occ.num_leaves == 0
 
 
 def test_bad_files(tmp_path):
