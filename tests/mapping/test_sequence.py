@@ -129,6 +129,12 @@ def test_cli_map(exact_xyz, tmp_path):
     assert np.all(read_ply(out / "sparse.ply")["green"] == 200)
     missing = CliRunner().invoke(app, ["map", str(tmp_path / "nowhere"), "--out", str(out)])
     assert missing.exit_code != 0
+    # --max-frames -2 used to drop the last two frames silently, 0 to blame the trajectory.
+    for bad in ("0", "-2"):
+        result = CliRunner().invoke(app, ["map", str(exact_xyz), "--out", str(out), "--max-frames", bad])
+        assert result.exit_code == 2 and "max-frames" in result.output, result.output
+    with pytest.raises(ValueError, match="max_frames must be >= 1"):
+        build_from_sequence(TumSequence(exact_xyz), max_frames=-2, progress=False)
 
 
 def test_occupancy_from_the_full_cloud(exact_xyz):

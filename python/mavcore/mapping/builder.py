@@ -128,6 +128,9 @@ def build_from_sequence(
     """Map a TUM-format RGB-D sequence (``mavcore.io.tum.TumSequence``) with the camera
     poses of ``trajectory`` (default: the sequence's ground truth). Frames outside the
     trajectory's time span have no pose and are counted in ``stats.frames_without_pose``."""
+    if max_frames is not None and max_frames < 1:
+        # taken[:0] or taken[:-n] would silently map nothing or drop the last frames.
+        raise ValueError(f"max_frames must be >= 1, got {max_frames}")
     trajectory = trajectory if trajectory is not None else sequence.groundtruth
     if trajectory is None:
         raise ValueError(

@@ -76,7 +76,7 @@ def map_command(
         False, "--every-frame", help="No time sampling (3.13): take every posed frame."
     ),
     max_frames: Optional[int] = typer.Option(
-        None, "--max-frames", help="Stop after this many taken frames."
+        None, "--max-frames", min=1, help="Stop after this many taken frames."
     ),
 ) -> None:
     """Build dense.ply, sparse.ply, occupancy.bt, cubes.txt and map.png from posed RGB-D frames."""
