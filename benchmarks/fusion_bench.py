@@ -8,7 +8,8 @@ acceleration-error moments inside the step; that share is listed on its own line
 Column "single run": one filter (B = 1), the thesis' setting; in Python/numpy it is
 dominated by per-call overhead. Column "per run of B": B filters advanced together,
 time divided by B, i.e. the arithmetic cost. Medians over the 300 steps of a 30 s run,
-then over ``--repeats`` runs, on this (shared) machine.
+then over ``--repeats`` runs, on this (shared) machine; CPU time of the calling thread,
+which other processes' load does not inflate.
 """
 
 from __future__ import annotations

@@ -172,3 +172,31 @@ def test_cli_empty_bias_list_is_a_value_error(tmp_path: Path) -> None:
         ["scenario", "fusion-euroc", "--sequence", str(tmp_path), "--biases", ","],
     )
     assert isinstance(bad.exception, ValueError) and "--biases" in str(bad.exception)
+
+
+def test_step_times_count_computation_not_waiting(monkeypatch: pytest.MonkeyPatch) -> None:
+    # Table 4.4 compares ~0.05 ms steps on a shared machine: time spent descheduled (here a
+    # 5 ms sleep inside every step) must not count as the method's cost
+    import time
+
+    import mavcore.fusion.runner as runner
+
+    truth = circle_motion("cubic", 2.0, 0.1)
+    meas = simulate_measurements(
+        truth,
+        1,
+        ImuNoise(0.2, [0.02, 0.03, 0.01]),
+        VisionNoise(1e-3, 4e-3, 3e-4, 0.0, 5.0),
+        [1.5, 3.0, 0.0],
+        1,
+        np.random.default_rng(0),
+    )
+    compute = runner.world_acceleration
+
+    def with_wait(*args: np.ndarray) -> np.ndarray:
+        time.sleep(0.005)
+        return compute(*args)
+
+    monkeypatch.setattr(runner, "world_acceleration", with_wait)
+    for est in (run_pareto(meas), run_sckf(meas, 0.0, 1e-3)):
+        assert 0 < np.median(est.step_seconds) < 0.004, est.step_seconds

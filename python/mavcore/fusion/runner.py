@@ -1,5 +1,9 @@
 """Run the estimators over :class:`~mavcore.fusion.models.Measurements`, one vision period
-at a time (as they would run on board), timing every step."""
+at a time (as they would run on board), timing every step.
+
+Step times are CPU time of the calling thread (all the work runs there): on the shared
+development machine, wall time of a 0.05 ms step swings by 3x with the other processes'
+load, which made Table 4.4's Pareto/SC-KF verdict a coin toss."""
 
 from __future__ import annotations
 
@@ -16,12 +20,14 @@ from mavcore.fusion.sckf import StochasticCloningKF
 
 FloatArray = NDArray[np.float64]
 
+_clock = time.thread_time
+
 
 @dataclass
 class Estimate:
     """Positions (B, M + 1, 3) at the vision frames (frame 0 = start) and step timings.
 
-    ``step_seconds`` (M,): wall time of each vision period's work (all B runs);
+    ``step_seconds`` (M,): thread CPU time of each vision period's work (all B runs);
     ``moment_seconds`` (M,): the part spent on the acceleration-error moments, which
     both fusion methods need. Method-specific diagnostics go in ``extras``.
     """
@@ -85,14 +91,14 @@ def run_pareto(
     betas, p1s, p2s, etas, gammas = (np.empty((meas.batch, M, 3)) for _ in range(5))
     step_s, mom_s = np.empty(M), np.empty(M)
     for m in range(1, M + 1):
-        t0 = time.perf_counter()
+        t0 = _clock()
         acc, mean, cov = _period_inputs(meas, m)
         var = np.diagonal(cov, axis1=-2, axis2=-1)
-        t1 = time.perf_counter()
+        t1 = _clock()
         diag = est.step(
             acc, mean, var, meas.vision[:, m - 1], meas.vision_var[:, m - 1], meas.vision_bias
         )
-        step_s[m - 1] = time.perf_counter() - t0
+        step_s[m - 1] = _clock() - t0
         mom_s[m - 1] = t1 - t0
         pos[:, m] = est.state.position  # type: ignore[union-attr]
         betas[:, m - 1], p1s[:, m - 1], p2s[:, m - 1] = diag.beta, diag.p1, diag.p2
@@ -121,9 +127,9 @@ def run_sckf(
     pos_var = np.empty((meas.batch, M, 3))
     step_s, mom_s = np.empty(M), np.empty(M)
     for m in range(1, M + 1):
-        t0 = time.perf_counter()
+        t0 = _clock()
         acc, mean, cov = _period_inputs(meas, m)
-        t1 = time.perf_counter()
+        t1 = _clock()
         if per_sample:
             for j in range(N):
                 kf.propagate(acc[:, j : j + 1] - mean[:, j : j + 1], cov[:, j : j + 1])
@@ -134,7 +140,7 @@ def run_sckf(
             kf.clone()
         else:
             kf.update(z, meas.vision_var[:, m - 1])
-        step_s[m - 1] = time.perf_counter() - t0
+        step_s[m - 1] = _clock() - t0
         mom_s[m - 1] = t1 - t0
         pos[:, m] = kf.position
         bias[:, m - 1] = kf.bias

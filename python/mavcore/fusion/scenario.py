@@ -195,7 +195,7 @@ def run_methods(cfg: FusionScenarioConfig, meas: Measurements) -> dict[str, Esti
 def measure_step_times(
     cfg: FusionScenarioConfig, repeats: int = 3, batch: int = 1
 ) -> dict[str, float]:
-    """Median wall time per vision period (ms) of each method, IMU processing of the period
+    """Median thread CPU time per vision period (ms) of each method, IMU processing of the period
     included, plus the acceleration-error moments that both methods compute. With
     ``batch`` > 1 the filters run B runs at once and the time is per run (amortised)."""
     meas, _ = simulate_law(cfg, "trapezoidal", batch, cfg.seed + 1_000)
