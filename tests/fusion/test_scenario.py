@@ -181,16 +181,7 @@ def test_step_times_count_computation_not_waiting(monkeypatch: pytest.MonkeyPatc
 
     import mavcore.fusion.runner as runner
 
-    truth = circle_motion("cubic", 2.0, 0.1)
-    meas = simulate_measurements(
-        truth,
-        1,
-        ImuNoise(0.2, [0.02, 0.03, 0.01]),
-        VisionNoise(1e-3, 4e-3, 3e-4, 0.0, 5.0),
-        [1.5, 3.0, 0.0],
-        1,
-        np.random.default_rng(0),
-    )
+    meas = _single(_two_runs_with_dropout(), 0)
     compute = runner.world_acceleration
 
     def with_wait(*args: np.ndarray) -> np.ndarray:
