@@ -26,7 +26,9 @@ void BindServo(py::module_& m) {
       .def_readwrite("min_width", &CylinderTrackerOptions::min_width, "narrowest band [px]")
       .def_readwrite("detect_blur", &CylinderTrackerOptions::detect_blur, "detection blur sigma [px]")
       .def_readwrite("max_disagreement", &CylinderTrackerOptions::max_disagreement,
-                     "restart the moving edges when a fresh detection differs by more [px]; 0 = off");
+                     "restart the moving edges when a fresh detection differs by more [px]; 0 = off")
+      .def_readwrite("min_contrast", &CylinderTrackerOptions::min_contrast,
+                     "edge peaks over the profile's median absolute deviation needed for a band; 0 = off");
 
   py::class_<CylinderEdges>(m, "CylinderEdges")
       .def_readonly("ok", &CylinderEdges::ok)

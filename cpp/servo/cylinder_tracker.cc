@@ -72,6 +72,16 @@ CylinderEdges DetectCylinderBand(const cv::Mat& gray, const TrackerCamera& camer
       std::min(std::abs(p[up]), std::abs(p[down])) < 0.2 * strongest) {
     return out;
   }
+  if (options.min_contrast > 0) {
+    std::vector<float> level(p + margin, p + profile.cols - margin);
+    const auto mid = level.begin() + level.size() / 2;
+    std::nth_element(level.begin(), mid, level.end());
+    const float median = *mid;
+    for (float& value : level) value = std::abs(value - median);
+    std::nth_element(level.begin(), mid, level.end());
+    const double spread = *mid;  // median absolute deviation of the profile
+    if (std::min(p[up], -p[down]) < options.min_contrast * spread) return out;
+  }
   out.u_left = std::min(u_up, u_down);
   out.u_right = std::max(u_up, u_down);
   out.x_left = ToCalibrated(out.u_left, camera);

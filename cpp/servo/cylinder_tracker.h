@@ -24,6 +24,11 @@ struct CylinderTrackerOptions {
   // disagree with it by more than this (a jump beyond the search range, or a texture edge
   // captured) are restarted at the detection. 0 disables the check.
   double max_disagreement = 3.0;  // [px]
+  // A band is accepted only if both edge peaks of the column profile stand this many times
+  // above the profile's median absolute deviation (background texture alone reaches ~5, a
+  // cylinder in view ~10-80): with the cylinder out of view the detection reports no band
+  // instead of pairing two texture edges. 0 disables the test.
+  double min_contrast = 7.0;
 };
 
 struct CylinderEdges {

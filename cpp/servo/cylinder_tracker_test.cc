@@ -76,6 +76,23 @@ TEST(ServoTracker, ReportsNoBandOnUniformImage) {
   EXPECT_FALSE(tracker.tracking());
 }
 
+TEST(ServoTracker, ReportsNoBandOnTextureAlone) {
+  // Background texture (noise and scattered blobs) without a cylinder: its strongest rising
+  // and falling columns must not be paired into a band.
+  for (unsigned seed = 1; seed <= 5; ++seed) {
+    cv::Mat img(240, 320, CV_8UC1);
+    cv::RNG rng(seed);
+    rng.fill(img, cv::RNG::NORMAL, 60, 12);
+    for (int k = 0; k < 60; ++k) {
+      cv::circle(img, cv::Point(rng.uniform(0, 320), rng.uniform(0, 240)), rng.uniform(1, 4),
+                 cv::Scalar(rng.uniform(120, 255)), cv::FILLED);
+    }
+    EXPECT_FALSE(DetectCylinderBand(img, kCamera, CylinderTrackerOptions()).ok) << "seed " << seed;
+    CylinderEdgeTracker tracker(kCamera);
+    EXPECT_FALSE(tracker.Track(img).ok) << "seed " << seed;
+  }
+}
+
 TEST(ServoTracker, RejectsBadInput) {
   CylinderEdgeTracker tracker(kCamera);
   EXPECT_THROW(tracker.Track(cv::Mat()), std::invalid_argument);

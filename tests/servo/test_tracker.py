@@ -82,3 +82,14 @@ def test_closed_loop_with_tracker_in_the_loop_converges(camera_sim):
     err = np.linalg.norm(res.v - res.v_d, axis=1)
     assert err[-10:].mean() < 0.1 * err[0]
     assert len(log) == len(res.t) and all(entry[2] is not None for entry in log)
+
+
+def test_cylinder_out_of_view_is_reported_lost_not_guessed(camera_sim):
+    # Edges beyond the 320 px image: no band, whether detecting afresh or while tracking.
+    tracker = CylinderTracker(camera_sim.camera)
+    assert tracker.track(camera_sim.render(np.array([0.40, 1.0]), 0.0)).ok  # in view, near the edge
+    for x in (0.6, 0.8, 1.2):
+        r = np.array([x, 1.0 + 0.5 * (x > 1)])
+        assert camera_sim.true_edges_px(r, 0.0).min() > camera_sim.camera.width
+        assert not CylinderTracker(camera_sim.camera).track(camera_sim.render(r, 0.0)).ok
+        assert not tracker.track(camera_sim.render(r, 0.0)).ok

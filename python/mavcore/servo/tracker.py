@@ -25,6 +25,7 @@ class TrackerOptions:
     min_width: float = 3.0
     detect_blur: float = 1.5
     max_disagreement: float = 3.0
+    min_contrast: float = 7.0
 
     def to_core(self) -> _core.CylinderTrackerOptions:
         o = _core.CylinderTrackerOptions()
