@@ -100,6 +100,7 @@ def test_attitude_and_visibility_limits_are_met():
     d = traj.derivatives(ts)
     pitch = np.abs(flat_to_inputs(GEOM, VEH, d).theta).max()
     assert pitch <= limit * 1.01  # sampled constraint: 1 % between samples
+    assert pitch >= limit * 0.97  # the limit is active: the plan is not pushed needlessly below it
     assert np.abs(d[:, 0]).max() <= np.tan(lim.half_fov - limit) + 1e-6
     np.testing.assert_allclose(traj.evaluate(TIMES), GEOM.gamma(np.array(SWOOP)), atol=1e-6)
     assert traj.snap_cost() >= free.snap_cost() * (1 - 1e-6)  # constraints cannot lower the optimum

@@ -100,8 +100,12 @@ def plan_image_trajectory(
         pitch = np.abs(flat_to_inputs(geometry, vehicle, traj.derivatives(ts)).theta).max()
         if pitch <= limits.max_pitch * (1 + 2e-3):
             break
-        # The frozen J, J̇ṙ lag one pass behind: tighten the bound by the overshoot seen.
-        target *= limits.max_pitch / pitch
+        # The frozen J, J̇ṙ lag one pass behind. Re-linearising at the limit itself converges
+        # onto it (a tightened bound would leave the plan needlessly below the limit, at a
+        # higher snap cost); only if that has not settled in half the passes, tighten the
+        # bound by the overshoot seen.
+        if passes >= limits.max_iterations // 2:
+            target *= limits.max_pitch / pitch
     else:
         raise RuntimeError(
             f"attitude limit {np.degrees(limits.max_pitch):.1f} deg not met after "
