@@ -70,8 +70,8 @@ def planner_table() -> None:
     geom, veh = CylinderGeometry(), PlanarQuadrotor()
     wp, times = [(-0.25, 1.6), (0.0, 0.6), (0.25, 1.6)], [0.0, 2.0, 4.0]
     ts = np.linspace(0, 4, 2001)
-    print("| planner | time [ms] | snap cost | peak pitch [deg] | max abs(v) |")
-    print("|---|---|---|---|---|")
+    print("| planner | time [ms] | snap cost | peak pitch [deg] | max abs(v) | visibility bound |")
+    print("|---|---|---|---|---|---|")
     free = plan_image_trajectory(geom, veh, wp, times)
     free_pitch = np.degrees(np.abs(flat_to_inputs(geom, veh, free.derivatives(ts)).theta).max())
     for label, limits in (
@@ -92,8 +92,16 @@ def planner_table() -> None:
         ms = 1e3 * (time.perf_counter() - t0) / n
         d = traj.derivatives(ts)
         pitch = np.degrees(np.abs(flat_to_inputs(geom, veh, d).theta).max())
+        # tan(half FOV - max pitch); the swoop's extreme |v| is at its waypoints, so a bound
+        # above them cannot be active (tests/servo/test_minsnap.py tests an active one).
+        bound = (
+            "-"
+            if limits is None or limits.half_fov is None
+            else f"{np.tan(limits.half_fov - (limits.max_pitch or 0.0)):.4f}"
+        )
         print(
-            f"| {label} | {ms:.1f} | {traj.snap_cost():.4g} | {pitch:.2f} | {np.abs(d[:, 0]).max():.4f} |"
+            f"| {label} | {ms:.1f} | {traj.snap_cost():.4g} | {pitch:.2f} | "
+            f"{np.abs(d[:, 0]).max():.4f} | {bound} |"
         )
 
 
@@ -138,7 +146,10 @@ def main() -> None:
     tracker_table(args.frames)
     print("\n## Planner (swoop, 2 x 2 s, degree 9)\n")
     planner_table()
-    print("\n## Closed loop (vision 65 Hz, attitude 1 kHz, initial image error 0.1)\n")
+    print(
+        "\n## Closed loop (vision 65 Hz, attitude 1 kHz, initial image error 0.1; "
+        "RMSEs after the first 1.5 s)\n"
+    )
     closed_loop_table()
     if not args.skip_sweep:
         print("\n## Swoop: delay x noise (noise = std of calibrated edge coordinates)\n")
