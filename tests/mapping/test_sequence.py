@@ -18,6 +18,7 @@ from mavcore.mapping import (
     frame_poses,
     read_ply,
 )
+from mavcore.mapping.plots import view_basis
 from mavcore.synth import generate_sequence, load_scene
 from scipy.spatial import cKDTree
 from typer.testing import CliRunner
@@ -131,7 +132,9 @@ def test_cli_map(exact_xyz, tmp_path):
     assert missing.exit_code != 0
     # --max-frames -2 used to drop the last two frames silently, 0 to blame the trajectory.
     for bad in ("0", "-2"):
-        result = CliRunner().invoke(app, ["map", str(exact_xyz), "--out", str(out), "--max-frames", bad])
+        result = CliRunner().invoke(
+            app, ["map", str(exact_xyz), "--out", str(out), "--max-frames", bad]
+        )
         assert result.exit_code == 2 and "max-frames" in result.output, result.output
     with pytest.raises(ValueError, match="max_frames must be >= 1"):
         build_from_sequence(TumSequence(exact_xyz), max_frames=-2, progress=False)
@@ -167,6 +170,25 @@ def test_cli_map_with_slam(exact_xyz, tmp_path):
     sparse_xyz = np.column_stack([sparse["x"], sparse["y"], sparse["z"]])
     gap, _ = cKDTree(dense).query(sparse_xyz)
     assert np.median(gap) < 0.05
+
+
+def test_top_view_of_a_slam_world_looks_down_its_vertical():
+    """A SLAM world is its first camera (y down, z forward): its top view must show x
+    and the forward z, with -y as height, not the image plane x-y."""
+    basis, labels = view_basis((0.0, -1.0, 0.0))
+    np.testing.assert_allclose(basis @ basis.T, np.eye(3), atol=1e-12)
+    assert np.linalg.det(basis) == pytest.approx(1.0)  # not a mirrored picture
+    ahead, above = basis @ [0.0, 0.0, 2.0], basis @ [0.0, -1.0, 0.0]
+    np.testing.assert_allclose(ahead, [0.0, 2.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(above, [0.0, 0.0, 1.0], atol=1e-12)
+    assert labels == ["x (m)", "z (m)", "-y (m)"]
+    basis, labels = view_basis()  # ground truth worlds: z up, the plot axes are x, y, z
+    np.testing.assert_array_equal(basis, np.eye(3))
+    assert labels == ["x (m)", "y (m)", "z (m)"]
+    tilted, _ = view_basis((0.0, 0.3, 1.0))
+    assert np.linalg.det(tilted) == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="non-zero"):
+        view_basis((0.0, 0.0, 0.0))
 
 
 def test_frames_in_a_trajectory_gap_have_no_pose():

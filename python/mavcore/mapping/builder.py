@@ -76,9 +76,16 @@ class MapBuilder:
         s.seconds_cubes += t3 - t2
         return cloud
 
-    def write(self, out_dir: str | Path, sparse_points: ArrayLike | None = None) -> dict[str, Path]:
+    def write(
+        self,
+        out_dir: str | Path,
+        sparse_points: ArrayLike | None = None,
+        up: ArrayLike = (0.0, 0.0, 1.0),
+    ) -> dict[str, Path]:
         """Write dense.ply, sparse.ply (when points are given), occupancy.bt, cubes.txt,
-        map.png and config.yaml into ``out_dir``; returns the paths by name."""
+        map.png and config.yaml into ``out_dir``; returns the paths by name. ``up`` is the
+        world's vertical for the picture's top view: z for ground truth (TUM, synth),
+        (0, -1, 0) for a SLAM world whose origin is a level first camera (y down)."""
         from mavcore.mapping.plots import plot_map
 
         out = Path(out_dir)
@@ -92,7 +99,7 @@ class MapBuilder:
             paths["sparse"] = write_ply(out / "sparse.ply", sparse_points)
         track = np.array(self.camera_positions).reshape(-1, 3)  # cameras of the taken frames
         paths["picture"] = plot_map(
-            out / "map.png", self.dense.points, self.dense.colors, track, self.cubes.cubes()
+            out / "map.png", self.dense.points, self.dense.colors, track, self.cubes.cubes(), up=up
         )
         paths["config"] = out / "config.yaml"
         self.config.to_yaml(paths["config"])

@@ -94,6 +94,7 @@ def map_command(
     seq = TumSequence(sequence)
     traj = read_tum_trajectory(trajectory) if trajectory else None
     sparse_points = read_points(sparse) if sparse else None
+    up = (0.0, 0.0, 1.0)  # ground truth worlds (TUM, mavcore synth) are z up
     if slam:
         from mavcore.slam import SlamConfig
         from mavcore.slam.run import open_sequence, run_slam
@@ -105,13 +106,15 @@ def map_command(
         console.print(f"slam: {tracked} of {len(run.estimates)} frames tracked")
         if tracked < 2:
             raise ValueError(f"{sequence}: the SLAM tracked {tracked} frames, too few to map")
-        traj = traj if traj is not None else run.trajectory
+        if traj is None:
+            traj = run.trajectory
+            up = (0.0, -1.0, 0.0)  # the SLAM's world is its first camera (y down)
         sparse_points = run.slam.points()
     builder = build_from_sequence(seq, traj, cfg, progress=True, max_frames=max_frames)
     s = builder.stats
     if s.frames_taken == 0:
         raise ValueError(f"{sequence}: no frame has a pose in the trajectory's time span")
-    paths = builder.write(out, sparse_points)
+    paths = builder.write(out, sparse_points, up=up)
 
     table = Table(title=f"map of {sequence.name}", show_header=False)
     occ = builder.occupancy

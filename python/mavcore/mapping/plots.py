@@ -5,11 +5,40 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from mavcore.mapping.cubes import Cubes, CubeState
 
 _MAX_PLOTTED = 40_000  # points drawn per panel; more only slows the picture down
+_AXES = np.eye(3)
+
+
+def _axis_name(v: NDArray) -> str | None:
+    """'x', '-y', ... for a world axis, None for any other direction."""
+    for i, name in enumerate("xyz"):
+        for sign, prefix in ((1.0, ""), (-1.0, "-")):
+            if np.allclose(v, sign * _AXES[i], atol=1e-9):
+                return prefix + name
+    return None
+
+
+def view_basis(up: ArrayLike = (0.0, 0.0, 1.0)) -> tuple[NDArray[np.float64], list[str]]:
+    """Rows (h1, h2, up) of a right-handed orthonormal world basis whose third axis is
+    ``up``, and their axis labels. h1 is the world's x axis made horizontal (y when up
+    is close to x): with up = z the plot axes are the world's x, y, z."""
+    u = np.asarray(up, dtype=float).reshape(3)
+    if not np.all(np.isfinite(u)) or np.linalg.norm(u) < 1e-12:
+        raise ValueError(f"up must be a non-zero 3-vector, got {u}")
+    u = u / np.linalg.norm(u)
+    seed = _AXES[0] if abs(u[0]) < 0.9 else _AXES[1]
+    h1 = seed - (seed @ u) * u
+    h1 /= np.linalg.norm(h1)
+    basis = np.vstack([h1, np.cross(u, h1), u])
+    labels = [
+        _axis_name(b) or f"{name} (m, world {np.round(b, 2).tolist()})"
+        for b, name in zip(basis, ("h1", "h2", "up"))
+    ]
+    return basis, [label if " " in label else f"{label} (m)" for label in labels]
 
 
 def plot_map(
@@ -19,9 +48,12 @@ def plot_map(
     camera_path: NDArray,
     cubes: Cubes | None = None,
     title: str = "mavcore map",
+    up: ArrayLike = (0.0, 0.0, 1.0),
 ) -> Path:
-    """Write a PNG: left the top view (x-y) of the dense map with the camera path and the
-    obstacle cubes, right a 3D view of the same."""
+    """Write a PNG: left the top view of the dense map (looking down ``up``, the world's
+    vertical: z for ground-truth worlds, -y of the first camera for a SLAM world whose
+    origin is that camera) with the camera path and the obstacle cubes, right a 3D view
+    of the same with ``up`` upward."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -34,9 +66,10 @@ def plot_map(
         if len(pts) > _MAX_PLOTTED
         else slice(None)
     )
-    pts = pts[keep]
+    basis, labels = view_basis(up)
+    pts = pts[keep] @ basis.T  # plot coordinates (h1, h2, up)
     col = None if colors is None else np.asarray(colors)[keep] / 255.0
-    track = np.asarray(camera_path, dtype=float).reshape(-1, 3)
+    track = np.asarray(camera_path, dtype=float).reshape(-1, 3) @ basis.T
 
     fig = plt.figure(figsize=(13, 6))
     top = fig.add_subplot(1, 2, 1)
@@ -49,7 +82,7 @@ def plot_map(
         linewidths=0,
     )
     if cubes is not None and len(cubes):
-        obstacle = cubes.centres[cubes.states == CubeState.OBSTACLE]
+        obstacle = cubes.centres[cubes.states == CubeState.OBSTACLE] @ basis.T
         top.scatter(
             obstacle[:, 0],
             obstacle[:, 1],
@@ -63,10 +96,11 @@ def plot_map(
     top.plot(track[:, 0], track[:, 1], "b-", lw=1.5, label="camera path")
     if len(track):
         top.plot(track[:1, 0], track[:1, 1], "bo", ms=5, label="first camera")
-    top.set_xlabel("x (m)")
-    top.set_ylabel("y (m)")
+    top.set_xlabel(labels[0])
+    top.set_ylabel(labels[1])
     top.set_aspect("equal", adjustable="datalim")
-    top.set_title("top view")
+    vertical = _axis_name(basis[2]) or str(np.round(basis[2], 2).tolist())
+    top.set_title(f"top view ({vertical} up)")
     top.legend(loc="upper right", fontsize=8)
 
     view = fig.add_subplot(1, 2, 2, projection="3d")
@@ -79,9 +113,9 @@ def plot_map(
         linewidths=0,
     )
     view.plot(track[:, 0], track[:, 1], track[:, 2], "b-", lw=1.5)
-    view.set_xlabel("x (m)")
-    view.set_ylabel("y (m)")
-    view.set_zlabel("z (m)")
+    view.set_xlabel(labels[0])
+    view.set_ylabel(labels[1])
+    view.set_zlabel(labels[2])
     if len(pts):
         extent = np.ptp(np.vstack([pts, track]), axis=0)
         view.set_box_aspect(np.maximum(extent, 0.05 * extent.max()))  # metres look like metres
