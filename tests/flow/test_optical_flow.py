@@ -86,3 +86,39 @@ def test_bad_input_raises():
         translational_flow(unit(POINTS), unit(POINTS), 0.0)
     with pytest.raises(ValueError, match="sizes differ"):
         track_lk(np.zeros((10, 10), np.uint8), np.zeros((12, 10), np.uint8))
+
+
+def test_lk_with_predicted_start_tracks_large_motion():
+    """A 90 px shift is beyond what the pyramid catches from a zero start; started at the
+    predicted position LK tracks it."""
+    from skimage import data
+
+    img = data.camera()
+    shifted = np.roll(img, 90, axis=1)
+    g0, g1 = img[50:450, 100:400], shifted[50:450, 100:400]
+    from mavcore.flow.optical_flow import FlowConfig, detect_shi_tomasi
+
+    cfg = FlowConfig(max_level=1)
+    pts = detect_shi_tomasi(g0, cfg)
+    pts = pts[pts[:, 0] < 200]  # still inside after the shift
+    plain = track_lk(g0, g1, pts, cfg)
+    guided = track_lk(g0, g1, pts, cfg, guess=pts + [88.0, 1.0])
+    good = lambda tr: np.sum(np.linalg.norm(tr.pts1 - tr.pts0 - [90, 0], axis=1) < 0.1)  # noqa: E731
+    assert good(guided) > 0.8 * len(pts)
+    assert good(plain) < 0.2 * len(pts)
+
+
+def test_flow_predictor_is_exact_for_known_depth():
+    from mavcore.flow.corridor import FlowPredictor
+
+    R_cur_prev = euler_zyx_to_rotation(0.02, -0.01, 0.05)
+    r = np.array([-0.1, 0.02, 0.01])  # previous frame origin seen from the current one
+    P_prev = POINTS[:10]
+    P_cur = P_prev @ R_cur_prev.T + r
+    pred = FlowPredictor(R_cur_prev, r, np.arange(0, 20, 2), np.linalg.norm(P_prev, axis=1))
+    ids = np.arange(0, 20, 2)
+    np.testing.assert_allclose(pred(ids, unit(P_prev)), unit(P_cur), atol=1e-12)
+    # Unknown distance: rotation only.
+    np.testing.assert_allclose(
+        pred(np.array([1]), unit(P_prev[:1])), unit(P_prev[:1] @ R_cur_prev.T)
+    )

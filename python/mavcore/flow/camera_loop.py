@@ -10,6 +10,7 @@ so poses pass through a half turn about x.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import cv2
@@ -115,6 +116,25 @@ class CameraSensor:
         self._next_id = 0
         self.stats: list[dict] = []
 
+    @staticmethod
+    def _predicted_pixels(cam: _CameraState, predict: Callable) -> NDArray:
+        """LK start points from the predicted body-frame directions; the last position
+        where the prediction leaves the image or falls behind the camera."""
+        f_prev = pixels_to_bearings(cam.camera, cam.pts) @ cam.R_body_cam.T
+        f_cam = predict(cam.ids, f_prev) @ cam.R_body_cam
+        guess = cam.pts.astype(float).copy()
+        ok = f_cam[:, 2] > 1e-3
+        uv = cam.camera.project(f_cam[ok])
+        inside = (
+            (uv[:, 0] >= 0)
+            & (uv[:, 0] < cam.camera.width)
+            & (uv[:, 1] >= 0)
+            & (uv[:, 1] < cam.camera.height)
+        )
+        idx = np.flatnonzero(ok)[inside]
+        guess[idx] = uv[inside]
+        return guess
+
     def render(self, cam: _CameraState, p: FloatArray, R_wb: FloatArray) -> NDArray[np.uint8]:
         T_ned_cam = np.eye(4)
         T_ned_cam[:3, :3] = R_wb @ cam.R_body_cam
@@ -125,13 +145,16 @@ class CameraSensor:
             gray += self.rng.normal(0, self.image_noise, gray.shape).astype(np.float32)
         return np.clip(np.rint(gray), 0, 255).astype(np.uint8)
 
-    def __call__(self, frame: int, p: FloatArray, R_wb: FloatArray) -> tuple[NDArray, FloatArray]:
+    def __call__(
+        self, frame: int, p: FloatArray, R_wb: FloatArray, predict: Callable | None = None
+    ) -> tuple[NDArray, FloatArray]:
         all_ids, all_f = [], []
         tracked = detected = 0
         for cam in self.cams:
             gray = self.render(cam, p, R_wb)
             if cam.gray is not None and len(cam.pts):
-                tr = track_lk(cam.gray, gray, cam.pts, self.flow)
+                guess = None if predict is None else self._predicted_pixels(cam, predict)
+                tr = track_lk(cam.gray, gray, cam.pts, self.flow, guess=guess)
                 cam.ids = cam.ids[tr.index]
                 cam.pts = tr.pts1
                 tracked += len(cam.pts)

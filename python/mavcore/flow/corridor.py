@@ -24,7 +24,9 @@ from mavcore.flow.vehicle import PointMassQuadrotor
 from mavcore.flow.velocity import (
     ImuWindowBuffer,
     VelocityEstimate,
+    acceleration_moments,
     propagate_velocity,
+    relative_displacement,
     solve_velocity,
     solve_velocity_robust,
     station_terms,
@@ -161,6 +163,11 @@ class CorridorConfig(ConfigModel):
         gt=0,
         description="LK direction accuracy assumed by the estimator in camera mode (rad)",
     )
+    camera_flow_prediction: Literal["none", "rotation", "full"] = Field(
+        "rotation",
+        description="LK start points: none, gyro rotation only, or rotation plus the "
+        "translation predicted from the velocity and the last depth map",
+    )
     camera_distance_quantile: Optional[float] = Field(
         0.1, gt=0, lt=1, description="navigation.distance_quantile used in camera mode"
     )
@@ -228,7 +235,36 @@ class CorridorRun:
     metrics: dict = field(default_factory=dict)
 
 
-Sensor = Callable[[int, FloatArray, FloatArray], tuple[NDArray[np.int64], FloatArray]]
+@dataclass
+class FlowPredictor:
+    """Where the features of the last image should appear now: with their last distance
+    ``d`` (from the depth map) at ``R (d f) + r``, else rotated only (far away). ``R`` is
+    ``R_{k-N}^k`` from the gyro and ``r`` the displacement (2.11) of the last image's frame
+    seen from the current one. Cameras use it as the starting point of LK."""
+
+    R_cur_prev: FloatArray
+    r_prev_in_cur: FloatArray
+    ids: NDArray[np.int64]
+    distances: FloatArray
+
+    def __call__(self, ids: NDArray, bearings_prev: FloatArray) -> FloatArray:
+        d = np.full(len(ids), np.nan)
+        if len(self.ids):
+            pos = np.clip(np.searchsorted(self.ids, ids), 0, len(self.ids) - 1)
+            hit = self.ids[pos] == ids
+            d[hit] = self.distances[pos[hit]]
+        rotated = np.atleast_2d(bearings_prev) @ self.R_cur_prev.T
+        known = np.isfinite(d) & (d > 0)
+        moved = (
+            rotated * np.where(known, d, 1.0)[:, None]
+            + np.where(known, 1.0, 0.0)[:, None] * self.r_prev_in_cur
+        )
+        return moved / np.linalg.norm(moved, axis=1, keepdims=True)
+
+
+Sensor = Callable[
+    [int, FloatArray, FloatArray, Optional[FlowPredictor]], tuple[NDArray[np.int64], FloatArray]
+]
 
 
 def _point_sensor(
@@ -238,7 +274,9 @@ def _point_sensor(
     in the body frame of the visible wall features."""
     points, _ = corridor.sample_wall_points(rng, cfg.feature_density)
 
-    def sense(_frame: int, p: FloatArray, R_wb: FloatArray) -> tuple[NDArray[np.int64], FloatArray]:
+    def sense(
+        _frame: int, p: FloatArray, R_wb: FloatArray, _predict: FlowPredictor | None = None
+    ) -> tuple[NDArray[np.int64], FloatArray]:
         ids = np.flatnonzero(corridor.visible(p, points, cfg.max_range))
         f = (points[ids] - p) @ R_wb
         f /= np.linalg.norm(f, axis=1, keepdims=True)
@@ -255,8 +293,8 @@ def run_corridor(
     sensor: Sensor | None = None,
     progress: Callable[[float], None] | None = None,
 ) -> CorridorRun:
-    """Fly the corridor; ``sensor(frame, p, R_world_body) -> (ids, bearings_body)``
-    overrides the simulated feature points (e.g. the camera in the loop)."""
+    """Fly the corridor; ``sensor(frame, p, R_world_body, predictor) -> (ids,
+    bearings_body)`` overrides the simulated feature points (e.g. the camera in the loop)."""
     cfg = config or CorridorConfig()
     corridor = CORRIDORS[cfg.corridor]
     rng = np.random.default_rng(cfg.seed)
@@ -282,6 +320,7 @@ def run_corridor(
     v_est = np.zeros(3)  # the vehicle starts at rest: a known initial velocity
     P = np.zeros((3, 3))  # its covariance
     history: list[tuple[NDArray, FloatArray]] = []  # (ids, bearings) of the last n_s+1 frames
+    last_depth: tuple[NDArray, FloatArray] = (np.zeros(0, np.int64), np.zeros(0))
     rec: dict[str, list] = {
         k: []
         for k in (
@@ -321,14 +360,23 @@ def run_corridor(
         ):
             break  # crashed: the run ends incomplete, the metrics count the collision
         if step % N == 0:
-            ids, f = sensor(frame, quad.position.copy(), quad.attitude)
-            history.append((ids, f))
-            del history[: -(n_s + 1)]
-            status = "init"
+            predict = None
             if len(imu) >= N:
                 R_k_from, acc = imu.window(min(len(imu), n_s * N))
                 # (2.9): carry the velocity over the image period with the IMU.
                 v_est = propagate_velocity(v_est, R_k_from, acc, N, T)
+                # (2.11) with the predicted velocity: where the last image's frame is.
+                r_prev = relative_displacement(v_est, acceleration_moments(acc, R_k_from, N), N, T)
+                if cfg.camera_flow_prediction == "full":
+                    predict = FlowPredictor(R_k_from[N], r_prev, *last_depth)
+                elif cfg.camera_flow_prediction == "rotation":
+                    no_depth = (np.zeros(0, np.int64), np.zeros(0))
+                    predict = FlowPredictor(R_k_from[N], r_prev, *no_depth)
+            ids, f = sensor(frame, quad.position.copy(), quad.attitude, predict)
+            history.append((ids, f))
+            del history[: -(n_s + 1)]
+            status = "init"
+            if len(imu) >= N:
                 Rn = R_k_from[N]
                 P = Rn @ P @ Rn.T + (
                     N * T**2 * cfg.acc_noise**2 + cfg.velocity_process_noise**2
@@ -344,8 +392,9 @@ def run_corridor(
                 # Depth map from the flow between the last two images (2.1)-(2.4).
                 ids_prev, f_prev = history[-2] if len(history) >= 2 else (ids[:0], f[:0])
                 _, ia, ib = np.intersect1d(ids_prev, ids, return_indices=True)
-                pts, _ = depth_map(v_est, f_prev[ia], f[ib], R_k_from[N], dt)
+                pts, dist = depth_map(v_est, f_prev[ia], f[ib], R_k_from[N], dt)
                 pts_nav = pts @ R_est.T
+                last_depth = (ids[ib], dist)
             else:
                 pts_nav = np.zeros((0, 3))
             out = ctrl.update(pts_nav, R_est @ v_est)

@@ -81,10 +81,12 @@ def track_lk(
     pts0: NDArray | None = None,
     config: FlowConfig | None = None,
     mask: NDArray | None = None,
+    guess: NDArray | None = None,
 ) -> FlowTracks:
     """Track ``pts0`` (detected with Shi-Tomasi when None) from ``gray0`` to ``gray1``
     with pyramidal LK, then back; keep tracks whose round trip ends within
-    ``fb_threshold_px`` of the start."""
+    ``fb_threshold_px`` of the start. ``guess`` (same shape as ``pts0``) starts the
+    search at predicted positions, for motions larger than the pyramid can catch."""
     cfg = config or FlowConfig()
     g0, g1 = _as_gray(gray0), _as_gray(gray1)
     if g0.shape != g1.shape:
@@ -103,8 +105,20 @@ def track_lk(
         criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, cfg.max_iterations, cfg.epsilon),
         minEigThreshold=cfg.min_eigen_threshold,
     )
-    p1, st1, _ = cv2.calcOpticalFlowPyrLK(g0, g1, p0.reshape(-1, 1, 2), None, **params)
-    p0b, st0, _ = cv2.calcOpticalFlowPyrLK(g1, g0, p1, None, **params)
+    if guess is not None:  # start the search at the predicted positions
+        p1_init = np.asarray(guess, np.float32).reshape(-1, 1, 2).copy()
+        p1, st1, _ = cv2.calcOpticalFlowPyrLK(
+            g0, g1, p0.reshape(-1, 1, 2), p1_init, flags=cv2.OPTFLOW_USE_INITIAL_FLOW, **params
+        )
+    else:
+        p1, st1, _ = cv2.calcOpticalFlowPyrLK(g0, g1, p0.reshape(-1, 1, 2), None, **params)
+    if guess is not None:  # the way back starts at the predicted reverse motion
+        p0_init = (p1 - (p1_init - p0.reshape(-1, 1, 2))).astype(np.float32)
+        p0b, st0, _ = cv2.calcOpticalFlowPyrLK(
+            g1, g0, p1, p0_init, flags=cv2.OPTFLOW_USE_INITIAL_FLOW, **params
+        )
+    else:
+        p0b, st0, _ = cv2.calcOpticalFlowPyrLK(g1, g0, p1, None, **params)
     p1 = p1.reshape(-1, 2)
     fb = np.linalg.norm(p0b.reshape(-1, 2) - p0, axis=1)
     h, w = g0.shape
