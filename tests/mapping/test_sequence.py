@@ -52,7 +52,10 @@ def test_map_is_on_the_true_surfaces(exact_xyz, xyz_map):
     assert s.frames_in == 45 and s.frames_without_pose == 0
     assert 10 <= s.frames_taken < 45  # (3.13) took 10-20 of the 30 frames a second
     d = load_scene(exact_xyz).distance_to_surface(xyz_map.dense.points)
-    assert np.mean(d) < 0.003 and np.percentile(d, 95) < 0.01
+    # Exact data: only the depth PNG's 0.2 mm quantization is left (max ~0.11 mm). A
+    # principal point off by one pixel gives p95 7 mm, a pose one frame late p95 4 mm,
+    # so a centimetre bound would let both through.
+    assert np.mean(d) < 0.0002 and np.percentile(d, 95) < 0.0005 and np.max(d) < 0.001
 
 
 def test_outputs_are_written_and_read_back(xyz_map, tmp_path):
