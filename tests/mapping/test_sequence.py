@@ -173,6 +173,15 @@ def test_cli_map_with_slam(exact_xyz, tmp_path):
     sparse_xyz = np.column_stack([sparse["x"], sparse["y"], sparse["z"]])
     gap, _ = cKDTree(dense).query(sparse_xyz)
     assert np.median(gap) < 0.05
+    # With --trajectory the dense map is in that trajectory's world: the SLAM's points
+    # must be moved there too (they used to stay in the SLAM's first-camera world).
+    gt = str(exact_xyz / "groundtruth.txt")
+    result = CliRunner().invoke(app, args + ["--trajectory", gt, "--max-frames", "5"])
+    assert result.exit_code == 0, result.output
+    sparse = points_of(out / "sparse.ply")
+    gap, _ = cKDTree(points_of(out / "dense.ply")).query(sparse)
+    assert np.median(gap) < 0.05
+    assert np.median(load_scene(exact_xyz).distance_to_surface(sparse)) < 0.05
 
 
 def test_top_view_of_a_slam_world_looks_down_its_vertical():

@@ -11,6 +11,7 @@ from rich.console import Console
 from rich.table import Table
 
 from mavcore.errors import DataFormatError
+from mavcore.io.trajectory import Trajectory
 
 console = Console()
 
@@ -44,6 +45,18 @@ def read_points(path: Path) -> np.ndarray:
     return points
 
 
+def slam_to_trajectory(slam_trajectory: Trajectory, trajectory: Trajectory) -> np.ndarray:
+    """T_traj_slam (4, 4): the rigid transform from the SLAM's world to the trajectory's
+    world that best aligns the SLAM poses onto it (SE(3) Umeyama over the common stamps)."""
+    from mavcore.eval import ate
+    from mavcore.geometry import invert_pose
+
+    aligned = ate(trajectory, slam_trajectory, align="se3").aligned
+    # aligned = T_traj_slam @ (SLAM pose) at every matched stamp: read it off the first.
+    i = int(np.argmin(np.abs(slam_trajectory.timestamps - aligned.timestamps[0])))
+    return aligned.poses[0] @ invert_pose(slam_trajectory.poses[i])
+
+
 def map_command(
     sequence: Path = typer.Argument(
         ..., help="TUM-format RGB-D folder (e.g. made by `mavcore synth`)."
@@ -67,7 +80,8 @@ def map_command(
         False,
         "--slam",
         help="Run the RGB-D SLAM over the sequence: its poses place the frames (unless "
-        "--trajectory is given) and its map points become sparse.ply.",
+        "--trajectory is given) and its map points become sparse.ply (moved into the "
+        "trajectory's world by an SE(3) alignment of the SLAM poses when it is given).",
     ),
     full: bool = typer.Option(
         False, "--full", help="No subsampling: every valid pixel (thesis: ~300k points a frame)."
@@ -106,10 +120,16 @@ def map_command(
         console.print(f"slam: {tracked} of {len(run.estimates)} frames tracked")
         if tracked < 2:
             raise ValueError(f"{sequence}: the SLAM tracked {tracked} frames, too few to map")
+        sparse_points = run.slam.points()
         if traj is None:
             traj = run.trajectory
             up = (0.0, -1.0, 0.0)  # the SLAM's world is its first camera (y down)
-        sparse_points = run.slam.points()
+        else:
+            # The SLAM's points are in its own world (its first camera); the dense map is
+            # in the trajectory's: move the points there with the rigid (Umeyama)
+            # alignment of the SLAM poses to the given trajectory.
+            T_traj_slam = slam_to_trajectory(run.trajectory, traj)
+            sparse_points = sparse_points @ T_traj_slam[:3, :3].T + T_traj_slam[:3, 3]
     builder = build_from_sequence(seq, traj, cfg, progress=True, max_frames=max_frames)
     s = builder.stats
     if s.frames_taken == 0:
