@@ -48,6 +48,22 @@ def test_rotation_matches_geometry_convention() -> None:
         np.testing.assert_allclose(Ri, euler_zyx_to_rotation(*e), atol=1e-14)
 
 
+def test_printed_thesis_matrix_is_zyx_with_phi_about_z() -> None:
+    # documents the convention: the 4.1 matrix R(phi, theta, psi) as printed equals
+    # Rz(phi) Ry(theta) Rx(psi), i.e. rotation_zyx with roll = psi and yaw = phi
+    f, t, p = 0.3, -0.4, 0.7
+    c, s = np.cos, np.sin
+    printed = np.array(
+        [
+            [c(f) * c(t), c(f) * s(t) * s(p) - s(f) * c(p), s(f) * s(p) + c(f) * s(t) * c(p)],
+            [s(f) * c(t), s(f) * s(t) * s(p) + c(f) * c(p), s(f) * s(t) * c(p) - c(f) * s(p)],
+            [-s(t), c(t) * s(p), c(t) * c(p)],
+        ]
+    )
+    np.testing.assert_allclose(printed, mo.rotation_zyx([p, t, f]), atol=1e-15)
+    assert not np.allclose(printed, mo.rotation_zyx([f, t, p]))
+
+
 def test_zero_attitude_noise_gives_rotated_accelerometer_covariance() -> None:
     euler = np.array([-np.pi / 4, np.pi / 8, -np.pi / 6])
     a = np.array([0.2, -0.1, 9.9])

@@ -78,7 +78,10 @@ def rotation_zyx(euler: ArrayLike) -> FloatArray:
     """R = Rz(yaw) Ry(pitch) Rx(roll) for angles (..., 3) = (roll, pitch, yaw): (4.1).
 
     The noise-free case of :func:`expected_rotation`; agrees with
-    ``mavcore.geometry.euler_zyx_to_rotation`` (tested) and is vectorized."""
+    ``mavcore.geometry.euler_zyx_to_rotation`` (tested) and is vectorized. The matrix
+    printed in 4.1 is this one with the letters phi and psi swapped (its phi turns about z);
+    the angles here follow the text's names (phi = roll about x, sigma_phi on roll), which
+    decides where the scenarios' attitudes and noise stds go."""
     return expected_rotation(euler, 0.0)
 
 
