@@ -161,6 +161,11 @@ def test_cli_config_values_are_not_overridden_by_option_defaults(tmp_path: Path)
     used = FusionScenarioConfig.from_yaml(tmp_path / "o" / "config_sync.yaml")
     assert (used.runs, used.seed, used.dropout) == (2, 5, 0.2)
     assert "(2 runs" in (tmp_path / "o" / "table4_1.md").read_text()
+    # the help still names the defaults that apply without --config
+    wide = {"COLUMNS": "200", "TERMINAL_WIDTH": "200"}
+    usage = CliRunner().invoke(_fusion_only_app(), ["scenario", "fusion", "--help"], env=wide)
+    usage = usage.output
+    assert "(default 50)" in usage and "(default 0)" in usage
     # and a contradicting --async is an error, not silently ignored
     bad = CliRunner().invoke(_fusion_only_app(), args + ["--async"])
     assert isinstance(bad.exception, ValueError) and "--async" in str(bad.exception)

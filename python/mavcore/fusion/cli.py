@@ -30,18 +30,18 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
             False, "--both", help="run the synchronous and the asynchronous case"
         ),
         runs: Optional[int] = typer.Option(
-            None, "--runs", "-n", min=1, help="Monte-Carlo runs per time law [default: 50]"
+            None, "--runs", "-n", min=1, help="Monte-Carlo runs per time law (default 50)"
         ),
         out: Path = typer.Option(Path("out/fusion"), "--out", "-o", help="output folder"),
         seed: Optional[int] = typer.Option(
-            None, "--seed", min=0, help="seed of all random draws [default: 0]"
+            None, "--seed", min=0, help="seed of all random draws (default 0)"
         ),
         dropout: Optional[float] = typer.Option(
             None,
             "--dropout",
             min=0.0,
             max=0.9,
-            help="probability of a missing visual displacement [default: 0]",
+            help="probability of a missing visual displacement (default 0)",
         ),
         config: Optional[Path] = typer.Option(
             None,
