@@ -196,3 +196,34 @@ def test_step_times_count_computation_not_waiting(monkeypatch: pytest.MonkeyPatc
     monkeypatch.setattr(runner, "world_acceleration", with_wait)
     for est in (run_pareto(meas), run_sckf(meas, 0.0, 1e-3)):
         assert 0 < np.median(est.step_seconds) < 0.004, est.step_seconds
+
+
+def test_real_imu_figures_name_their_bias_and_dropout(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # the CLI runs three visual biases and plots the first: a figure must say which
+    import matplotlib.figure
+    from mavcore.fusion.realimu import RealImuConfig, RealImuResult, plot_real_imu
+
+    t = np.arange(5) * 0.05
+    paths = np.zeros((5, 3))
+    methods = ("vision", "pareto", "sckf", "sckf_known")
+    res = RealImuResult(
+        config=RealImuConfig(vision_bias=-3e-4, dropout=0.1),
+        data=None,  # type: ignore[arg-type]  # the plots use the frames only
+        t_frames=t,
+        truth_frames=paths,
+        error_norm={k: np.ones((2, 5)) for k in methods},
+        first_run_positions={k: paths for k in methods},
+        step_ms={},
+    )
+    titles: list[str] = []
+    save = matplotlib.figure.Figure.savefig
+
+    def record(fig: matplotlib.figure.Figure, *args: object, **kwargs: object) -> None:
+        titles.append(fig.axes[0].get_title())
+        save(fig, *args, **kwargs)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", record)
+    assert all(p.is_file() for p in plot_real_imu(res, tmp_path))
+    assert len(titles) == 2 and all("b_V = -0.30 mm, dropout 10%" in s for s in titles)

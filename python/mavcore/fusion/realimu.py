@@ -287,7 +287,9 @@ def plot_real_imu(res: RealImuResult, out_dir: Path) -> list[Path]:
         )
     ax.set_xlabel("time [s]")
     ax.set_ylabel("error norm [m]")
-    ax.set_title("EuRoC V1_01_easy, real IMU: error norm (mean over noise draws)")
+    # the CLI runs several visual biases and plots one: the titles say which
+    case = f"b_V = {res.config.vision_bias * 1e3:+.2f} mm, dropout {res.config.dropout:.0%}"
+    ax.set_title(f"EuRoC V1_01_easy, real IMU: error norm, mean of draws ({case})", fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
@@ -308,7 +310,7 @@ def plot_real_imu(res: RealImuResult, out_dir: Path) -> list[Path]:
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_title("EuRoC V1_01_easy: top view (first draw)")
+    ax.set_title(f"EuRoC V1_01_easy: top view, first draw ({case})", fontsize=9)
     ax.legend(fontsize=7)
     fig.tight_layout()
     p2 = out_dir / "fig_euroc_v101_paths.png"
