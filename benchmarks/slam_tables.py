@@ -45,6 +45,15 @@ def generated(preset: str, noise: bool, frames: int) -> Path:
     return folder
 
 
+def peak_mb() -> float:
+    """This process's peak resident memory (VmHWM; unlike ru_maxrss it is not
+    inherited from the parent that forked the worker)."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return float(line.split()[1]) / 1024.0
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
 def worker(seq_path: str, mode: str, detector: str) -> dict:
     """One SLAM run (in its own process)."""
     from mavcore.eval import ate, rpe
@@ -67,7 +76,7 @@ def worker(seq_path: str, mode: str, detector: str) -> dict:
         "fps_cpu": len(run.estimates) / cpu,
         "track_ms_wall": float(np.median(wall_ms)),
         "track_ms_cpu": float(np.median(cpu_ms)),
-        "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        "peak_mb": peak_mb(),
     }
     traj = run.trajectory
     if seq.groundtruth is not None and len(traj) > 10:
@@ -128,7 +137,7 @@ def open3d_worker(seq_path: str) -> dict:
         "failures": failures,
         "fps_wall": len(stamps) / wall,
         "fps_cpu": len(stamps) / cpu,
-        "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        "peak_mb": peak_mb(),
     }
     if seq.groundtruth is not None:
         out["ate"] = ate(seq.groundtruth, traj, align="se3").rmse

@@ -377,7 +377,7 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
   const bool weak = est.num_inliers < mo.keyframe_min_match_ratio * std::max<size_t>(1, visible.size()) &&
                     static_cast<int>(visible.size()) > to.min_inliers;
   if (state_.frames_since_keyframe >= mo.keyframe_min_frames && (moved || weak) &&
-      (mo.synchronous || mapper_->Pending() == 0)) {
+      (mo.synchronous || mapper_->Pending() <= 1)) {  // at most one waiting, as PTAM
     KeyFrameCandidate kf;
     kf.tracker = id_;
     kf.frame = frame;
