@@ -36,6 +36,13 @@ void CubeMap::MovePose(const Eigen::Vector3d& camera, double time) {
   has_pose_ = true;
 }
 
+void CubeMap::CheckPoints(const float* xyz, size_t n) const {
+  for (size_t i = 0; i < n; ++i) {
+    MAVCORE_CHECK(std::isfinite(xyz[3 * i]) && std::isfinite(xyz[3 * i + 1]) && std::isfinite(xyz[3 * i + 2]),
+                  "point " << i << " is not finite");
+  }
+}
+
 void CubeMap::UpdatePose(const Eigen::Vector3d& camera, double time) {
   std::unique_lock lock(mutex_);
   MovePose(camera, time);
@@ -125,11 +132,11 @@ void CubeMap::SetStateFromCount(Cube& cube) const {
 
 void CubeMap::Insert(const float* xyz, size_t n, const Eigen::Vector3d& camera, double time) {
   std::unique_lock lock(mutex_);
+  CheckPoints(xyz, n);  // before anything changes: a refused cloud leaves the map as it was
   MovePose(camera, time);
   KeyCounts hits, crossings;
   for (size_t i = 0; i < n; ++i) {
     const Eigen::Vector3d p(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
-    MAVCORE_CHECK(p.allFinite(), "point " << i << " is not finite");
     if (options_.max_range > 0.0 && (p - camera).norm() > options_.max_range) continue;
     ++hits[KeyOf(p)];
   }
@@ -159,6 +166,7 @@ void CubeMap::Insert(const float* xyz, size_t n, const Eigen::Vector3d& camera, 
 
 void CubeMap::MarkTarget(const float* xyz, size_t n, const Eigen::Vector3d& camera, double time) {
   std::unique_lock lock(mutex_);
+  CheckPoints(xyz, n);  // Rays() would skip a NaN target point without a word
   MovePose(camera, time);
   KeyCounts crossed;
   octomap::KeySet ends;

@@ -119,6 +119,8 @@ class CubeMap {
   using KeyCounts = std::unordered_map<Key, uint32_t, Key::KeyHash>;
   // The unlocked parts of the public calls (the caller holds the lock).
   void MovePose(const Eigen::Vector3d& camera, double time);
+  // Throws std::invalid_argument naming the first non-finite point.
+  void CheckPoints(const float* xyz, size_t n) const;
   size_t DropStale();
   Cube& Touch(const Key& key);
   void Refresh(Cube& cube) const;

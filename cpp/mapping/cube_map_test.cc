@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <limits>
 #include <stdexcept>
 #include <thread>
 
@@ -176,6 +177,15 @@ TEST(MappingCubeMap, RejectsBadInput) {
   auto a = Repeated(0.05f, 0.05f, 1.05f, 1);
   map.Insert(a.data(), 1, kCamera, 1.0);
   EXPECT_THROW(map.Insert(a.data(), 1, kCamera, 0.5), std::invalid_argument);  // time going back
+  // A cloud or a target with a NaN point is refused before the vehicle moves.
+  std::vector<float> bad = Repeated(0.05f, 0.05f, 1.05f, 2);
+  bad[4] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_THROW(map.Insert(bad.data(), 2, kCamera + Eigen::Vector3d(1, 0, 0), 2.0), std::invalid_argument);
+  EXPECT_THROW(map.MarkTarget(bad.data(), 2, kCamera + Eigen::Vector3d(1, 0, 0), 2.0),
+               std::invalid_argument);
+  EXPECT_DOUBLE_EQ(map.odometer(), 0.0);
+  EXPECT_DOUBLE_EQ(map.time(), 1.0);
+  EXPECT_EQ(map.StateAt({0.05, 0.05, 1.05}), CubeState::kOccupied);
 }
 
 }  // namespace

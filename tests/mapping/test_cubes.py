@@ -110,6 +110,9 @@ def test_bad_input(tmp_path):
         cubes.insert(cloud([[0.05, 0.05, 1.05]], EYE), time=4.0)
     with pytest.raises(ValueError, match="lo <= hi"):
         cubes.in_box([1, 1, 1], [0, 0, 0])
+    with pytest.raises(ValueError, match="point 0 is not finite"):  # was skipped silently
+        cubes.mark_target([[np.nan, 0.0, 1.0]], EYE, time=6.0)
+    assert cubes.cubes().count(CubeState.TARGET) == 0
     path = cubes.save(tmp_path / "c.txt")
     lines = path.read_text().splitlines()
     fields = lines[-1].split()
