@@ -150,17 +150,28 @@ def _fusion_only_app():  # noqa: ANN202 - the fusion commands alone, as main.py 
     return app
 
 
-def test_cli_config_values_are_not_overridden_by_option_defaults(tmp_path: Path) -> None:
+def test_cli_config_values_are_not_overridden_by_option_defaults(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     # runs/seed/dropout from --config used to be replaced by the options' defaults (50, 0, 0)
-    cfg = FusionScenarioConfig(duration_s=3.0, runs=2, seed=5, dropout=0.2)
-    cfg.to_yaml(tmp_path / "c.yaml")
-    args = ["scenario", "fusion", "--config", str(tmp_path / "c.yaml"), "--no-timing"]
-    args += ["--recursion-runs", "0", "--out", str(tmp_path / "o")]
-    result = CliRunner().invoke(_fusion_only_app(), args)
-    assert result.exit_code == 0, result.output
-    used = FusionScenarioConfig.from_yaml(tmp_path / "o" / "config_sync.yaml")
-    assert (used.runs, used.seed, used.dropout) == (2, 5, 0.2)
-    assert "(2 runs" in (tmp_path / "o" / "table4_1.md").read_text()
+    import mavcore.fusion.scenario as scenario
+
+    class Stop(Exception):
+        pass
+
+    used: list[FusionScenarioConfig] = []
+
+    def capture(cfg: FusionScenarioConfig, **_: object) -> None:
+        used.append(cfg)
+        raise Stop  # the configuration is what is under test, not the (long) run
+
+    monkeypatch.setattr(scenario, "run_scenario", capture)
+    FusionScenarioConfig(runs=2, seed=5, dropout=0.2).to_yaml(tmp_path / "c.yaml")
+    args = ["scenario", "fusion", "--config", str(tmp_path / "c.yaml"), "--out", str(tmp_path)]
+    for extra, expected in (([], (2, 5, 0.2)), (["--runs", "3"], (3, 5, 0.2))):
+        result = CliRunner().invoke(_fusion_only_app(), args + extra)
+        assert isinstance(result.exception, Stop), result.output
+        assert (used[-1].runs, used[-1].seed, used[-1].dropout) == expected
     # the help still names the defaults that apply without --config
     wide = {"COLUMNS": "200", "TERMINAL_WIDTH": "200"}
     usage = CliRunner().invoke(_fusion_only_app(), ["scenario", "fusion", "--help"], env=wide)
