@@ -8,7 +8,7 @@ from typing import Optional
 import typer
 
 
-def _progress_bar(description: str):
+def _progress_bar():
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     return Progress(
@@ -127,7 +127,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         base.sensing = "camera" if camera else base.sensing
         modes = [not no_direction_correction] + ([no_direction_correction] if compare else [])
         runs = []
-        with _progress_bar("corridor") as progress:
+        with _progress_bar() as progress:
             for dc in modes:
                 cfg = base.model_copy(deep=True)
                 cfg.navigation.direction_correction = dc
@@ -175,7 +175,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         cfg = VelocityScenarioConfig(
             seeds=seeds, bearing_noise_rad=bearing_noise, acc_noise=acc_noise, gyro_noise=gyro_noise
         )
-        with _progress_bar("velocity") as progress:
+        with _progress_bar() as progress:
             task = progress.add_task("Fig 2.5 cases", total=1.0)
             results = run_velocity_scenario(
                 cfg, progress=lambda f: progress.update(task, completed=f)
