@@ -193,6 +193,22 @@ def test_bias_recursion_carries_the_acceleration_error_mean(N: int) -> None:
     assert np.max(np.abs(chk.mean - chk.p1) / standard_error) < 4.5
 
 
+def test_recursion_check_pools_batches() -> None:
+    # many runs go in memory-bounded batches; pooled moments are those of one big batch
+    truth = _polynomial_truth(10, 2, 0.05, True, (-np.pi / 4, np.pi / 8, -np.pi / 6))
+    imu, vis = ImuNoise(0.3, [0.02, 0.03, 0.01]), VisionNoise(1e-3, 4e-3, 3e-4, 0.0, 10.0)
+    one = check_recursions(truth, 2, imu, vis, [5.0, 0.0, 0.0], 3000, seed=3)
+    pooled = check_recursions(truth, 2, imu, vis, [5.0, 0.0, 0.0], 3000, seed=3, chunk=700)
+    np.testing.assert_array_equal(pooled.p1, one.p1)
+    np.testing.assert_array_equal(pooled.p2, one.p2)
+    assert pooled.runs == 3000
+    standard_error = np.sqrt(2 * one.p2 / 3000)  # of the difference of two independent means
+    assert np.all(np.abs(pooled.mean - one.mean) < 4.5 * standard_error)
+    assert np.all(np.abs(pooled.var / one.var - 1) < 0.25)
+    with pytest.raises(ValueError, match=">= 1"):
+        check_recursions(truth, 2, imu, vis, [5.0, 0.0, 0.0], 0)
+
+
 def test_thesis_independence_assumption_mispredicts_async_variance() -> None:
     # The thesis treats w(m-1) and this period's acceleration noise as independent
     # (before (4.27)); with N > 1 the kernels overlap and that variance is off.

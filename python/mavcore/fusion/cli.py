@@ -56,7 +56,8 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
             20_000,
             "--recursion-runs",
             min=0,
-            help="Monte-Carlo runs of the P1/P2 recursion check (0 = skip)",
+            help="Monte-Carlo runs of the P1/P2 recursion check (0 = skip; batches of 20000; "
+            "the sync case needs ~500000 to resolve 5 % of P1)",
         ),
     ) -> None:
         """Monte-Carlo comparison of vision only, Pareto fusion and SC-KF on a 3D circle under

@@ -58,24 +58,41 @@ def check_recursions(
     seed: int = 0,
     kernel: Kernel = "triangular",
     overlap_covariance: bool = True,
+    chunk: int = 20_000,
 ) -> RecursionCheck:
-    """Run the Pareto estimator ``runs`` times on fresh noise and compare moments."""
-    meas = simulate_measurements(
-        truth, samples_per_frame, imu, vision, target, runs, np.random.default_rng(seed)
-    )
-    K = meas.acc_body.shape[1]
-    meas.moment_acc_body = specific_force(truth.acceleration[:K], truth.euler[:K])[None]
-    meas.moment_euler = truth.euler[:K][None]
-    est = run_pareto(meas, kernel=kernel, overlap_covariance=overlap_covariance)
+    """Run the Pareto estimator ``runs`` times on fresh noise and compare moments.
+
+    Runs go in batches of at most ``chunk`` (memory); the moments are pooled. At the
+    synchronous scenario's noise the standard error of the mean is up to ~9 % of P1 at
+    20000 runs, so resolving 5 % there takes ~500000 runs. The first batch draws from
+    ``default_rng(seed)``, batch i > 0 from ``default_rng([seed, i])``."""
+    if runs < 1 or chunk < 1:
+        raise ValueError(f"runs and chunk must be >= 1, got {runs}, {chunk}")
+    K = (len(truth.t) - 1) // samples_per_frame * samples_per_frame
     frames = truth.position[: K + 1 : samples_per_frame]
-    err = np.diff(est.positions, axis=1) - np.diff(frames, axis=0)
-    if np.any(np.ptp(est.extras["beta"], axis=0) != 0):
-        raise RuntimeError("beta differs between runs: the moments are not the truth's")
+    total, total_sq, first = 0.0, 0.0, None
+    for i, start in enumerate(range(0, runs, chunk)):
+        batch = min(chunk, runs - start)
+        rng = np.random.default_rng(seed if i == 0 else [seed, i])
+        meas = simulate_measurements(truth, samples_per_frame, imu, vision, target, batch, rng)
+        meas.moment_acc_body = specific_force(truth.acceleration[:K], truth.euler[:K])[None]
+        meas.moment_euler = truth.euler[:K][None]
+        est = run_pareto(meas, kernel=kernel, overlap_covariance=overlap_covariance)
+        err = np.diff(est.positions, axis=1) - np.diff(frames, axis=0)
+        beta = est.extras["beta"]
+        if first is None:
+            first = est.extras
+        if np.any(beta != first["beta"][:1]):
+            raise RuntimeError("beta differs between runs: the moments are not the truth's")
+        total = total + err.sum(axis=0)
+        total_sq = total_sq + np.square(err).sum(axis=0)
+    assert first is not None
+    mean = total / runs
     return RecursionCheck(
-        p1=est.extras["p1"][0],
-        p2=est.extras["p2"][0],
-        mean=err.mean(axis=0),
-        var=err.var(axis=0),
-        beta=est.extras["beta"][0],
+        p1=first["p1"][0],
+        p2=first["p2"][0],
+        mean=mean,
+        var=np.maximum(total_sq / runs - mean * mean, 0.0),
+        beta=first["beta"][0],
         runs=runs,
     )
