@@ -38,7 +38,8 @@ def demo(
     if run.count("ok") < 2:
         raise ValueError(f"{sequence}: SLAM tracked {run.count('ok')} frames, too few to map")
     builder = build_from_sequence(TumSequence(sequence), run.trajectory, progress=not no_progress)
-    map_paths = builder.write(out / "map", run.slam.points())
+    # The SLAM world is the first camera's frame (y down): its -y is the picture's "up".
+    map_paths = builder.write(out / "map", run.slam.points(), up=(0.0, -1.0, 0.0))
 
     table = Table(title=f"mavcore demo: {data.name} [{mode}]", show_header=False)
     for key in ("frames", "tracked", "lost", "keyframes", "points", "frames_per_second",
