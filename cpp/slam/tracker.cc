@@ -320,6 +320,13 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
     }
   }
   result.timings.scale_ms = Millis(t_scale);
+  if (lost && good) {
+    // Leaving LOST from a stale pose with a wide search is where false locks happen:
+    // demand twice the inliers, a clear majority of the matches and, with depth, a
+    // scale consistent with the metric map within 5%.
+    good = est.num_inliers >= 2 * to.min_inliers && est.num_inliers >= 0.5 * result.matched &&
+           (mono || !frame->HasDepth() || (result.scale_inliers >= 10 && std::abs(result.scale - 1.0) < 0.05));
+  }
   {
     // Statistics for point culling: one short exclusive section per frame.
     auto lock = map_->WriteLock();
