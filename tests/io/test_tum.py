@@ -79,6 +79,32 @@ def test_association_on_jittered_timestamps() -> None:
     assert associate(np.array([0.0, 0.004]), np.array([0.003]), 0.02) == [(1, 0)]
 
 
+def test_association_matches_associate_py_on_a_denser_second_stream() -> None:
+    # TUM's associate.py: every pair within max_dt, greedy on the smallest difference.
+    def reference(a: np.ndarray, b: np.ndarray, max_dt: float) -> list[tuple[int, int]]:
+        pot = sorted(
+            (abs(x - y), i, j)
+            for i, x in enumerate(a)
+            for j, y in enumerate(b)
+            if abs(x - y) < max_dt
+        )
+        used_a: set[int] = set()
+        used_b: set[int] = set()
+        out = []
+        for _, i, j in pot:
+            if i not in used_a and j not in used_b:
+                used_a.add(i)
+                used_b.add(j)
+                out.append((i, j))
+        return sorted(out)
+
+    rng = np.random.default_rng(3)
+    for _ in range(30):
+        a = np.sort(rng.uniform(0.0, 2.0, 60))
+        b = np.sort(rng.uniform(0.0, 2.0, int(rng.integers(100, 300))))
+        assert associate(a, b, 0.02) == reference(a, b, 0.02)
+
+
 def test_sequence_reads_and_scales_depth(tmp_path: Path) -> None:
     _write_sequence(tmp_path / "seq")
     seq = TumSequence(tmp_path / "seq")

@@ -74,11 +74,15 @@ def associate(
     b = np.asarray(second, dtype=float) + offset
     if len(a) == 0 or len(b) == 0:
         return []
-    # Only neighbours in sorted order can be nearest: candidate pairs from searchsorted.
-    pos = np.searchsorted(b, a)
+    # Every pair within max_dt is a candidate, as in associate.py: when ``second`` is
+    # denser than ``first``, a neighbour taken by another image leaves the next one.
+    order = np.argsort(b, kind="stable")
+    b_sorted = b[order]
+    lo = np.searchsorted(b_sorted, a - max_dt, side="left")
+    hi = np.searchsorted(b_sorted, a + max_dt, side="right")
     candidates: list[tuple[float, int, int]] = []
-    for i, p in enumerate(pos):
-        for j in range(max(p - 2, 0), min(p + 2, len(b))):
+    for i in range(len(a)):
+        for j in order[lo[i] : hi[i]]:
             d = abs(a[i] - b[j])
             if d < max_dt:
                 candidates.append((d, i, j))
@@ -91,7 +95,7 @@ def associate(
             continue
         used_a.add(i)
         used_b.add(j)
-        pairs.append((i, j))
+        pairs.append((int(i), int(j)))
     return sorted(pairs)
 
 
