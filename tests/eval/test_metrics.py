@@ -62,6 +62,24 @@ def test_rpe_of_a_scale_drift() -> None:
     assert len(evaluate(gt, e).rows()) == 3
 
 
+def test_rpe_per_second_pairs_by_time_across_dropped_frames() -> None:
+    # A tracker that loses 3 s of a 30 Hz run: pairs one frame count apart would span
+    # 4 s across the gap; (3.10) over 1 s must still see the 10 % drift of 1 s of motion.
+    t = np.arange(0.0, 20.0, 1.0 / 30.0)
+    gt_poses = np.tile(np.eye(4), (len(t), 1, 1))
+    gt_poses[:, 0, 3] = t
+    gt_poses[:, 1, 3] = np.sin(t)
+    est = gt_poses.copy()
+    est[:, 0, 3] *= 1.1
+    keep = (t < 5.0) | (t > 8.0)
+    gt, e = Trajectory(t, gt_poses), Trajectory(t[keep], est[keep])
+    result = rpe(gt, e, 1.0, "seconds")
+    assert result.rmse == pytest.approx(0.1, rel=2e-3)
+    assert result.max < 0.1 + 1e-9  # no pair longer than 1 s
+    with pytest.raises(ValueError, match="no pair"):
+        rpe(gt, e, 30.0, "seconds")
+
+
 def test_bad_inputs() -> None:
     gt = _ground_truth()
     with pytest.raises(ValueError, match="align"):

@@ -123,11 +123,13 @@ def rpe(
     max_dt: float = 0.02,
     scale_align: bool = False,
 ) -> ErrorStatistics:
-    """Relative pose error of the translation over ``delta`` frames or seconds
+    """Relative pose error (3.10) of the translation over ``delta`` frames or seconds
     (Sim(3)-scaled first when ``scale_align``, for monocular estimates).
 
-    evo pairs poses by frame count only, so a delta in seconds becomes the nearest
-    whole number of frames at the median frame interval of the associated poses."""
+    A delta in seconds pairs each estimated pose with the one nearest ``delta`` s later
+    (within 10 % of delta, evo's tolerance for path deltas), as the TUM benchmark does;
+    evo pairs only by frame count, which spans more than ``delta`` across dropped frames.
+    Each pair's error matrix is evo's ``RPE.rpe_base``."""
     if unit not in ("frames", "seconds"):
         raise ValueError(f"unit must be 'frames' or 'seconds', got {unit!r}")
     ref, estimate = _associate(gt, est, max_dt)
@@ -135,10 +137,8 @@ def rpe(
         estimate = copy.deepcopy(estimate)
         _align(estimate, ref, True)
     if unit == "seconds":
-        frame_dt = float(np.median(np.diff(ref.timestamps)))
-        frames = max(1, int(round(delta / frame_dt)))
-    else:
-        frames = int(delta)
+        return _rpe_over_time(ref, estimate, float(delta))
+    frames = int(delta)
     if frames >= ref.num_poses:
         raise ValueError(f"RPE delta of {delta} {unit} spans more than the {ref.num_poses} poses")
     rel = metrics.RPE(
@@ -149,6 +149,44 @@ def rpe(
     )
     rel.process_data((ref, estimate))
     return ErrorStatistics.from_metric(rel)
+
+
+def _rpe_over_time(
+    ref: PoseTrajectory3D, estimate: PoseTrajectory3D, delta_s: float
+) -> ErrorStatistics:
+    if delta_s <= 0:
+        raise ValueError(f"RPE delta must be positive, got {delta_s} s")
+    t = np.asarray(estimate.timestamps, dtype=float)
+    target = t + delta_s
+    after = np.clip(np.searchsorted(t, target), 1, len(t) - 1)
+    nearest = np.where(
+        np.abs(t[after - 1] - target) <= np.abs(t[after] - target), after - 1, after
+    )
+    indices = np.arange(len(t))
+    # Past the last pose the "nearest" one is the last, a shorter interval: not a pair.
+    inside = target <= t[-1] + 0.5 * float(np.median(np.diff(t)))
+    ok = inside & (nearest > indices) & (np.abs(t[nearest] - target) <= 0.1 * delta_s)
+    if not np.any(ok):
+        raise ValueError(
+            f"no pair of estimated poses {delta_s} s apart (within 10 %): the estimate spans "
+            f"{t[-1] - t[0]:.2f} s"
+        )
+    Q, P = ref.poses_se3, estimate.poses_se3
+    errors = np.array(
+        [
+            np.linalg.norm(metrics.RPE.rpe_base(Q[i], Q[j], P[i], P[j])[:3, 3])
+            for i, j in zip(indices[ok], nearest[ok])
+        ]
+    )
+    return ErrorStatistics(
+        float(np.sqrt(np.mean(errors**2))),
+        float(np.mean(errors)),
+        float(np.median(errors)),
+        float(np.std(errors)),
+        float(np.max(errors)),
+        int(len(errors)),
+        errors,
+    )
 
 
 @dataclass
