@@ -147,3 +147,64 @@ def test_vehicle_step_response_and_attitude():
     np.testing.assert_allclose(
         thrust / np.linalg.norm(thrust), np.array([1.0, 0, -0.5 * 9.81]) / np.hypot(1.0, 0.5 * 9.81)
     )
+
+
+def _straight_walls(half_width: float) -> np.ndarray:
+    xs = np.arange(-2.0, 30.0, 0.1)
+    return np.vstack(
+        [
+            np.column_stack([xs, np.full_like(xs, y), np.zeros_like(xs)])
+            for y in (-half_width, half_width)
+        ]
+    )
+
+
+@pytest.mark.parametrize("carry", [True, False])
+def test_pd_centres_the_vehicle_despite_force_saturation(carry):
+    """(2.23) is almost a pure derivative: on the double integrator it centres through the
+    momentum m v_lat ~ -K_d e. The first depth map steps e from 0 to -1.2, asking for more
+    than f_max in one period; if the cut part were dropped the vehicle would stay ~0.45 m
+    off the centre line (K_p alone needs ~100 s). Exact depths, exact velocity."""
+    cfg = NavigationConfig(direction_correction=False, carry_saturated_impulse=carry)
+    ctrl = NavigationController(cfg, dt=0.1)
+    quad = PointMassQuadrotor(0.01, position=np.array([0.0, -0.6, 0.0]))
+    walls = _straight_walls(0.8)
+    ys, forces = [], []
+    for _ in range(40):
+        rel = walls - quad.position
+        out = ctrl.update(rel[np.linalg.norm(rel, axis=1) < 6], quad.velocity)
+        forces.append(out.f_lateral)
+        for _ in range(10):
+            quad.step(out.force)
+        ys.append(quad.position[1])
+    assert np.max(np.abs(forces)) <= cfg.f_max + 1e-12
+    if carry:
+        assert np.max(np.abs(ys[-10:])) < 0.02
+    else:
+        assert np.min(np.abs(ys[-10:])) > 0.3  # the defect the carried impulse removes
+
+
+def test_a_side_without_depth_keeps_its_last_distance_for_side_hold_s():
+    """One period without depth on the left must not read as free space: (2.17) would
+    jump to another branch and the derivative of (2.23) kick the vehicle into that wall."""
+    walls = _straight_walls(0.8) + [0.0, 0.5, 0.0]  # vehicle 0.3 m from the left wall
+    right_only = walls[walls[:, 1] > 0]
+    v = [1.0, 0.0, 0.0]
+    for hold in (1.0, 0.0):
+        ctrl = NavigationController(
+            NavigationConfig(direction_correction=False, side_hold_s=hold), 0.1
+        )
+        first = ctrl.update(walls, v)
+        for _ in range(5):  # settle the PD on the constant error
+            first = ctrl.update(walls, v)
+        blind = ctrl.update(right_only, v)
+        if hold:
+            assert blind.d_left == pytest.approx(first.d_left)
+            assert blind.e_lateral == pytest.approx(first.e_lateral)
+            assert blind.force[1] >= first.force[1] - 1e-9  # no push toward the left wall
+            for _ in range(10):  # beyond side_hold_s the side reads free again
+                late = ctrl.update(right_only, v)
+            assert late.d_left == np.inf
+        else:
+            assert blind.d_left == np.inf
+            assert blind.force[1] < 0  # the kick toward the left wall (-y)

@@ -61,6 +61,17 @@ class NavigationConfig(ConfigModel):
     distance_lowpass: float = Field(
         1.0, gt=0, le=1, description="weight of the new distance (1 = no LP filter)"
     )
+    side_hold_s: float = Field(
+        1.0,
+        ge=0,
+        description="keep a side's last distance this long when its RoI holds no depth "
+        "(0: the side reads as free at once)",
+    )
+    carry_saturated_impulse: bool = Field(
+        True,
+        description="deliver the part of the PD force cut by f_max in the next periods, so "
+        "the lateral momentum change of the linear design (2.23) is kept",
+    )
     direction_correction: bool = True
     mass: float = Field(
         0.5, gt=0, description="vehicle mass (kg), scales the direction-alignment force"
@@ -258,15 +269,28 @@ class NavigationController:
     psi_planned: float = 0.0
     _pd: DiscreteFilter = field(init=False)
     _d_filt: list = field(init=False)
+    _blind_s: list = field(init=False)
+    _f_lat_pending: float = field(init=False, default=0.0)
 
     def __post_init__(self) -> None:
         self.psi_planned = self.psi_mission
         self._pd = DiscreteFilter(self.config.pd_num, self.config.pd_den, self.dt)
         self._d_filt = [None, None]
+        self._blind_s = [0.0, 0.0]
 
     def _lowpass(self, i: int, value: float) -> float:
         a = self.config.distance_lowpass
         prev = self._d_filt[i]
+        # A side whose RoI holds no depth this period keeps its last distance for
+        # side_hold_s: walls do not vanish between two images, and letting d jump to inf
+        # switches (2.17) to another branch whose step the derivative action of (2.23)
+        # turns into a kick toward the wall just lost from view.
+        if not np.isfinite(value) and prev is not None and np.isfinite(prev):
+            self._blind_s[i] += self.dt
+            if self._blind_s[i] <= self.config.side_hold_s + 1e-9:
+                return prev
+        elif np.isfinite(value):
+            self._blind_s[i] = 0.0
         if prev is None or not np.isfinite(prev) or not np.isfinite(value) or a >= 1.0:
             self._d_filt[i] = value
         else:
@@ -295,7 +319,14 @@ class NavigationController:
         d_left = self._lowpass(0, self._side_distance(sL, dL))
         d_right = self._lowpass(1, self._side_distance(sR, dR))
         e = lateral_error(d_left, d_right, cfg.d_lateral_safety)  # (2.17)
-        f_lat = float(np.clip(self._pd(e), -cfg.f_max, cfg.f_max))  # (2.23)
+        # (2.23) is a lead network, K_d = 0.8 N s per unit error with its zero at 0.01 rad/s:
+        # on the double integrator of the lateral axis it sets m v_lat ~ -K_d e, so the
+        # centring comes from the integral of the derivative action. Cutting the force at
+        # f_max would lose that momentum for good (K_p alone needs ~100 s), so the cut part
+        # is delivered in the next periods instead (impulse-preserving saturation).
+        f_raw = self._pd(e) + (self._f_lat_pending if cfg.carry_saturated_impulse else 0.0)
+        f_lat = float(np.clip(f_raw, -cfg.f_max, cfg.f_max))
+        self._f_lat_pending = f_raw - f_lat
         f_cru = cruise_force(speed, min(d_left, d_right), cfg)  # (2.18)-(2.19)
         dpsi = 0.0
         if cfg.direction_correction:
