@@ -78,3 +78,15 @@ def test_cli_recipe_reproduces_a_sequence_byte_for_byte(tmp_path: Path) -> None:
     assert files == sorted(p.relative_to(again) for p in again.rglob("*") if p.is_file())
     assert all((first / f).read_bytes() == (again / f).read_bytes() for f in files)
     assert "fx: 535.4" in (first / "camera.yaml").read_text()
+
+
+def test_cli_recipe_refuses_options_it_would_ignore(tmp_path: Path) -> None:
+    recipe = tmp_path / "recipe.yaml"
+    recipe.write_text("preset: xyz\nn_frames: 1\n")
+    for extra in (["--no-noise"], ["--camera", "freiburg1"], ["--motion-blur", "0.01"], ["mav"]):
+        result = CliRunner().invoke(
+            app, ["synth", *extra, "--recipe", str(recipe), "-o", str(tmp_path / "out")]
+        )
+        assert result.exit_code != 0
+        assert "would be ignored" in str(result.exception), extra
+        assert not (tmp_path / "out").exists()

@@ -78,6 +78,24 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
 
         started = time.perf_counter()
         if recipe is not None:
+            # The recipe fixes everything else; an option it would override silently is an error.
+            ignored = [
+                name
+                for name, given in (
+                    ("PRESET", preset is not None),
+                    ("--camera", camera != "ros_default"),
+                    ("--no-noise", no_noise),
+                    ("--no-kinect-noise", no_kinect_noise),
+                    ("--motion-blur", motion_blur != 0.0),
+                    ("--image-noise", image_noise != 2.0),
+                )
+                if given
+            ]
+            if ignored:
+                raise ValueError(
+                    f"--recipe fixes the rendering; {', '.join(ignored)} would be ignored "
+                    "(only --frames and --seed override a recipe)"
+                )
             config, _ = read_recipe_file(recipe)
             overrides = {"n_frames": frames, "seed": seed}
             config = config.model_copy(update={k: v for k, v in overrides.items() if v is not None})
