@@ -70,3 +70,38 @@ def test_info_on_real_euroc(euroc_v101: Path) -> None:
 def test_usage_errors_exit_2() -> None:
     assert run("eval").returncode == 2
     assert run("no-such-command").returncode == 2
+
+
+def test_validation_errors_are_reported_on_one_line() -> None:
+    from mavcore.config import ConfigModel
+    from mavcore.errors import one_line_reason
+    from pydantic import Field, ValidationError
+
+    class Options(ConfigModel):
+        rate: float = Field(1.0, gt=0)
+        count: int = 1
+
+    try:
+        Options(rate=-1.0, count="many")  # type: ignore[arg-type]
+    except ValidationError as exc:
+        reason = one_line_reason(exc)
+    assert "\n" not in reason
+    assert reason.startswith("Options: rate: ") and "greater than 0" in reason
+    assert reason.endswith("(and 1 more)")
+
+
+def test_demo_refuses_a_bad_mode_before_rendering(tmp_path: Path) -> None:
+    import os
+
+    env = {**os.environ, "MAVCORE_CACHE": str(tmp_path / "cache")}
+    out = subprocess.run(
+        [sys.executable, "-m", "mavcore", "demo", "--mode", "bogus", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+    )
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "mode" in lines[0], out.stderr
+    assert not (tmp_path / "cache" / "synth").exists()  # nothing rendered first

@@ -29,10 +29,11 @@ def demo(
     from mavcore.slam.run import open_sequence, run_slam
     from mavcore.synth import default_sequence
 
+    config = SlamConfig(mode=mode)  # type: ignore[arg-type]  # a bad --mode fails before rendering
     sequence = default_sequence(progress=not no_progress)
     console.print(f"default sequence: {sequence}")
     data = open_sequence(sequence)
-    run = run_slam(data, SlamConfig(mode=mode), progress=not no_progress)  # type: ignore[arg-type]
+    run = run_slam(data, config, progress=not no_progress)
     slam_out = out / "slam"
     metrics = write_outputs(run, data, slam_out)
     if run.count("ok") < 2:

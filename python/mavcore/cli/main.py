@@ -9,7 +9,7 @@ import sys
 
 import typer
 
-from mavcore.errors import DataFormatError
+from mavcore.errors import DataFormatError, one_line_reason
 
 app = typer.Typer(
     name="mavcore",
@@ -49,7 +49,7 @@ def main() -> None:
     try:
         app()
     except (DataFormatError, ValueError, FileNotFoundError) as exc:
-        typer.secho(f"mavcore: error: {exc}", err=True, fg=typer.colors.RED)
+        typer.secho(f"mavcore: error: {one_line_reason(exc)}", err=True, fg=typer.colors.RED)
         sys.exit(2)
     except KeyboardInterrupt:
         typer.secho("mavcore: interrupted", err=True)
