@@ -87,3 +87,5 @@ def test_bad_inputs() -> None:
     shifted = Trajectory(gt.timestamps + 100.0, gt.poses)
     with pytest.raises(ValueError, match="timestamps"):
         ate(gt, shifted)
+    with pytest.raises(ValueError, match="max_dt must be positive"):
+        ate(gt, gt, max_dt=-1.0)

@@ -68,6 +68,8 @@ class AteResult(ErrorStatistics):
 def _associate(
     gt: Trajectory, est: Trajectory, max_dt: float
 ) -> tuple[PoseTrajectory3D, PoseTrajectory3D]:
+    if not max_dt > 0:
+        raise ValueError(f"max_dt must be positive, got {max_dt} s")
     try:
         ref, estimate = sync.associate_trajectories(to_evo(gt), to_evo(est), max_diff=max_dt)
     except sync.SyncException:
