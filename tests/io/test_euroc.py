@@ -60,6 +60,28 @@ def test_euroc_seconds_instead_of_nanoseconds(euroc_v101: Path, tmp_path: Path) 
     assert info.value.line == 2
 
 
+def test_euroc_nanoseconds_of_a_clock_started_at_zero(euroc_v101: Path, tmp_path: Path) -> None:
+    # ASL files recorded against a boot or start-at-zero clock: small, but nanoseconds.
+    mav0 = _copy_cam0(euroc_v101, tmp_path)
+    csv = mav0 / "cam0" / "data.csv"
+    lines = csv.read_text().splitlines()
+    t0 = int(lines[1].split(",")[0])
+    rows = [f"{int(r.split(',')[0]) - t0},{r.split(',')[1]}" for r in lines[1:]]
+    csv.write_text("\n".join([lines[0], *rows]) + "\n")
+    seq = EurocSequence(tmp_path / "seq")
+    assert seq.cam0.timestamps[0] == 0.0
+    assert np.allclose(np.diff(seq.cam0.timestamps), 0.05, atol=1e-3)
+    # The whole file in seconds is still an ns/s confusion.
+    seconds = [
+        f"{int(r.split(',')[0]) // 1_000_000_000 + k},{r.split(',')[1]}"
+        for k, r in enumerate(lines[1:])
+    ]
+    csv.write_text("\n".join([lines[0], *seconds]) + "\n")
+    with pytest.raises(DataFormatError, match="ns/s confusion") as info:
+        EurocSequence(tmp_path / "seq")
+    assert info.value.line == 2
+
+
 def test_euroc_missing_image(euroc_v101: Path, tmp_path: Path) -> None:
     mav0 = _copy_cam0(euroc_v101, tmp_path)
     victim = sorted((mav0 / "cam0" / "data").iterdir())[10]

@@ -85,8 +85,14 @@ def check_timestamps(path: Path, stamps: np.ndarray, lines: np.ndarray, unit: st
             "(ns/s confusion: divide by 1e9)",
             int(lines[i]),
         )
-    if unit == "ns" and np.min(stamps) < _NANOSECOND_LIMIT:
-        i = int(np.argmax(stamps < _NANOSECOND_LIMIT))
+    # Nanoseconds of a clock started at boot or at 0 stay below the limit too: a stream
+    # entirely below it is seconds only if its steps are sub-microsecond as nanoseconds.
+    small = stamps < _NANOSECOND_LIMIT
+    relative_ns = (
+        stamps.size > 1 and bool(np.all(small)) and float(np.median(np.diff(stamps))) >= 1e3
+    )
+    if unit == "ns" and np.any(small) and not relative_ns:
+        i = int(np.argmax(small))
         raise DataFormatError(
             path,
             f"timestamp {stamps[i]:.6f} looks like seconds where nanoseconds are expected "
