@@ -45,13 +45,3 @@ def test_corridor_geometry():
     assert vis.tolist() == [False, True]
     with pytest.raises(ValueError, match="increasing"):
         Corridor(x=(0, 2, 1), width=(1, 1, 1), centre=(0, 0, 0))
-
-
-def test_narrow_corridor_without_direction_correction_seed_that_used_to_crash():
-    """Seed 3 hit the wall after 0.5 s when the PD (2.23) lost its saturated impulse and
-    a side without depth read as free space (see test_control.py for both mechanisms)."""
-    cfg = CorridorConfig(corridor="narrow", seed=3)
-    cfg.navigation.direction_correction = False
-    m = run_corridor(cfg).metrics
-    assert m["completed"] and m["collisions"] == 0
-    assert m["min_clearance_m"] > cfg.vehicle_radius

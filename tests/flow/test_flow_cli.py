@@ -19,13 +19,20 @@ def run(*args: str) -> subprocess.CompletedProcess[str]:
 
 
 def test_corridor_command_writes_figures_and_metrics(tmp_path: Path) -> None:
-    out = run("corridor", "--out", str(tmp_path), "--narrow", "--seed", "1")
+    # Seed 3 of the narrow corridor without direction correction hit the wall at 0.5 s
+    # before the PD (2.23) kept its saturated impulse and a blind side its last distance.
+    out = run(
+        "corridor", "--out", str(tmp_path), "--narrow", "--seed", "3",
+        "--no-direction-correction", "--no-compare",
+    )  # fmt: skip
     assert out.returncode == 0, out.stderr
     metrics = yaml.safe_load((tmp_path / "metrics.yaml").read_text())
-    assert set(metrics) == {"with_correction", "without_correction"}
-    assert all(m["collisions"] == 0 and m["completed"] for m in metrics.values())
-    for name in ("path.png", "speed.png", "direction_correction.png", "config.yaml"):
+    assert set(metrics) == {"without_correction"}  # the two flags are honoured
+    m = metrics["without_correction"]
+    assert m["collisions"] == 0 and m["completed"] and m["min_clearance_m"] > 0.15
+    for name in ("path.png", "speed.png", "config.yaml", "without_correction_frames.csv"):
         assert (tmp_path / name).stat().st_size > 0
+    assert not (tmp_path / "direction_correction.png").exists()  # nothing to plot
     assert "min_clearance_m" in out.stdout
 
 
