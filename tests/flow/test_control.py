@@ -111,6 +111,8 @@ def test_direction_correction_turns_toward_free_space():
     assert dpsi == pytest.approx(np.arctan2(0.5, 3.0))
     assert direction_correction(left * [1, -1, 1], right * [1, -1, 1], v, 1) == pytest.approx(-dpsi)
     assert direction_correction(left, np.zeros((0, 3)), v) == 0.0
+    # Past the end of the walls every feature is behind: no U-turn toward them.
+    assert direction_correction(left - [4.0, 0, 0], right - [4.0, 0, 0], v, 1) == 0.0
 
 
 def test_pd_discretization_matches_the_continuous_controller():

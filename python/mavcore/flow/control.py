@@ -195,7 +195,8 @@ def direction_correction(
     (largest ``s``) of each side. The thesis prints ``(f_r - f_l) / 2``, a vector across
     the corridor; the midpoint ``(f_r + f_l) / 2`` is the one that points to free space.
     (2.21) gives the unsigned angle; the sign comes from ``(v x p_f) . e3``. Zero when a
-    side has no features.
+    side has no features, or when ``p_f`` is not ahead of the vehicle (at the end of the
+    walls the most advanced features lie behind it and would ask for a U-turn).
     """
     L = np.atleast_2d(np.asarray(points_left, dtype=float)).reshape(-1, 3)
     R = np.atleast_2d(np.asarray(points_right, dtype=float)).reshape(-1, 3)
@@ -210,7 +211,7 @@ def direction_correction(
     p_f = 0.5 * (most_advanced(R) + most_advanced(L))  # (2.20), midpoint reading
     p_f[2] = 0.0
     norm = np.linalg.norm(p_f)
-    if norm == 0:
+    if norm == 0 or p_f @ vh <= 0:
         return 0.0
     cos = np.clip(p_f @ vh / norm, -1.0, 1.0)
     angle = float(np.arccos(cos))  # (2.21)
