@@ -162,8 +162,15 @@ def test_missing_image_and_bad_depth_png(tmp_path: Path) -> None:
     _write_sequence(tmp_path / "seq2")
     seq = TumSequence(tmp_path / "seq2")
     cv2.imwrite(str(seq.frames[0].depth_path), np.zeros((48, 64), np.uint8))
-    with pytest.raises(DataFormatError, match="16-bit"):
+    with pytest.raises(DataFormatError, match="16-bit") as info:
         seq.load_depth(0)
+    # Named at the depth.txt line listing it (after the two comment lines).
+    assert info.value.path == tmp_path / "seq2" / "depth.txt" and info.value.line == 3
+    assert seq.frames[0].depth_path.name in str(info.value)
+    seq.frames[1].rgb_path.write_bytes(b"not a png")
+    with pytest.raises(DataFormatError, match="not a readable image") as info:
+        seq.load_rgb(1)
+    assert info.value.path.name == "rgb.txt" and info.value.line == 4
 
 
 def test_missing_folder_and_lists(tmp_path: Path) -> None:

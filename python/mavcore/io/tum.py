@@ -8,6 +8,7 @@ benchmark's ``associate.py`` does (greedy on the smallest differences).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -170,15 +171,32 @@ class TumSequence:
 
     def load_rgb(self, i: int) -> np.ndarray:
         """RGB uint8 (H, W, 3) of associated frame i."""
-        return read_rgb(self.frames[i].rgb_path)
+        return self._load("rgb.txt", self.frames[i].rgb_path, read_rgb)
 
     def load_gray(self, i: int) -> np.ndarray:
         """Grey uint8 (H, W) of associated frame i."""
-        return read_gray(self.frames[i].rgb_path)
+        return self._load("rgb.txt", self.frames[i].rgb_path, read_gray)
 
     def load_depth(self, i: int) -> np.ndarray:
         """Depth in metres, float32 (H, W), 0 where there is no reading."""
-        return read_depth_png(self.frames[i].depth_path, self.camera.depth_factor)
+        return self._load(
+            "depth.txt",
+            self.frames[i].depth_path,
+            lambda path: read_depth_png(path, self.camera.depth_factor),
+        )
+
+    def _load(
+        self, list_name: str, image: Path, reader: Callable[[Path], np.ndarray]
+    ) -> np.ndarray:
+        """``reader(image)``; a bad image is reported at the line of the list naming it."""
+        try:
+            return reader(image)
+        except DataFormatError as exc:
+            listing = self.path / list_name
+            for number, fields in iter_rows(listing):
+                if len(fields) == 2 and listing.parent / fields[1] == image:
+                    raise DataFormatError(listing, f"{fields[1]}: {exc.reason}", number) from None
+            raise
 
     @property
     def timestamps(self) -> np.ndarray:
