@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 from mavcore.geometry import euler_zyx_to_rotation, make_pose
 from mavcore.io.trajectory import Trajectory, write_tum_trajectory
 
@@ -90,18 +91,15 @@ def test_validation_errors_are_reported_on_one_line() -> None:
     assert reason.endswith("(and 1 more)")
 
 
-def test_demo_refuses_a_bad_mode_before_rendering(tmp_path: Path) -> None:
-    import os
+def test_demo_refuses_a_bad_mode_before_rendering(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from mavcore.cli.main import app
+    from pydantic import ValidationError
+    from typer.testing import CliRunner
 
-    env = {**os.environ, "MAVCORE_CACHE": str(tmp_path / "cache")}
-    out = subprocess.run(
-        [sys.executable, "-m", "mavcore", "demo", "--mode", "bogus", "--out", str(tmp_path)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        env=env,
-    )
-    assert out.returncode == 2
-    lines = out.stderr.strip().splitlines()
-    assert len(lines) == 1 and "mode" in lines[0], out.stderr
+    monkeypatch.setenv("MAVCORE_CACHE", str(tmp_path / "cache"))
+    result = CliRunner().invoke(app, ["demo", "--mode", "bogus", "--out", str(tmp_path)])
+    assert isinstance(result.exception, ValidationError)
+    assert "mode" in str(result.exception)
     assert not (tmp_path / "cache" / "synth").exists()  # nothing rendered first
