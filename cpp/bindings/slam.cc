@@ -112,7 +112,8 @@ void BindSlam(py::module_& m) {
       MAVCORE_FIELD(MapperOptions, global_ba_iterations, "Ceres iterations of the global BA")
       MAVCORE_FIELD(MapperOptions, huber_pixels, "Huber threshold (sigmas)")
       MAVCORE_FIELD(MapperOptions, redundant_keyframe_ratio, "keyframe culling: fraction of redundant points")
-      MAVCORE_FIELD(MapperOptions, synchronous, "map in the calling thread (deterministic)");
+      MAVCORE_FIELD(MapperOptions, synchronous, "map in the calling thread (deterministic)")
+      MAVCORE_FIELD(MapperOptions, debug_ba_iteration_delay_ms, "test hook: extra time per BA iteration (ms)");
   py::class_<SlamOptions>(m, "SlamOptions")
       .def(py::init<>())
       MAVCORE_FIELD(SlamOptions, mode, "use of depth: mono, depth-first-frame, depth-every-frame, rgbd")
@@ -210,6 +211,7 @@ void BindSlam(py::module_& m) {
              d["keyframes_processed"] = s.keyframes_processed;
              d["local_ba_runs"] = s.local_ba_runs;
              d["global_ba_runs"] = s.global_ba_runs;
+             d["ba_stopped_early"] = s.ba_stopped_early;
              d["points_created_from_depth"] = s.points_created_from_depth;
              d["points_triangulated"] = s.points_triangulated;
              d["points_culled"] = s.points_culled;

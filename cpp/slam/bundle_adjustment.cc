@@ -3,7 +3,9 @@
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
+#include <chrono>
 #include <memory>
+#include <thread>
 
 #include "common/check.h"
 
@@ -55,6 +57,24 @@ struct DepthError {
     return true;
   }
   double depth, inv_sigma;
+};
+
+// Ends the solve early on request (see BaOptions::should_stop).
+class StopWhenAsked : public ceres::IterationCallback {
+ public:
+  explicit StopWhenAsked(const BaOptions& options) : options_(options) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& iteration) override {
+    if (iteration.iteration >= options_.min_iterations && options_.should_stop && options_.should_stop()) {
+      return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
+    }
+    if (options_.iteration_delay_ms > 0) {
+      std::this_thread::sleep_for(std::chrono::duration<double, std::milli>(options_.iteration_delay_ms));
+    }
+    return ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  const BaOptions& options_;
 };
 
 }  // namespace
@@ -130,12 +150,15 @@ BaSummary SolveBundleAdjustment(BaProblem* problem, const BaOptions& options) {
   solver_options.num_threads = 1;
   solver_options.minimizer_progress_to_stdout = false;
   solver_options.logging_type = ceres::SILENT;
+  StopWhenAsked stop(options);
+  solver_options.callbacks.push_back(&stop);
   ceres::Solver::Summary ceres_summary;
   ceres::Solve(solver_options, &ceres_problem, &ceres_summary);
   summary.initial_cost = ceres_summary.initial_cost;
   summary.final_cost = ceres_summary.final_cost;
   summary.iterations = static_cast<int>(ceres_summary.iterations.size());
   summary.usable = ceres_summary.IsSolutionUsable();
+  summary.stopped_early = ceres_summary.termination_type == ceres::USER_SUCCESS;
   if (!summary.usable) return summary;
 
   for (auto& [id, cam] : problem->cameras) {

@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 
+#include <functional>
 #include <map>
 #include <vector>
 
@@ -43,6 +44,14 @@ struct BaOptions {
   int max_iterations = 10;
   double huber_sigmas = 2.0;  // Huber threshold in units of each residual's sigma
   bool use_depth = false;
+  // Asked after each iteration from min_iterations on (iteration 0 = the start):
+  // true ends the solve there, keeping the estimate so far (each accepted step
+  // lowered the cost). The mapper
+  // uses it to yield to a waiting keyframe (PTAM's rule).
+  std::function<bool()> should_stop;
+  int min_iterations = 0;
+  // Test hook: sleep this long after each iteration (emulates a loaded machine).
+  double iteration_delay_ms = 0.0;
 };
 
 struct BaSummary {
@@ -50,6 +59,7 @@ struct BaSummary {
   double final_cost = 0.0;
   int iterations = 0;
   bool usable = false;
+  bool stopped_early = false;  // by BaOptions::should_stop
   // Observations whose normalized reprojection error exceeds 3 Huber thresholds
   // after the solve (candidates for culling).
   std::vector<char> outlier;

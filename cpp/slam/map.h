@@ -52,6 +52,17 @@ struct MapPoint {
   int times_found = 0;
 };
 
+// A pose tracked against keyframe `reference` when that keyframe was at
+// `reference_then`, moved rigidly with the keyframe to where the map has it now
+// (`reference_now`, e.g. after a bundle adjustment wrote back). Without this, a pose
+// estimated against the map before a BA write-back is used against the map after it.
+inline Pose MoveWithReference(const Pose& T_world_x, const Pose& reference_then, const Pose& reference_now) {
+  if (reference_then.matrix() == reference_now.matrix()) return T_world_x;  // exact when unmoved
+  Pose T = reference_now * (reference_then.inverse() * T_world_x);
+  Normalize(T);
+  return T;
+}
+
 class Map {
  public:
   std::shared_lock<std::shared_mutex> ReadLock() const {

@@ -98,6 +98,11 @@ void Mapper::WaitIdle() {
   idle_cv_.wait(lock, [this] { return queue_.empty() && busy_ == 0; });
 }
 
+bool Mapper::KeyFrameWaiting() const {
+  std::lock_guard<std::mutex> lock(queue_mutex_);
+  return !queue_.empty();
+}
+
 int Mapper::Pending() const {
   std::lock_guard<std::mutex> lock(queue_mutex_);
   return static_cast<int>(queue_.size()) + busy_;
@@ -178,11 +183,15 @@ void Mapper::Process(KeyFrameCandidate keyframe) {
   const int id = InsertKeyFrame(keyframe);
   if (options_.mode == DepthMode::kDepthEveryFrame) CorrectScale(id, keyframe);
   AddPoints(id, keyframe.use_depth_for_points);
+  // The keyframe and its points are in the map: the trackers can use them now. BA
+  // only refines, so it yields to the next waiting keyframe (stops early; the global
+  // BA waits for an empty queue). Otherwise a slow BA (a loaded machine) holds the
+  // mapper while the trackers, unable to add keyframes, leave the mapped region.
   const std::vector<int> window = NewestKeyFrames(options_.mapper.local_ba_keyframes);
   BundleAdjust(window, options_.mapper.local_ba_iterations, false);
   ++keyframes_since_global_ba_;
   if (options_.mapper.global_ba_interval > 0 &&
-      keyframes_since_global_ba_ >= options_.mapper.global_ba_interval) {
+      keyframes_since_global_ba_ >= options_.mapper.global_ba_interval && !KeyFrameWaiting()) {
     keyframes_since_global_ba_ = 0;
     std::vector<int> all;
     {
@@ -205,6 +214,14 @@ int Mapper::InsertKeyFrame(const KeyFrameCandidate& candidate) {
   kf.frame = candidate.frame;
   kf.camera = candidate.camera;
   kf.T_world_cam = candidate.T_world_cam;
+  // The candidate may have waited in the queue while a BA moved the map it was
+  // tracked against: re-anchor it to its reference keyframe's current pose.
+  if (candidate.reference_keyframe >= 0) {
+    auto ref = map_->keyframes.find(candidate.reference_keyframe);
+    if (ref != map_->keyframes.end()) {
+      kf.T_world_cam = MoveWithReference(kf.T_world_cam, candidate.reference_T_world_kf, ref->second.T_world_cam);
+    }
+  }
   double depth_sum = 0.0;
   int depth_count = 0;
   const Pose T_cw = kf.T_world_cam.inverse();
@@ -503,6 +520,8 @@ void Mapper::BundleAdjust(const std::vector<int>& keyframes, int iterations, boo
   ba.max_iterations = iterations;
   ba.huber_sigmas = options_.mapper.huber_pixels;
   ba.use_depth = use_depth;
+  ba.should_stop = [this] { return KeyFrameWaiting(); };
+  ba.iteration_delay_ms = options_.mapper.debug_ba_iteration_delay_ms;
   const BaSummary summary = SolveBundleAdjustment(&problem, ba);
   if (!summary.usable) return;
 
@@ -551,6 +570,7 @@ void Mapper::BundleAdjust(const std::vector<int>& keyframes, int iterations, boo
   }
   std::lock_guard<std::mutex> lock(stats_mutex_);
   stats_.points_culled += culled;
+  stats_.ba_stopped_early += summary.stopped_early;
   if (global) {
     ++stats_.global_ba_runs;
     stats_.last_global_ba_ms = Millis(start);

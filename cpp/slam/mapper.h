@@ -25,6 +25,10 @@ struct KeyFrameCandidate {
   Pose T_world_cam = Pose::Identity();
   std::vector<std::pair<int, Observation>> matches;  // point id, its measurement
   bool use_depth_for_points = false;  // seed new points from this frame's depth
+  // The keyframe the tracker located this frame against, and that keyframe's pose at
+  // the time: the mapper moves the candidate with it when BA moved the map in between.
+  int reference_keyframe = -1;
+  Pose reference_T_world_kf = Pose::Identity();
 };
 
 // A triangulated point handed over by the monocular initializer.
@@ -42,6 +46,7 @@ struct MapperStats {
   int points_triangulated = 0;
   int points_culled = 0;
   int keyframes_culled = 0;
+  int ba_stopped_early = 0;      // BAs cut short to insert a waiting keyframe
   int scale_corrections = 0;     // depth-every-frame: Algorithm 1 rescalings of the local map
   double last_scale = 0.0;       // the last keyframe's Algorithm 1 ratio (visual / depth)
   double last_local_ba_ms = 0.0;
@@ -83,6 +88,8 @@ class Mapper {
   void BundleAdjust(const std::vector<int>& keyframes, int iterations, bool global);
   void CullKeyFrames(const std::vector<int>& candidates);
   std::vector<int> NewestKeyFrames(int count) const;
+  // Another keyframe is queued (never in synchronous mode).
+  bool KeyFrameWaiting() const;
 
   std::shared_ptr<Map> map_;
   SlamOptions options_;

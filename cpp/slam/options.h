@@ -84,6 +84,10 @@ struct MapperOptions {
   double redundant_keyframe_ratio = 0.9;
   // Process keyframes in the calling thread (deterministic; tests, persistence).
   bool synchronous = false;
+  // Test hook: every bundle-adjustment iteration takes this much longer (the mapper
+  // sleeps), so the trackers run on while BA holds the mapper and then moves the map
+  // under them: what a heavily loaded machine does. 0 in normal use.
+  double debug_ba_iteration_delay_ms = 0.0;
 };
 
 struct SlamOptions {

@@ -150,6 +150,9 @@ std::string ReadPayload(const std::string& path) {
 
 void SlamSystem::Save(const std::string& path, const std::string& metadata) {
   mapper_->WaitIdle();
+  // The saved tracker poses must refer to the map as saved (the loaded trackers
+  // have no reference keyframe to follow).
+  for (auto& t : trackers_) t->Reanchor();
   Writer w;
   w.PutString(metadata);
   w.Put<int32_t>(static_cast<int32_t>(options_.mode));

@@ -61,6 +61,27 @@ Tracker::Tracker(int id, std::shared_ptr<Map> map, Mapper* mapper, const Intrins
                 "invalid camera intrinsics");
 }
 
+void Tracker::Reanchor() {
+  auto lock = map_->ReadLock();
+  ReanchorLocked();
+}
+
+void Tracker::ReanchorLocked() {
+  if (state_.reference_keyframe < 0) return;
+  auto it = map_->keyframes.find(state_.reference_keyframe);
+  if (it == map_->keyframes.end()) return;  // culled: the next good frame picks another
+  const Pose& now = it->second.T_world_cam;
+  // The velocity is a camera-frame twist (T_cw' = Exp(v dt) T_cw), unchanged by a
+  // rigid move of the world.
+  state_.T_world_cam = MoveWithReference(state_.T_world_cam, state_.reference_T_world_kf, now);
+  state_.reference_T_world_kf = now;
+}
+
+void Tracker::SetReference(int keyframe, const Pose& T_world_kf) {
+  state_.reference_keyframe = keyframe;
+  state_.reference_T_world_kf = T_world_kf;
+}
+
 void Tracker::SetPose(const Pose& T_world_cam) {
   state_ = TrackerState{};
   state_.T_world_cam = T_world_cam;
@@ -175,7 +196,7 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
     kf.T_world_cam = state_.T_world_cam;
     kf.use_depth_for_points = true;
     try {
-      mapper_->InitializeFromDepth(kf);
+      SetReference(mapper_->InitializeFromDepth(kf), state_.T_world_cam);
     } catch (const std::invalid_argument&) {
       // Not enough depth or texture yet (e.g. a black frame): try again next frame.
       result.state = TrackingState::kNotInitialized;
@@ -198,8 +219,7 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
   const auto t_pred = Clock::now();
   const bool lost = state_.state == TrackingState::kLost;
   const double dt = state_.has_last ? timestamp - state_.last_timestamp : 0.0;
-  const Pose T_cw_last = state_.T_world_cam.inverse();
-  const Pose T_cw_pred = lost ? T_cw_last : ExpSE3(state_.velocity * dt) * T_cw_last;
+  Pose T_cw_last, T_cw_pred;
 
   // Snapshot of the map under the shared lock.
   std::vector<KeyFrameRef> keyframes;
@@ -207,12 +227,17 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
   double nearest_keyframe = 1e300, nearest_angle = 1e300, nearest_depth = 1.0;
   {
     auto lock = map_->ReadLock();
+    // The last pose was estimated against the map as it was then; bring it to the
+    // map as it is now (in this same lock, so pose and snapshot agree).
+    ReanchorLocked();
+    T_cw_last = state_.T_world_cam.inverse();
+    T_cw_pred = lost ? T_cw_last : ExpSE3(state_.velocity * dt) * T_cw_last;
     std::unordered_map<int, int> index;
     index.reserve(map_->keyframes.size());
     const Eigen::Vector3d centre = T_cw_pred.inverse().translation();
     for (const auto& [kid, kf] : map_->keyframes) {
       index[kid] = static_cast<int>(keyframes.size());
-      keyframes.push_back(KeyFrameRef{kf.frame, kf.camera, kf.T_world_cam.inverse()});
+      keyframes.push_back(KeyFrameRef{kid, kf.frame, kf.camera, kf.T_world_cam.inverse()});
       const double d = (kf.T_world_cam.translation() - centre).norm();
       if (d < nearest_keyframe) {
         nearest_keyframe = d;
@@ -368,6 +393,16 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
     state_.velocity.setZero();
   }
   state_.T_world_cam = T_cw_new.inverse();
+  {
+    // The reference keyframe: the source of most inliers (the map region this pose
+    // is tied to).
+    std::vector<int> votes(keyframes.size(), 0);
+    for (size_t i = 0; i < matches.size(); ++i) {
+      if (est.inlier[i]) ++votes[candidates[matches[i].candidate].source];
+    }
+    const int best = static_cast<int>(std::max_element(votes.begin(), votes.end()) - votes.begin());
+    SetReference(keyframes[best].id, keyframes[best].T_cam_world.inverse());
+  }
   state_.last_timestamp = timestamp;
   state_.has_last = true;
   state_.state = TrackingState::kOk;
@@ -391,6 +426,8 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
     kf.camera = camera_;
     kf.T_world_cam = state_.T_world_cam;
     kf.use_depth_for_points = options_.mode == DepthMode::kRgbd || options_.mode == DepthMode::kDepthEveryFrame;
+    kf.reference_keyframe = state_.reference_keyframe;
+    kf.reference_T_world_kf = state_.reference_T_world_kf;
     for (size_t i = 0; i < matches.size(); ++i) {
       if (!est.inlier[i]) continue;
       kf.matches.emplace_back(candidates[matches[i].candidate].point,
@@ -498,7 +535,9 @@ TrackingResult Tracker::InitializeMono(const std::shared_ptr<Frame>& frame, Trac
   mapper_->InitializeFromTwoViews(first, second, seeds);
   {
     auto lock = map_->ReadLock();
-    state_.T_world_cam = map_->keyframes.rbegin()->second.T_world_cam;
+    const KeyFrame& newest = map_->keyframes.rbegin()->second;
+    state_.T_world_cam = newest.T_world_cam;
+    SetReference(newest.id, newest.T_world_cam);
   }
   state_.state = TrackingState::kOk;
   state_.has_last = true;

@@ -59,6 +59,11 @@ struct TrackerState {
   double sigma_translation = 0.02;  // prediction error scales for the search radius
   double sigma_rotation = 0.02;
   int frames_since_keyframe = 0;
+  // The keyframe that contributed most inliers to the last good pose, and its pose
+  // then. Before each frame the tracker's pose follows that keyframe if the mapper
+  // moved it (BA write-back, scale correction). Not saved: Save re-anchors first.
+  int reference_keyframe = -1;
+  Pose reference_T_world_kf = Pose::Identity();
 };
 
 class Tracker {
@@ -73,6 +78,9 @@ class Tracker {
   // Registers this tracker into an existing map at a known pose (e.g. from the
   // relocalizer); the next frame is tracked from there.
   void SetPose(const Pose& T_world_cam);
+  // Moves the tracker's pose with its reference keyframe to the current map (done
+  // before each frame; call it before saving so that the saved pose is current).
+  void Reanchor();
 
   const TrackerState& State() const { return state_; }
   void RestoreState(const TrackerState& state) { state_ = state; }
@@ -81,6 +89,7 @@ class Tracker {
 
  private:
   struct KeyFrameRef {
+    int id = -1;
     std::shared_ptr<const Frame> frame;
     Intrinsics camera;
     Pose T_cam_world;
@@ -107,6 +116,10 @@ class Tracker {
   std::vector<Match> Search(const Frame& frame, const std::vector<KeyFrameRef>& keyframes,
                             std::vector<Candidate>& candidates, const std::vector<int>& chosen,
                             const Pose& T_cam_world, double base_radius, bool lost);
+  // Re-anchoring with the map's read lock held by the caller.
+  void ReanchorLocked();
+  // Sets the reference keyframe (read lock not needed: the id and pose are given).
+  void SetReference(int keyframe, const Pose& T_world_kf);
   TrackingResult InitializeMono(const std::shared_ptr<Frame>& frame, TrackingResult result);
 
   int id_;

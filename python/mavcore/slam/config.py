@@ -78,6 +78,12 @@ class MapperConfig(ConfigModel):
     synchronous: bool = Field(
         _M.synchronous, description="map in the tracking thread: deterministic, slower"
     )
+    debug_ba_iteration_delay_ms: float = Field(
+        _M.debug_ba_iteration_delay_ms,
+        ge=0,
+        description="test hook: extra time per bundle-adjustment iteration (ms), emulating "
+        "a loaded machine",
+    )
 
 
 class SlamConfig(ConfigModel):

@@ -1,0 +1,130 @@
+// The map moving under the trackers (issue 3, intermittent wrong poses under load):
+// a bundle adjustment that writes back while a tracker runs, and a mapper slowed
+// down as on a loaded machine. Both used to lose tracking or publish wrong poses.
+#include <gtest/gtest.h>
+
+#include "slam/system.h"
+#include "slam/test_scene.h"
+
+namespace mavcore::slam {
+namespace {
+
+struct Sequence {
+  std::vector<Pose> truth;
+  std::vector<cv::Mat> gray, depth;
+};
+
+Sequence Render(const std::vector<Pose>& truth) {
+  Sequence s;
+  s.truth = truth;
+  testing::Room room(1);
+  for (const Pose& T : truth) {
+    cv::Mat g, d;
+    room.Render(testing::TestCamera(), T, &g, &d);
+    s.gray.push_back(g);
+    s.depth.push_back(d);
+  }
+  return s;
+}
+
+// A 69 degree pan with a small sidestep: the last views share nothing with the first
+// keyframe, so tracking depends on the mapper inserting keyframes on time.
+std::vector<Pose> Pan(int frames) {
+  std::vector<Pose> poses;
+  for (int i = 0; i < frames; ++i) {
+    const double s = static_cast<double>(i) / (frames - 1);
+    Pose T = Pose::Identity();
+    T.linear() = Eigen::AngleAxisd(1.2 * s, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    T.translation() = Eigen::Vector3d(0.2 * s, 0.0, 0.1 * s);
+    poses.push_back(T);
+  }
+  return poses;
+}
+
+double PositionError(const Pose& a, const Pose& b) { return (a.translation() - b.translation()).norm(); }
+
+// A rigid move of the whole map, as a BA write-back with a new gauge (or a scale or
+// loop correction) does to the part of the map around the tracker.
+void MoveMap(Map& map, const Pose& G) {
+  auto lock = map.WriteLock();
+  for (auto& [id, kf] : map.keyframes) kf.T_world_cam = G * kf.T_world_cam;
+  for (auto& [id, p] : map.points) p.position = G * p.position;
+  ++map.version;
+}
+
+Pose SomeMove() {
+  Pose G = Pose::Identity();
+  G.linear() = Eigen::AngleAxisd(0.25, Eigen::Vector3d(0.2, 1.0, 0.1).normalized()).toRotationMatrix();
+  G.translation() = Eigen::Vector3d(0.3, -0.05, 0.2);
+  return G;
+}
+
+TEST(SlamMapMotion, TrackerFollowsTheMapWhenTheMapperMovesIt) {
+  const Sequence seq = Render(testing::SwayTrajectory(50, 1.5));
+  SlamOptions options;
+  options.mode = DepthMode::kRgbd;
+  options.mapper.synchronous = true;  // the move below is the only change of the map
+  SlamSystem slam(testing::TestCamera(), options);
+  for (int i = 0; i < 30; ++i) ASSERT_EQ(slam.Track(seq.gray[i], seq.depth[i], i / 30.0).state, TrackingState::kOk);
+  const Pose G = SomeMove();
+  MoveMap(*slam.map(), G);
+  // The tracker's last pose was estimated against the map before the move: it must
+  // follow the map, not search at the old place (LOST) or lock somewhere wrong.
+  for (int i = 30; i < 50; ++i) {
+    const TrackingResult r = slam.Track(seq.gray[i], seq.depth[i], i / 30.0);
+    ASSERT_EQ(r.state, TrackingState::kOk) << "frame " << i;
+    EXPECT_LT(PositionError(r.T_world_cam, G * seq.truth[i]), 0.005) << "frame " << i;
+  }
+}
+
+TEST(SlamMapMotion, QueuedKeyFrameMovesWithItsReference) {
+  const Sequence seq = Render(testing::SwayTrajectory(11, 1.5));
+  SlamOptions options;
+  options.mode = DepthMode::kRgbd;
+  options.mapper.synchronous = true;
+  auto map = std::make_shared<Map>();
+  Mapper mapper(map, options);
+  KeyFrameCandidate first;
+  first.frame = std::make_shared<Frame>(Frame::Create(seq.gray[0], seq.depth[0], 0.0, options.tracker.corners));
+  first.camera = testing::TestCamera();
+  first.use_depth_for_points = true;
+  const int reference = mapper.InitializeFromDepth(first);
+  // A candidate tracked against keyframe 0 at the identity, submitted after a BA
+  // moved keyframe 0 (and its points) by G.
+  const Pose G = SomeMove();
+  MoveMap(*map, G);
+  KeyFrameCandidate later = first;
+  later.frame = std::make_shared<Frame>(Frame::Create(seq.gray[10], seq.depth[10], 1.0, options.tracker.corners));
+  later.T_world_cam = seq.truth[10];
+  later.reference_keyframe = reference;
+  later.reference_T_world_kf = Pose::Identity();
+  mapper.Submit(later);
+  auto lock = map->ReadLock();
+  ASSERT_EQ(map->keyframes.size(), 2u);
+  EXPECT_LT(PositionError(map->keyframes.rbegin()->second.T_world_cam, G * seq.truth[10]), 1e-4);
+}
+
+TEST(SlamMapMotion, SlowBundleAdjustmentDoesNotStarveTheTracker) {
+  const Sequence seq = Render(Pan(90));
+  SlamOptions options;
+  options.mode = DepthMode::kRgbd;
+  options.mapper.synchronous = false;
+  // Every BA iteration 150 ms longer: an 8-iteration local BA takes over a second
+  // while the tracker crosses into unmapped view. BA must yield to waiting keyframes.
+  options.mapper.debug_ba_iteration_delay_ms = 150.0;
+  SlamSystem slam(testing::TestCamera(), options);
+  int ok = 0;
+  double worst = 0.0;
+  for (size_t i = 0; i < seq.gray.size(); ++i) {
+    const TrackingResult r = slam.Track(seq.gray[i], seq.depth[i], i / 30.0);
+    if (r.state != TrackingState::kOk) continue;
+    ++ok;
+    worst = std::max(worst, PositionError(r.T_world_cam, seq.truth[i]));
+  }
+  EXPECT_EQ(ok, static_cast<int>(seq.gray.size()));
+  EXPECT_LT(worst, 0.02);  // 0.010 without the delay (exact data, 69 degree pan)
+  EXPECT_GT(slam.mapper_stats().ba_stopped_early, 0);
+}
+
+}  // namespace
+}  // namespace mavcore::slam
