@@ -103,3 +103,11 @@ def test_demo_refuses_a_bad_mode_before_rendering(
     assert isinstance(result.exception, ValidationError)
     assert "mode" in str(result.exception)
     assert not (tmp_path / "cache" / "synth").exists()  # nothing rendered first
+
+
+def test_eval_reads_asl_csv_ground_truth(euroc_v101: Path) -> None:
+    gt = euroc_v101 / "groundtruth" / "V1_01_easy_vicon2gt_asl.csv"
+    tum = euroc_v101 / "groundtruth" / "V1_01_easy_vicon2gt_tum.txt"
+    out = run("eval", str(gt), str(tum))
+    assert out.returncode == 0, out.stderr
+    assert "2895" in out.stdout  # every pose paired

@@ -90,8 +90,12 @@ def info(
 
 
 def evaluate(
-    groundtruth: Path = typer.Argument(..., help="Ground-truth trajectory (TUM format)."),
-    estimate: Path = typer.Argument(..., help="Estimated trajectory (TUM format)."),
+    groundtruth: Path = typer.Argument(
+        ..., help="Ground-truth trajectory (TUM format, or an EuRoC/ASL .csv)."
+    ),
+    estimate: Path = typer.Argument(
+        ..., help="Estimated trajectory (TUM format, or an EuRoC/ASL .csv)."
+    ),
     align: str = typer.Option("se3", help="Alignment: se3, sim3 (monocular scale) or none."),
     max_dt: float = typer.Option(
         0.02, help="Largest timestamp difference when associating poses (s)."
@@ -103,10 +107,10 @@ def evaluate(
     """ATE RMSE (after alignment) and RPE per frame and per second, via evo."""
     from mavcore.eval import evaluate as run_evaluation
     from mavcore.eval import plot_evaluation
-    from mavcore.io.trajectory import read_tum_trajectory
+    from mavcore.io.trajectory import read_trajectory
 
-    gt = read_tum_trajectory(groundtruth)
-    est = read_tum_trajectory(estimate)
+    gt = read_trajectory(groundtruth)
+    est = read_trajectory(estimate)
     result = run_evaluation(gt, est, align=align, max_dt=max_dt)  # type: ignore[arg-type]
     table = Table(title=f"{estimate.name} against {groundtruth.name} ({align} alignment)")
     for col in ("metric", "RMSE (m)", "mean (m)", "median (m)", "max (m)", "pairs"):

@@ -143,7 +143,7 @@ def _read_imu(folder: Path) -> ImuStream:
     )
 
 
-def _read_asl_groundtruth(csv: Path) -> tuple[Trajectory, np.ndarray]:
+def read_asl_groundtruth(csv: Path) -> tuple[Trajectory, np.ndarray]:
     """ASL ground truth csv: time(ns), p (3), q (w x y z), v (3), [biases...]."""
     rows: list[list[float]] = []
     lines: list[int] = []
@@ -186,7 +186,7 @@ class EurocSequence:
         candidates = [official] + sorted((self.path / "groundtruth").glob("*_asl.csv"))
         for csv in candidates:
             if csv.is_file():
-                self.groundtruth, self.groundtruth_velocity = _read_asl_groundtruth(csv)
+                self.groundtruth, self.groundtruth_velocity = read_asl_groundtruth(csv)
                 self.groundtruth_source = csv
                 break
         else:
