@@ -59,6 +59,7 @@ void BM_TrackFrame(benchmark::State& state) {
   options.mode = static_cast<DepthMode>(state.range(0));
   options.tracker.corners.detector = state.range(1) ? mavcore::features::CornerDetector::kAgast
                                                     : mavcore::features::CornerDetector::kFast;
+  options.tracker.detect_min_level = static_cast<int>(state.range(2));
   std::unique_ptr<SlamSystem> slam;
   size_t i = 0;
   int lost = 0;
@@ -77,13 +78,17 @@ void BM_TrackFrame(benchmark::State& state) {
   }
   if (slam) slam->WaitForMapper();
   state.counters["lost"] = lost;
-  state.SetLabel(std::string(DepthModeName(options.mode)) + (state.range(1) ? ", AGAST" : ", FAST"));
+  state.SetLabel(std::string(DepthModeName(options.mode)) + (state.range(1) ? ", AGAST" : ", FAST") +
+                 ", corners from level " + std::to_string(state.range(2)));
 }
+// Third argument: TrackerOptions::detect_min_level (finer levels searched densely).
 BENCHMARK(BM_TrackFrame)
-    ->Args({static_cast<int>(DepthMode::kRgbd), 1})
-    ->Args({static_cast<int>(DepthMode::kRgbd), 0})
-    ->Args({static_cast<int>(DepthMode::kDepthFirstFrame), 1})
-    ->Args({static_cast<int>(DepthMode::kMono), 1})
+    ->Args({static_cast<int>(DepthMode::kRgbd), 1, 0})
+    ->Args({static_cast<int>(DepthMode::kRgbd), 1, 1})
+    ->Args({static_cast<int>(DepthMode::kRgbd), 1, 2})
+    ->Args({static_cast<int>(DepthMode::kRgbd), 0, 0})
+    ->Args({static_cast<int>(DepthMode::kDepthFirstFrame), 1, 0})
+    ->Args({static_cast<int>(DepthMode::kMono), 1, 0})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(300);
 

@@ -82,6 +82,7 @@ void BindSlam(py::module_& m) {
   py::class_<TrackerOptions>(m, "TrackerOptions")
       .def(py::init<>())
       MAVCORE_FIELD(TrackerOptions, corners, "corner detector options (AGAST by default)")
+      MAVCORE_FIELD(TrackerOptions, detect_min_level, "corners per frame only on levels >= this (finer: dense search)")
       MAVCORE_FIELD(TrackerOptions, coarse_points, "points searched in the coarse stage")
       MAVCORE_FIELD(TrackerOptions, coarse_min_level, "lowest pyramid level of the coarse stage")
       MAVCORE_FIELD(TrackerOptions, fine_points, "points searched in the fine stage")

@@ -15,7 +15,7 @@ std::pair<int, int> Level::CornerRows(int y0, int y1) const {
 }
 
 Frame Frame::Create(const cv::Mat& gray, const cv::Mat& depth, double timestamp,
-                    const features::CornerOptions& options) {
+                    const features::CornerOptions& options, int detect_min_level) {
   MAVCORE_CHECK(!gray.empty() && gray.type() == CV_8UC1,
                 "frame image must be a non-empty 8-bit grey image");
   MAVCORE_CHECK(gray.cols >= 64 && gray.rows >= 48,
@@ -34,17 +34,31 @@ Frame Frame::Create(const cv::Mat& gray, const cv::Mat& depth, double timestamp,
   for (size_t k = 0; k < pyramid.size(); ++k) {
     Level& level = frame.levels[k];
     level.image = pyramid[k];
-    for (const features::Corner& c : features::DetectLevel(pyramid[k], static_cast<int>(k), options)) {
-      level.corners.emplace_back(c.x, c.y);  // already sorted by row, then column
-    }
-    level.row_start.assign(level.image.rows + 1, static_cast<int>(level.corners.size()));
-    int row = 0;
-    for (size_t i = 0; i < level.corners.size(); ++i) {
-      const int y = static_cast<int>(level.corners[i].y);
-      while (row <= y) level.row_start[row++] = static_cast<int>(i);
-    }
+    level.row_start.assign(level.image.rows + 1, 0);
   }
+  for (size_t k = std::max(detect_min_level, 0); k < pyramid.size(); ++k) frame.DetectLevel(k, options);
   return frame;
+}
+
+void Frame::DetectCorners(const features::CornerOptions& options) {
+  for (size_t k = 0; k < levels.size(); ++k) {
+    if (!levels[k].has_corners) DetectLevel(k, options);
+  }
+}
+
+void Frame::DetectLevel(size_t k, const features::CornerOptions& options) {
+  Level& level = levels[k];
+  level.corners.clear();
+  for (const features::Corner& c : features::DetectLevel(level.image, static_cast<int>(k), options)) {
+    level.corners.emplace_back(c.x, c.y);  // already sorted by row, then column
+  }
+  level.row_start.assign(level.image.rows + 1, static_cast<int>(level.corners.size()));
+  int row = 0;
+  for (size_t i = 0; i < level.corners.size(); ++i) {
+    const int y = static_cast<int>(level.corners[i].y);
+    while (row <= y) level.row_start[row++] = static_cast<int>(i);
+  }
+  level.has_corners = true;
 }
 
 float Frame::DepthAt(double u, double v) const {

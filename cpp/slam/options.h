@@ -31,6 +31,13 @@ struct TrackerOptions {
     o.border = 6;
     return o;
   }();
+  // Corners are detected on every frame only on the levels >= detect_min_level; on
+  // finer levels the patch search scans every pixel within the radius (PTAM needs
+  // corners mainly for new keyframes: a frame that becomes one gets the rest then).
+  // 0 (default) = every level of every frame. 2 cuts AGAST tracking from 7.9 to 4.8 ms
+  // (bench_slam) at the same ATE on the generated presets, but loses frames on a fast
+  // pan (map_motion_test): not the default yet.
+  int detect_min_level = 0;
   // Points searched in the coarse stage (levels >= coarse_min_level) and the fine one.
   int coarse_points = 60;
   int coarse_min_level = 2;

@@ -78,6 +78,37 @@ float Zmssd(const PatchTemplate& t, const cv::Mat& image, int x, int y) {
   return ssd;
 }
 
+PatchMatch SearchDense(const PatchTemplate& t, const cv::Mat& image, const Eigen::Vector2d& predicted,
+                       double radius, float max_score) {
+  PatchMatch best;
+  // Without corners a flat target (a black frame, a blank wall) scores the template's
+  // own energy: accept only clearly better fits.
+  float energy = 0.f;
+  for (float v : t.pixels) energy += v * v;
+  best.score = std::min(max_score, 0.5f * energy);
+  const int r = static_cast<int>(std::ceil(radius));
+  const int cx = static_cast<int>(std::lround(predicted.x()));
+  const int cy = static_cast<int>(std::lround(predicted.y()));
+  const double r2 = radius * radius;
+  int bx = 0, by = 0;
+  for (int y = cy - r; y <= cy + r; ++y) {
+    for (int x = cx - r; x <= cx + r; ++x) {
+      if ((x - predicted.x()) * (x - predicted.x()) + (y - predicted.y()) * (y - predicted.y()) > r2) continue;
+      const float score = Zmssd(t, image, x, y);  // FLT_MAX outside the image
+      if (score < best.score) {
+        best.score = score;
+        bx = x;
+        by = y;
+        best.found = true;
+      }
+    }
+  }
+  if (!best.found) return best;
+  best.uv = Eigen::Vector2d(bx, by);
+  best.found = RefineSubPixel(t, image, &best.uv);
+  return best;
+}
+
 bool RefineSubPixel(const PatchTemplate& t, const cv::Mat& image, Eigen::Vector2d* uv,
                     int iterations) {
   Eigen::Vector2d p = *uv;

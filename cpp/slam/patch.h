@@ -57,6 +57,11 @@ struct PatchMatch {
 PatchMatch SearchCorners(const PatchTemplate& t, const Level& level,
                          const Eigen::Vector2d& predicted, double radius, float max_score);
 
+// Best integer position within `radius` of `predicted` (level pixels), without a
+// corner list (levels whose corners were not detected), then as SearchCorners.
+PatchMatch SearchDense(const PatchTemplate& t, const cv::Mat& image, const Eigen::Vector2d& predicted,
+                       double radius, float max_score);
+
 // Inverse-compositional translation refinement of `uv` (level pixels). Returns
 // false when it diverges or leaves the image.
 bool RefineSubPixel(const PatchTemplate& t, const cv::Mat& image, Eigen::Vector2d* uv,

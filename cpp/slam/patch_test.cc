@@ -42,6 +42,22 @@ TEST(SlamPatch, ZmssdIsZeroOnTheSourceAndInvariantToBrightness) {
   EXPECT_GT(Zmssd(t, tex, 66, 70), 1000.f);
 }
 
+TEST(SlamPatch, DenseSearchFindsAShiftedPatchAndNothingOnAFlatImage) {
+  cv::Mat tex;
+  testing::MakeTexture(256, 5).convertTo(tex, CV_8UC1);
+  cv::GaussianBlur(tex, tex, cv::Size(0, 0), 1.0);
+  const PatchTemplate t = WarpTemplate(tex, Eigen::Vector2d(128, 128), Eigen::Matrix2d::Identity());
+  ASSERT_TRUE(t.valid);
+  const cv::Mat moved = Shifted(tex, 4.3, -2.6);
+  const float no_limit = 1e12f;
+  const PatchMatch m = SearchDense(t, moved, Eigen::Vector2d(128, 128), 6.0, no_limit);
+  ASSERT_TRUE(m.found);
+  EXPECT_NEAR(m.uv.x(), 132.3, 0.1);  // 6 refinement iterations, as in tracking
+  EXPECT_NEAR(m.uv.y(), 125.4, 0.1);
+  const cv::Mat black(256, 256, CV_8UC1, cv::Scalar(0));
+  EXPECT_FALSE(SearchDense(t, black, Eigen::Vector2d(128, 128), 6.0, no_limit).found);
+}
+
 TEST(SlamPatch, FlatPatchIsInvalid) {
   cv::Mat flat(64, 64, CV_8UC1, cv::Scalar(100));
   EXPECT_FALSE(WarpTemplate(flat, Eigen::Vector2d(32, 32), Eigen::Matrix2d::Identity()).valid);

@@ -146,7 +146,9 @@ std::vector<Tracker::Match> Tracker::Search(const Frame& frame, const std::vecto
     if (lost) radius = std::max(radius, 3.0 * base_radius);
     radius = std::min(radius, 40.0);
     const Level& level = frame.levels[c.level];
-    const PatchMatch m = SearchCorners(t, level, ZeroToLevel(c.uv, c.level), radius, max_score);
+    const Eigen::Vector2d predicted = ZeroToLevel(c.uv, c.level);
+    const PatchMatch m = level.has_corners ? SearchCorners(t, level, predicted, radius, max_score)
+                                           : SearchDense(t, level.image, predicted, radius, max_score);
     if (!m.found) continue;
     matches.push_back(Match{index, LevelToZero(m.uv, c.level), c.level});
   }
@@ -171,7 +173,8 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
                 "timestamps must increase: " << timestamp << " after " << state_.last_timestamp);
   const bool mono = options_.mode == DepthMode::kMono;
   auto frame = std::make_shared<Frame>(
-      Frame::Create(gray, mono ? cv::Mat() : depth, timestamp, options_.tracker.corners));
+      Frame::Create(gray, mono ? cv::Mat() : depth, timestamp, options_.tracker.corners,
+                    options_.tracker.detect_min_level));
   result.timings.frame_ms = Millis(start);
 
   if (state_.state == TrackingState::kNotInitialized || state_.state == TrackingState::kInitializing) {
@@ -186,6 +189,7 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
       result.timings.total_ms = Millis(start);
       return result;
     }
+    frame->DetectCorners(options_.tracker.corners);  // the first keyframe (or the KLT start)
     if (mono) return InitializeMono(frame, result);
     MAVCORE_CHECK(frame->HasDepth(), "mode " << DepthModeName(options_.mode)
                                              << " needs a depth image on the first frame");
@@ -420,6 +424,7 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
                     static_cast<int>(visible.size()) > to.min_inliers;
   if (state_.frames_since_keyframe >= mo.keyframe_min_frames && (moved || weak) &&
       (mo.synchronous || mapper_->Pending() <= 1)) {  // at most one waiting, as PTAM
+    frame->DetectCorners(options_.tracker.corners);  // all levels, before it is shared
     KeyFrameCandidate kf;
     kf.tracker = id_;
     kf.frame = frame;

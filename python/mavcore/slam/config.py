@@ -40,6 +40,12 @@ class TrackerConfig(ConfigModel):
     corner_cell_size: int = Field(_C.cell_size, ge=4)
     corners_per_cell: int = Field(_C.max_per_cell, ge=0)
     pyramid_levels: int = Field(_C.num_levels, ge=1, le=6)
+    detect_min_level: int = Field(
+        _T.detect_min_level,
+        ge=0,
+        description="corners detected per frame only on levels >= this; finer levels are "
+        "searched pixel by pixel (keyframes get all levels)",
+    )
     coarse_points: int = Field(_T.coarse_points, ge=0)
     coarse_min_level: int = Field(_T.coarse_min_level, ge=0)
     fine_points: int = Field(_T.fine_points, ge=10)
