@@ -34,6 +34,8 @@ def test_short_camera_in_the_loop_flight():
     are tracked on both walls, the velocity estimate follows the truth, no collision."""
     cfg = CorridorConfig(sensing="camera", max_time=3.0, seed=0)
     run = run_corridor(cfg)
+    # Camera mode solves with RANSAC among the tracks: LK loses the fastest ones.
+    assert run.config.robust_features == cfg.camera_robust_features == 8
     assert run.metrics["collisions"] == 0
     assert np.mean(run.n_features[5:]) > 40
     err = np.linalg.norm(run.v_est - run.v_true, axis=1)

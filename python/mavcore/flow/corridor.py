@@ -171,6 +171,13 @@ class CorridorConfig(ConfigModel):
     camera_distance_quantile: Optional[float] = Field(
         0.1, gt=0, lt=1, description="navigation.distance_quantile used in camera mode"
     )
+    camera_robust_features: Optional[int] = Field(
+        8,
+        ge=2,
+        description="robust_features used in camera mode when robust_features is None: the "
+        "n_f features with the most parallax are the ones LK loses at speed (tracks that "
+        "converge short of the true motion and still pass the forward-backward check)",
+    )
     seed: int = 0
     T: float = Field(0.01, gt=0, description="IMU period (s)")
     N: int = Field(10, ge=1, description="IMU samples per image")
@@ -296,6 +303,8 @@ def run_corridor(
     """Fly the corridor; ``sensor(frame, p, R_world_body, predictor) -> (ids,
     bearings_body)`` overrides the simulated feature points (e.g. the camera in the loop)."""
     cfg = config or CorridorConfig()
+    if cfg.sensing == "camera" and cfg.robust_features is None:
+        cfg = cfg.model_copy(update={"robust_features": cfg.camera_robust_features})
     corridor = CORRIDORS[cfg.corridor]
     rng = np.random.default_rng(cfg.seed)
     if sensor is None and cfg.sensing == "camera":
