@@ -124,6 +124,7 @@ def corridor(seeds: int, camera: bool, out: Path) -> None:
 
 def euroc() -> None:
     from mavcore.flow.euroc_check import (
+        datasheet_accelerometer_noise,
         imu_integration_error,
         rest_velocity,
         static_accelerometer_noise,
@@ -147,7 +148,7 @@ def euroc() -> None:
     rows = []
     gt = seq.groundtruth
     for n_f in (2, None):
-        for label, sigma in (("datasheet", None), ("static calibration", static)):
+        for label, sigma in (("datasheet", datasheet_accelerometer_noise(seq)), ("static calibration", static)):
             res = rest_velocity(seq, 2, n_f, tracks=tracks, sigma_acc=sigma)
             counts = Counter(r.status for r in res)
             errs, speeds = [], []

@@ -48,3 +48,17 @@ def test_vehicle_at_rest_is_reported_unobservable_not_fast(seq):
             i = int(np.argmin(np.abs(gt.timestamps - seq.cam0.timestamps[k])))
             v_gt = gt.poses[i, :3, :3].T @ seq.groundtruth_velocity[i]
             assert np.linalg.norm(r.velocity - v_gt) < 0.02
+
+
+def test_rest_velocity_defaults_to_the_static_noise_calibration(seq):
+    """Without an explicit noise level, the rest check uses the static calibration (the
+    datasheet density, 20x smaller, lets rotor vibration pass as acceleration)."""
+    from mavcore.flow.euroc_check import datasheet_accelerometer_noise
+
+    assert static_accelerometer_noise(seq) > 10 * datasheet_accelerometer_noise(seq)
+    tracks = track_frames(seq)
+    default = rest_velocity(seq, n_s=2, n_f=None, tracks=tracks)
+    explicit = rest_velocity(
+        seq, n_s=2, n_f=None, tracks=tracks, sigma_acc=static_accelerometer_noise(seq)
+    )
+    assert [r.status for r in default] == [r.status for r in explicit]

@@ -165,6 +165,13 @@ def track_frames(
     return out
 
 
+def datasheet_accelerometer_noise(seq: EurocSequence) -> float:
+    """Per-sample accelerometer standard deviation from the datasheet white-noise density
+    of ``imu0/sensor.yaml`` at the IMU rate (no rotor vibration)."""
+    rate = 1.0 / float(np.median(np.diff(seq.imu.timestamps)))
+    return float(seq.imu.noise.get("accelerometer_noise_density", 0.0) * np.sqrt(rate))
+
+
 def static_accelerometer_noise(seq: EurocSequence, duration: float = 1.0) -> float:
     """Per-sample accelerometer standard deviation (mean over the axes) during the first
     ``duration`` seconds, when the vehicle stands still: a static noise calibration that
@@ -193,16 +200,18 @@ def rest_velocity(
     per image at 20 Hz / 200 Hz) from the tracked features: the ``n_f`` with the largest
     rotation-compensated parallax, or all of them when ``n_f`` is None. ``tracks`` (from
     :func:`track_frames`) avoids tracking again. ``sigma_acc`` is the per-sample
-    accelerometer noise (default: the datasheet density of ``imu0/sensor.yaml``; see
-    :func:`static_accelerometer_noise` for the level with the rotors spinning)."""
+    accelerometer noise; default: :func:`static_accelerometer_noise`, the spread measured
+    over the first second at rest with the rotors spinning (0.5 m/s^2 on V1_01), because
+    the datasheet density of ``imu0/sensor.yaml`` (0.03 m/s^2 per sample) leaves out the
+    rotor vibration and makes the solver accept windows whose acceleration term is only
+    vibration (17 of 93 at rest, up to 5.4 cm/s). Pass the datasheet value to compare."""
     gt = seq.groundtruth
     if gt is None or seq.groundtruth_source is None:
         raise DataFormatError(seq.path, "needs the ASL ground truth (attitude for gravity)")
     _, b_g_all, b_a_all = read_vicon2gt_biases(seq.groundtruth_source)
     N = int(round(np.median(np.diff(seq.cam0.timestamps)) / np.median(np.diff(seq.imu.timestamps))))
-    if sigma_acc is None:  # datasheet white noise at the IMU rate
-        rate = 1.0 / float(np.median(np.diff(seq.imu.timestamps)))
-        sigma_acc = seq.imu.noise.get("accelerometer_noise_density", 0.0) * np.sqrt(rate)
+    if sigma_acc is None:
+        sigma_acc = static_accelerometer_noise(seq)
     tracks = tracks if tracks is not None else track_frames(seq)
     results = []
     for k in range(n_s, len(tracks)):
