@@ -521,6 +521,10 @@ void Mapper::BundleAdjust(const std::vector<int>& keyframes, int iterations, boo
   ba.huber_sigmas = options_.mapper.huber_pixels;
   ba.use_depth = use_depth;
   ba.should_stop = [this] { return KeyFrameWaiting(); };
+  // With depth every keyframe's points are metric when inserted and BA only refines,
+  // so it may yield at once; triangulated maps (depth-first-frame, mono) get their
+  // depths from BA alone, so half of its iterations always run there.
+  ba.min_iterations = use_depth ? 0 : iterations / 2;
   ba.iteration_delay_ms = options_.mapper.debug_ba_iteration_delay_ms;
   const BaSummary summary = SolveBundleAdjustment(&problem, ba);
   if (!summary.usable) return;
