@@ -19,25 +19,33 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     add_completion=False,
 )
-scenario_app = typer.Typer(help="Simulated scenarios of the thesis (plots and metrics).", no_args_is_help=True)
+scenario_app = typer.Typer(
+    help="Simulated scenarios of the thesis (plots and metrics).", no_args_is_help=True
+)
 app.add_typer(scenario_app, name="scenario")
 
 
 def _register() -> None:
     # One line per capability; each module defines register(app, scenario_app).
-    from mavcore.cli import data_commands
-
-    data_commands.register(app, scenario_app)
+    from mavcore.cli import data_commands, demo
+    from mavcore.flow import cli as flow_cli
+    from mavcore.fusion import cli as fusion_cli
     from mavcore.mapping import cli as mapping_cli
-    mapping_cli.register(app, scenario_app)
-    from mavcore.synth import cli as synth_cli
-    synth_cli.register(app, scenario_app)
     from mavcore.servo import cli as servo_cli
-    servo_cli.register(app, scenario_app)
-    from mavcore.flow import cli as flow_cli; flow_cli.register(app, scenario_app)  # noqa: E702
-    from mavcore.fusion import cli as fusion_cli; fusion_cli.register(app, scenario_app)  # noqa: E702
-    from mavcore.slam import cli as slam_cli; slam_cli.register(app, scenario_app)  # noqa: E702
-    from mavcore.cli import demo; demo.register(app, scenario_app)  # noqa: E702
+    from mavcore.slam import cli as slam_cli
+    from mavcore.synth import cli as synth_cli
+
+    for module in (
+        data_commands,
+        synth_cli,
+        slam_cli,
+        mapping_cli,
+        flow_cli,
+        servo_cli,
+        fusion_cli,
+        demo,
+    ):
+        module.register(app, scenario_app)
 
 
 _register()
