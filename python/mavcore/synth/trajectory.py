@@ -8,6 +8,7 @@ Euler angles (yaw-pitch-roll, the matrix of thesis 4.1) of the body (IMU) frame.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from math import comb
 
@@ -20,7 +21,7 @@ GRAVITY_M_S2 = 9.80665
 MAX_ORDER = 3  # value, velocity, acceleration, jerk
 
 
-class Signal:
+class Signal(ABC):
     """A scalar function of time with exact derivatives up to order :data:`MAX_ORDER`."""
 
     def __call__(self, t: ArrayLike, order: int = 0) -> NDArray[np.float64]:
@@ -28,8 +29,9 @@ class Signal:
             raise ValueError(f"derivative order must be in 0..{MAX_ORDER}, got {order}")
         return self._eval(np.asarray(t, dtype=float), order)
 
+    @abstractmethod
     def _eval(self, t: NDArray, order: int) -> NDArray:
-        raise NotImplementedError
+        """The ``order``-th derivative at times ``t`` (each signal kind defines it)."""
 
     def __add__(self, other: Signal | float) -> Signal:
         return Sum(self, _as_signal(other))
