@@ -5,5 +5,8 @@ function(mavcore_add_benchmark name)
 endfunction()
 
 mavcore_add_benchmark(bench_corners bench_corners.cc)
+# bench_corners reads the frames of the generated sequences (PNG).
+find_package(OpenCV REQUIRED COMPONENTS imgcodecs)
+target_link_libraries(bench_corners PRIVATE opencv_imgcodecs)
 mavcore_add_benchmark(bench_slam bench_slam.cc)
 mavcore_add_benchmark(bench_mapping bench_mapping.cc)

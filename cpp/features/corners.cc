@@ -1,8 +1,8 @@
 #include "features/corners.h"
 
 #include <algorithm>
-#include <unordered_map>
 
+#include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -51,6 +51,217 @@ std::vector<cv::Mat> BuildPyramid(const cv::Mat& gray, int num_levels) {
   return pyramid;
 }
 
+namespace internal {
+
+void RingOffsets(int step, int ring[16]) {
+  // The Bresenham circle of radius 3 in circular order. The score is a maximum
+  // over all arcs, so the start and direction of the ring do not matter.
+  static constexpr int kDx[16] = {0, 1, 2, 3, 3, 3, 2, 1, 0, -1, -2, -3, -3, -3, -2, -1};
+  static constexpr int kDy[16] = {3, 3, 2, 1, 0, -1, -2, -3, -3, -3, -2, -1, 0, 1, 2, 3};
+  for (int k = 0; k < 16; ++k) ring[k] = kDy[k] * step + kDx[k];
+}
+
+namespace {
+
+// Lane k: minimum of lanes k..k+8 (mod 16), i.e. of the arc of 9 ring pixels
+// starting at k, by doubling windows 2, 4, 8 and one more lane.
+inline cv::v_uint8x16 ArcMin9(const cv::v_uint8x16& d) {
+  cv::v_uint8x16 m = cv::v_min(d, cv::v_rotate_right<1>(d, d));
+  m = cv::v_min(m, cv::v_rotate_right<2>(m, m));
+  m = cv::v_min(m, cv::v_rotate_right<4>(m, m));
+  return cv::v_min(m, cv::v_rotate_right<8>(d, d));
+}
+
+// A raw corner in the compact form the suppression works on (16 bytes instead of
+// a 28-byte cv::KeyPoint: 30k raw corners on a textured 640x480 frame).
+struct RawCorner {
+  int x, y, score;
+  int parent;  // union-find link, -1: root (current maximum of its blob)
+};
+
+// cv::AGAST's non-maximum suppression, which is not FAST's 3x3 test: corners
+// 4-connected to the corner directly above or directly left form one blob and
+// only the blob's strongest corner survives. A union-find over the raster-ordered
+// corners keeps the blob maximum at each root; merging two roots a (the blob of
+// the current corner) and b, a is attached to b only if a's score is strictly
+// smaller, so ties go to a. OpenCV applies the same rule in the same order (first
+// above, then left), hence the same survivor on ties. Leaves parent = -1 on the
+// survivors.
+void SuppressBlobs(std::vector<RawCorner>& raw) {
+  const int n = static_cast<int>(raw.size());
+  auto find = [&raw](int i) {
+    while (raw[i].parent >= 0) {
+      // Path halving: only non-roots move, so which corner is a root is unchanged.
+      const int up = raw[raw[i].parent].parent;
+      if (up >= 0) raw[i].parent = up;
+      i = raw[i].parent;
+    }
+    return i;
+  };
+  auto merge = [&raw](int a, int b) {
+    if (raw[a].score < raw[b].score) {
+      raw[a].parent = b;
+    } else {
+      raw[b].parent = a;
+    }
+  };
+  int row = -2;  // row of the corners [row_begin, i)
+  int row_begin = 0;
+  int above = 0;  // scan position in the row above, [above, above_end)
+  int above_end = 0;
+  for (int i = 0; i < n; ++i) {
+    const int x = raw[i].x;
+    const int y = raw[i].y;
+    if (y != row) {
+      if (y == row + 1) {
+        above = row_begin;
+        above_end = i;
+      } else {
+        above = above_end = i;  // no corner in the row above
+      }
+      row = y;
+      row_begin = i;
+    }
+    while (above < above_end && raw[above].x < x) ++above;
+    if (above < above_end && raw[above].x == x) merge(i, find(above));
+    if (i > row_begin && raw[i - 1].x + 1 == x) {
+      const int a = find(i);
+      const int b = find(i - 1);
+      if (a != b) merge(a, b);
+    }
+  }
+}
+
+}  // namespace
+
+int OastScore(const uchar* p, const int ring[16], int threshold) {
+  alignas(16) uchar values[16];
+  for (int k = 0; k < 16; ++k) values[k] = p[ring[k]];
+  const cv::v_uint8x16 circle = cv::v_load_aligned(values);
+  const cv::v_uint8x16 centre = cv::v_setall_u8(p[0]);
+  // Saturating differences (uint8 '-' of the universal intrinsics saturates): a
+  // ring pixel on the wrong side of the centre gives 0 and breaks its arcs.
+  const int brighter = cv::v_reduce_max(ArcMin9(circle - centre));
+  const int darker = cv::v_reduce_max(ArcMin9(centre - circle));
+  // The pixel is a corner at b when some arc has all differences > b (strict,
+  // as the segment test), so the largest such b is (best arc minimum) - 1 <= 254.
+  // cv::AGAST finds the same b by a binary search over [threshold, 255) that
+  // runs its decision tree at each step and returns `threshold` when even that
+  // fails; that search takes most of cv::AGAST's time after the detection.
+  return std::max(threshold, std::min(std::max(brighter, darker) - 1, 254));
+}
+
+std::vector<cv::KeyPoint> Agast(const cv::Mat& image, int threshold, bool nonmax) {
+  CheckImage(image);
+  // cv::AGAST's OAST 9/16 detection is a scalar decision tree (7.2 ms on a
+  // 640x480 frame in OpenCV 4.6); cv::FAST TYPE_9_16 without suppression runs the
+  // same 9-of-16 test with strict comparisons over the same pixels [3, size - 3)
+  // with SIMD and returns the same corners in the same raster order.
+  std::vector<cv::KeyPoint> keypoints;
+  cv::FAST(image, keypoints, threshold, false, cv::FastFeatureDetector::TYPE_9_16);
+  int ring[16];
+  RingOffsets(static_cast<int>(image.step), ring);
+  std::vector<RawCorner> raw(keypoints.size());
+  for (size_t i = 0; i < keypoints.size(); ++i) {
+    RawCorner& c = raw[i];
+    c.x = static_cast<int>(keypoints[i].pt.x);
+    c.y = static_cast<int>(keypoints[i].pt.y);
+    c.score = OastScore(image.ptr<uchar>(c.y) + c.x, ring, threshold);
+    c.parent = -1;
+  }
+  if (nonmax) SuppressBlobs(raw);
+  // Survivors keep FAST's keypoint fields (size 7, angle -1, octave 0, as
+  // cv::AGAST's) with the OAST score as response.
+  size_t kept = 0;
+  for (size_t i = 0; i < raw.size(); ++i) {
+    if (raw[i].parent >= 0) continue;
+    keypoints[kept] = keypoints[i];
+    keypoints[kept].response = static_cast<float>(raw[i].score);
+    ++kept;
+  }
+  keypoints.resize(kept);
+  return keypoints;
+}
+
+std::vector<cv::KeyPoint> ReferenceAgast(const cv::Mat& image, int threshold, bool nonmax) {
+  CheckImage(image);
+  std::vector<cv::KeyPoint> keypoints;  // cv::AGAST appends: start empty
+  cv::AGAST(image, keypoints, threshold, nonmax, cv::AgastFeatureDetector::OAST_9_16);
+  return keypoints;
+}
+
+std::vector<Corner> BucketCorners(const std::vector<cv::KeyPoint>& keypoints, cv::Size size,
+                                  int level, const CornerOptions& options) {
+  CheckOptions(options);
+  const int border = options.border;
+  const int cols = size.width;
+  const int rows = size.height;
+  const int cell_size = options.cell_size;
+  const int grid_cols = (cols + cell_size - 1) / cell_size;
+  const int grid_rows = (rows + cell_size - 1) / cell_size;
+  const int n = static_cast<int>(keypoints.size());
+
+  // Counting sort of the keypoints by cell (stable: raster order inside a cell),
+  // instead of a hash map of vectors: no allocation per cell.
+  std::vector<int> cell(n, -1);  // -1: inside the border margin, dropped
+  std::vector<int> cell_start(static_cast<size_t>(grid_cols) * grid_rows + 1, 0);
+  std::vector<char> keep(n, 0);
+  for (int i = 0; i < n; ++i) {
+    const cv::Point2f& pt = keypoints[i].pt;
+    if (pt.x < border || pt.y < border || pt.x >= cols - border || pt.y >= rows - border) {
+      continue;
+    }
+    cell[i] = static_cast<int>(pt.y) / cell_size * grid_cols +
+              static_cast<int>(pt.x) / cell_size;
+    ++cell_start[cell[i] + 1];
+    keep[i] = 1;
+  }
+  const size_t max_per_cell = static_cast<size_t>(options.max_per_cell);
+  if (max_per_cell > 0) {
+    bool any_full = false;
+    for (size_t c = 0; c + 1 < cell_start.size(); ++c) {
+      any_full = any_full || static_cast<size_t>(cell_start[c + 1]) > max_per_cell;
+      cell_start[c + 1] += cell_start[c];
+    }
+    if (any_full) {
+      std::vector<int> members(cell_start.back());
+      std::vector<int> next(cell_start.begin(), cell_start.end() - 1);
+      for (int i = 0; i < n; ++i) {
+        if (cell[i] >= 0) members[next[cell[i]]++] = i;
+      }
+      auto by_score = [&keypoints](int a, int b) {
+        return keypoints[a].response > keypoints[b].response;
+      };
+      for (size_t c = 0; c + 1 < cell_start.size(); ++c) {
+        const auto begin = members.begin() + cell_start[c];
+        const auto end = members.begin() + cell_start[c + 1];
+        if (static_cast<size_t>(end - begin) <= max_per_cell) continue;
+        // Same partial_sort over the same raster-ordered members as before: the
+        // same corners survive among equal scores.
+        std::partial_sort(begin, begin + max_per_cell, end, by_score);
+        for (auto it = begin + max_per_cell; it != end; ++it) keep[*it] = 0;
+      }
+    }
+  }
+
+  std::vector<Corner> corners;
+  for (int i = 0; i < n; ++i) {
+    if (keep[i]) {
+      corners.push_back({keypoints[i].pt.x, keypoints[i].pt.y, level, keypoints[i].response});
+    }
+  }
+  // FAST and Agast return raster order already; sort only if a caller did not.
+  auto row_major = [](const Corner& a, const Corner& b) {
+    return a.y != b.y ? a.y < b.y : a.x < b.x;
+  };
+  if (!std::is_sorted(corners.begin(), corners.end(), row_major)) {
+    std::sort(corners.begin(), corners.end(), row_major);
+  }
+  return corners;
+}
+
+}  // namespace internal
+
 std::vector<Corner> DetectLevel(const cv::Mat& level_image, int level,
                                 const CornerOptions& options) {
   CheckOptions(options);
@@ -60,45 +271,9 @@ std::vector<Corner> DetectLevel(const cv::Mat& level_image, int level,
     cv::FAST(level_image, keypoints, options.threshold, options.nonmax_suppression,
              cv::FastFeatureDetector::TYPE_9_16);
   } else {
-    cv::AGAST(level_image, keypoints, options.threshold, options.nonmax_suppression,
-              cv::AgastFeatureDetector::OAST_9_16);
+    keypoints = internal::Agast(level_image, options.threshold, options.nonmax_suppression);
   }
-
-  const int border = options.border;
-  const int cols = level_image.cols;
-  const int rows = level_image.rows;
-  const int grid_cols = (cols + options.cell_size - 1) / options.cell_size;
-  std::unordered_map<int, std::vector<const cv::KeyPoint*>> cells;
-  for (const cv::KeyPoint& kp : keypoints) {
-    if (kp.pt.x < border || kp.pt.y < border || kp.pt.x >= cols - border ||
-        kp.pt.y >= rows - border) {
-      continue;
-    }
-    const int cell = static_cast<int>(kp.pt.y) / options.cell_size * grid_cols +
-                     static_cast<int>(kp.pt.x) / options.cell_size;
-    cells[cell].push_back(&kp);
-  }
-
-  std::vector<Corner> corners;
-  corners.reserve(keypoints.size());
-  for (auto& [cell, members] : cells) {
-    auto by_score = [](const cv::KeyPoint* a, const cv::KeyPoint* b) {
-      return a->response > b->response;
-    };
-    size_t keep = members.size();
-    if (options.max_per_cell > 0 && keep > static_cast<size_t>(options.max_per_cell)) {
-      keep = options.max_per_cell;
-      std::partial_sort(members.begin(), members.begin() + keep, members.end(), by_score);
-    }
-    for (size_t i = 0; i < keep; ++i) {
-      corners.push_back({members[i]->pt.x, members[i]->pt.y, level, members[i]->response});
-    }
-  }
-  // Deterministic order (row-major) whatever the hash map did.
-  std::sort(corners.begin(), corners.end(), [](const Corner& a, const Corner& b) {
-    return a.y != b.y ? a.y < b.y : a.x < b.x;
-  });
-  return corners;
+  return internal::BucketCorners(keypoints, level_image.size(), level, options);
 }
 
 std::vector<Corner> DetectCorners(const std::vector<cv::Mat>& pyramid,

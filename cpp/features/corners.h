@@ -55,4 +55,30 @@ std::vector<Corner> DetectCorners(const std::vector<cv::Mat>& pyramid,
 std::vector<Corner> DetectCorners(const cv::Mat& gray,
                                   const CornerOptions& options);
 
+// The steps of DetectLevel, exposed for the equivalence test and the benchmark.
+namespace internal {
+
+// AGAST OAST 9/16 keypoints of `image` in raster order, response = corner score,
+// equal (positions, responses, order) to cv::AGAST(image, kp, threshold, nonmax,
+// OAST_9_16) on an empty `kp`; computed with cv::FAST's SIMD segment test, a
+// closed-form score and the blob suppression of cv::AGAST (see corners.cc).
+std::vector<cv::KeyPoint> Agast(const cv::Mat& image, int threshold, bool nonmax);
+
+// cv::AGAST itself (OpenCV 4.6 has no SIMD for it: 7.2 ms against 1.2 ms for
+// cv::FAST on a 640x480 level 0), the reference `Agast` is tested against.
+std::vector<cv::KeyPoint> ReferenceAgast(const cv::Mat& image, int threshold, bool nonmax);
+
+// OAST 9/16 score of the pixel at `p` (a segment-test corner at `threshold`):
+// the largest b in [threshold, 254] for which it is still a corner. `ring` holds
+// the 16 circle offsets in bytes (RingOffsets).
+int OastScore(const uchar* p, const int ring[16], int threshold);
+void RingOffsets(int step, int ring[16]);
+
+// The grid bucketing of DetectLevel: keypoints outside the border dropped, the
+// max_per_cell strongest kept per cell; result sorted by row, then column.
+std::vector<Corner> BucketCorners(const std::vector<cv::KeyPoint>& keypoints, cv::Size size,
+                                  int level, const CornerOptions& options);
+
+}  // namespace internal
+
 }  // namespace mavcore::features
