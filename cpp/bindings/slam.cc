@@ -93,7 +93,8 @@ void BindSlam(py::module_& m) {
       MAVCORE_FIELD(TrackerOptions, pixel_sigma, "corner position noise at level 0 (px)")
       MAVCORE_FIELD(TrackerOptions, min_inliers, "fewer inliers means LOST")
       MAVCORE_FIELD(TrackerOptions, min_inlier_ratio, "lower inlier/match ratio means LOST")
-      MAVCORE_FIELD(TrackerOptions, max_scale_deviation, "depth modes: LOST when |Algorithm 1 scale - 1| exceeds this")
+      MAVCORE_FIELD(TrackerOptions, max_scale_deviation, "depth-first-frame: LOST when |Algorithm 1 scale - 1| exceeds this")
+      MAVCORE_FIELD(TrackerOptions, max_metric_scale_deviation, "rgbd, depth-every-frame: LOST when |Algorithm 1 scale - 1| exceeds this")
       MAVCORE_FIELD(TrackerOptions, depth_sigma_a, "depth noise sigma_z = a + b z^2: a (m)")
       MAVCORE_FIELD(TrackerOptions, depth_sigma_b, "depth noise sigma_z = a + b z^2: b (1/m)");
   py::class_<MapperOptions>(m, "MapperOptions")

@@ -56,6 +56,23 @@ bool Triangulate(const Eigen::Vector3d& ca, const Eigen::Vector3d& da, const Eig
   return true;
 }
 
+// Parallax below which a point's depth is not observable (the triangulation gate).
+const double kMinParallaxRad = 1.0 * M_PI / 180.0;
+
+// Largest angle at the point between the rays from the keyframes observing it.
+double MaxParallax(const Map& map, const MapPoint& point) {
+  std::vector<Eigen::Vector3d> rays;
+  for (const Observation& o : point.observations) {
+    auto it = map.keyframes.find(o.keyframe);
+    if (it != map.keyframes.end()) rays.push_back((point.position - it->second.T_world_cam.translation()).normalized());
+  }
+  double min_cos = 1.0;
+  for (size_t i = 0; i < rays.size(); ++i) {
+    for (size_t j = i + 1; j < rays.size(); ++j) min_cos = std::min(min_cos, rays[i].dot(rays[j]));
+  }
+  return std::acos(std::clamp(min_cos, -1.0, 1.0));
+}
+
 struct KeyFrameView {
   int id = -1;
   std::shared_ptr<const Frame> frame;
@@ -347,7 +364,7 @@ void Mapper::AddPoints(int keyframe_id, bool use_depth) {
         const Eigen::Vector3d da = self.T_world_cam.linear() * ray;
         const Eigen::Vector3d db = neighbour.T_world_cam.linear() * neighbour.K.Backproject(match0, 1.0);
         // Parallax of at least ~1 degree, else the depth is too uncertain.
-        if (da.normalized().dot(db.normalized()) > std::cos(1.0 * M_PI / 180.0)) continue;
+        if (da.normalized().dot(db.normalized()) > std::cos(kMinParallaxRad)) continue;
         Eigen::Vector3d X;
         if (!Triangulate(ca, da, cb, db, &X)) continue;
         const Eigen::Vector3d pa = self.T_world_cam.inverse() * X;
@@ -483,7 +500,11 @@ void Mapper::BundleAdjust(const std::vector<int>& keyframes, int iterations, boo
       bool in_window = false;
       for (const Observation& o : p.observations) in_window |= window.count(o.keyframe) > 0;
       if (!in_window) continue;
-      problem.points[pid] = BaPoint{p.position, false};
+      // Without depth residuals a point seen from (nearly) one place has no depth
+      // information: BA would slide it along its rays at will and, keyframe after
+      // keyframe, drift the map's scale (a hovering vehicle in depth-first-frame).
+      // Such points keep their depth (first-frame depth or triangulation) fixed.
+      problem.points[pid] = BaPoint{p.position, !use_depth && MaxParallax(*map_, p) < kMinParallaxRad};
       for (const Observation& o : p.observations) {
         auto kit = map_->keyframes.find(o.keyframe);
         if (kit == map_->keyframes.end()) continue;

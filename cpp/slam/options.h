@@ -54,9 +54,14 @@ struct TrackerOptions {
   // LOST when fewer inliers than this or inlier ratio below min_inlier_ratio.
   int min_inliers = 25;
   double min_inlier_ratio = 0.3;
-  // Depth modes: LOST when Algorithm 1's visual/depth scale ratio of the frame
-  // deviates from 1 by more than this (a metric map cannot be that far off).
+  // LOST when Algorithm 1's visual/depth scale ratio of the frame deviates from 1 by
+  // more than this. depth-first-frame: after the first frame the map is monocular
+  // and its scale drifts, so the gate is loose.
   double max_scale_deviation = 0.25;
+  // The same gate in rgbd and depth-every-frame, whose maps are metric at every
+  // keyframe: the ratio stays within 1% on generated and EuRoC data, while a false
+  // lock on the generated floor reached 1.16 and fed a keyframe into the map.
+  double max_metric_scale_deviation = 0.10;
   // Depth residual weight in rgbd mode: sigma_z(z) = depth_sigma_a + depth_sigma_b z^2 (m).
   double depth_sigma_a = 0.0015;
   double depth_sigma_b = 0.0025;

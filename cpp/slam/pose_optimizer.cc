@@ -62,7 +62,6 @@ PoseEstimate OptimizePose(const Intrinsics& K, const std::vector<PoseMeasurement
   if (n < 3) return est;
 
   std::vector<double> errors(n);
-  double scale = 1.0;  // Tukey scale in units of each measurement's sigma
   Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
   for (int it = 0; it < std::max(iterations, 1); ++it) {
     // Normalized errors at the current pose, for the robust scale.
@@ -74,7 +73,7 @@ PoseEstimate OptimizePose(const Intrinsics& K, const std::vector<PoseMeasurement
     }
     // Robust sigma from the median (1.4826 MAD for a Gaussian), never below the
     // nominal measurement noise so that a converged pose keeps all inliers.
-    scale = std::max(1.0, 1.4826 * Median(errors));
+    const double scale = std::max(1.0, 1.4826 * Median(errors));  // in units of sigma
     const double c = kTukeyC * scale;
 
     H.setZero();
@@ -114,8 +113,10 @@ PoseEstimate OptimizePose(const Intrinsics& K, const std::vector<PoseMeasurement
   }
   if (iterations > 0) est.converged = true;
 
-  // Final inlier set and covariance at the refined pose.
-  const double c = kTukeyC * scale;
+  // Final inlier set and covariance at the refined pose, with the nominal scale: the
+  // adaptive one follows the median error, so when most matches agree on a wrong
+  // pose (a false lock, errors of several pixels) it would call them all inliers.
+  const double c = kTukeyC;
   double sq = 0.0;
   H.setZero();
   for (size_t i = 0; i < n; ++i) {

@@ -38,7 +38,8 @@ bool ReprojectionJacobian(const Intrinsics& K, const Pose& T_cam_world,
 
 // Refines `T_cam_world` by `iterations` robust Gauss-Newton steps. The Tukey scale
 // is re-estimated each iteration from the median error, floored at the measurement
-// sigma, so that inliers keep full weight once the pose has converged.
+// sigma, so that inliers keep full weight once the pose has converged. The final
+// inliers are the measurements within the Tukey width at the nominal sigma.
 PoseEstimate OptimizePose(const Intrinsics& K, const std::vector<PoseMeasurement>& measurements,
                           const Pose& T_cam_world, int iterations);
 

@@ -113,6 +113,23 @@ TEST(SlamPoseOptimizer, CovarianceMatchesMonteCarloSpread) {
   }
 }
 
+TEST(SlamPoseOptimizer, InliersAreJudgedAtTheNominalSigma) {
+  // Matches scattered by 6 px while the nominal sigma is 1 px: what a false lock
+  // looks like (each patch matched to some corner near a wrong projection). The
+  // adaptive Tukey scale follows the spread, but the final count must not call
+  // these inliers: only those within the Tukey width of 1 px sigma are.
+  const Intrinsics K = testing::TestCamera();
+  const Pose truth = Perturbed(Pose::Identity(), 0.05, 0.02);
+  const auto ms = Measurements(K, truth, 200, 6.0, 11);
+  const PoseEstimate est = OptimizePose(K, ms, truth, 10);
+  // |r| < 4.685 px for an isotropic 2-D Gaussian of 6 px: 1 - exp(-0.5 (4.685/6)^2) = 26%.
+  EXPECT_GT(est.num_inliers, 0.15 * ms.size());
+  EXPECT_LT(est.num_inliers, 0.40 * ms.size());
+  // The same geometry with 0.5 px noise: all inliers.
+  const auto clean = Measurements(K, truth, 200, 0.5, 11);
+  EXPECT_EQ(OptimizePose(K, clean, truth, 10).num_inliers, 200);
+}
+
 TEST(SlamPoseOptimizer, TooFewMeasurementsIsNotConverged) {
   const Intrinsics K = testing::TestCamera();
   const auto ms = Measurements(K, Pose::Identity(), 2, 0.0, 7);

@@ -43,6 +43,19 @@ std::vector<int> Spread(const std::vector<int>& pool, int n) {
 
 }  // namespace
 
+double Tracker::MeanProjectionShift(const Intrinsics& camera, const std::vector<Candidate>& candidates,
+                                    const std::vector<int>& chosen, const Pose& T_a, const Pose& T_b) {
+  double sum = 0.0;
+  int n = 0;
+  for (int i : chosen) {
+    const Eigen::Vector3d pa = T_a * candidates[i].position, pb = T_b * candidates[i].position;
+    if (pa.z() < 1e-3 || pb.z() < 1e-3) continue;
+    sum += (camera.Project(pa) - camera.Project(pb)).norm();
+    ++n;
+  }
+  return n > 0 ? sum / n : 0.0;
+}
+
 const char* TrackingStateName(TrackingState state) {
   switch (state) {
     case TrackingState::kNotInitialized: return "not_initialized";
@@ -315,14 +328,34 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
   const auto t_fine = Clock::now();
   const std::vector<int> fine = Spread(visible, to.fine_points);
   const bool rgbd = options_.mode == DepthMode::kRgbd;
-  const std::vector<Match> matches =
-      Search(*frame, keyframes, candidates, fine, T_cw, lost ? to.coarse_radius : to.fine_radius, lost);
-  const std::vector<PoseMeasurement> measurements = measurements_of(matches, rgbd || !mono);
-  std::vector<PoseMeasurement> pose_measurements = measurements;
-  if (!rgbd) {
-    for (PoseMeasurement& m : pose_measurements) m.depth = m.depth_sigma = 0.0;
+  struct FineResult {
+    std::vector<Match> matches;
+    std::vector<PoseMeasurement> measurements;  // with depth whenever the frame has it
+    PoseEstimate est;
+  };
+  auto fine_from = [&](const Pose& T_start) {
+    FineResult f;
+    f.matches = Search(*frame, keyframes, candidates, fine, T_start, lost ? to.coarse_radius : to.fine_radius, lost);
+    f.measurements = measurements_of(f.matches, rgbd || !mono);
+    std::vector<PoseMeasurement> pose_measurements = f.measurements;
+    if (!rgbd) {
+      for (PoseMeasurement& m : pose_measurements) m.depth = m.depth_sigma = 0.0;
+    }
+    f.est = OptimizePose(camera_, pose_measurements, T_start, to.pose_iterations);
+    return f;
+  };
+  FineResult best = fine_from(T_cw);
+  // A coarse stage that moved the view by more than the fine radius may have locked
+  // onto the wrong texture from a few coarse matches; the fine search around that
+  // pose then finds matches consistent with it (same texture, wrong place). So the
+  // fine stage also runs from the prediction, and the better-supported pose wins.
+  if (MeanProjectionShift(camera_, candidates, Spread(visible, 30), T_cw, T_cw_pred) > to.fine_radius) {
+    FineResult from_prediction = fine_from(T_cw_pred);
+    if (from_prediction.est.num_inliers > best.est.num_inliers) best = std::move(from_prediction);
   }
-  const PoseEstimate est = OptimizePose(camera_, pose_measurements, T_cw, to.pose_iterations);
+  const std::vector<Match>& matches = best.matches;
+  const std::vector<PoseMeasurement>& measurements = best.measurements;
+  const PoseEstimate& est = best.est;
   result.timings.fine_ms = Millis(t_fine);
   result.searched = static_cast<int>(fine.size());
   result.matched = static_cast<int>(matches.size());
@@ -345,7 +378,9 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
       const ScaleEstimate s = EstimateScale(visual, metric);
       result.scale = s.scale;
       result.scale_inliers = s.num_kept;
-      if (s.num_kept >= 10 && std::abs(s.scale - 1.0) > to.max_scale_deviation) good = false;
+      const double gate = options_.mode == DepthMode::kDepthFirstFrame ? to.max_scale_deviation
+                                                                        : to.max_metric_scale_deviation;
+      if (s.num_kept >= 10 && std::abs(s.scale - 1.0) > gate) good = false;
     }
   }
   result.timings.scale_ms = Millis(t_scale);

@@ -111,6 +111,9 @@ class Tracker {
     int level;
   };
 
+  // Mean image displacement (level-0 pixels) of the chosen candidates between two poses.
+  static double MeanProjectionShift(const Intrinsics& camera, const std::vector<Candidate>& candidates,
+                                    const std::vector<int>& chosen, const Pose& T_a, const Pose& T_b);
   TrackingResult TrackImpl(const cv::Mat& gray, const cv::Mat& depth, double timestamp);
   bool Project(const Pose& T_cam_world, const std::vector<KeyFrameRef>& keyframes, Candidate* c) const;
   std::vector<Match> Search(const Frame& frame, const std::vector<KeyFrameRef>& keyframes,

@@ -57,6 +57,7 @@ class TrackerConfig(ConfigModel):
     min_inliers: int = Field(_T.min_inliers, ge=6)
     min_inlier_ratio: float = Field(_T.min_inlier_ratio, ge=0, le=1)
     max_scale_deviation: float = Field(_T.max_scale_deviation, gt=0)
+    max_metric_scale_deviation: float = Field(_T.max_metric_scale_deviation, gt=0)
     depth_sigma_a: float = Field(_T.depth_sigma_a, gt=0)
     depth_sigma_b: float = Field(_T.depth_sigma_b, ge=0)
 
