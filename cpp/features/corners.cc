@@ -1,6 +1,7 @@
 #include "features/corners.h"
 
 #include <algorithm>
+#include <cstdint>
 
 #include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/features2d.hpp>
@@ -135,19 +136,27 @@ void SuppressBlobs(std::vector<RawCorner>& raw) {
 }  // namespace
 
 int OastScore(const uchar* p, const int ring[16], int threshold) {
-  alignas(16) uchar values[16];
-  for (int k = 0; k < 16; ++k) values[k] = p[ring[k]];
-  const cv::v_uint8x16 circle = cv::v_load_aligned(values);
+  // The 16 ring pixels packed in two 64-bit words (a byte-wise store followed by
+  // a 16-byte load stalls store forwarding: the score cost 25 ns per corner).
+  uint64_t low = 0, high = 0;
+  for (int k = 0; k < 8; ++k) {
+    low |= static_cast<uint64_t>(p[ring[k]]) << (8 * k);
+    high |= static_cast<uint64_t>(p[ring[k + 8]]) << (8 * k);
+  }
+  const cv::v_uint8x16 circle = cv::v_reinterpret_as_u8(cv::v_uint64x2(low, high));
   const cv::v_uint8x16 centre = cv::v_setall_u8(p[0]);
-  // Saturating differences (uint8 '-' of the universal intrinsics saturates): a
-  // ring pixel on the wrong side of the centre gives 0 and breaks its arcs.
-  const int brighter = cv::v_reduce_max(ArcMin9(circle - centre));
-  const int darker = cv::v_reduce_max(ArcMin9(centre - circle));
   // The pixel is a corner at b when some arc has all differences > b (strict,
   // as the segment test), so the largest such b is (best arc minimum) - 1 <= 254.
   // cv::AGAST finds the same b by a binary search over [threshold, 255) that
   // runs its decision tree at each step and returns `threshold` when even that
   // fails; that search takes most of cv::AGAST's time after the detection.
+  // Saturating differences (uint8 '-' of the universal intrinsics saturates): a
+  // ring pixel on the wrong side of the centre gives 0 and breaks its arcs.
+  const int brighter = cv::v_reduce_max(ArcMin9(circle - centre));
+  // A bright arc of 9 overlaps every other arc of 9, so a bright corner has no
+  // dark arc at all: skip the second polarity.
+  if (brighter > threshold) return brighter - 1;
+  const int darker = cv::v_reduce_max(ArcMin9(centre - circle));
   return std::max(threshold, std::min(std::max(brighter, darker) - 1, 254));
 }
 
@@ -157,11 +166,17 @@ std::vector<cv::KeyPoint> Agast(const cv::Mat& image, int threshold, bool nonmax
   // 640x480 frame in OpenCV 4.6); cv::FAST TYPE_9_16 without suppression runs the
   // same 9-of-16 test with strict comparisons over the same pixels [3, size - 3)
   // with SIMD and returns the same corners in the same raster order.
-  std::vector<cv::KeyPoint> keypoints;
+  //
+  // The raw corners are many (26k on a floor frame, 37k = 1 MB of keypoints on
+  // bench_corners' synthetic one, against 1-6k survivors): their buffers are kept
+  // per thread between calls (fresh vectors each call: 2.7 instead of 2.1 ms on
+  // that synthetic level 0).
+  thread_local std::vector<cv::KeyPoint> keypoints;
+  thread_local std::vector<RawCorner> raw;
   cv::FAST(image, keypoints, threshold, false, cv::FastFeatureDetector::TYPE_9_16);
   int ring[16];
   RingOffsets(static_cast<int>(image.step), ring);
-  std::vector<RawCorner> raw(keypoints.size());
+  raw.resize(keypoints.size());
   for (size_t i = 0; i < keypoints.size(); ++i) {
     RawCorner& c = raw[i];
     c.x = static_cast<int>(keypoints[i].pt.x);
@@ -170,17 +185,18 @@ std::vector<cv::KeyPoint> Agast(const cv::Mat& image, int threshold, bool nonmax
     c.parent = -1;
   }
   if (nonmax) SuppressBlobs(raw);
+  size_t kept = 0;
+  for (const RawCorner& c : raw) kept += c.parent < 0;
   // Survivors keep FAST's keypoint fields (size 7, angle -1, octave 0, as
   // cv::AGAST's) with the OAST score as response.
-  size_t kept = 0;
+  std::vector<cv::KeyPoint> out;
+  out.reserve(kept);
   for (size_t i = 0; i < raw.size(); ++i) {
     if (raw[i].parent >= 0) continue;
-    keypoints[kept] = keypoints[i];
-    keypoints[kept].response = static_cast<float>(raw[i].score);
-    ++kept;
+    out.push_back(keypoints[i]);
+    out.back().response = static_cast<float>(raw[i].score);
   }
-  keypoints.resize(kept);
-  return keypoints;
+  return out;
 }
 
 std::vector<cv::KeyPoint> ReferenceAgast(const cv::Mat& image, int threshold, bool nonmax) {
