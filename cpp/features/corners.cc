@@ -88,7 +88,7 @@ struct RawCorner {
 // smaller, so ties go to a. OpenCV applies the same rule in the same order (first
 // above, then left), hence the same survivor on ties. Leaves parent = -1 on the
 // survivors.
-void SuppressBlobs(std::vector<RawCorner>& raw) {
+void SuppressBlobs(std::vector<RawCorner>& raw, int cols, std::vector<int>& column_last) {
   const int n = static_cast<int>(raw.size());
   auto find = [&raw](int i) {
     while (raw[i].parent >= 0) {
@@ -106,26 +106,15 @@ void SuppressBlobs(std::vector<RawCorner>& raw) {
       raw[b].parent = a;
     }
   };
-  int row = -2;  // row of the corners [row_begin, i)
-  int row_begin = 0;
-  int above = 0;  // scan position in the row above, [above, above_end)
-  int above_end = 0;
+  // Latest corner of each column so far: the one directly above if on row y - 1.
+  column_last.assign(cols, -1);
   for (int i = 0; i < n; ++i) {
     const int x = raw[i].x;
     const int y = raw[i].y;
-    if (y != row) {
-      if (y == row + 1) {
-        above = row_begin;
-        above_end = i;
-      } else {
-        above = above_end = i;  // no corner in the row above
-      }
-      row = y;
-      row_begin = i;
-    }
-    while (above < above_end && raw[above].x < x) ++above;
-    if (above < above_end && raw[above].x == x) merge(i, find(above));
-    if (i > row_begin && raw[i - 1].x + 1 == x) {
+    const int above = column_last[x];
+    column_last[x] = i;
+    if (above >= 0 && raw[above].y + 1 == y) merge(i, find(above));
+    if (i > 0 && raw[i - 1].y == y && raw[i - 1].x + 1 == x) {
       const int a = find(i);
       const int b = find(i - 1);
       if (a != b) merge(a, b);
@@ -173,6 +162,7 @@ std::vector<cv::KeyPoint> Agast(const cv::Mat& image, int threshold, bool nonmax
   // that synthetic level 0).
   thread_local std::vector<cv::KeyPoint> keypoints;
   thread_local std::vector<RawCorner> raw;
+  thread_local std::vector<int> column_last;
   cv::FAST(image, keypoints, threshold, false, cv::FastFeatureDetector::TYPE_9_16);
   int ring[16];
   RingOffsets(static_cast<int>(image.step), ring);
@@ -184,7 +174,7 @@ std::vector<cv::KeyPoint> Agast(const cv::Mat& image, int threshold, bool nonmax
     c.score = OastScore(image.ptr<uchar>(c.y) + c.x, ring, threshold);
     c.parent = -1;
   }
-  if (nonmax) SuppressBlobs(raw);
+  if (nonmax) SuppressBlobs(raw, image.cols, column_last);
   size_t kept = 0;
   for (const RawCorner& c : raw) kept += c.parent < 0;
   // Survivors keep FAST's keypoint fields (size 7, angle -1, octave 0, as
