@@ -1,62 +1,24 @@
 #include "slam/bundle_adjustment.h"
 
 #include <ceres/ceres.h>
-#include <ceres/rotation.h>
 
 #include <chrono>
 #include <memory>
 #include <thread>
 
 #include "common/check.h"
+#include "slam/ba_residual.h"
 
 namespace mavcore::slam {
 
 namespace {
 
+constexpr size_t kDenseSchurMaxCameras = 100;
+
 // Parameter blocks per camera: q_cam_world (Eigen order x, y, z, w) and t_cam_world.
 struct CameraParams {
   double q[4];
   double t[3];
-};
-
-// p_cam = q_cam_world * p_world + t_cam_world
-template <typename T>
-Eigen::Matrix<T, 3, 1> ToCamera(const T* q, const T* t, const T* point) {
-  Eigen::Map<const Eigen::Quaternion<T>> rotation(q);
-  Eigen::Map<const Eigen::Matrix<T, 3, 1>> translation(t);
-  Eigen::Map<const Eigen::Matrix<T, 3, 1>> p_world(point);
-  return rotation * p_world + translation;
-}
-
-struct ReprojectionError {
-  ReprojectionError(const Eigen::Vector2d& uv, const Intrinsics& K, double sigma)
-      : uv(uv), fx(K.fx), fy(K.fy), cx(K.cx), cy(K.cy), inv_sigma(1.0 / sigma) {}
-
-  template <typename T>
-  bool operator()(const T* q, const T* t, const T* point, T* residual) const {
-    const Eigen::Matrix<T, 3, 1> p = ToCamera(q, t, point);
-    // Behind the camera the projection is meaningless: rejecting the evaluation
-    // makes Ceres shrink the step instead of letting points escape behind cameras
-    // (a zero residual there would be a cost-free attractor).
-    if (p.z() <= T(1e-6)) return false;
-    // (1.2) pinhole projection
-    residual[0] = (T(fx) * p.x() / p.z() + T(cx) - T(uv.x())) * T(inv_sigma);
-    residual[1] = (T(fy) * p.y() / p.z() + T(cy) - T(uv.y())) * T(inv_sigma);
-    return true;
-  }
-
-  Eigen::Vector2d uv;
-  double fx, fy, cx, cy, inv_sigma;
-};
-
-struct DepthError {
-  DepthError(double depth, double sigma) : depth(depth), inv_sigma(1.0 / sigma) {}
-  template <typename T>
-  bool operator()(const T* q, const T* t, const T* point, T* residual) const {
-    residual[0] = (ToCamera(q, t, point).z() - T(depth)) * T(inv_sigma);
-    return true;
-  }
-  double depth, inv_sigma;
 };
 
 // Ends the solve early on request (see BaOptions::should_stop).
@@ -100,7 +62,6 @@ BaSummary SolveBundleAdjustment(BaProblem* problem, const BaOptions& options) {
   ceres::EigenQuaternionManifold quaternion_manifold;
   ceres::HuberLoss huber(options.huber_sigmas);
   ceres::LossFunction* loss = &huber;
-  ceres::LossFunction* depth_loss = &huber;
   ceres::Problem ceres_problem(problem_options);
 
   int residuals = 0;
@@ -116,16 +77,13 @@ BaSummary SolveBundleAdjustment(BaProblem* problem, const BaOptions& options) {
       summary.outlier[i] = 1;  // already behind the camera: not a usable measurement
       continue;
     }
+    // Reprojection, plus depth in the same block (rgbd, depth-every-frame): one
+    // Huber on the whole (u, v, z) error, as one measurement of the point.
+    const bool with_depth = options.use_depth && o.depth > 0 && o.depth_sigma > 0;
     ceres_problem.AddResidualBlock(
-        new ceres::AutoDiffCostFunction<ReprojectionError, 2, 4, 3, 3>(
-            new ReprojectionError(o.uv, cam.K, o.sigma)),
-        loss, cam_it->second.q, cam_it->second.t, point_it->second.data());
+        new PointObservationCost(o.uv, cam.K, o.sigma, o.depth, with_depth ? o.depth_sigma : 0.0), loss,
+        cam_it->second.q, cam_it->second.t, point_it->second.data());
     ++residuals;
-    if (options.use_depth && o.depth > 0 && o.depth_sigma > 0) {
-      ceres_problem.AddResidualBlock(
-          new ceres::AutoDiffCostFunction<DepthError, 1, 4, 3, 3>(new DepthError(o.depth, o.depth_sigma)),
-          depth_loss, cam_it->second.q, cam_it->second.t, point_it->second.data());
-    }
   }
   if (residuals == 0) return summary;
   for (auto& [id, c] : cams) {
@@ -143,7 +101,11 @@ BaSummary SolveBundleAdjustment(BaProblem* problem, const BaOptions& options) {
   }
 
   ceres::Solver::Options solver_options;
-  solver_options.linear_solver_type = ceres::SPARSE_SCHUR;
+  // The reduced camera system is 6 x cameras square: dense Cholesky for local and
+  // moderate global windows (19 vs 23 ms for the 6-keyframe rgbd BA in bench_slam),
+  // sparse beyond.
+  solver_options.linear_solver_type =
+      problem->cameras.size() <= kDenseSchurMaxCameras ? ceres::DENSE_SCHUR : ceres::SPARSE_SCHUR;
   std::string why;
   if (!solver_options.IsValid(&why)) solver_options.linear_solver_type = ceres::DENSE_SCHUR;
   solver_options.max_num_iterations = options.max_iterations;

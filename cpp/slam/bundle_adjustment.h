@@ -1,7 +1,7 @@
 // Keyframe bundle adjustment with Ceres (thesis 3.1.1: "batch optimization of map
 // points and keyframe poses"): reprojection errors with a Huber loss, poses on the
-// quaternion manifold, optional depth residuals (rgbd mode). This is the only
-// translation unit that includes Ceres.
+// quaternion manifold, optional depth residuals (rgbd mode). Ceres stays out of
+// this header: only bundle_adjustment.cc and ba_residual.h include it.
 #pragma once
 
 #include <Eigen/Core>

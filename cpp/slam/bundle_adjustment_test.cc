@@ -1,13 +1,45 @@
 #include "slam/bundle_adjustment.h"
 
+#include <ceres/gradient_checker.h>
 #include <gtest/gtest.h>
 
 #include <random>
 
+#include "slam/ba_residual.h"
 #include "slam/test_scene.h"
 
 namespace mavcore::slam {
 namespace {
+
+TEST(SlamBundleAdjustment, AnalyticJacobiansMatchNumeric) {
+  const Intrinsics K = testing::TestCamera();
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 20; ++trial) {
+    const Eigen::Quaterniond q(
+        Eigen::AngleAxisd(0.4 * u(rng), Eigen::Vector3d(u(rng), u(rng), 1.0).normalized()));
+    double qv[4] = {q.x(), q.y(), q.z(), q.w()};
+    double t[3] = {0.2 * u(rng), 0.2 * u(rng), 0.1 * u(rng)};
+    double p[3] = {u(rng), 0.7 * u(rng), 2.5 + u(rng)};
+    const double* parameters[3] = {qv, t, p};
+    for (const bool with_depth : {false, true}) {
+      const Eigen::Vector2d uv(300 + 50 * u(rng), 200 + 50 * u(rng));
+      const PointObservationCost cost(uv, K, 1.5, 2.4, with_depth ? 0.01 : 0.0);
+      ASSERT_EQ(cost.num_residuals(), with_depth ? 3 : 2);
+      const std::vector<const ceres::Manifold*>* ambient = nullptr;  // check the 4-vector q directly
+      const ceres::GradientChecker checker(&cost, ambient, ceres::NumericDiffOptions());
+      ceres::GradientChecker::ProbeResults results;
+      EXPECT_TRUE(checker.Probe(parameters, 1e-7, &results)) << results.error_log;
+      // The residual itself: pixels / sigma, and z error / depth sigma.
+      double r[3];
+      ASSERT_TRUE(cost.Evaluate(parameters, r, nullptr));
+      const Eigen::Vector3d pc = q * Eigen::Vector3d(p[0], p[1], p[2]) + Eigen::Vector3d(t[0], t[1], t[2]);
+      EXPECT_NEAR(r[0], (K.fx * pc.x() / pc.z() + K.cx - uv.x()) / 1.5, 1e-9);
+      EXPECT_NEAR(r[1], (K.fy * pc.y() / pc.z() + K.cy - uv.y()) / 1.5, 1e-9);
+      if (with_depth) EXPECT_NEAR(r[2], (pc.z() - 2.4) / 0.01, 1e-9);
+    }
+  }
+}
 
 BaProblem MakeProblem(bool with_depth, std::map<int, Pose>* true_cams,
                       std::map<int, Eigen::Vector3d>* true_points) {
