@@ -455,8 +455,11 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
   const MapperOptions& mo = options_.mapper;
   const bool moved = nearest_keyframe > mo.keyframe_distance_ratio * nearest_depth ||
                      nearest_angle > mo.keyframe_angle_deg * M_PI / 180.0;
-  const bool weak = est.num_inliers < mo.keyframe_min_match_ratio * std::max<size_t>(1, visible.size()) &&
-                    static_cast<int>(visible.size()) > to.min_inliers;
+  // Weak: few of the searched points were found (the map covers the view poorly).
+  // Against the searched points, not all visible ones: at most fine_points are
+  // searched, so a large map made every frame "weak" and every 5th a keyframe.
+  const bool weak = est.num_inliers < mo.keyframe_min_match_ratio * std::max(1, result.searched) &&
+                    result.searched > to.min_inliers;
   if (state_.frames_since_keyframe >= mo.keyframe_min_frames && (moved || weak) &&
       (mo.synchronous || mapper_->Pending() <= 1)) {  // at most one waiting, as PTAM
     frame->DetectCorners(options_.tracker.corners);  // all levels, before it is shared

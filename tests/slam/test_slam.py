@@ -76,6 +76,7 @@ def test_save_load_continue_gives_the_same_poses(xyz_clean: Path, tmp_path: Path
     seq = open_sequence(xyz_clean)
     config = SlamConfig()
     config.mapper.synchronous = True  # deterministic mapping for an exact comparison
+    config.mapper.keyframe_distance_ratio = 0.02  # several keyframes in the saved map
     slam = Slam(seq.camera, config)
     frames = [seq.load(i) for i in range(40)]
     for t, rgb, depth in frames[:25]:
