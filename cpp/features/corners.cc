@@ -74,7 +74,7 @@ inline cv::v_uint8x16 ArcMin9(const cv::v_uint8x16& d) {
 }
 
 // A raw corner in the compact form the suppression works on (16 bytes instead of
-// a 28-byte cv::KeyPoint: 30k raw corners on a textured 640x480 frame).
+// a 28-byte cv::KeyPoint: 26k raw corners on level 0 of a floor frame).
 struct RawCorner {
   int x, y, score;
   int parent;  // union-find link, -1: root (current maximum of its blob)
@@ -125,8 +125,9 @@ void SuppressBlobs(std::vector<RawCorner>& raw, int cols, std::vector<int>& colu
 }  // namespace
 
 int OastScore(const uchar* p, const int ring[16], int threshold) {
-  // The 16 ring pixels packed in two 64-bit words (a byte-wise store followed by
-  // a 16-byte load stalls store forwarding: the score cost 25 ns per corner).
+  // The 16 ring pixels packed in two 64-bit words: byte stores followed by a
+  // 16-byte load stall store forwarding (with that and both polarities always
+  // computed, a score took ~20 ns, now ~12 ns: bench_corners' synthetic frame).
   uint64_t low = 0, high = 0;
   for (int k = 0; k < 8; ++k) {
     low |= static_cast<uint64_t>(p[ring[k]]) << (8 * k);
@@ -151,10 +152,11 @@ int OastScore(const uchar* p, const int ring[16], int threshold) {
 
 std::vector<cv::KeyPoint> Agast(const cv::Mat& image, int threshold, bool nonmax) {
   CheckImage(image);
-  // cv::AGAST's OAST 9/16 detection is a scalar decision tree (7.2 ms on a
-  // 640x480 frame in OpenCV 4.6); cv::FAST TYPE_9_16 without suppression runs the
-  // same 9-of-16 test with strict comparisons over the same pixels [3, size - 3)
-  // with SIMD and returns the same corners in the same raster order.
+  // cv::AGAST's OAST 9/16 detection is a scalar decision tree (OpenCV 4.6:
+  // 4.9 ms for level 0 of a 640x480 floor frame, cv::FAST 1.0 ms, bench_corners);
+  // cv::FAST TYPE_9_16 without suppression runs the same 9-of-16 test with strict
+  // comparisons over the same pixels [3, size - 3) with SIMD and returns the same
+  // corners in the same raster order.
   //
   // The raw corners are many (26k on a floor frame, 37k = 1 MB of keypoints on
   // bench_corners' synthetic one, against 1-6k survivors): their buffers are kept

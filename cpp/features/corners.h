@@ -64,13 +64,15 @@ namespace internal {
 // closed-form score and the blob suppression of cv::AGAST (see corners.cc).
 std::vector<cv::KeyPoint> Agast(const cv::Mat& image, int threshold, bool nonmax);
 
-// cv::AGAST itself (OpenCV 4.6 has no SIMD for it: 7.2 ms against 1.2 ms for
-// cv::FAST on a 640x480 level 0), the reference `Agast` is tested against.
+// cv::AGAST itself (OpenCV 4.6 has no SIMD for it: 4.9 ms against 1.0 ms for
+// cv::FAST on level 0 of a 640x480 floor frame), the reference `Agast` is tested
+// against and bench_corners compares with.
 std::vector<cv::KeyPoint> ReferenceAgast(const cv::Mat& image, int threshold, bool nonmax);
 
-// OAST 9/16 score of the pixel at `p` (a segment-test corner at `threshold`):
-// the largest b in [threshold, 254] for which it is still a corner. `ring` holds
-// the 16 circle offsets in bytes (RingOffsets).
+// OAST 9/16 score of the pixel at `p` (at least 3 pixels inside the image), as
+// cv::AGAST's bisection: the largest b in [threshold, 254] at which it is a
+// segment-test corner, `threshold` if it is none. `ring` holds the 16 circle
+// offsets in bytes (RingOffsets).
 int OastScore(const uchar* p, const int ring[16], int threshold);
 void RingOffsets(int step, int ring[16]);
 
