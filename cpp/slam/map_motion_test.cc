@@ -3,6 +3,9 @@
 // down as on a loaded machine. Both used to lose tracking or publish wrong poses.
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <thread>
+
 #include "slam/system.h"
 #include "slam/test_scene.h"
 
@@ -115,7 +118,12 @@ TEST(SlamMapMotion, SlowBundleAdjustmentDoesNotStarveTheTracker) {
   SlamSystem slam(testing::TestCamera(), options);
   int ok = 0;
   double worst = 0.0;
+  // Frames arrive at 30 Hz, as from a camera: fed as fast as the tracker runs, the
+  // outcome would depend on the tracker's speed (at 2 ms per frame the whole pan is
+  // over within one slowed BA iteration, and no mapper could keep up).
+  const auto start = std::chrono::steady_clock::now();
   for (size_t i = 0; i < seq.gray.size(); ++i) {
+    std::this_thread::sleep_until(start + std::chrono::microseconds(static_cast<long>(i * 1e6 / 30.0)));
     const TrackingResult r = slam.Track(seq.gray[i], seq.depth[i], i / 30.0);
     if (r.state != TrackingState::kOk) continue;
     ++ok;

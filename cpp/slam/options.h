@@ -25,7 +25,10 @@ DepthMode ParseDepthMode(const std::string& name);
 struct TrackerOptions {
   features::CornerOptions corners = [] {
     features::CornerOptions o;
-    o.threshold = 12;
+    // Segment-test threshold 20 (the detector's default; was 12): on the generated
+    // floor 12 gave ~33k raw corners on level 0 and 5.6 ms of tracking CPU per frame,
+    // 20 gives 4.2 ms at the same ATE (1-2 mm) and EuRoC still tracks 95/95.
+    o.threshold = 20;
     o.cell_size = 16;
     o.max_per_cell = 3;
     o.border = 6;
@@ -34,9 +37,8 @@ struct TrackerOptions {
   // Corners are detected on every frame only on the levels >= detect_min_level; on
   // finer levels the patch search scans every pixel within the radius (PTAM needs
   // corners mainly for new keyframes: a frame that becomes one gets the rest then).
-  // 0 (default) = every level of every frame. 2 cuts AGAST tracking from 7.9 to 4.8 ms
-  // (bench_slam) at the same ATE on the generated presets, but loses frames on a fast
-  // pan (map_motion_test): not the default yet.
+  // 0 (default) = every level of every frame. 2 saves the detection on the two finest
+  // levels, but loses frames on a fast pan (map_motion_test).
   int detect_min_level = 0;
   // Points searched in the coarse stage (levels >= coarse_min_level) and the fine one.
   int coarse_points = 60;
