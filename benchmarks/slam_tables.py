@@ -77,6 +77,7 @@ def worker(seq_path: str, mode: str, detector: str) -> dict:
         "track_ms_wall": float(np.median(wall_ms)),
         "track_ms_cpu": float(np.median(cpu_ms)),
         "peak_mb": peak_mb(),
+        "keyframes": len(run.slam.keyframes()),
     }
     traj = run.trajectory
     if seq.groundtruth is not None and len(traj) > 10:
@@ -90,6 +91,19 @@ def worker(seq_path: str, mode: str, detector: str) -> dict:
         d_gt = np.linalg.inv(gt[0]) @ gt
         out["drift_max"] = float(np.max(np.linalg.norm(d_est[:, :3, 3] - d_gt[:, :3, 3], axis=1)))
     return out
+
+
+def decode_ms(seq_path: Path, frames: int = 60) -> float:
+    """CPU ms per frame to decode a frame (RGB and depth PNG) as the SLAM run does:
+    the share of the whole-process time that no SLAM change can remove."""
+    from mavcore.slam.run import open_sequence
+
+    seq = open_sequence(seq_path)
+    n = min(frames, len(seq))
+    cpu0 = time.process_time()
+    for i in range(n):
+        seq.load(i)
+    return (time.process_time() - cpu0) / n * 1e3
 
 
 def open3d_worker(seq_path: str) -> dict:
@@ -247,8 +261,8 @@ def main() -> None:
     lines += ["", "Speed and memory (this machine; wall times include other users' load)", ""]
     lines += [
         "| sequence | mode | tracked / frames | lost | track ms median (wall) | track ms median (CPU) "  # noqa: E501
-        "| frames/s (wall) | frames/s per CPU-s | peak MB | max drift (m) |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| frames/s (wall) | frames/s per CPU-s | peak MB | keyframes | max drift (m) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, _, _ in sequences:
         for mode in (*MODES, "open3d"):
@@ -256,14 +270,18 @@ def main() -> None:
             if r is None:
                 continue
             if "error" in r:
-                lines.append(f"| {name} | {mode} | error: {r['error']} | | | | | | | |")
+                lines.append(f"| {name} | {mode} | error: {r['error']} | | | | | | | | |")
                 continue
             tracked = f"{r.get('ok', r['frames'] - r.get('failures', 0))} / {r['frames']}"
             lines.append(
                 f"| {name} | {mode} | {tracked} | {r.get('lost', r.get('failures', 0))} | {fmt(r.get('track_ms_wall'), 2)} "  # noqa: E501
                 f"| {fmt(r.get('track_ms_cpu'), 2)} | {fmt(r['fps_wall'], 1)} | {fmt(r['fps_cpu'], 1)} "  # noqa: E501
-                f"| {fmt(r['peak_mb'], 0)} | {fmt(r.get('drift_max'))} |"
+                f"| {fmt(r['peak_mb'], 0)} | {r.get('keyframes', '-')} | {fmt(r.get('drift_max'))} |"
             )
+    lines += ["", "PNG decoding alone (RGB + depth, one thread), CPU ms per frame:", ""]
+    for name, path, rgbd in sequences:
+        if rgbd:
+            lines.append(f"- {name}: {decode_ms(path):.1f}")
     text = "\n".join(lines)
     print(text)
     if args.out:
