@@ -95,6 +95,10 @@ void BindSlam(py::module_& m) {
       MAVCORE_FIELD(TrackerOptions, min_inlier_ratio, "lower inlier/match ratio means LOST")
       MAVCORE_FIELD(TrackerOptions, max_scale_deviation, "depth-first-frame: LOST when |Algorithm 1 scale - 1| exceeds this")
       MAVCORE_FIELD(TrackerOptions, max_metric_scale_deviation, "rgbd, depth-every-frame: LOST when |Algorithm 1 scale - 1| exceeds this")
+      MAVCORE_FIELD(TrackerOptions, max_acceleration, "motion check: largest acceleration (m/s^2)")
+      MAVCORE_FIELD(TrackerOptions, max_angular_acceleration, "motion check: largest angular acceleration (rad/s^2)")
+      MAVCORE_FIELD(TrackerOptions, max_speed, "motion check: largest speed while the velocity is unknown (m/s)")
+      MAVCORE_FIELD(TrackerOptions, max_angular_speed, "motion check: largest angular speed while the velocity is unknown (rad/s)")
       MAVCORE_FIELD(TrackerOptions, depth_sigma_a, "depth noise sigma_z = a + b z^2: a (m)")
       MAVCORE_FIELD(TrackerOptions, depth_sigma_b, "depth noise sigma_z = a + b z^2: b (1/m)");
   py::class_<MapperOptions>(m, "MapperOptions")

@@ -80,6 +80,40 @@ TEST(SlamMapMotion, TrackerFollowsTheMapWhenTheMapperMovesIt) {
   }
 }
 
+// A view 10 cm to the side of the last pose within one frame at 30 Hz (300 m/s^2):
+// what a false lock on the wrong texture, or a map region that slid, looks like to
+// the tracker. The view itself is trackable, as the run with the motion check
+// switched off shows; with the check it is LOST, and the next true view is OK.
+TEST(SlamMapMotion, PhysicallyImpossibleJumpIsLostNotPublished) {
+  const std::vector<Pose> truth = testing::SwayTrajectory(32);
+  Pose jumped = truth[30];
+  jumped.translation() += Eigen::Vector3d(0.10, 0.0, 0.0);
+  std::vector<Pose> views(truth.begin(), truth.begin() + 30);
+  views.push_back(jumped);
+  views.push_back(truth[31]);
+  const Sequence seq = Render(views);
+  for (const bool check : {true, false}) {
+    SlamOptions options;
+    options.mode = DepthMode::kRgbd;
+    options.mapper.synchronous = true;
+    if (!check) options.tracker.max_acceleration = 1e9;
+    SlamSystem slam(testing::TestCamera(), options);
+    for (int i = 0; i < 30; ++i) ASSERT_EQ(slam.Track(seq.gray[i], seq.depth[i], i / 30.0).state, TrackingState::kOk);
+    const TrackingResult r = slam.Track(seq.gray[30], seq.depth[30], 30 / 30.0);
+    if (check) {
+      EXPECT_EQ(r.state, TrackingState::kLost);
+    } else {
+      ASSERT_EQ(r.state, TrackingState::kOk);
+      EXPECT_LT(PositionError(r.T_world_cam, jumped), 0.005);
+    }
+    if (check) {
+      const TrackingResult next = slam.Track(seq.gray[31], seq.depth[31], 31 / 30.0);
+      ASSERT_EQ(next.state, TrackingState::kOk);
+      EXPECT_LT(PositionError(next.T_world_cam, truth[31]), 0.005);
+    }
+  }
+}
+
 TEST(SlamMapMotion, QueuedKeyFrameMovesWithItsReference) {
   const Sequence seq = Render(testing::SwayTrajectory(11, 1.5));
   SlamOptions options;

@@ -64,6 +64,14 @@ struct TrackerOptions {
   // keyframe: the ratio stays within 1% on generated and EuRoC data, while a false
   // lock on the generated floor reached 1.16 and fed a keyframe into the map.
   double max_metric_scale_deviation = 0.10;
+  // Motion check: a published pose must lie within what bounded accelerations allow
+  // from the constant-velocity prediction of the last published pose (a hand-held
+  // camera or a MAV: a few g). Speeds bound the prediction while the velocity is
+  // not yet measured (after initialization or LOST).
+  double max_acceleration = 50.0;           // m/s^2
+  double max_angular_acceleration = 200.0;  // rad/s^2
+  double max_speed = 5.0;                   // m/s
+  double max_angular_speed = 10.0;          // rad/s
   // Depth residual weight in rgbd mode: sigma_z(z) = depth_sigma_a + depth_sigma_b z^2 (m).
   double depth_sigma_a = 0.0015;
   double depth_sigma_b = 0.0025;

@@ -56,6 +56,27 @@ double Tracker::MeanProjectionShift(const Intrinsics& camera, const std::vector<
   return n > 0 ? sum / n : 0.0;
 }
 
+bool Tracker::MotionIsPlausible(const Pose& T_cam_world, const Pose& T_cw_last_good, double timestamp) const {
+  const double since = timestamp - state_.last_good_timestamp;
+  if (!(since > 0.0 && since < 1e6)) return true;  // nothing published yet (or just loaded)
+  const TrackerOptions& to = options_.tracker;
+  // Where the last published pose would be by now at its velocity then (a LOST
+  // frame does not change either), and how far bounded accelerations, or speeds
+  // when the velocity is not measured yet, can take the camera from there.
+  const Pose T_cw_expected = ExpSE3(state_.last_good_velocity * since) * T_cw_last_good;
+  const bool velocity_measured = state_.good_streak >= 2;
+  const double allowed_translation = 0.5 * to.max_acceleration * since * since +
+                                     (velocity_measured ? 0.0 : to.max_speed * since) + 0.01;
+  const double allowed_rotation = 0.5 * to.max_angular_acceleration * since * since +
+                                  (velocity_measured ? 0.0 : to.max_angular_speed * since) + 0.01;
+  const Pose T_world_cam = T_cam_world.inverse(), T_world_expected = T_cw_expected.inverse();
+  const double translation = (T_world_cam.translation() - T_world_expected.translation()).norm();
+  const double rotation = Eigen::AngleAxisd(T_world_expected.linear().transpose() * T_world_cam.linear()).angle();
+  // A monocular map has an arbitrary scale: only the rotation can be checked there.
+  const bool metric = options_.mode != DepthMode::kMono;
+  return (!metric || translation <= allowed_translation) && rotation <= allowed_rotation;
+}
+
 const char* TrackingStateName(TrackingState state) {
   switch (state) {
     case TrackingState::kNotInitialized: return "not_initialized";
@@ -223,6 +244,8 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
     state_.state = TrackingState::kOk;
     state_.has_last = true;
     state_.last_timestamp = timestamp;
+    state_.last_good_timestamp = timestamp;
+    state_.good_streak = 1;
     state_.frames_since_keyframe = 0;
     result.state = TrackingState::kOk;
     result.T_world_cam = state_.T_world_cam;
@@ -391,6 +414,7 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
     good = est.num_inliers >= 2 * to.min_inliers && est.num_inliers >= 0.5 * result.matched &&
            (mono || !frame->HasDepth() || (result.scale_inliers >= 10 && std::abs(result.scale - 1.0) < 0.05));
   }
+  if (good && !MotionIsPlausible(est.T_cam_world, T_cw_last, timestamp)) good = false;
   {
     // Statistics for point culling: one short exclusive section per frame.
     auto lock = map_->WriteLock();
@@ -411,6 +435,7 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
     // Never publish a pose we do not trust: LOST, the last good pose kept.
     state_.state = TrackingState::kLost;
     state_.velocity.setZero();
+    state_.good_streak = 0;
     state_.last_timestamp = timestamp;
     state_.has_last = true;
     result.state = TrackingState::kLost;
@@ -445,6 +470,9 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
   state_.last_timestamp = timestamp;
   state_.has_last = true;
   state_.state = TrackingState::kOk;
+  state_.last_good_timestamp = timestamp;
+  state_.last_good_velocity = state_.velocity;
+  ++state_.good_streak;
   ++state_.frames_since_keyframe;
   result.state = TrackingState::kOk;
   result.T_world_cam = state_.T_world_cam;
@@ -585,6 +613,8 @@ TrackingResult Tracker::InitializeMono(const std::shared_ptr<Frame>& frame, Trac
   state_.state = TrackingState::kOk;
   state_.has_last = true;
   state_.last_timestamp = frame->timestamp;
+  state_.last_good_timestamp = frame->timestamp;
+  state_.good_streak = 1;
   state_.velocity.setZero();
   state_.frames_since_keyframe = 0;
   init_reference_.reset();

@@ -64,6 +64,12 @@ struct TrackerState {
   // moved it (BA write-back, scale correction). Not saved: Save re-anchors first.
   int reference_keyframe = -1;
   Pose reference_T_world_kf = Pose::Identity();
+  // For the motion check (not saved either: after loading, the first frames are
+  // checked loosely): when the last pose was published, the velocity then, and how
+  // many frames in a row were tracked (2 or more: the velocity is measured).
+  double last_good_timestamp = -1e300;
+  Eigen::Matrix<double, 6, 1> last_good_velocity = Eigen::Matrix<double, 6, 1>::Zero();
+  int good_streak = 0;
 };
 
 class Tracker {
@@ -111,6 +117,10 @@ class Tracker {
     int level;
   };
 
+  // False when T_cam_world is farther from the motion-model extrapolation of the
+  // last published pose (T_cw_last_good, re-anchored) than TrackerOptions' bounded
+  // accelerations allow: a false lock or a slid map region jumps in one frame.
+  bool MotionIsPlausible(const Pose& T_cam_world, const Pose& T_cw_last_good, double timestamp) const;
   // Mean image displacement (level-0 pixels) of the chosen candidates between two poses.
   static double MeanProjectionShift(const Intrinsics& camera, const std::vector<Candidate>& candidates,
                                     const std::vector<int>& chosen, const Pose& T_a, const Pose& T_b);

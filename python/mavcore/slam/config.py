@@ -58,6 +58,10 @@ class TrackerConfig(ConfigModel):
     min_inlier_ratio: float = Field(_T.min_inlier_ratio, ge=0, le=1)
     max_scale_deviation: float = Field(_T.max_scale_deviation, gt=0)
     max_metric_scale_deviation: float = Field(_T.max_metric_scale_deviation, gt=0)
+    max_acceleration: float = Field(_T.max_acceleration, gt=0)
+    max_angular_acceleration: float = Field(_T.max_angular_acceleration, gt=0)
+    max_speed: float = Field(_T.max_speed, gt=0)
+    max_angular_speed: float = Field(_T.max_angular_speed, gt=0)
     depth_sigma_a: float = Field(_T.depth_sigma_a, gt=0)
     depth_sigma_b: float = Field(_T.depth_sigma_b, ge=0)
 
