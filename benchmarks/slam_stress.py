@@ -47,7 +47,7 @@ def main() -> None:
     args = parser.parse_args()
 
     from rich.progress import Progress
-    from slam_tables import generated
+    from slam_tables import generated, report
 
     from mavcore.eval import ate
     from mavcore.slam import SlamConfig
@@ -91,10 +91,7 @@ def main() -> None:
             f"| {preset} | {mode} | {1e3 * np.median(ates):.1f} | {1e3 * max(ates):.1f} "
             f"| {1e3 * max(worst):.1f} | {sum(n > 0 for n in lost)} | {max(lost)} |"
         )
-    text = "\n".join(lines)
-    print(text)
-    if args.out:
-        args.out.write_text(text + "\n")
+    report(lines, args.out)
 
 
 if __name__ == "__main__":

@@ -282,10 +282,15 @@ def main() -> None:
     for name, path, rgbd in sequences:
         if rgbd:
             lines.append(f"- {name}: {decode_ms(path):.1f}")
+    report(lines, args.out)
+
+
+def report(lines: list[str], out: Path | None) -> None:
+    """Print the markdown table lines, and write them to ``out`` when given."""
     text = "\n".join(lines)
     print(text)
-    if args.out:
-        args.out.write_text(text + "\n")
+    if out:
+        out.write_text(text + "\n")
 
 
 if __name__ == "__main__":
