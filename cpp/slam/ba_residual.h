@@ -2,8 +2,8 @@
 // Jacobians: the pixel reprojection error (1.2) and, with depth, the camera-frame z
 // error in the same residual block (u, v, z), as ORB-SLAM2 does for RGB-D. One block
 // with hand-derived Jacobians instead of two automatic-differentiation blocks cuts
-// the rgbd local BA from 42 to ~15 ms of CPU (bench_slam): the mapper's share of
-// the whole process. Parameter blocks: q_cam_world (Eigen order x, y, z, w, on
+// the rgbd local BA from 42 to 21 ms of CPU (bench_slam, with dense Schur): the
+// mapper's share of the whole process. Parameter blocks: q_cam_world (Eigen order x, y, z, w, on
 // ceres::EigenQuaternionManifold), t_cam_world, p_world. Only bundle_adjustment.cc
 // and its test include this header (and so Ceres).
 #pragma once
@@ -54,28 +54,32 @@ class PointObservationCost : public ceres::CostFunction {
     dr_dpc.row(1) << 0.0, fy_ * iz * inv_sigma_, -fy_ * pc.y() * iz * iz * inv_sigma_;
     dr_dpc.row(2) << 0.0, 0.0, inv_depth_sigma_;
     const int rows = num_residuals();
-    auto store = [rows](double* out, const Eigen::Matrix<double, 3, Eigen::Dynamic>& J) {
-      for (int r = 0; r < rows; ++r) {
-        for (int c = 0; c < J.cols(); ++c) out[r * J.cols() + c] = J(r, c);
-      }
-    };
     if (jacobians[0] != nullptr) {
       // d(R p)/dw = 2 (v x p); d(R p)/dv = -2 w [p]x - 2 [v x p]x - 2 [v]x [p]x.
       Eigen::Matrix<double, 3, 4> dpc_dq;
       dpc_dq.leftCols<3>() = -2.0 * w * Skew(p) - 2.0 * Skew(vxp) - 2.0 * Skew(v) * Skew(p);
       dpc_dq.col(3) = 2.0 * vxp;
-      store(jacobians[0], dr_dpc * dpc_dq);
+      Store<4>(dr_dpc * dpc_dq, rows, jacobians[0]);
     }
-    if (jacobians[1] != nullptr) store(jacobians[1], dr_dpc);
+    if (jacobians[1] != nullptr) Store<3>(dr_dpc, rows, jacobians[1]);
     if (jacobians[2] != nullptr) {
       // d(R p)/dp = R(q), written out from the same formula (q not assumed unit).
-      Eigen::Matrix3d R = Eigen::Matrix3d::Identity() + 2.0 * w * Skew(v) + 2.0 * Skew(v) * Skew(v);
-      store(jacobians[2], dr_dpc * R);
+      const Eigen::Matrix3d R = Eigen::Matrix3d::Identity() + 2.0 * w * Skew(v) + 2.0 * Skew(v) * Skew(v);
+      Store<3>(dr_dpc * R, rows, jacobians[2]);
     }
     return true;
   }
 
  private:
+  // The first `rows` rows of J, row-major, as Ceres expects (fixed size: no
+  // allocation on this hot path).
+  template <int Cols>
+  static void Store(const Eigen::Matrix<double, 3, Cols>& J, int rows, double* out) {
+    for (int r = 0; r < rows; ++r) {
+      for (int c = 0; c < Cols; ++c) out[r * Cols + c] = J(r, c);
+    }
+  }
+
   static Eigen::Matrix3d Skew(const Eigen::Vector3d& a) {
     Eigen::Matrix3d S;
     S << 0.0, -a.z(), a.y(), a.z(), 0.0, -a.x(), -a.y(), a.x(), 0.0;

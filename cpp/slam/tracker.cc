@@ -56,6 +56,12 @@ double Tracker::MeanProjectionShift(const Intrinsics& camera, const std::vector<
   return n > 0 ? sum / n : 0.0;
 }
 
+void Tracker::RecordPublished(double timestamp) {
+  state_.last_good_timestamp = timestamp;
+  state_.last_good_velocity = state_.velocity;
+  ++state_.good_streak;
+}
+
 bool Tracker::MotionIsPlausible(const Pose& T_cam_world, const Pose& T_cw_last_good, double timestamp) const {
   const double since = timestamp - state_.last_good_timestamp;
   if (!(since > 0.0 && since < 1e6)) return true;  // nothing published yet (or just loaded)
@@ -244,8 +250,7 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
     state_.state = TrackingState::kOk;
     state_.has_last = true;
     state_.last_timestamp = timestamp;
-    state_.last_good_timestamp = timestamp;
-    state_.good_streak = 1;
+    RecordPublished(timestamp);  // the map's origin; velocity zero
     state_.frames_since_keyframe = 0;
     result.state = TrackingState::kOk;
     result.T_world_cam = state_.T_world_cam;
@@ -470,9 +475,7 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
   state_.last_timestamp = timestamp;
   state_.has_last = true;
   state_.state = TrackingState::kOk;
-  state_.last_good_timestamp = timestamp;
-  state_.last_good_velocity = state_.velocity;
-  ++state_.good_streak;
+  RecordPublished(timestamp);
   ++state_.frames_since_keyframe;
   result.state = TrackingState::kOk;
   result.T_world_cam = state_.T_world_cam;
@@ -613,9 +616,8 @@ TrackingResult Tracker::InitializeMono(const std::shared_ptr<Frame>& frame, Trac
   state_.state = TrackingState::kOk;
   state_.has_last = true;
   state_.last_timestamp = frame->timestamp;
-  state_.last_good_timestamp = frame->timestamp;
-  state_.good_streak = 1;
   state_.velocity.setZero();
+  RecordPublished(frame->timestamp);
   state_.frames_since_keyframe = 0;
   init_reference_.reset();
   result.state = TrackingState::kOk;

@@ -121,6 +121,8 @@ class Tracker {
   // last published pose (T_cw_last_good, re-anchored) than TrackerOptions' bounded
   // accelerations allow: a false lock or a slid map region jumps in one frame.
   bool MotionIsPlausible(const Pose& T_cam_world, const Pose& T_cw_last_good, double timestamp) const;
+  // Bookkeeping of the motion check when a pose is published (state_.velocity set).
+  void RecordPublished(double timestamp);
   // Mean image displacement (level-0 pixels) of the chosen candidates between two poses.
   static double MeanProjectionShift(const Intrinsics& camera, const std::vector<Candidate>& candidates,
                                     const std::vector<int>& chosen, const Pose& T_a, const Pose& T_b);
