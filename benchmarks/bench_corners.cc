@@ -8,11 +8,10 @@
 // Times of the OpenCV and mavcore AGAST rows include the same bucketing.
 #include <benchmark/benchmark.h>
 
+#include <cstdlib>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-
-#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -66,8 +65,8 @@ std::vector<FrameSet> FrameSets(int num_levels) {
       {"synthetic", {TexturedFrame()}}};
   const char* cache = std::getenv("MAVCORE_CACHE");
   const char* home = std::getenv("HOME");
-  const std::string root = cache ? std::string(cache)
-                                 : std::string(home ? home : ".") + "/.cache/mavcore";
+  const std::string root =
+      cache ? std::string(cache) : std::string(home ? home : ".") + "/.cache/mavcore";
   for (const char* preset : {"xyz", "floor", "mav"}) {
     auto frames = SequenceFrames(root + "/slam-bench/" + preset + "-200-kinect");
     if (!frames.empty()) sets.push_back({preset, frames});
@@ -109,8 +108,8 @@ void BM_Detect(benchmark::State& state, const FrameSet* set, Method method, int 
   const CornerOptions options;  // the tracker's defaults: threshold 20, 4 per 32 px cell
   size_t i = 0;
   for (auto _ : state) {
-    benchmark::DoNotOptimize(DetectPyramid(set->pyramids[i++ % set->pyramids.size()], levels,
-                                           method, options));
+    benchmark::DoNotOptimize(
+        DetectPyramid(set->pyramids[i++ % set->pyramids.size()], levels, method, options));
   }
   // Corners per frame over the whole set (the loop above may stop mid-set).
   double corners = 0.0;
@@ -140,8 +139,8 @@ int main(int argc, char** argv) {
   for (const FrameSet& set : sets) {
     for (int levels : {1, 4}) {
       for (const auto& [method, label] : methods) {
-        const std::string name = set.name + "/" + label + "/" +
-                                 (levels == 1 ? "level0" : "4levels");
+        const std::string name =
+            set.name + "/" + label + "/" + (levels == 1 ? "level0" : "4levels");
         benchmark::RegisterBenchmark(name.c_str(), BM_Detect, &set, method, levels)
             ->Unit(benchmark::kMillisecond);
       }

@@ -24,8 +24,8 @@ cv::Mat RoomDepth() {
   for (int r = 0; r < depth.rows; ++r) {
     for (int c = 0; c < depth.cols; ++c) {
       const double x = (c - kCamera.cx) / kCamera.fx, y = (r - kCamera.cy) / kCamera.fy;
-      double z = 3.0;                                          // wall
-      if (y > 0) z = std::min(z, 1.2 / y);                     // floor (y points down)
+      double z = 3.0;                       // wall
+      if (y > 0) z = std::min(z, 1.2 / y);  // floor (y points down)
       if (std::abs(1.5 * x) < 0.4 && 1.5 * y > -0.3 && 1.5 * y < 0.5) z = std::min(z, 1.5);  // box
       depth.at<float>(r, c) = static_cast<float>(z);
     }
@@ -44,7 +44,9 @@ void BM_Subsample(benchmark::State& state) {
   const SubsamplingOptions options = Variant(state.range(0));
   size_t points = 0;
   for (auto _ : state) {
-    points = mavcore::mapping::SubsampleDepth(depth, cv::Mat(), kCamera, Eigen::Matrix4d::Identity(), options).size();
+    points = mavcore::mapping::SubsampleDepth(depth, cv::Mat(), kCamera,
+                                              Eigen::Matrix4d::Identity(), options)
+                 .size();
     benchmark::DoNotOptimize(points);
   }
   state.counters["points"] = static_cast<double>(points);
@@ -61,10 +63,15 @@ void BM_OctoMapInsert(benchmark::State& state) {
   mavcore::mapping::OccupancyMap map(options);
   for (auto _ : state) map.Insert(cloud.xyz.data(), cloud.size(), cloud.origin);
   state.counters["points"] = static_cast<double>(cloud.size());
-  state.counters["points/s"] = benchmark::Counter(static_cast<double>(cloud.size()), benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["points/s"] = benchmark::Counter(static_cast<double>(cloud.size()),
+                                                  benchmark::Counter::kIsIterationInvariantRate);
   state.SetLabel(std::string(Label(state.range(0))) + (options.discretize ? ", discretize" : ""));
 }
-BENCHMARK(BM_OctoMapInsert)->Args({0, 0})->Args({0, 1})->Args({1, 0})->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_OctoMapInsert)
+    ->Args({0, 0})
+    ->Args({0, 1})
+    ->Args({1, 0})
+    ->Unit(benchmark::kMillisecond);
 
 void BM_CubeMapInsert(benchmark::State& state) {
   const ColoredCloud cloud = mavcore::mapping::SubsampleDepth(

@@ -42,7 +42,8 @@ void BM_FrameCreate(benchmark::State& state) {
                                                     : mavcore::features::CornerDetector::kFast;
   size_t i = 0, corners = 0;
   for (auto _ : state) {
-    const Frame frame = Frame::Create(f.gray[i % f.gray.size()], f.depth[i % f.gray.size()], i, options.tracker.corners);
+    const Frame frame = Frame::Create(f.gray[i % f.gray.size()], f.depth[i % f.gray.size()], i,
+                                      options.tracker.corners);
     corners = 0;
     for (const Level& l : frame.levels) corners += l.corners.size();
     benchmark::DoNotOptimize(corners);
@@ -78,8 +79,9 @@ void BM_TrackFrame(benchmark::State& state) {
   }
   if (slam) slam->WaitForMapper();
   state.counters["lost"] = lost;
-  state.SetLabel(std::string(DepthModeName(options.mode)) + (state.range(1) ? ", AGAST" : ", FAST") +
-                 ", corners from level " + std::to_string(state.range(2)));
+  state.SetLabel(std::string(DepthModeName(options.mode)) +
+                 (state.range(1) ? ", AGAST" : ", FAST") + ", corners from level " +
+                 std::to_string(state.range(2)));
 }
 // Third argument: TrackerOptions::detect_min_level (finer levels searched densely).
 BENCHMARK(BM_TrackFrame)
@@ -107,7 +109,8 @@ void BM_LocalBundleAdjustment(benchmark::State& state) {
     for (int c = 0; c < 6; ++c) {
       const Eigen::Vector3d pc = traj[c * 20].inverse() * X;
       const Eigen::Vector2d uv = K.Project(pc) + Eigen::Vector2d(noise(rng), noise(rng));
-      if (K.InImage(uv, 0)) base.observations.push_back(BaObservation{c, p, uv, 1.0, pc.z(), 0.005});
+      if (K.InImage(uv, 0))
+        base.observations.push_back(BaObservation{c, p, uv, 1.0, pc.z(), 0.005});
     }
   }
   BaOptions options;

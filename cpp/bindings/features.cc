@@ -24,7 +24,8 @@ void BindFeatures(py::module_& m) {
       .def_readwrite("threshold", &CornerOptions::threshold, "segment-test intensity threshold")
       .def_readwrite("nonmax_suppression", &CornerOptions::nonmax_suppression,
                      "non-maximum suppression in the detector")
-      .def_readwrite("cell_size", &CornerOptions::cell_size, "bucketing cell side (px of the level)")
+      .def_readwrite("cell_size", &CornerOptions::cell_size,
+                     "bucketing cell side (px of the level)")
       .def_readwrite("max_per_cell", &CornerOptions::max_per_cell,
                      "strongest corners kept per cell (0 = all)")
       .def_readwrite("border", &CornerOptions::border, "border margin (px of the level)");

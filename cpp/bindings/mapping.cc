@@ -37,16 +37,19 @@ py::array_t<T> Adopt(std::vector<T>&& values, py::ssize_t cols) {
   py::capsule free_when_done(owned, [](void* p) { delete static_cast<std::vector<T>*>(p); });
   const py::ssize_t rows = static_cast<py::ssize_t>(owned->size()) / cols;
   if (cols == 1) return py::array_t<T>({rows}, {sizeof(T)}, owned->data(), free_when_done);
-  return py::array_t<T>({rows, cols}, {cols * static_cast<py::ssize_t>(sizeof(T)), static_cast<py::ssize_t>(sizeof(T))},
-                        owned->data(), free_when_done);
+  return py::array_t<T>(
+      {rows, cols},
+      {cols * static_cast<py::ssize_t>(sizeof(T)), static_cast<py::ssize_t>(sizeof(T))},
+      owned->data(), free_when_done);
 }
 
 // Checks an (N, 3) point array and returns N.
 size_t PointCount(const py::array& points, const char* name = "points") {
   if (points.ndim() != 2 || points.shape(1) != 3) {
-    throw py::value_error(std::string(name) + " must be an (N, 3) array, got " +
-                          std::to_string(points.ndim()) + " dimensions" +
-                          (points.ndim() == 2 ? " with " + std::to_string(points.shape(1)) + " columns" : ""));
+    throw py::value_error(
+        std::string(name) + " must be an (N, 3) array, got " + std::to_string(points.ndim()) +
+        " dimensions" +
+        (points.ndim() == 2 ? " with " + std::to_string(points.shape(1)) + " columns" : ""));
   }
   return static_cast<size_t>(points.shape(0));
 }
@@ -66,7 +69,8 @@ py::array_t<uint8_t> StatesAt(const DoublePoints& points, Lookup lookup) {
   auto p = points.unchecked<2>();
   {
     py::gil_scoped_release release;  // the maps lock themselves; `points` stays alive
-    for (size_t i = 0; i < n; ++i) out[i] = static_cast<uint8_t>(lookup(Eigen::Vector3d(p(i, 0), p(i, 1), p(i, 2))));
+    for (size_t i = 0; i < n; ++i)
+      out[i] = static_cast<uint8_t>(lookup(Eigen::Vector3d(p(i, 0), p(i, 1), p(i, 2))));
   }
   return Adopt(std::move(out), 1);
 }
@@ -120,19 +124,22 @@ void BindMapping(py::module_& m) {
         const auto s = mapping::StepsForDepth(o, z);
         return py::make_tuple(s.rows, s.cols);
       },
-      py::arg("options"), py::arg("z_c"), "(3.12) (row step, column step) for a cell of mean depth z_c.");
+      py::arg("options"), py::arg("z_c"),
+      "(3.12) (row step, column step) for a cell of mean depth z_c.");
 
   m.def(
       "subsample_depth",
       [](const py::array_t<float, py::array::c_style>& depth,
-         std::optional<py::array_t<uint8_t, py::array::c_style>> rgb, double fx, double fy, double cx,
-         double cy, const Eigen::Matrix4d& T_world_cam, const SubsamplingOptions& options) {
+         std::optional<py::array_t<uint8_t, py::array::c_style>> rgb, double fx, double fy,
+         double cx, double cy, const Eigen::Matrix4d& T_world_cam,
+         const SubsamplingOptions& options) {
         const cv::Mat depth_view = DepthView(depth, CV_32FC1);
         const cv::Mat rgb_view = rgb ? ColorView(*rgb, "rgb") : cv::Mat();
         mapping::ColoredCloud cloud;
         {
           py::gil_scoped_release release;
-          cloud = mapping::SubsampleDepth(depth_view, rgb_view, {fx, fy, cx, cy}, T_world_cam, options);
+          cloud =
+              mapping::SubsampleDepth(depth_view, rgb_view, {fx, fy, cx, cy}, T_world_cam, options);
         }
         py::object colours = py::none();
         if (rgb) colours = Adopt(std::move(cloud.rgb), 3);
@@ -153,7 +160,8 @@ void BindMapping(py::module_& m) {
       .def_readwrite("resolution", &OccupancyOptions::resolution, "leaf size (m)")
       .def_readwrite("max_range", &OccupancyOptions::max_range, "ray cut (m); <= 0: none")
       .def_readwrite("prob_hit", &OccupancyOptions::prob_hit, "hit probability of the sensor model")
-      .def_readwrite("prob_miss", &OccupancyOptions::prob_miss, "miss probability of the sensor model")
+      .def_readwrite("prob_miss", &OccupancyOptions::prob_miss,
+                     "miss probability of the sensor model")
       .def_readwrite("clamp_min", &OccupancyOptions::clamp_min, "lower probability clamp")
       .def_readwrite("clamp_max", &OccupancyOptions::clamp_max, "upper probability clamp")
       .def_readwrite("occupied_threshold", &OccupancyOptions::occupied_threshold,
@@ -171,7 +179,10 @@ void BindMapping(py::module_& m) {
           },
           py::arg("points"), py::arg("origin"), "Insert world points seen from the sensor origin.")
       .def(
-          "at", [](const OccupancyMap& self, const DoublePoints& p) { return StatesAt(p, [&](const Eigen::Vector3d& q) { return self.At(q); }); },
+          "at",
+          [](const OccupancyMap& self, const DoublePoints& p) {
+            return StatesAt(p, [&](const Eigen::Vector3d& q) { return self.At(q); });
+          },
           py::arg("points"), "Occupancy code (0 unknown, 1 free, 2 occupied) of each (N, 3) point.")
       .def(
           "along",
@@ -212,11 +223,13 @@ void BindMapping(py::module_& m) {
   py::class_<CubeMapOptions>(m, "CubeMapOptions")
       .def(py::init<>())
       .def_readwrite("cube_size", &CubeMapOptions::cube_size, "cube side (m)")
-      .def_readwrite("obstacle_threshold", &CubeMapOptions::obstacle_threshold, "inliers for obstacle")
+      .def_readwrite("obstacle_threshold", &CubeMapOptions::obstacle_threshold,
+                     "inliers for obstacle")
       .def_readwrite("mark_free", &CubeMapOptions::mark_free, "rays mark crossed cubes free")
       .def_readwrite("free_weight", &CubeMapOptions::free_weight,
                      "inliers lost per ray crossing a cube (0: thesis counting)")
-      .def_readwrite("max_range", &CubeMapOptions::max_range, "ignore points beyond (m); <= 0: none")
+      .def_readwrite("max_range", &CubeMapOptions::max_range,
+                     "ignore points beyond (m); <= 0: none")
       .def_readwrite("vanish_distance", &CubeMapOptions::vanish_distance, "D (m); 0: off")
       .def_readwrite("vanish_time", &CubeMapOptions::vanish_time, "tau (s); 0: off");
 
@@ -242,7 +255,10 @@ void BindMapping(py::module_& m) {
            py::call_guard<py::gil_scoped_release>())
       .def("vanish", &CubeMap::Vanish, py::call_guard<py::gil_scoped_release>())
       .def(
-          "state_at", [](const CubeMap& self, const DoublePoints& p) { return StatesAt(p, [&](const Eigen::Vector3d& q) { return self.StateAt(q); }); },
+          "state_at",
+          [](const CubeMap& self, const DoublePoints& p) {
+            return StatesAt(p, [&](const Eigen::Vector3d& q) { return self.StateAt(q); });
+          },
           py::arg("points"))
       .def(
           "along",
@@ -281,8 +297,10 @@ void BindMapping(py::module_& m) {
              const py::array_t<uint32_t>& inliers, const FloatPoints& last_camera,
              const py::array_t<double>& last_time, const py::array_t<double>& last_odometer) {
             const size_t n = PointCount(centres, "centres");
-            if (PointCount(last_camera, "last_camera") != n || static_cast<size_t>(states.size()) != n ||
-                static_cast<size_t>(inliers.size()) != n || static_cast<size_t>(last_time.size()) != n ||
+            if (PointCount(last_camera, "last_camera") != n ||
+                static_cast<size_t>(states.size()) != n ||
+                static_cast<size_t>(inliers.size()) != n ||
+                static_cast<size_t>(last_time.size()) != n ||
                 static_cast<size_t>(last_odometer.size()) != n) {
               throw py::value_error("restore: all cube arrays need the same length");
             }
@@ -290,7 +308,8 @@ void BindMapping(py::module_& m) {
             auto cam = last_camera.unchecked<2>();
             for (size_t i = 0; i < n; ++i) {
               const uint8_t s = states.at(i);
-              if (s > static_cast<uint8_t>(CubeState::kIgnored)) throw py::value_error("restore: bad state code");
+              if (s > static_cast<uint8_t>(CubeState::kIgnored))
+                throw py::value_error("restore: bad state code");
               mapping::Cube cube{inliers.at(i), Eigen::Vector3f(cam(i, 0), cam(i, 1), cam(i, 2)),
                                  last_time.at(i), last_odometer.at(i), static_cast<CubeState>(s)};
               self.Set(self.KeyOf(Eigen::Vector3d(c(i, 0), c(i, 1), c(i, 2))), cube);

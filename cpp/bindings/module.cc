@@ -13,7 +13,8 @@ PYBIND11_MODULE(_core, m) {
   versions["octomap"] = MAVCORE_OCTOMAP_VERSION;
   versions["visp"] = MAVCORE_VISP_VERSION;
   versions["eigen"] = MAVCORE_EIGEN_VERSION;
-  versions["pybind11"] = PYBIND11_VERSION_MAJOR * 10000 + PYBIND11_VERSION_MINOR * 100 + PYBIND11_VERSION_PATCH;
+  versions["pybind11"] =
+      PYBIND11_VERSION_MAJOR * 10000 + PYBIND11_VERSION_MINOR * 100 + PYBIND11_VERSION_PATCH;
   m.attr("linked_libraries") = versions;
 
   mavcore::bindings::BindFeatures(m);

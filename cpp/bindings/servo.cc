@@ -19,16 +19,21 @@ void BindServo(py::module_& m) {
       .def(py::init<>())
       .def_readwrite("range", &CylinderTrackerOptions::range, "moving-edge search range [px]")
       .def_readwrite("threshold", &CylinderTrackerOptions::threshold, "vpMe likelihood threshold")
-      .def_readwrite("sample_step", &CylinderTrackerOptions::sample_step, "distance between sites [px]")
+      .def_readwrite("sample_step", &CylinderTrackerOptions::sample_step,
+                     "distance between sites [px]")
       .def_readwrite("mask_size", &CylinderTrackerOptions::mask_size, "vpMe mask size [px]")
-      .def_readwrite("border", &CylinderTrackerOptions::border, "rows kept clear of the border [px]")
+      .def_readwrite("border", &CylinderTrackerOptions::border,
+                     "rows kept clear of the border [px]")
       .def_readwrite("min_sites", &CylinderTrackerOptions::min_sites, "fewest good sites per edge")
       .def_readwrite("min_width", &CylinderTrackerOptions::min_width, "narrowest band [px]")
-      .def_readwrite("detect_blur", &CylinderTrackerOptions::detect_blur, "detection blur sigma [px]")
-      .def_readwrite("max_disagreement", &CylinderTrackerOptions::max_disagreement,
-                     "restart the moving edges when a fresh detection differs by more [px]; 0 = off")
-      .def_readwrite("min_contrast", &CylinderTrackerOptions::min_contrast,
-                     "edge peaks over the profile's median absolute deviation needed for a band; 0 = off");
+      .def_readwrite("detect_blur", &CylinderTrackerOptions::detect_blur,
+                     "detection blur sigma [px]")
+      .def_readwrite(
+          "max_disagreement", &CylinderTrackerOptions::max_disagreement,
+          "restart the moving edges when a fresh detection differs by more [px]; 0 = off")
+      .def_readwrite(
+          "min_contrast", &CylinderTrackerOptions::min_contrast,
+          "edge peaks over the profile's median absolute deviation needed for a band; 0 = off");
 
   py::class_<CylinderEdges>(m, "CylinderEdges")
       .def_readonly("ok", &CylinderEdges::ok)
@@ -41,11 +46,12 @@ void BindServo(py::module_& m) {
       .def_readonly("sites_right", &CylinderEdges::sites_right);
 
   py::class_<CylinderEdgeTracker>(m, "CylinderEdgeTracker")
-      .def(py::init([](double fx, double fy, double cx, double cy, const CylinderTrackerOptions& o) {
-             return CylinderEdgeTracker(TrackerCamera{fx, fy, cx, cy}, o);
-           }),
-           py::arg("fx"), py::arg("fy"), py::arg("cx"), py::arg("cy"),
-           py::arg("options") = CylinderTrackerOptions())
+      .def(
+          py::init([](double fx, double fy, double cx, double cy, const CylinderTrackerOptions& o) {
+            return CylinderEdgeTracker(TrackerCamera{fx, fy, cx, cy}, o);
+          }),
+          py::arg("fx"), py::arg("fy"), py::arg("cx"), py::arg("cy"),
+          py::arg("options") = CylinderTrackerOptions())
       .def(
           "track",
           [](CylinderEdgeTracker& self, const py::array_t<uint8_t, py::array::c_style>& image) {
@@ -68,8 +74,8 @@ void BindServo(py::module_& m) {
 
   m.def(
       "detect_cylinder_band",
-      [](const py::array_t<uint8_t, py::array::c_style>& image, double fx, double fy, double cx, double cy,
-         const CylinderTrackerOptions& o) {
+      [](const py::array_t<uint8_t, py::array::c_style>& image, double fx, double fy, double cx,
+         double cy, const CylinderTrackerOptions& o) {
         cv::Mat gray = GrayView(image);
         py::gil_scoped_release release;
         return servo::DetectCylinderBand(gray, TrackerCamera{fx, fy, cx, cy}, o);

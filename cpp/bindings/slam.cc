@@ -23,9 +23,11 @@ Eigen::Matrix4d ToMatrix(const Pose& T) { return T.matrix(); }
 
 Pose FromMatrix(const Eigen::Matrix4d& m) {
   const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
-  if ((R * R.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-6 || std::abs(R.determinant() - 1) > 1e-6 ||
+  if ((R * R.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-6 ||
+      std::abs(R.determinant() - 1) > 1e-6 ||
       (m.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-12) {
-    throw py::value_error("pose must be a rigid 4x4 transform (orthonormal rotation, last row 0 0 0 1)");
+    throw py::value_error(
+        "pose must be a rigid 4x4 transform (orthonormal rotation, last row 0 0 0 1)");
   }
   Pose T = Pose::Identity();
   T.linear() = R;
@@ -70,7 +72,8 @@ void BindSlam(py::module_& m) {
       .def(py::init([](double fx, double fy, double cx, double cy, int width, int height) {
              return Intrinsics{fx, fy, cx, cy, width, height};
            }),
-           py::arg("fx"), py::arg("fy"), py::arg("cx"), py::arg("cy"), py::arg("width"), py::arg("height"))
+           py::arg("fx"), py::arg("fy"), py::arg("cx"), py::arg("cy"), py::arg("width"),
+           py::arg("height"))
       .def_readonly("fx", &Intrinsics::fx)
       .def_readonly("fy", &Intrinsics::fy)
       .def_readonly("cx", &Intrinsics::cx)
@@ -80,57 +83,124 @@ void BindSlam(py::module_& m) {
 
 #define MAVCORE_FIELD(cls, name, doc) .def_readwrite(#name, &cls::name, doc)
   py::class_<TrackerOptions>(m, "TrackerOptions")
-      .def(py::init<>())
-      MAVCORE_FIELD(TrackerOptions, corners, "corner detector options (AGAST by default)")
-      MAVCORE_FIELD(TrackerOptions, detect_min_level, "corners per frame only on levels >= this (finer: dense search)")
-      MAVCORE_FIELD(TrackerOptions, coarse_points, "points searched in the coarse stage")
-      MAVCORE_FIELD(TrackerOptions, coarse_min_level, "lowest pyramid level of the coarse stage")
-      MAVCORE_FIELD(TrackerOptions, fine_points, "points searched in the fine stage")
-      MAVCORE_FIELD(TrackerOptions, coarse_radius, "base search radius of the coarse stage (level px)")
-      MAVCORE_FIELD(TrackerOptions, fine_radius, "base search radius of the fine stage (level px)")
-      MAVCORE_FIELD(TrackerOptions, max_zmssd_per_pixel, "patch acceptance: zero-mean SSD per pixel")
-      MAVCORE_FIELD(TrackerOptions, pose_iterations, "Gauss-Newton iterations per stage")
-      MAVCORE_FIELD(TrackerOptions, pixel_sigma, "corner position noise at level 0 (px)")
-      MAVCORE_FIELD(TrackerOptions, min_inliers, "fewer inliers means LOST")
-      MAVCORE_FIELD(TrackerOptions, min_inlier_ratio, "lower inlier/match ratio means LOST")
-      MAVCORE_FIELD(TrackerOptions, max_scale_deviation, "depth-first-frame: LOST when |Algorithm 1 scale - 1| exceeds this")
-      MAVCORE_FIELD(TrackerOptions, max_metric_scale_deviation, "rgbd, depth-every-frame: LOST when |Algorithm 1 scale - 1| exceeds this")
-      MAVCORE_FIELD(TrackerOptions, max_acceleration, "motion check: largest acceleration (m/s^2)")
-      MAVCORE_FIELD(TrackerOptions, max_angular_acceleration, "motion check: largest angular acceleration (rad/s^2)")
-      MAVCORE_FIELD(TrackerOptions, max_speed, "motion check: largest speed while the velocity is unknown (m/s)")
-      MAVCORE_FIELD(TrackerOptions, max_angular_speed, "motion check: largest angular speed while the velocity is unknown (rad/s)")
-      MAVCORE_FIELD(TrackerOptions, depth_sigma_a, "depth noise sigma_z = a + b z^2: a (m)")
-      MAVCORE_FIELD(TrackerOptions, depth_sigma_b, "depth noise sigma_z = a + b z^2: b (1/m)");
+      .def(py::init<>()) MAVCORE_FIELD(
+          TrackerOptions, corners,
+          "corner detector options (AGAST by default)") MAVCORE_FIELD(TrackerOptions,
+                                                                      detect_min_level,
+                                                                      "corners per frame only on "
+                                                                      "levels >= this (finer: "
+                                                                      "dense search)")
+          MAVCORE_FIELD(TrackerOptions, coarse_points,
+                        "points searched in the coarse stage") MAVCORE_FIELD(TrackerOptions,
+                                                                             coarse_min_level,
+                                                                             "lowest pyramid level "
+                                                                             "of the coarse stage")
+              MAVCORE_FIELD(
+                  TrackerOptions, fine_points,
+                  "points searched in the fine stage") MAVCORE_FIELD(TrackerOptions, coarse_radius,
+                                                                     "base search radius of the "
+                                                                     "coarse stage (level px)")
+                  MAVCORE_FIELD(TrackerOptions, fine_radius,
+                                "base search radius of the fine stage (level px)")
+                      MAVCORE_FIELD(TrackerOptions, max_zmssd_per_pixel,
+                                    "patch acceptance: zero-mean SSD per pixel")
+                          MAVCORE_FIELD(TrackerOptions, pose_iterations,
+                                        "Gauss-Newton iterations per stage")
+                              MAVCORE_FIELD(TrackerOptions, pixel_sigma,
+                                            "corner position noise at level 0 (px)")
+                                  MAVCORE_FIELD(TrackerOptions, min_inliers,
+                                                "fewer inliers means LOST")
+                                      MAVCORE_FIELD(TrackerOptions, min_inlier_ratio,
+                                                    "lower inlier/match ratio means LOST")
+                                          MAVCORE_FIELD(TrackerOptions, max_scale_deviation,
+                                                        "depth-first-frame: LOST when |Algorithm 1 "
+                                                        "scale - 1| exceeds this")
+                                              MAVCORE_FIELD(TrackerOptions,
+                                                            max_metric_scale_deviation,
+                                                            "rgbd, depth-every-frame: LOST when "
+                                                            "|Algorithm 1 scale - 1| exceeds this")
+                                                  MAVCORE_FIELD(
+                                                      TrackerOptions, max_acceleration,
+                                                      "motion check: largest acceleration (m/s^2)")
+                                                      MAVCORE_FIELD(TrackerOptions,
+                                                                    max_angular_acceleration,
+                                                                    "motion check: largest angular "
+                                                                    "acceleration (rad/s^2)")
+                                                          MAVCORE_FIELD(
+                                                              TrackerOptions, max_speed,
+                                                              "motion check: largest speed while "
+                                                              "the velocity is unknown (m/s)")
+                                                              MAVCORE_FIELD(
+                                                                  TrackerOptions, max_angular_speed,
+                                                                  "motion check: largest angular "
+                                                                  "speed while the velocity is "
+                                                                  "unknown (rad/s)")
+                                                                  MAVCORE_FIELD(
+                                                                      TrackerOptions, depth_sigma_a,
+                                                                      "depth noise sigma_z = a + b "
+                                                                      "z^2: a (m)")
+                                                                      MAVCORE_FIELD(
+                                                                          TrackerOptions,
+                                                                          depth_sigma_b,
+                                                                          "depth noise sigma_z = a "
+                                                                          "+ b z^2: b (1/m)");
   py::class_<MapperOptions>(m, "MapperOptions")
-      .def(py::init<>())
-      MAVCORE_FIELD(MapperOptions, keyframe_distance_ratio, "new keyframe after this fraction of the scene depth")
-      MAVCORE_FIELD(MapperOptions, keyframe_angle_deg, "new keyframe after this rotation (deg)")
-      MAVCORE_FIELD(MapperOptions, keyframe_min_match_ratio, "new keyframe below this matched fraction")
-      MAVCORE_FIELD(MapperOptions, keyframe_min_frames, "frames between keyframes at least")
-      MAVCORE_FIELD(MapperOptions, map_min_level, "finest pyramid level that becomes map points")
-      MAVCORE_FIELD(MapperOptions, max_new_points, "new points per keyframe at most")
-      MAVCORE_FIELD(MapperOptions, min_point_separation, "min distance of new points to mapped ones (px)")
-      MAVCORE_FIELD(MapperOptions, min_depth, "valid depth range: minimum (m)")
-      MAVCORE_FIELD(MapperOptions, max_depth, "valid depth range: maximum (m)")
-      MAVCORE_FIELD(MapperOptions, local_ba_keyframes, "keyframes in the local bundle adjustment")
-      MAVCORE_FIELD(MapperOptions, local_ba_iterations, "Ceres iterations of the local BA")
-      MAVCORE_FIELD(MapperOptions, global_ba_interval, "global BA every this many keyframes (0 = never)")
-      MAVCORE_FIELD(MapperOptions, global_ba_iterations, "Ceres iterations of the global BA")
-      MAVCORE_FIELD(MapperOptions, huber_pixels, "Huber threshold (sigmas)")
-      MAVCORE_FIELD(MapperOptions, redundant_keyframe_ratio, "keyframe culling: fraction of redundant points")
-      MAVCORE_FIELD(MapperOptions, synchronous, "map in the calling thread (deterministic)")
-      MAVCORE_FIELD(MapperOptions, debug_ba_iteration_delay_ms, "test hook: extra time per BA iteration (ms)");
+      .def(py::init<>()) MAVCORE_FIELD(MapperOptions, keyframe_distance_ratio,
+                                       "new keyframe after this fraction of the scene depth")
+          MAVCORE_FIELD(MapperOptions, keyframe_angle_deg, "new keyframe after this rotation (deg)")
+              MAVCORE_FIELD(MapperOptions, keyframe_min_match_ratio,
+                            "new keyframe below this matched fraction")
+                  MAVCORE_FIELD(
+                      MapperOptions, keyframe_min_frames,
+                      "frames between keyframes at least") MAVCORE_FIELD(MapperOptions,
+                                                                         map_min_level,
+                                                                         "finest pyramid level "
+                                                                         "that becomes map points")
+                      MAVCORE_FIELD(MapperOptions, max_new_points,
+                                    "new points per keyframe at most")
+                          MAVCORE_FIELD(MapperOptions, min_point_separation,
+                                        "min distance of new points to mapped ones (px)")
+                              MAVCORE_FIELD(MapperOptions, min_depth,
+                                            "valid depth range: minimum (m)")
+                                  MAVCORE_FIELD(MapperOptions, max_depth,
+                                                "valid depth range: maximum (m)")
+                                      MAVCORE_FIELD(MapperOptions, local_ba_keyframes,
+                                                    "keyframes in the local bundle adjustment")
+                                          MAVCORE_FIELD(MapperOptions, local_ba_iterations,
+                                                        "Ceres iterations of the local BA")
+                                              MAVCORE_FIELD(
+                                                  MapperOptions, global_ba_interval,
+                                                  "global BA every this many keyframes (0 = never)")
+                                                  MAVCORE_FIELD(MapperOptions, global_ba_iterations,
+                                                                "Ceres iterations of the global BA")
+                                                      MAVCORE_FIELD(MapperOptions, huber_pixels,
+                                                                    "Huber threshold (sigmas)")
+                                                          MAVCORE_FIELD(
+                                                              MapperOptions,
+                                                              redundant_keyframe_ratio,
+                                                              "keyframe culling: fraction of "
+                                                              "redundant points")
+                                                              MAVCORE_FIELD(
+                                                                  MapperOptions, synchronous,
+                                                                  "map in the calling thread "
+                                                                  "(deterministic)")
+                                                                  MAVCORE_FIELD(
+                                                                      MapperOptions,
+                                                                      debug_ba_iteration_delay_ms,
+                                                                      "test hook: extra time per "
+                                                                      "BA iteration (ms)");
   py::class_<SlamOptions>(m, "SlamOptions")
-      .def(py::init<>())
-      MAVCORE_FIELD(SlamOptions, mode, "use of depth: mono, depth-first-frame, depth-every-frame, rgbd")
-      MAVCORE_FIELD(SlamOptions, tracker, "tracker options")
-      MAVCORE_FIELD(SlamOptions, mapper, "mapper options");
+      .def(py::init<>()) MAVCORE_FIELD(
+          SlamOptions, mode, "use of depth: mono, depth-first-frame, depth-every-frame, rgbd")
+          MAVCORE_FIELD(SlamOptions, tracker, "tracker options")
+              MAVCORE_FIELD(SlamOptions, mapper, "mapper options");
 #undef MAVCORE_FIELD
 
   py::class_<TrackingResult>(m, "TrackingResult")
       .def_readonly("state", &TrackingResult::state)
       .def_readonly("timestamp", &TrackingResult::timestamp)
-      .def_property_readonly("T_world_cam", [](const TrackingResult& r) { return ToMatrix(r.T_world_cam); })
+      .def_property_readonly("T_world_cam",
+                             [](const TrackingResult& r) { return ToMatrix(r.T_world_cam); })
       .def_readonly("covariance", &TrackingResult::covariance)
       .def_readonly("quality", &TrackingResult::quality)
       .def_readonly("searched", &TrackingResult::searched)
@@ -139,13 +209,15 @@ void BindSlam(py::module_& m) {
       .def_readonly("keyframe_added", &TrackingResult::keyframe_added)
       .def_readonly("scale", &TrackingResult::scale)
       .def_readonly("scale_inliers", &TrackingResult::scale_inliers)
-      .def_property_readonly("timings", [](const TrackingResult& r) { return TimingsDict(r.timings); });
+      .def_property_readonly("timings",
+                             [](const TrackingResult& r) { return TimingsDict(r.timings); });
 
   py::class_<SlamSystem>(m, "SlamSystem")
       .def(py::init<const Intrinsics&, const SlamOptions&>(), py::arg("camera"), py::arg("options"))
       .def(
           "track",
-          [](SlamSystem& self, const py::array& image, const py::object& depth, double timestamp, int tracker) {
+          [](SlamSystem& self, const py::array& image, const py::object& depth, double timestamp,
+             int tracker) {
             cv::Mat gray;
             // The Python facade checks dtypes; here only C-contiguity is ensured.
             auto img = py::array_t<uint8_t, py::array::c_style>::ensure(image);
@@ -172,7 +244,9 @@ void BindSlam(py::module_& m) {
       .def("add_tracker", &SlamSystem::AddTracker, py::arg("camera"))
       .def(
           "set_tracker_pose",
-          [](SlamSystem& self, int tracker, const Eigen::Matrix4d& T) { self.SetTrackerPose(tracker, FromMatrix(T)); },
+          [](SlamSystem& self, int tracker, const Eigen::Matrix4d& T) {
+            self.SetTrackerPose(tracker, FromMatrix(T));
+          },
           py::arg("tracker"), py::arg("T_world_cam"))
       .def_property_readonly("num_trackers", &SlamSystem::NumTrackers)
       .def("wait_for_mapper", &SlamSystem::WaitForMapper, py::call_guard<py::gil_scoped_release>())

@@ -23,12 +23,11 @@ namespace detail {
 }  // namespace mavcore
 
 // MAVCORE_CHECK(cond, "message " << value): throws std::invalid_argument.
-#define MAVCORE_CHECK(cond, msg)                                              \
-  do {                                                                        \
-    if (!(cond)) {                                                            \
-      std::ostringstream mavcore_check_os_;                                   \
-      mavcore_check_os_ << msg;                                               \
-      ::mavcore::detail::ThrowCheck(__FILE__, __LINE__, #cond,                \
-                                    mavcore_check_os_.str());                 \
-    }                                                                         \
+#define MAVCORE_CHECK(cond, msg)                                                         \
+  do {                                                                                   \
+    if (!(cond)) {                                                                       \
+      std::ostringstream mavcore_check_os_;                                              \
+      mavcore_check_os_ << msg;                                                          \
+      ::mavcore::detail::ThrowCheck(__FILE__, __LINE__, #cond, mavcore_check_os_.str()); \
+    }                                                                                    \
   } while (false)

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cstdint>
-
 #include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
@@ -19,8 +18,7 @@ void CheckOptions(const CornerOptions& o) {
   MAVCORE_CHECK(o.threshold > 0 && o.threshold < 256,
                 "threshold must be in [1, 255], got " << o.threshold);
   MAVCORE_CHECK(o.cell_size > 0, "cell_size must be positive, got " << o.cell_size);
-  MAVCORE_CHECK(o.max_per_cell >= 0,
-                "max_per_cell must be >= 0, got " << o.max_per_cell);
+  MAVCORE_CHECK(o.max_per_cell >= 0, "max_per_cell must be >= 0, got " << o.max_per_cell);
   MAVCORE_CHECK(o.border >= 0, "border must be >= 0, got " << o.border);
 }
 
@@ -219,8 +217,7 @@ std::vector<Corner> BucketCorners(const std::vector<cv::KeyPoint>& keypoints, cv
     if (pt.x < border || pt.y < border || pt.x >= cols - border || pt.y >= rows - border) {
       continue;
     }
-    cell[i] = static_cast<int>(pt.y) / cell_size * grid_cols +
-              static_cast<int>(pt.x) / cell_size;
+    cell[i] = static_cast<int>(pt.y) / cell_size * grid_cols + static_cast<int>(pt.x) / cell_size;
     ++cell_start[cell[i] + 1];
     keep[i] = 1;
   }

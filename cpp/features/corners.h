@@ -6,7 +6,6 @@
 #pragma once
 
 #include <opencv2/core.hpp>
-
 #include <vector>
 
 namespace mavcore::features {
@@ -52,8 +51,7 @@ std::vector<Corner> DetectCorners(const std::vector<cv::Mat>& pyramid,
                                   const CornerOptions& options);
 
 // Convenience: build the pyramid of `gray` and detect on it.
-std::vector<Corner> DetectCorners(const cv::Mat& gray,
-                                  const CornerOptions& options);
+std::vector<Corner> DetectCorners(const cv::Mat& gray, const CornerOptions& options);
 
 // The steps of DetectLevel, exposed for the equivalence test and the benchmark.
 namespace internal {

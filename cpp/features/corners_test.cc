@@ -2,10 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <map>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
-
-#include <map>
 #include <stdexcept>
 #include <string>
 
@@ -19,8 +18,7 @@ cv::Mat SquareGrid(int rows, int cols, int square) {
   cv::Mat image(rows, cols, CV_8UC1, cv::Scalar(30));
   for (int r = 0; r + square / 2 <= rows; r += square) {
     for (int c = 0; c + square / 2 <= cols; c += square) {
-      cv::rectangle(image, cv::Rect(c, r, square / 2, square / 2), cv::Scalar(220),
-                    cv::FILLED);
+      cv::rectangle(image, cv::Rect(c, r, square / 2, square / 2), cv::Scalar(220), cv::FILLED);
     }
   }
   // A little optics blur: on a perfectly sharp corner neighbouring pixels tie in
@@ -151,8 +149,8 @@ cv::Mat SaturatedImage(int rows, int cols, uint64_t seed) {
   cv::Mat image(rows, cols, CV_8UC1, cv::Scalar(0));
   for (int i = 0; i < std::max(4, rows * cols / 200); ++i) {
     const cv::Point p(rng.uniform(0, cols), rng.uniform(0, rows));
-    cv::rectangle(image, p, p + cv::Point(rng.uniform(0, 4), rng.uniform(0, 4)),
-                  cv::Scalar(255), cv::FILLED);
+    cv::rectangle(image, p, p + cv::Point(rng.uniform(0, 4), rng.uniform(0, 4)), cv::Scalar(255),
+                  cv::FILLED);
   }
   return image;
 }
@@ -179,8 +177,8 @@ std::vector<TestImage> AgastTestImages() {
 }
 
 std::string Describe(const cv::KeyPoint& k) {
-  return "(" + std::to_string(k.pt.x) + ", " + std::to_string(k.pt.y) +
-         ") response " + std::to_string(k.response);
+  return "(" + std::to_string(k.pt.x) + ", " + std::to_string(k.pt.y) + ") response " +
+         std::to_string(k.response);
 }
 
 void ExpectSameKeypoints(const std::vector<cv::KeyPoint>& actual,
@@ -191,8 +189,7 @@ void ExpectSameKeypoints(const std::vector<cv::KeyPoint>& actual,
     const cv::KeyPoint& e = expected[i];
     ASSERT_TRUE(a.pt == e.pt && a.response == e.response && a.size == e.size &&
                 a.angle == e.angle && a.octave == e.octave && a.class_id == e.class_id)
-        << what << ": keypoint " << i << " is " << Describe(a) << ", cv::AGAST has "
-        << Describe(e);
+        << what << ": keypoint " << i << " is " << Describe(a) << ", cv::AGAST has " << Describe(e);
   }
 }
 
@@ -201,8 +198,8 @@ TEST(Agast, EqualsOpenCvAgastExactly) {
   for (const TestImage& t : AgastTestImages()) {
     for (int threshold : {5, 10, 20, 40}) {
       for (bool nonmax : {false, true}) {
-        const std::string what = t.name + " threshold " + std::to_string(threshold) +
-                                 (nonmax ? " nonmax" : " raw");
+        const std::string what =
+            t.name + " threshold " + std::to_string(threshold) + (nonmax ? " nonmax" : " raw");
         const auto expected = internal::ReferenceAgast(t.image, threshold, nonmax);
         ExpectSameKeypoints(internal::Agast(t.image, threshold, nonmax), expected, what);
         (nonmax ? kept_total : raw_total) += expected.size();
@@ -230,8 +227,8 @@ TEST(Agast, EqualsOpenCvAgastExactly) {
 bool IsCorner(const cv::Mat& image, int x, int y, int b) {
   // The radius-3 circle, counter-clockwise from the left (RingOffsets starts
   // elsewhere and turns the other way).
-  static const cv::Point kCircle[16] = {{-3, 0}, {-3, 1}, {-2, 2}, {-1, 3}, {0, 3}, {1, 3},
-                                        {2, 2},  {3, 1},  {3, 0},  {3, -1}, {2, -2}, {1, -3},
+  static const cv::Point kCircle[16] = {{-3, 0}, {-3, 1},  {-2, 2},  {-1, 3}, {0, 3},  {1, 3},
+                                        {2, 2},  {3, 1},   {3, 0},   {3, -1}, {2, -2}, {1, -3},
                                         {0, -3}, {-1, -3}, {-2, -2}, {-3, -1}};
   const int c = image.at<uchar>(y, x);
   for (int sign : {1, -1}) {
@@ -281,8 +278,8 @@ TEST(Agast, ScoreEqualsBisectionOnEveryPixel) {
 
 // DetectLevel's bucketing as it was written before (hash of cells, partial_sort
 // of the raster-ordered members, then a row-major sort), for comparison.
-std::vector<Corner> ReferenceBucketing(const std::vector<cv::KeyPoint>& keypoints,
-                                       cv::Size size, int level, const CornerOptions& o) {
+std::vector<Corner> ReferenceBucketing(const std::vector<cv::KeyPoint>& keypoints, cv::Size size,
+                                       int level, const CornerOptions& o) {
   const int grid_cols = (size.width + o.cell_size - 1) / o.cell_size;
   std::map<int, std::vector<cv::KeyPoint>> cells;
   for (const cv::KeyPoint& kp : keypoints) {
@@ -299,18 +296,16 @@ std::vector<Corner> ReferenceBucketing(const std::vector<cv::KeyPoint>& keypoint
     size_t keep = members.size();
     if (o.max_per_cell > 0 && keep > static_cast<size_t>(o.max_per_cell)) {
       keep = o.max_per_cell;
-      std::partial_sort(members.begin(), members.begin() + keep, members.end(),
-                        [](const cv::KeyPoint& a, const cv::KeyPoint& b) {
-                          return a.response > b.response;
-                        });
+      std::partial_sort(
+          members.begin(), members.begin() + keep, members.end(),
+          [](const cv::KeyPoint& a, const cv::KeyPoint& b) { return a.response > b.response; });
     }
     for (size_t i = 0; i < keep; ++i) {
       corners.push_back({members[i].pt.x, members[i].pt.y, level, members[i].response});
     }
   }
-  std::sort(corners.begin(), corners.end(), [](const Corner& a, const Corner& b) {
-    return a.y != b.y ? a.y < b.y : a.x < b.x;
-  });
+  std::sort(corners.begin(), corners.end(),
+            [](const Corner& a, const Corner& b) { return a.y != b.y ? a.y < b.y : a.x < b.x; });
   return corners;
 }
 
@@ -320,9 +315,9 @@ void ExpectSameCorners(const std::vector<Corner>& actual, const std::vector<Corn
   for (size_t i = 0; i < actual.size(); ++i) {
     ASSERT_TRUE(actual[i].x == expected[i].x && actual[i].y == expected[i].y &&
                 actual[i].level == expected[i].level && actual[i].score == expected[i].score)
-        << what << ": corner " << i << " is (" << actual[i].x << ", " << actual[i].y
-        << ") score " << actual[i].score << ", expected (" << expected[i].x << ", "
-        << expected[i].y << ") score " << expected[i].score;
+        << what << ": corner " << i << " is (" << actual[i].x << ", " << actual[i].y << ") score "
+        << actual[i].score << ", expected (" << expected[i].x << ", " << expected[i].y << ") score "
+        << expected[i].score;
   }
 }
 
@@ -365,9 +360,9 @@ TEST(DetectCorners, AgastPyramidEqualsOpenCv) {
   std::vector<Corner> expected;
   for (int level = 0; level < options.num_levels; ++level) {
     const float scale = static_cast<float>(1 << level);
-    for (Corner c : ReferenceBucketing(
-             internal::ReferenceAgast(pyramid[level], options.threshold, true),
-             pyramid[level].size(), level, options)) {
+    for (Corner c :
+         ReferenceBucketing(internal::ReferenceAgast(pyramid[level], options.threshold, true),
+                            pyramid[level].size(), level, options)) {
       c.x = (c.x + 0.5f) * scale - 0.5f;
       c.y = (c.y + 0.5f) * scale - 0.5f;
       expected.push_back(c);

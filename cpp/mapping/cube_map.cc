@@ -21,13 +21,15 @@ double CheckedCubeSize(const CubeMapOptions& o) {
 CubeMap::CubeMap(const CubeMapOptions& options)
     : options_(options), grid_(CheckedCubeSize(options)) {
   MAVCORE_CHECK(options.obstacle_threshold >= 1, "obstacle_threshold must be >= 1");
-  MAVCORE_CHECK(options.free_weight >= 0.0, "free_weight must be >= 0, got " << options.free_weight);
+  MAVCORE_CHECK(options.free_weight >= 0.0,
+                "free_weight must be >= 0, got " << options.free_weight);
   MAVCORE_CHECK(options.vanish_distance >= 0.0 && options.vanish_time >= 0.0,
                 "vanishing distance and time must be >= 0 (0 = off)");
 }
 
 void CubeMap::MovePose(const Eigen::Vector3d& camera, double time) {
-  MAVCORE_CHECK(camera.allFinite() && std::isfinite(time), "camera position and time must be finite");
+  MAVCORE_CHECK(camera.allFinite() && std::isfinite(time),
+                "camera position and time must be finite");
   MAVCORE_CHECK(!has_pose_ || time >= time_,
                 "time must not decrease: " << time << " after " << time_);
   if (has_pose_) odometer_ += (camera - last_camera_).norm();
@@ -38,8 +40,9 @@ void CubeMap::MovePose(const Eigen::Vector3d& camera, double time) {
 
 void CubeMap::CheckPoints(const float* xyz, size_t n) const {
   for (size_t i = 0; i < n; ++i) {
-    MAVCORE_CHECK(std::isfinite(xyz[3 * i]) && std::isfinite(xyz[3 * i + 1]) && std::isfinite(xyz[3 * i + 2]),
-                  "point " << i << " is not finite");
+    MAVCORE_CHECK(
+        std::isfinite(xyz[3 * i]) && std::isfinite(xyz[3 * i + 1]) && std::isfinite(xyz[3 * i + 2]),
+        "point " << i << " is not finite");
   }
 }
 
@@ -125,9 +128,9 @@ void CubeMap::Rays(const float* xyz, size_t n, const Eigen::Vector3d& camera, Ke
 
 void CubeMap::SetStateFromCount(Cube& cube) const {
   if (cube.state == CubeState::kTarget || cube.state == CubeState::kIgnored) return;
-  cube.state = cube.inliers == 0                             ? CubeState::kFree
+  cube.state = cube.inliers == 0                            ? CubeState::kFree
                : cube.inliers < options_.obstacle_threshold ? CubeState::kOccupied
-                                                             : CubeState::kObstacle;
+                                                            : CubeState::kObstacle;
 }
 
 void CubeMap::Insert(const float* xyz, size_t n, const Eigen::Vector3d& camera, double time) {
@@ -182,8 +185,8 @@ size_t CubeMap::DropStale() {
   size_t dropped = 0;
   for (auto it = cubes_.begin(); it != cubes_.end();) {
     const Cube& c = it->second;
-    const bool far = options_.vanish_distance > 0.0 &&
-                     odometer_ - c.last_odometer > options_.vanish_distance;
+    const bool far =
+        options_.vanish_distance > 0.0 && odometer_ - c.last_odometer > options_.vanish_distance;
     const bool old = options_.vanish_time > 0.0 && time_ - c.last_time > options_.vanish_time;
     if (far || old) {
       it = cubes_.erase(it);
@@ -213,7 +216,8 @@ CubeState CubeMap::StateAt(const Eigen::Vector3d& p) const {
   return c ? c->state : CubeState::kUnknown;
 }
 
-std::vector<CubeMap::Entry> CubeMap::Along(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const {
+std::vector<CubeMap::Entry> CubeMap::Along(const Eigen::Vector3d& a,
+                                           const Eigen::Vector3d& b) const {
   octomap::KeyRay ray;
   MAVCORE_CHECK(grid_.computeRayKeys(octomap::point3d(a.x(), a.y(), a.z()),
                                      octomap::point3d(b.x(), b.y(), b.z()), ray),
@@ -229,7 +233,8 @@ std::vector<CubeMap::Entry> CubeMap::Along(const Eigen::Vector3d& a, const Eigen
   return out;
 }
 
-std::vector<CubeMap::Entry> CubeMap::InBox(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) const {
+std::vector<CubeMap::Entry> CubeMap::InBox(const Eigen::Vector3d& lo,
+                                           const Eigen::Vector3d& hi) const {
   MAVCORE_CHECK((lo.array() <= hi.array()).all(), "box needs lo <= hi on every axis");
   const Key klo = KeyOf(lo), khi = KeyOf(hi);
   auto inside = [&](const Key& k) {

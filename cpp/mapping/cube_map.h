@@ -27,10 +27,10 @@
 // threshold, obstacle from it on). free_weight = 0 is the thesis' pure counting.
 #pragma once
 
-#include <Eigen/Core>
 #include <octomap/OcTree.h>
 #include <octomap/OcTreeKey.h>
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <optional>
 #include <shared_mutex>
@@ -50,21 +50,21 @@ enum class CubeState : uint8_t {
 };
 
 struct Cube {
-  uint32_t inliers = 0;                                  // points that fell in the cube
+  uint32_t inliers = 0;                                   // points that fell in the cube
   Eigen::Vector3f last_camera = Eigen::Vector3f::Zero();  // camera that added the last one
-  double last_time = 0.0;       // time of the last refresh (s)
-  double last_odometer = 0.0;   // travelled distance at the last refresh (m)
+  double last_time = 0.0;                                 // time of the last refresh (s)
+  double last_odometer = 0.0;  // travelled distance at the last refresh (m)
   CubeState state = CubeState::kFree;
 };
 
 struct CubeMapOptions {
-  double cube_size = 0.1;          // metres (thesis: 10 cm)
+  double cube_size = 0.1;            // metres (thesis: 10 cm)
   uint32_t obstacle_threshold = 10;  // inliers for the obstacle state
-  bool mark_free = true;           // cubes crossed by rays become free (observed empty)
-  double free_weight = 0.1;        // inliers lost per ray crossing a cube (0: thesis counting)
-  double max_range = -1.0;         // rays longer than this are ignored (m); <= 0: no limit
-  double vanish_distance = 0.0;    // D: drop cubes not refreshed in this travel (m); 0: off
-  double vanish_time = 0.0;        // tau: drop cubes not refreshed in this time (s); 0: off
+  bool mark_free = true;             // cubes crossed by rays become free (observed empty)
+  double free_weight = 0.1;          // inliers lost per ray crossing a cube (0: thesis counting)
+  double max_range = -1.0;           // rays longer than this are ignored (m); <= 0: no limit
+  double vanish_distance = 0.0;      // D: drop cubes not refreshed in this travel (m); 0: off
+  double vanish_time = 0.0;          // tau: drop cubes not refreshed in this time (s); 0: off
 };
 
 // Thread-safe: one thread may insert while others query (a planner); every query

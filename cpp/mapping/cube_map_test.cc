@@ -28,7 +28,8 @@ TEST(MappingCubeMap, PointsTurnFreeIntoOccupiedThenObstacle) {
   map.Insert(one.data(), 1, kCamera, 0.0);
   EXPECT_EQ(map.StateAt({0.05, 0.05, 1.05}), CubeState::kOccupied);
   // The ray from the camera crossed cubes z = 0.05 ... 0.95: observed empty.
-  for (int k = 0; k < 10; ++k) EXPECT_EQ(map.StateAt({0.05, 0.05, 0.05 + 0.1 * k}), CubeState::kFree);
+  for (int k = 0; k < 10; ++k)
+    EXPECT_EQ(map.StateAt({0.05, 0.05, 0.05 + 0.1 * k}), CubeState::kFree);
   EXPECT_EQ(map.StateAt({0.05, 0.05, 1.15}), CubeState::kUnknown);
   map.Insert(one.data(), 1, kCamera, 0.1);
   EXPECT_EQ(map.StateAt({0.05, 0.05, 1.05}), CubeState::kOccupied);
@@ -95,7 +96,8 @@ TEST(MappingCubeMap, TargetAndIgnoredCubesAlongTheRay) {
   map.MarkTarget(target.data(), 1, kCamera, 0.1);
   EXPECT_EQ(map.StateAt({0.05, 0.05, 2.05}), CubeState::kTarget);
   // Every cube between the view point and the target is ignored, the obstacle included.
-  for (int k = 0; k < 20; ++k) EXPECT_EQ(map.StateAt({0.05, 0.05, 0.05 + 0.1 * k}), CubeState::kIgnored) << k;
+  for (int k = 0; k < 20; ++k)
+    EXPECT_EQ(map.StateAt({0.05, 0.05, 0.05 + 0.1 * k}), CubeState::kIgnored) << k;
   // Points keep counting in ignored and target cubes without changing their state.
   map.Insert(target.data(), 1, {1.05, 0.05, 0.05}, 0.2);
   EXPECT_EQ(map.StateAt({0.05, 0.05, 2.05}), CubeState::kTarget);
@@ -180,7 +182,8 @@ TEST(MappingCubeMap, RejectsBadInput) {
   // A cloud or a target with a NaN point is refused before the vehicle moves.
   std::vector<float> bad = Repeated(0.05f, 0.05f, 1.05f, 2);
   bad[4] = std::numeric_limits<float>::quiet_NaN();
-  EXPECT_THROW(map.Insert(bad.data(), 2, kCamera + Eigen::Vector3d(1, 0, 0), 2.0), std::invalid_argument);
+  EXPECT_THROW(map.Insert(bad.data(), 2, kCamera + Eigen::Vector3d(1, 0, 0), 2.0),
+               std::invalid_argument);
   EXPECT_THROW(map.MarkTarget(bad.data(), 2, kCamera + Eigen::Vector3d(1, 0, 0), 2.0),
                std::invalid_argument);
   EXPECT_DOUBLE_EQ(map.odometer(), 0.0);

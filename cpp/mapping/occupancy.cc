@@ -35,7 +35,8 @@ std::string Reason(const CaptureCerr& capture) {
 }
 
 bool EndsWith(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 void ApplyOptions(octomap::OcTree& tree, const OccupancyOptions& o) {
@@ -48,7 +49,8 @@ void ApplyOptions(octomap::OcTree& tree, const OccupancyOptions& o) {
 
 void CheckOptions(const OccupancyOptions& o) {
   MAVCORE_CHECK(o.resolution > 0.0, "resolution must be positive, got " << o.resolution);
-  MAVCORE_CHECK(o.prob_hit > 0.5 && o.prob_hit < 1.0, "prob_hit must be in (0.5, 1), got " << o.prob_hit);
+  MAVCORE_CHECK(o.prob_hit > 0.5 && o.prob_hit < 1.0,
+                "prob_hit must be in (0.5, 1), got " << o.prob_hit);
   MAVCORE_CHECK(o.prob_miss > 0.0 && o.prob_miss < 0.5,
                 "prob_miss must be in (0, 0.5), got " << o.prob_miss);
   MAVCORE_CHECK(o.clamp_min > 0.0 && o.clamp_min < o.clamp_max && o.clamp_max < 1.0,

@@ -6,9 +6,9 @@
 // likelihood) and .ot (full probabilities), so octovis and the OctoMap tools open them.
 #pragma once
 
-#include <Eigen/Core>
 #include <octomap/OcTree.h>
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <memory>
 #include <shared_mutex>
@@ -20,14 +20,14 @@ namespace mavcore::mapping {
 enum class Occupancy : uint8_t { kUnknown = 0, kFree = 1, kOccupied = 2 };
 
 struct OccupancyOptions {
-  double resolution = 0.1;     // leaf size in metres (thesis: 10 cm cubes)
-  double max_range = -1.0;     // rays are cut at this range (metres); <= 0: no limit
-  double prob_hit = 0.7;       // OctoMap sensor model, end cell of a ray
-  double prob_miss = 0.4;      // cells crossed by a ray
-  double clamp_min = 0.1192;   // probability clamping (OctoMap defaults)
+  double resolution = 0.1;    // leaf size in metres (thesis: 10 cm cubes)
+  double max_range = -1.0;    // rays are cut at this range (metres); <= 0: no limit
+  double prob_hit = 0.7;      // OctoMap sensor model, end cell of a ray
+  double prob_miss = 0.4;     // cells crossed by a ray
+  double clamp_min = 0.1192;  // probability clamping (OctoMap defaults)
   double clamp_max = 0.971;
   double occupied_threshold = 0.5;  // a cell above this probability is occupied
-  bool discretize = false;     // one ray per end cell (OctoMap computeDiscreteUpdate)
+  bool discretize = false;          // one ray per end cell (OctoMap computeDiscreteUpdate)
 };
 
 // Thread-safe: one thread may insert while others query (a planner).

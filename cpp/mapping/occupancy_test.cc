@@ -3,8 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <limits>
 #include <stdexcept>
@@ -17,7 +17,8 @@ namespace {
 std::vector<float> Wall() {
   std::vector<float> xyz;
   for (int i = 0; i < 10; ++i)
-    for (int j = 0; j < 10; ++j) xyz.insert(xyz.end(), {-0.45f + 0.1f * i, -0.45f + 0.1f * j, 2.05f});
+    for (int j = 0; j < 10; ++j)
+      xyz.insert(xyz.end(), {-0.45f + 0.1f * i, -0.45f + 0.1f * j, 2.05f});
   return xyz;
 }
 
@@ -41,9 +42,9 @@ TEST(MappingOccupancyMap, WallIsOccupiedRaysFreeBehindUnknown) {
   EXPECT_EQ(occupied.size(), 100u);
   for (const auto& c : occupied) EXPECT_NEAR(c.z(), 2.05, 1e-6);
   EXPECT_EQ(map.At({0.05, 0.05, 2.05}), Occupancy::kOccupied);
-  EXPECT_EQ(map.At({0.05, 0.05, 1.0}), Occupancy::kFree);      // on the central ray
-  EXPECT_EQ(map.At({0.05, 0.05, 2.5}), Occupancy::kUnknown);   // behind the wall
-  EXPECT_EQ(map.At({3.0, 0.05, 1.0}), Occupancy::kUnknown);    // never seen
+  EXPECT_EQ(map.At({0.05, 0.05, 1.0}), Occupancy::kFree);     // on the central ray
+  EXPECT_EQ(map.At({0.05, 0.05, 2.5}), Occupancy::kUnknown);  // behind the wall
+  EXPECT_EQ(map.At({3.0, 0.05, 1.0}), Occupancy::kUnknown);   // never seen
 }
 
 TEST(MappingOccupancyMap, AlongASegmentReportsEveryCellInOrder) {
@@ -56,8 +57,9 @@ TEST(MappingOccupancyMap, AlongASegmentReportsEveryCellInOrder) {
   ASSERT_EQ(centres.size(), states.size());
   for (size_t i = 0; i < states.size(); ++i) {
     EXPECT_NEAR(centres[i].z(), 0.05 + 0.1 * i, 1e-6);
-    const Occupancy expected = i < 20 ? Occupancy::kFree : i == 20 ? Occupancy::kOccupied
-                                                                   : Occupancy::kUnknown;
+    const Occupancy expected = i < 20    ? Occupancy::kFree
+                               : i == 20 ? Occupancy::kOccupied
+                                         : Occupancy::kUnknown;
     EXPECT_EQ(states[i], expected) << i;
   }
 }
@@ -72,7 +74,8 @@ TEST(MappingOccupancyMap, FilesReadBackEqual) {
     map.Save(path);
     const auto back = OccupancyMap::Load(path);
     EXPECT_DOUBLE_EQ(back->resolution(), 0.1);
-    EXPECT_TRUE(SameCells(back->Cells(Occupancy::kOccupied), map.Cells(Occupancy::kOccupied))) << name;
+    EXPECT_TRUE(SameCells(back->Cells(Occupancy::kOccupied), map.Cells(Occupancy::kOccupied)))
+        << name;
     EXPECT_TRUE(SameCells(back->Cells(Occupancy::kFree), map.Cells(Occupancy::kFree))) << name;
     std::remove(path.c_str());
   }
@@ -90,7 +93,8 @@ TEST(MappingOccupancyMap, RejectsBadOptionsAndNames) {
   // Non-finite points or origins are refused, not skipped with a warning.
   std::vector<float> wall = Wall();
   wall[4] = std::numeric_limits<float>::quiet_NaN();
-  EXPECT_THROW(map.Insert(wall.data(), wall.size() / 3, Eigen::Vector3d::Zero()), std::invalid_argument);
+  EXPECT_THROW(map.Insert(wall.data(), wall.size() / 3, Eigen::Vector3d::Zero()),
+               std::invalid_argument);
   wall = Wall();
   EXPECT_THROW(map.Insert(wall.data(), wall.size() / 3, Eigen::Vector3d(INFINITY, 0, 0)),
                std::invalid_argument);

@@ -19,10 +19,9 @@ void CheckOptions(const SubsamplingOptions& o) {
                 "cell size must be positive, got " << o.cell_rows << "x" << o.cell_cols);
   MAVCORE_CHECK(o.step_rows_near >= 1 && o.step_rows_far >= 1 && o.step_cols_near >= 1 &&
                     o.step_cols_far >= 1,
-                "sampling steps must be >= 1, got rows " << o.step_rows_near << ".."
-                                                         << o.step_rows_far << ", cols "
-                                                         << o.step_cols_near << ".."
-                                                         << o.step_cols_far);
+                "sampling steps must be >= 1, got rows "
+                    << o.step_rows_near << ".." << o.step_rows_far << ", cols " << o.step_cols_near
+                    << ".." << o.step_cols_far);
   MAVCORE_CHECK(o.z_min > 0.0 && o.z_max > o.z_min,
                 "need 0 < z_min < z_max, got z_min=" << o.z_min << " z_max=" << o.z_max);
 }
@@ -48,9 +47,8 @@ SamplingSteps StepsForDepth(const SubsamplingOptions& o, double z_c) {
           Step(o.step_cols_near, o.step_cols_far, z_c, o.z_min, o.z_max)};
 }
 
-ColoredCloud SubsampleDepth(const cv::Mat& depth, const cv::Mat& rgb,
-                            const PinholeIntrinsics& K, const Eigen::Matrix4d& T_world_cam,
-                            const SubsamplingOptions& o) {
+ColoredCloud SubsampleDepth(const cv::Mat& depth, const cv::Mat& rgb, const PinholeIntrinsics& K,
+                            const Eigen::Matrix4d& T_world_cam, const SubsamplingOptions& o) {
   CheckOptions(o);
   MAVCORE_CHECK(!depth.empty() && depth.type() == CV_32FC1,
                 "depth must be a non-empty float32 (H, W) image in metres");

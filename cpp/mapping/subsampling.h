@@ -8,9 +8,8 @@
 #pragma once
 
 #include <Eigen/Core>
-#include <opencv2/core.hpp>
-
 #include <cstdint>
+#include <opencv2/core.hpp>
 #include <vector>
 
 namespace mavcore::mapping {
@@ -68,8 +67,7 @@ struct ColoredCloud {
 // world frame with T_world_cam. `rgb` is empty or CV_8UC3 (RGB) of the same size,
 // registered to the depth image. Cells without a valid pixel add nothing.
 ColoredCloud SubsampleDepth(const cv::Mat& depth, const cv::Mat& rgb,
-                            const PinholeIntrinsics& intrinsics,
-                            const Eigen::Matrix4d& T_world_cam,
+                            const PinholeIntrinsics& intrinsics, const Eigen::Matrix4d& T_world_cam,
                             const SubsamplingOptions& options);
 
 }  // namespace mavcore::mapping

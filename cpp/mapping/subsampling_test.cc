@@ -65,17 +65,19 @@ TEST(MappingSubsampleDepth, CountsFollowTheSteps) {
   SubsamplingOptions o;  // 40x40 cells
   PinholeIntrinsics K;
   // Near plane: steps 5 x 10 -> 8 x 4 samples per cell, 12 x 16 cells in 480x640.
-  EXPECT_EQ(SubsampleDepth(Plane(480, 640, 0.5f), cv::Mat(), K, Eigen::Matrix4d::Identity(), o).size(),
-            12u * 16u * 8u * 4u);
+  EXPECT_EQ(
+      SubsampleDepth(Plane(480, 640, 0.5f), cv::Mat(), K, Eigen::Matrix4d::Identity(), o).size(),
+      12u * 16u * 8u * 4u);
   // Far plane: steps 10 x 20 -> 4 x 2 per cell.
-  EXPECT_EQ(SubsampleDepth(Plane(480, 640, 4.0f), cv::Mat(), K, Eigen::Matrix4d::Identity(), o).size(),
-            12u * 16u * 4u * 2u);
+  EXPECT_EQ(
+      SubsampleDepth(Plane(480, 640, 4.0f), cv::Mat(), K, Eigen::Matrix4d::Identity(), o).size(),
+      12u * 16u * 4u * 2u);
 }
 
 TEST(MappingSubsampleDepth, SkipsInvalidPixelsAndEmptyCells) {
   cv::Mat depth = Plane(80, 80, 1.0f);
-  depth(cv::Rect(0, 0, 40, 40)).setTo(0.0f);                              // an empty cell
-  depth.at<float>(45, 45) = std::numeric_limits<float>::quiet_NaN();      // one bad pixel
+  depth(cv::Rect(0, 0, 40, 40)).setTo(0.0f);                          // an empty cell
+  depth.at<float>(45, 45) = std::numeric_limits<float>::quiet_NaN();  // one bad pixel
   const ColoredCloud full = SubsampleDepth(depth, cv::Mat(), PinholeIntrinsics(),
                                            Eigen::Matrix4d::Identity(), FullDensityOptions());
   EXPECT_EQ(full.size(), 80u * 80u - 40u * 40u - 1u);
@@ -89,7 +91,8 @@ TEST(MappingSubsampleDepth, ColoursAndWorldFrame) {
   // Camera looking down the world -z axis from 3 m: x_w = x_c, y_w = -y_c, z_w = 3 - z_c.
   T.topLeftCorner<3, 3>() << 1, 0, 0, 0, -1, 0, 0, 0, -1;
   T.topRightCorner<3, 1>() << 0.5, 0.0, 3.0;
-  const ColoredCloud cloud = SubsampleDepth(depth, rgb, PinholeIntrinsics(), T, SubsamplingOptions());
+  const ColoredCloud cloud =
+      SubsampleDepth(depth, rgb, PinholeIntrinsics(), T, SubsamplingOptions());
   ASSERT_GT(cloud.size(), 0u);
   ASSERT_EQ(cloud.rgb.size(), cloud.xyz.size());
   EXPECT_EQ(cloud.origin, Eigen::Vector3d(0.5, 0.0, 3.0));

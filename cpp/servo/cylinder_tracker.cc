@@ -1,6 +1,5 @@
 #include "servo/cylinder_tracker.h"
 
-#include <opencv2/imgproc.hpp>
 #include <visp3/core/vpException.h>
 #include <visp3/core/vpImage.h>
 #include <visp3/core/vpImagePoint.h>
@@ -9,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <opencv2/imgproc.hpp>
 #include <vector>
 
 #include "common/check.h"
@@ -17,13 +17,15 @@ namespace mavcore::servo {
 
 namespace {
 
-void CheckImage(const cv::Mat& gray, const TrackerCamera& camera, const CylinderTrackerOptions& options) {
-  MAVCORE_CHECK(!gray.empty() && gray.type() == CV_8UC1, "image must be a non-empty grey uint8 image");
+void CheckImage(const cv::Mat& gray, const TrackerCamera& camera,
+                const CylinderTrackerOptions& options) {
+  MAVCORE_CHECK(!gray.empty() && gray.type() == CV_8UC1,
+                "image must be a non-empty grey uint8 image");
   MAVCORE_CHECK(gray.rows > 2 * options.border + 4 && gray.cols > 8,
                 "image of " << gray.cols << "x" << gray.rows << " px is too small for border "
                             << options.border);
-  MAVCORE_CHECK(camera.fx > 0 && camera.fy > 0, "focal lengths must be > 0, got fx=" << camera.fx
-                                                                                   << " fy=" << camera.fy);
+  MAVCORE_CHECK(camera.fx > 0 && camera.fy > 0,
+                "focal lengths must be > 0, got fx=" << camera.fx << " fy=" << camera.fy);
 }
 
 // Horizontal intensity gradient of the lightly smoothed image (CV_32F).
@@ -40,8 +42,8 @@ vpImage<unsigned char> ToVisp(const cv::Mat& gray) {
   // vpImage copies here: the tracker keeps no pointer into the caller's buffer.
   cv::Mat dense = gray.isContinuous() ? gray : gray.clone();
   return vpImage<unsigned char>(const_cast<unsigned char*>(dense.ptr<unsigned char>()),
-                                static_cast<unsigned int>(dense.rows), static_cast<unsigned int>(dense.cols),
-                                true);
+                                static_cast<unsigned int>(dense.rows),
+                                static_cast<unsigned int>(dense.cols), true);
 }
 
 }  // namespace
@@ -51,7 +53,8 @@ CylinderEdges DetectCylinderBand(const cv::Mat& gray, const TrackerCamera& camer
   CheckImage(gray, camera, options);
   const cv::Mat grad = HorizontalGradient(gray, options.detect_blur);
   cv::Mat profile;  // 1 x cols: mean signed horizontal gradient of each column
-  cv::reduce(grad.rowRange(options.border, gray.rows - options.border), profile, 0, cv::REDUCE_AVG, CV_32F);
+  cv::reduce(grad.rowRange(options.border, gray.rows - options.border), profile, 0, cv::REDUCE_AVG,
+             CV_32F);
   const float* p = profile.ptr<float>();
   const int margin = 2;  // Sobel responses at the outermost columns are border artefacts
   int up = margin, down = margin;
@@ -97,7 +100,8 @@ struct CylinderEdgeTracker::Impl {
   bool tracking = false;
 };
 
-CylinderEdgeTracker::CylinderEdgeTracker(const TrackerCamera& camera, const CylinderTrackerOptions& options)
+CylinderEdgeTracker::CylinderEdgeTracker(const TrackerCamera& camera,
+                                         const CylinderTrackerOptions& options)
     : camera_(camera), options_(options), impl_(std::make_unique<Impl>()) {
   MAVCORE_CHECK(camera.fx > 0 && camera.fy > 0, "focal lengths must be > 0");
   MAVCORE_CHECK(options.range > 0 && options.sample_step > 0 && options.mask_size >= 3,
@@ -146,7 +150,8 @@ bool FitEdgeLine(const cv::Mat& grad, double& a, double& b, const CylinderTracke
   double sum = 0;
   for (int i = options.border; i < grad.rows - options.border; i += step) {
     const double u = a + b * i;
-    if (std::isfinite(u) && u >= 0 && u < grad.cols) sum += grad.at<float>(i, static_cast<int>(std::lround(u)));
+    if (std::isfinite(u) && u >= 0 && u < grad.cols)
+      sum += grad.at<float>(i, static_cast<int>(std::lround(u)));
   }
   const float sign = sum >= 0 ? 1.0f : -1.0f;
   std::vector<double> rows, cols;
@@ -171,7 +176,11 @@ bool FitEdgeLine(const cv::Mat& grad, double& a, double& b, const CylinderTracke
     double n = 0, si = 0, su = 0, sii = 0, siu = 0;
     for (size_t k = 0; k < rows.size(); ++k) {
       if (!keep[k]) continue;
-      n += 1; si += rows[k]; su += cols[k]; sii += rows[k] * rows[k]; siu += rows[k] * cols[k];
+      n += 1;
+      si += rows[k];
+      su += cols[k];
+      sii += rows[k] * rows[k];
+      siu += rows[k] * cols[k];
     }
     if (n < options.min_sites) return false;
     const double det = n * sii - si * si;
@@ -200,7 +209,8 @@ double RefineEdgeColumn(const cv::Mat& grad, const vpMeLine& line, const Tracker
 CylinderEdges CylinderEdgeTracker::Initialize(const cv::Mat& gray, double u_left, double u_right) {
   CheckImage(gray, camera_, options_);
   MAVCORE_CHECK(u_right - u_left >= options_.min_width,
-                "band from u=" << u_left << " to " << u_right << " px is narrower than " << options_.min_width);
+                "band from u=" << u_left << " to " << u_right << " px is narrower than "
+                               << options_.min_width);
   vpImage<unsigned char> I = ToVisp(gray);
   const double top = options_.border, bottom = gray.rows - 1 - options_.border;
   Reset();
@@ -251,8 +261,8 @@ CylinderEdges CylinderEdgeTracker::Track(const cv::Mat& gray) {
   out.sites_left = impl_->left.getNbPoints();
   out.sites_right = impl_->right.getNbPoints();
   const bool sane = std::isfinite(out.u_left) && std::isfinite(out.u_right) &&
-                    out.u_right - out.u_left >= options_.min_width && out.sites_left >= options_.min_sites &&
-                    out.sites_right >= options_.min_sites;
+                    out.u_right - out.u_left >= options_.min_width &&
+                    out.sites_left >= options_.min_sites && out.sites_right >= options_.min_sites;
   if (!sane) {
     // Lost: try a fresh detection in this same frame before giving up on it.
     impl_->tracking = false;

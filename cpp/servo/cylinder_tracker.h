@@ -5,9 +5,8 @@
 // that (2.54) maps to the virtual level image plane.
 #pragma once
 
-#include <opencv2/core.hpp>
-
 #include <memory>
+#include <opencv2/core.hpp>
 
 namespace mavcore::servo {
 
@@ -32,10 +31,10 @@ struct CylinderTrackerOptions {
 };
 
 struct CylinderEdges {
-  bool ok = false;          // both edges found
-  bool redetected = false;  // this frame started from a fresh detection
-  double u_left = 0, u_right = 0;   // edge columns at the principal row [px]
-  double x_left = 0, x_right = 0;   // the same in calibrated coordinates (u - c_x) / f_x
+  bool ok = false;                      // both edges found
+  bool redetected = false;              // this frame started from a fresh detection
+  double u_left = 0, u_right = 0;       // edge columns at the principal row [px]
+  double x_left = 0, x_right = 0;       // the same in calibrated coordinates (u - c_x) / f_x
   int sites_left = 0, sites_right = 0;  // good moving-edge sites per edge
 };
 

@@ -5,7 +5,6 @@
 #include <gtest/gtest.h>
 
 #include <opencv2/imgproc.hpp>
-
 #include <stdexcept>
 
 namespace mavcore::servo {

@@ -22,13 +22,20 @@ class PointObservationCost : public ceres::CostFunction {
   // depth_sigma > 0 adds the depth residual (z - depth) / depth_sigma.
   PointObservationCost(const Eigen::Vector2d& uv, const Intrinsics& K, double sigma, double depth,
                        double depth_sigma)
-      : uv_(uv), fx_(K.fx), fy_(K.fy), cx_(K.cx), cy_(K.cy), inv_sigma_(1.0 / sigma),
-        depth_(depth), inv_depth_sigma_(depth_sigma > 0 ? 1.0 / depth_sigma : 0.0) {
+      : uv_(uv),
+        fx_(K.fx),
+        fy_(K.fy),
+        cx_(K.cx),
+        cy_(K.cy),
+        inv_sigma_(1.0 / sigma),
+        depth_(depth),
+        inv_depth_sigma_(depth_sigma > 0 ? 1.0 / depth_sigma : 0.0) {
     set_num_residuals(depth_sigma > 0 ? 3 : 2);
     mutable_parameter_block_sizes()->assign({4, 3, 3});
   }
 
-  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
     const Eigen::Map<const Eigen::Vector3d> v(parameters[0]);  // quaternion vector part
     const double w = parameters[0][3];
     const Eigen::Map<const Eigen::Vector3d> t(parameters[1]);
@@ -64,7 +71,8 @@ class PointObservationCost : public ceres::CostFunction {
     if (jacobians[1] != nullptr) Store<3>(dr_dpc, rows, jacobians[1]);
     if (jacobians[2] != nullptr) {
       // d(R p)/dp = R(q), written out from the same formula (q not assumed unit).
-      const Eigen::Matrix3d R = Eigen::Matrix3d::Identity() + 2.0 * w * Skew(v) + 2.0 * Skew(v) * Skew(v);
+      const Eigen::Matrix3d R =
+          Eigen::Matrix3d::Identity() + 2.0 * w * Skew(v) + 2.0 * Skew(v) * Skew(v);
       Store<3>(dr_dpc * R, rows, jacobians[2]);
     }
     return true;

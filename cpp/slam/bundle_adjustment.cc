@@ -26,11 +26,13 @@ class StopWhenAsked : public ceres::IterationCallback {
  public:
   explicit StopWhenAsked(const BaOptions& options) : options_(options) {}
   ceres::CallbackReturnType operator()(const ceres::IterationSummary& iteration) override {
-    if (iteration.iteration >= options_.min_iterations && options_.should_stop && options_.should_stop()) {
+    if (iteration.iteration >= options_.min_iterations && options_.should_stop &&
+        options_.should_stop()) {
       return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
     }
     if (options_.iteration_delay_ms > 0) {
-      std::this_thread::sleep_for(std::chrono::duration<double, std::milli>(options_.iteration_delay_ms));
+      std::this_thread::sleep_for(
+          std::chrono::duration<double, std::milli>(options_.iteration_delay_ms));
     }
     return ceres::SOLVER_CONTINUE;
   }
@@ -49,8 +51,13 @@ BaSummary SolveBundleAdjustment(BaProblem* problem, const BaOptions& options) {
     const Pose T_cw = cam.T_world_cam.inverse();
     const Eigen::Quaterniond q(T_cw.linear());
     CameraParams& c = cams[id];
-    c.q[0] = q.x(); c.q[1] = q.y(); c.q[2] = q.z(); c.q[3] = q.w();
-    c.t[0] = T_cw.translation().x(); c.t[1] = T_cw.translation().y(); c.t[2] = T_cw.translation().z();
+    c.q[0] = q.x();
+    c.q[1] = q.y();
+    c.q[2] = q.z();
+    c.q[3] = q.w();
+    c.t[0] = T_cw.translation().x();
+    c.t[1] = T_cw.translation().y();
+    c.t[2] = T_cw.translation().z();
   }
   std::map<int, Eigen::Vector3d> points;
   for (const auto& [id, p] : problem->points) points[id] = p.position;
@@ -81,8 +88,8 @@ BaSummary SolveBundleAdjustment(BaProblem* problem, const BaOptions& options) {
     // Huber on the whole (u, v, z) error, as one measurement of the point.
     const bool with_depth = options.use_depth && o.depth > 0 && o.depth_sigma > 0;
     ceres_problem.AddResidualBlock(
-        new PointObservationCost(o.uv, cam.K, o.sigma, o.depth, with_depth ? o.depth_sigma : 0.0), loss,
-        cam_it->second.q, cam_it->second.t, point_it->second.data());
+        new PointObservationCost(o.uv, cam.K, o.sigma, o.depth, with_depth ? o.depth_sigma : 0.0),
+        loss, cam_it->second.q, cam_it->second.t, point_it->second.data());
     ++residuals;
   }
   if (residuals == 0) return summary;
@@ -126,7 +133,8 @@ BaSummary SolveBundleAdjustment(BaProblem* problem, const BaOptions& options) {
   for (auto& [id, cam] : problem->cameras) {
     const CameraParams& c = cams.at(id);
     Pose T_cw = Pose::Identity();
-    T_cw.linear() = Eigen::Quaterniond(c.q[3], c.q[0], c.q[1], c.q[2]).normalized().toRotationMatrix();
+    T_cw.linear() =
+        Eigen::Quaterniond(c.q[3], c.q[0], c.q[1], c.q[2]).normalized().toRotationMatrix();
     T_cw.translation() = Eigen::Vector3d(c.t[0], c.t[1], c.t[2]);
     cam.T_world_cam = T_cw.inverse();
   }
@@ -137,7 +145,8 @@ BaSummary SolveBundleAdjustment(BaProblem* problem, const BaOptions& options) {
     const BaObservation& o = problem->observations[i];
     const BaCamera& cam = problem->cameras.at(o.camera);
     const Eigen::Vector3d pc = cam.T_world_cam.inverse() * problem->points.at(o.point).position;
-    if (pc.z() <= 1e-6 || (cam.K.Project(pc) - o.uv).norm() / o.sigma > limit) summary.outlier[i] = 1;
+    if (pc.z() <= 1e-6 || (cam.K.Project(pc) - o.uv).norm() / o.sigma > limit)
+      summary.outlier[i] = 1;
   }
   return summary;
 }

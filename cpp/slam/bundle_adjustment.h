@@ -5,7 +5,6 @@
 #pragma once
 
 #include <Eigen/Core>
-
 #include <functional>
 #include <map>
 #include <vector>
@@ -29,8 +28,8 @@ struct BaObservation {
   int camera = -1;  // key into BaProblem::cameras
   int point = -1;   // key into BaProblem::points
   Eigen::Vector2d uv;
-  double sigma = 1.0;        // pixels
-  double depth = 0.0;        // measured z (m), used when depth_sigma > 0
+  double sigma = 1.0;  // pixels
+  double depth = 0.0;  // measured z (m), used when depth_sigma > 0
   double depth_sigma = 0.0;
 };
 

@@ -26,14 +26,16 @@ TEST(SlamBundleAdjustment, AnalyticJacobiansMatchNumeric) {
       const Eigen::Vector2d uv(300 + 50 * u(rng), 200 + 50 * u(rng));
       const PointObservationCost cost(uv, K, 1.5, 2.4, with_depth ? 0.01 : 0.0);
       ASSERT_EQ(cost.num_residuals(), with_depth ? 3 : 2);
-      const std::vector<const ceres::Manifold*>* ambient = nullptr;  // check the 4-vector q directly
+      const std::vector<const ceres::Manifold*>* ambient =
+          nullptr;  // check the 4-vector q directly
       const ceres::GradientChecker checker(&cost, ambient, ceres::NumericDiffOptions());
       ceres::GradientChecker::ProbeResults results;
       EXPECT_TRUE(checker.Probe(parameters, 1e-7, &results)) << results.error_log;
       // The residual itself: pixels / sigma, and z error / depth sigma.
       double r[3];
       ASSERT_TRUE(cost.Evaluate(parameters, r, nullptr));
-      const Eigen::Vector3d pc = q * Eigen::Vector3d(p[0], p[1], p[2]) + Eigen::Vector3d(t[0], t[1], t[2]);
+      const Eigen::Vector3d pc =
+          q * Eigen::Vector3d(p[0], p[1], p[2]) + Eigen::Vector3d(t[0], t[1], t[2]);
       EXPECT_NEAR(r[0], (K.fx * pc.x() / pc.z() + K.cx - uv.x()) / 1.5, 1e-9);
       EXPECT_NEAR(r[1], (K.fy * pc.y() / pc.z() + K.cy - uv.y()) / 1.5, 1e-9);
       if (with_depth) EXPECT_NEAR(r[2], (pc.z() - 2.4) / 0.01, 1e-9);
@@ -59,7 +61,8 @@ BaProblem MakeProblem(bool with_depth, std::map<int, Pose>* true_cams,
       const Eigen::Vector3d pc = (*true_cams)[c].inverse() * X;
       const Eigen::Vector2d uv = K.Project(pc);
       if (!K.InImage(uv, 0)) continue;
-      seen.push_back(BaObservation{c, p, uv, 1.0, with_depth ? pc.z() : 0.0, with_depth ? 0.005 : 0.0});
+      seen.push_back(
+          BaObservation{c, p, uv, 1.0, with_depth ? pc.z() : 0.0, with_depth ? 0.005 : 0.0});
     }
     if (seen.size() < 3) continue;  // every point constrained by several views
     (*true_points)[p] = X;
@@ -78,15 +81,18 @@ void Perturb(BaProblem* problem) {
     for (int k = 0; k < 6; ++k) xi(k) = (k < 3 ? 0.02 : 0.01) * g(rng);
     cam.T_world_cam = ExpSE3(xi) * cam.T_world_cam;
   }
-  for (auto& [id, p] : problem->points) p.position += 0.02 * Eigen::Vector3d(g(rng), g(rng), g(rng));
+  for (auto& [id, p] : problem->points)
+    p.position += 0.02 * Eigen::Vector3d(g(rng), g(rng), g(rng));
 }
 
 void ExpectRecovered(const BaProblem& problem, const std::map<int, Pose>& cams,
                      const std::map<int, Eigen::Vector3d>& points, double tol) {
   for (const auto& [id, cam] : problem.cameras) {
-    EXPECT_LT((cam.T_world_cam.translation() - cams.at(id).translation()).norm(), tol) << "camera " << id;
+    EXPECT_LT((cam.T_world_cam.translation() - cams.at(id).translation()).norm(), tol)
+        << "camera " << id;
   }
-  for (const auto& [id, p] : problem.points) EXPECT_LT((p.position - points.at(id)).norm(), 10 * tol) << id;
+  for (const auto& [id, p] : problem.points)
+    EXPECT_LT((p.position - points.at(id)).norm(), 10 * tol) << id;
 }
 
 TEST(SlamBundleAdjustment, NoiseFreeReprojectionWithTwoFixedCamerasIsExact) {

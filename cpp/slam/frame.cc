@@ -25,8 +25,8 @@ Frame Frame::Create(const cv::Mat& gray, const cv::Mat& depth, double timestamp,
   if (!depth.empty()) {
     MAVCORE_CHECK(depth.type() == CV_32FC1, "depth must be float32 metres");
     MAVCORE_CHECK(depth.size() == gray.size(), "depth size " << depth.cols << "x" << depth.rows
-                                                            << " differs from image size "
-                                                            << gray.cols << "x" << gray.rows);
+                                                             << " differs from image size "
+                                                             << gray.cols << "x" << gray.rows);
     frame.depth = depth.clone();
   }
   const std::vector<cv::Mat> pyramid = features::BuildPyramid(gray.clone(), options.num_levels);
@@ -36,7 +36,8 @@ Frame Frame::Create(const cv::Mat& gray, const cv::Mat& depth, double timestamp,
     level.image = pyramid[k];
     level.row_start.assign(level.image.rows + 1, 0);
   }
-  for (size_t k = std::max(detect_min_level, 0); k < pyramid.size(); ++k) frame.DetectLevel(k, options);
+  for (size_t k = std::max(detect_min_level, 0); k < pyramid.size(); ++k)
+    frame.DetectLevel(k, options);
   return frame;
 }
 
@@ -49,7 +50,8 @@ void Frame::DetectCorners(const features::CornerOptions& options) {
 void Frame::DetectLevel(size_t k, const features::CornerOptions& options) {
   Level& level = levels[k];
   level.corners.clear();
-  for (const features::Corner& c : features::DetectLevel(level.image, static_cast<int>(k), options)) {
+  for (const features::Corner& c :
+       features::DetectLevel(level.image, static_cast<int>(k), options)) {
     level.corners.emplace_back(c.x, c.y);  // already sorted by row, then column
   }
   level.row_start.assign(level.image.rows + 1, static_cast<int>(level.corners.size()));

@@ -3,7 +3,6 @@
 #pragma once
 
 #include <opencv2/core.hpp>
-
 #include <vector>
 
 #include "features/corners.h"
@@ -11,10 +10,10 @@
 namespace mavcore::slam {
 
 struct Level {
-  cv::Mat image;                        // CV_8UC1
-  std::vector<cv::Point2f> corners;     // level pixels, sorted by row then column
-  std::vector<int> row_start;           // first corner index with y >= row (size rows + 1)
-  bool has_corners = false;             // corners detected (see Frame::Create)
+  cv::Mat image;                     // CV_8UC1
+  std::vector<cv::Point2f> corners;  // level pixels, sorted by row then column
+  std::vector<int> row_start;        // first corner index with y >= row (size rows + 1)
+  bool has_corners = false;          // corners detected (see Frame::Create)
 
   // Indices [begin, end) of corners whose row is in [y0, y1].
   std::pair<int, int> CornerRows(int y0, int y1) const;

@@ -7,7 +7,6 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
-
 #include <cmath>
 
 namespace mavcore::slam {
@@ -34,8 +33,12 @@ struct Intrinsics {
   // convention u_k = (u_0 + 0.5) / 2^k - 0.5, matching features::DetectCorners).
   Intrinsics AtLevel(int level) const {
     const double s = 1.0 / static_cast<double>(1 << level);
-    return {fx * s, fy * s, (cx + 0.5) * s - 0.5, (cy + 0.5) * s - 0.5,
-            (width + (1 << level) - 1) >> level, (height + (1 << level) - 1) >> level};
+    return {fx * s,
+            fy * s,
+            (cx + 0.5) * s - 0.5,
+            (cy + 0.5) * s - 0.5,
+            (width + (1 << level) - 1) >> level,
+            (height + (1 << level) - 1) >> level};
   }
   bool InImage(const Eigen::Vector2d& uv, double border) const {
     return uv.x() >= border && uv.y() >= border && uv.x() < width - 1 - border &&

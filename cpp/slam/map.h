@@ -10,7 +10,6 @@
 #pragma once
 
 #include <Eigen/Core>
-
 #include <map>
 #include <memory>
 #include <mutex>
@@ -24,9 +23,9 @@ namespace mavcore::slam {
 
 struct Observation {
   int keyframe = -1;
-  int level = 0;              // pyramid level the feature was measured on
-  Eigen::Vector2d uv;         // level-0 pixels
-  double depth = 0.0;         // measured depth (m) at uv, 0 = none
+  int level = 0;       // pyramid level the feature was measured on
+  Eigen::Vector2d uv;  // level-0 pixels
+  double depth = 0.0;  // measured depth (m) at uv, 0 = none
 };
 
 struct KeyFrame {
@@ -35,7 +34,7 @@ struct KeyFrame {
   std::shared_ptr<const Frame> frame;
   Intrinsics camera;
   Pose T_world_cam = Pose::Identity();
-  double mean_depth = 1.0;    // of its points, for keyframe selection and epipolar search
+  double mean_depth = 1.0;  // of its points, for keyframe selection and epipolar search
 };
 
 struct MapPoint {
@@ -45,7 +44,7 @@ struct MapPoint {
   int source_keyframe = -1;
   int source_level = 0;
   Eigen::Vector2d source_uv = Eigen::Vector2d::Zero();  // level-0 pixels
-  bool from_depth = false;     // initialized from a depth reading (else triangulated)
+  bool from_depth = false;  // initialized from a depth reading (else triangulated)
   std::vector<Observation> observations;
   // Tracking statistics for culling (written under the exclusive lock).
   int times_searched = 0;
@@ -56,7 +55,8 @@ struct MapPoint {
 // `reference_then`, moved rigidly with the keyframe to where the map has it now
 // (`reference_now`, e.g. after a bundle adjustment wrote back). Without this, a pose
 // estimated against the map before a BA write-back is used against the map after it.
-inline Pose MoveWithReference(const Pose& T_world_x, const Pose& reference_then, const Pose& reference_now) {
+inline Pose MoveWithReference(const Pose& T_world_x, const Pose& reference_then,
+                              const Pose& reference_now) {
   if (reference_then.matrix() == reference_now.matrix()) return T_world_x;  // exact when unmoved
   Pose T = reference_now * (reference_then.inverse() * T_world_x);
   Normalize(T);

@@ -44,7 +44,9 @@ std::vector<Pose> Pan(int frames) {
   return poses;
 }
 
-double PositionError(const Pose& a, const Pose& b) { return (a.translation() - b.translation()).norm(); }
+double PositionError(const Pose& a, const Pose& b) {
+  return (a.translation() - b.translation()).norm();
+}
 
 // A rigid move of the whole map, as a BA write-back with a new gauge (or a scale or
 // loop correction) does to the part of the map around the tracker.
@@ -57,7 +59,8 @@ void MoveMap(Map& map, const Pose& G) {
 
 Pose SomeMove() {
   Pose G = Pose::Identity();
-  G.linear() = Eigen::AngleAxisd(0.25, Eigen::Vector3d(0.2, 1.0, 0.1).normalized()).toRotationMatrix();
+  G.linear() =
+      Eigen::AngleAxisd(0.25, Eigen::Vector3d(0.2, 1.0, 0.1).normalized()).toRotationMatrix();
   G.translation() = Eigen::Vector3d(0.3, -0.05, 0.2);
   return G;
 }
@@ -68,7 +71,8 @@ TEST(SlamMapMotion, TrackerFollowsTheMapWhenTheMapperMovesIt) {
   options.mode = DepthMode::kRgbd;
   options.mapper.synchronous = true;  // the move below is the only change of the map
   SlamSystem slam(testing::TestCamera(), options);
-  for (int i = 0; i < 30; ++i) ASSERT_EQ(slam.Track(seq.gray[i], seq.depth[i], i / 30.0).state, TrackingState::kOk);
+  for (int i = 0; i < 30; ++i)
+    ASSERT_EQ(slam.Track(seq.gray[i], seq.depth[i], i / 30.0).state, TrackingState::kOk);
   const Pose G = SomeMove();
   MoveMap(*slam.map(), G);
   // The tracker's last pose was estimated against the map before the move: it must
@@ -98,7 +102,8 @@ TEST(SlamMapMotion, PhysicallyImpossibleJumpIsLostNotPublished) {
     options.mapper.synchronous = true;
     if (!check) options.tracker.max_acceleration = 1e9;
     SlamSystem slam(testing::TestCamera(), options);
-    for (int i = 0; i < 30; ++i) ASSERT_EQ(slam.Track(seq.gray[i], seq.depth[i], i / 30.0).state, TrackingState::kOk);
+    for (int i = 0; i < 30; ++i)
+      ASSERT_EQ(slam.Track(seq.gray[i], seq.depth[i], i / 30.0).state, TrackingState::kOk);
     const TrackingResult r = slam.Track(seq.gray[30], seq.depth[30], 30 / 30.0);
     if (check) {
       EXPECT_EQ(r.state, TrackingState::kLost);
@@ -122,7 +127,8 @@ TEST(SlamMapMotion, QueuedKeyFrameMovesWithItsReference) {
   auto map = std::make_shared<Map>();
   Mapper mapper(map, options);
   KeyFrameCandidate first;
-  first.frame = std::make_shared<Frame>(Frame::Create(seq.gray[0], seq.depth[0], 0.0, options.tracker.corners));
+  first.frame = std::make_shared<Frame>(
+      Frame::Create(seq.gray[0], seq.depth[0], 0.0, options.tracker.corners));
   first.camera = testing::TestCamera();
   first.use_depth_for_points = true;
   const int reference = mapper.InitializeFromDepth(first);
@@ -131,7 +137,8 @@ TEST(SlamMapMotion, QueuedKeyFrameMovesWithItsReference) {
   const Pose G = SomeMove();
   MoveMap(*map, G);
   KeyFrameCandidate later = first;
-  later.frame = std::make_shared<Frame>(Frame::Create(seq.gray[10], seq.depth[10], 1.0, options.tracker.corners));
+  later.frame = std::make_shared<Frame>(
+      Frame::Create(seq.gray[10], seq.depth[10], 1.0, options.tracker.corners));
   later.T_world_cam = seq.truth[10];
   later.reference_keyframe = reference;
   later.reference_T_world_kf = Pose::Identity();
@@ -157,7 +164,8 @@ TEST(SlamMapMotion, SlowBundleAdjustmentDoesNotStarveTheTracker) {
   // over within one slowed BA iteration, and no mapper could keep up).
   const auto start = std::chrono::steady_clock::now();
   for (size_t i = 0; i < seq.gray.size(); ++i) {
-    std::this_thread::sleep_until(start + std::chrono::microseconds(static_cast<long>(i * 1e6 / 30.0)));
+    std::this_thread::sleep_until(start +
+                                  std::chrono::microseconds(static_cast<long>(i * 1e6 / 30.0)));
     const TrackingResult r = slam.Track(seq.gray[i], seq.depth[i], i / 30.0);
     if (r.state != TrackingState::kOk) continue;
     ++ok;

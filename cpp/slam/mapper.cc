@@ -15,7 +15,8 @@ namespace mavcore::slam {
 namespace {
 
 double Millis(std::chrono::steady_clock::time_point since) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - since).count();
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - since)
+      .count();
 }
 
 double LevelSigma(int level) { return static_cast<double>(1 << level); }
@@ -25,7 +26,9 @@ double LevelSigma(int level) { return static_cast<double>(1 << level); }
 class Occupancy {
  public:
   Occupancy(int width, int height, double cell)
-      : cell_(cell), cols_(static_cast<int>(width / cell) + 1), rows_(static_cast<int>(height / cell) + 1),
+      : cell_(cell),
+        cols_(static_cast<int>(width / cell) + 1),
+        rows_(static_cast<int>(height / cell) + 1),
         taken_(static_cast<size_t>(cols_) * rows_, 0) {}
   bool Taken(const Eigen::Vector2d& uv) const { return taken_[Index(uv)] != 0; }
   void Take(const Eigen::Vector2d& uv) { taken_[Index(uv)] = 1; }
@@ -64,7 +67,8 @@ double MaxParallax(const Map& map, const MapPoint& point) {
   std::vector<Eigen::Vector3d> rays;
   for (const Observation& o : point.observations) {
     auto it = map.keyframes.find(o.keyframe);
-    if (it != map.keyframes.end()) rays.push_back((point.position - it->second.T_world_cam.translation()).normalized());
+    if (it != map.keyframes.end())
+      rays.push_back((point.position - it->second.T_world_cam.translation()).normalized());
   }
   double min_cos = 1.0;
   for (size_t i = 0; i < rays.size(); ++i) {
@@ -151,7 +155,8 @@ void Mapper::Run() {
 }
 
 int Mapper::InitializeFromDepth(KeyFrameCandidate keyframe) {
-  MAVCORE_CHECK(keyframe.frame && keyframe.frame->HasDepth(), "depth initialization needs a depth image");
+  MAVCORE_CHECK(keyframe.frame && keyframe.frame->HasDepth(),
+                "depth initialization needs a depth image");
   std::lock_guard<std::mutex> process(process_mutex_);
   const int id = InsertKeyFrame(keyframe);
   AddPoints(id, true);
@@ -163,8 +168,8 @@ int Mapper::InitializeFromDepth(KeyFrameCandidate keyframe) {
   if (points < options_.tracker.min_inliers) {
     auto lock = map_->WriteLock();
     map_->RemoveKeyFrame(id);
-    MAVCORE_CHECK(false, "depth initialization found only " << points
-                                                             << " corners with valid depth");
+    MAVCORE_CHECK(false,
+                  "depth initialization found only " << points << " corners with valid depth");
   }
   return id;
 }
@@ -236,7 +241,8 @@ int Mapper::InsertKeyFrame(const KeyFrameCandidate& candidate) {
   if (candidate.reference_keyframe >= 0) {
     auto ref = map_->keyframes.find(candidate.reference_keyframe);
     if (ref != map_->keyframes.end()) {
-      kf.T_world_cam = MoveWithReference(kf.T_world_cam, candidate.reference_T_world_kf, ref->second.T_world_cam);
+      kf.T_world_cam = MoveWithReference(kf.T_world_cam, candidate.reference_T_world_kf,
+                                         ref->second.T_world_cam);
     }
   }
   double depth_sum = 0.0;
@@ -294,7 +300,8 @@ void Mapper::AddPoints(int keyframe_id, bool use_depth) {
   for (const Eigen::Vector2d& uv : mapped) occupancy.Take(uv);
 
   const bool can_triangulate = neighbour.frame != nullptr;
-  const Pose T_nb_self = can_triangulate ? neighbour.T_world_cam.inverse() * self.T_world_cam : Pose::Identity();
+  const Pose T_nb_self =
+      can_triangulate ? neighbour.T_world_cam.inverse() * self.T_world_cam : Pose::Identity();
   const double baseline = T_nb_self.translation().norm();
   const bool enough_baseline = can_triangulate && baseline > 0.02 * self.mean_depth;
 
@@ -324,7 +331,8 @@ void Mapper::AddPoints(int keyframe_id, bool use_depth) {
         ++from_depth;
       } else if (enough_baseline) {
         // Epipolar search in the neighbour keyframe, same level, unwarped patch.
-        const PatchTemplate t = WarpTemplate(lv.image, Eigen::Vector2d(c.x, c.y), Eigen::Matrix2d::Identity());
+        const PatchTemplate t =
+            WarpTemplate(lv.image, Eigen::Vector2d(c.x, c.y), Eigen::Matrix2d::Identity());
         if (!t.valid) continue;
         const Eigen::Vector3d ray = self.K.Backproject(uv0, 1.0);
         const double zmin = std::max(0.25 * self.mean_depth, 1e-3);
@@ -339,8 +347,9 @@ void Mapper::AddPoints(int keyframe_id, bool use_depth) {
         if (len < 1e-6) continue;
         const Eigen::Vector2d unit = dir / len;
         const Level& nl = neighbour.frame->levels[level];
-        const auto [begin, end] = nl.CornerRows(static_cast<int>(std::floor(std::min(ea.y(), eb.y()) - 2)),
-                                                static_cast<int>(std::ceil(std::max(ea.y(), eb.y()) + 2)));
+        const auto [begin, end] =
+            nl.CornerRows(static_cast<int>(std::floor(std::min(ea.y(), eb.y()) - 2)),
+                          static_cast<int>(std::ceil(std::max(ea.y(), eb.y()) + 2)));
         float best_score = static_cast<float>(options_.tracker.max_zmssd_per_pixel * kPatchPixels);
         int best = -1;
         for (int i = begin; i < end; ++i) {
@@ -362,7 +371,8 @@ void Mapper::AddPoints(int keyframe_id, bool use_depth) {
         const Eigen::Vector3d ca = self.T_world_cam.translation();
         const Eigen::Vector3d cb = neighbour.T_world_cam.translation();
         const Eigen::Vector3d da = self.T_world_cam.linear() * ray;
-        const Eigen::Vector3d db = neighbour.T_world_cam.linear() * neighbour.K.Backproject(match0, 1.0);
+        const Eigen::Vector3d db =
+            neighbour.T_world_cam.linear() * neighbour.K.Backproject(match0, 1.0);
         // Parallax of at least ~1 degree, else the depth is too uncertain.
         if (da.normalized().dot(db.normalized()) > std::cos(kMinParallaxRad)) continue;
         Eigen::Vector3d X;
@@ -397,7 +407,9 @@ void Mapper::AddPoints(int keyframe_id, bool use_depth) {
       // this is defensive): keep observations of existing keyframes only.
       auto& obs = p.observations;
       obs.erase(std::remove_if(obs.begin(), obs.end(),
-                               [this](const Observation& o) { return map_->keyframes.count(o.keyframe) == 0; }),
+                               [this](const Observation& o) {
+                                 return map_->keyframes.count(o.keyframe) == 0;
+                               }),
                 obs.end());
       p.id = map_->next_point_id++;
       map_->points.emplace(p.id, std::move(p));
@@ -439,7 +451,7 @@ void Mapper::CorrectScale(int keyframe_id, const KeyFrameCandidate& keyframe) {
     for (const auto& [point_id, obs] : keyframe.matches) {
       auto it = map_->points.find(point_id);
       if (obs.depth <= 0 || it == map_->points.end()) continue;
-      visual.push_back((T_cw * it->second.position).norm());             // (3.7)
+      visual.push_back((T_cw * it->second.position).norm());              // (3.7)
       metric.push_back(kf.camera.Backproject(obs.uv, obs.depth).norm());  // (3.8)
     }
   }
@@ -466,8 +478,9 @@ void Mapper::CorrectScale(int keyframe_id, const KeyFrameCandidate& keyframe) {
     T.translation() = centre + (T.translation() - centre) / s.scale;
   }
   for (auto& [pid, p] : map_->points) {
-    const bool local = std::all_of(p.observations.begin(), p.observations.end(),
-                                   [&](const Observation& o) { return in_window.count(o.keyframe) > 0; });
+    const bool local =
+        std::all_of(p.observations.begin(), p.observations.end(),
+                    [&](const Observation& o) { return in_window.count(o.keyframe) > 0; });
     if (local) p.position = centre + (p.position - centre) / s.scale;
   }
   ++map_->version;
@@ -478,7 +491,8 @@ void Mapper::CorrectScale(int keyframe_id, const KeyFrameCandidate& keyframe) {
 std::vector<int> Mapper::NewestKeyFrames(int count) const {
   std::vector<int> ids;
   auto lock = map_->ReadLock();
-  for (auto it = map_->keyframes.rbegin(); it != map_->keyframes.rend() && static_cast<int>(ids.size()) < count; ++it) {
+  for (auto it = map_->keyframes.rbegin();
+       it != map_->keyframes.rend() && static_cast<int>(ids.size()) < count; ++it) {
     ids.push_back(it->first);
   }
   return ids;
@@ -489,9 +503,10 @@ void Mapper::BundleAdjust(const std::vector<int>& keyframes, int iterations, boo
   const auto start = std::chrono::steady_clock::now();
   // Depth residuals re-anchor the map's scale at every keyframe in depth-every-frame
   // and rgbd modes; depth-first-frame refines by reprojection only (monocular BA).
-  const bool use_depth = options_.mode == DepthMode::kRgbd || options_.mode == DepthMode::kDepthEveryFrame;
+  const bool use_depth =
+      options_.mode == DepthMode::kRgbd || options_.mode == DepthMode::kDepthEveryFrame;
   BaProblem problem;
-  std::vector<int> observation_point;    // point id per BA observation
+  std::vector<int> observation_point;  // point id per BA observation
   std::vector<int> observation_keyframe;
   {
     auto lock = map_->ReadLock();
@@ -504,13 +519,14 @@ void Mapper::BundleAdjust(const std::vector<int>& keyframes, int iterations, boo
       // information: BA would slide it along its rays at will and, keyframe after
       // keyframe, drift the map's scale (a hovering vehicle in depth-first-frame).
       // Such points keep their depth (first-frame depth or triangulation) fixed.
-      problem.points[pid] = BaPoint{p.position, !use_depth && MaxParallax(*map_, p) < kMinParallaxRad};
+      problem.points[pid] =
+          BaPoint{p.position, !use_depth && MaxParallax(*map_, p) < kMinParallaxRad};
       for (const Observation& o : p.observations) {
         auto kit = map_->keyframes.find(o.keyframe);
         if (kit == map_->keyframes.end()) continue;
         if (problem.cameras.count(o.keyframe) == 0) {
-          problem.cameras[o.keyframe] = BaCamera{kit->second.T_world_cam, kit->second.camera,
-                                                 window.count(o.keyframe) == 0};
+          problem.cameras[o.keyframe] =
+              BaCamera{kit->second.T_world_cam, kit->second.camera, window.count(o.keyframe) == 0};
         }
         const double z = o.depth;
         const double sz = options_.tracker.depth_sigma_a + options_.tracker.depth_sigma_b * z * z;
@@ -569,13 +585,15 @@ void Mapper::BundleAdjust(const std::vector<int>& keyframes, int iterations, boo
       if (it == map_->points.end()) continue;
       auto& obs = it->second.observations;
       const int kid = observation_keyframe[i];
-      obs.erase(std::remove_if(obs.begin(), obs.end(), [kid](const Observation& o) { return o.keyframe == kid; }),
+      obs.erase(std::remove_if(obs.begin(), obs.end(),
+                               [kid](const Observation& o) { return o.keyframe == kid; }),
                 obs.end());
     }
     for (auto it = map_->points.begin(); it != map_->points.end();) {
       MapPoint& p = it->second;
-      const bool unsupported = p.observations.empty() ||
-                               (!p.from_depth && p.observations.size() < 2 && problem.points.count(p.id));
+      const bool unsupported =
+          p.observations.empty() ||
+          (!p.from_depth && p.observations.size() < 2 && problem.points.count(p.id));
       const bool unreliable = p.times_searched >= 20 && p.times_found * 4 < p.times_searched;
       if (unsupported || unreliable) {
         it = map_->points.erase(it);

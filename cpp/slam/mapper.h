@@ -24,7 +24,7 @@ struct KeyFrameCandidate {
   Intrinsics camera;
   Pose T_world_cam = Pose::Identity();
   std::vector<std::pair<int, Observation>> matches;  // point id, its measurement
-  bool use_depth_for_points = false;  // seed new points from this frame's depth
+  bool use_depth_for_points = false;                 // seed new points from this frame's depth
   // The keyframe the tracker located this frame against, and that keyframe's pose at
   // the time: the mapper moves the candidate with it when BA moved the map in between.
   int reference_keyframe = -1;
@@ -46,9 +46,9 @@ struct MapperStats {
   int points_triangulated = 0;
   int points_culled = 0;
   int keyframes_culled = 0;
-  int ba_stopped_early = 0;      // BAs cut short to insert a waiting keyframe
-  int scale_corrections = 0;     // depth-every-frame: Algorithm 1 rescalings of the local map
-  double last_scale = 0.0;       // the last keyframe's Algorithm 1 ratio (visual / depth)
+  int ba_stopped_early = 0;   // BAs cut short to insert a waiting keyframe
+  int scale_corrections = 0;  // depth-every-frame: Algorithm 1 rescalings of the local map
+  double last_scale = 0.0;    // the last keyframe's Algorithm 1 ratio (visual / depth)
   double last_local_ba_ms = 0.0;
   double last_global_ba_ms = 0.0;
 };

@@ -6,10 +6,14 @@ namespace mavcore::slam {
 
 const char* DepthModeName(DepthMode mode) {
   switch (mode) {
-    case DepthMode::kMono: return "mono";
-    case DepthMode::kDepthFirstFrame: return "depth-first-frame";
-    case DepthMode::kDepthEveryFrame: return "depth-every-frame";
-    case DepthMode::kRgbd: return "rgbd";
+    case DepthMode::kMono:
+      return "mono";
+    case DepthMode::kDepthFirstFrame:
+      return "depth-first-frame";
+    case DepthMode::kDepthEveryFrame:
+      return "depth-every-frame";
+    case DepthMode::kRgbd:
+      return "rgbd";
   }
   return "unknown";
 }
@@ -19,8 +23,9 @@ DepthMode ParseDepthMode(const std::string& name) {
                       DepthMode::kRgbd}) {
     if (name == DepthModeName(m)) return m;
   }
-  MAVCORE_CHECK(false, "unknown SLAM mode '" << name
-                                             << "': choose mono, depth-first-frame, depth-every-frame or rgbd");
+  MAVCORE_CHECK(false, "unknown SLAM mode '"
+                           << name
+                           << "': choose mono, depth-first-frame, depth-every-frame or rgbd");
   return DepthMode::kRgbd;
 }
 

@@ -1,7 +1,6 @@
 #include "slam/patch.h"
 
 #include <Eigen/LU>
-
 #include <cmath>
 #include <limits>
 
@@ -78,8 +77,8 @@ float Zmssd(const PatchTemplate& t, const cv::Mat& image, int x, int y) {
   return ssd;
 }
 
-PatchMatch SearchDense(const PatchTemplate& t, const cv::Mat& image, const Eigen::Vector2d& predicted,
-                       double radius, float max_score) {
+PatchMatch SearchDense(const PatchTemplate& t, const cv::Mat& image,
+                       const Eigen::Vector2d& predicted, double radius, float max_score) {
   PatchMatch best;
   // Without corners a flat target (a black frame, a blank wall) scores the template's
   // own energy: accept only clearly better fits.
@@ -93,7 +92,9 @@ PatchMatch SearchDense(const PatchTemplate& t, const cv::Mat& image, const Eigen
   int bx = 0, by = 0;
   for (int y = cy - r; y <= cy + r; ++y) {
     for (int x = cx - r; x <= cx + r; ++x) {
-      if ((x - predicted.x()) * (x - predicted.x()) + (y - predicted.y()) * (y - predicted.y()) > r2) continue;
+      if ((x - predicted.x()) * (x - predicted.x()) + (y - predicted.y()) * (y - predicted.y()) >
+          r2)
+        continue;
       const float score = Zmssd(t, image, x, y);  // FLT_MAX outside the image
       if (score < best.score) {
         best.score = score;

@@ -48,8 +48,8 @@ float Zmssd(const PatchTemplate& t, const cv::Mat& image, int x, int y);
 
 struct PatchMatch {
   bool found = false;
-  Eigen::Vector2d uv;   // level pixels
-  float score = 0.f;    // zero-mean SSD
+  Eigen::Vector2d uv;  // level pixels
+  float score = 0.f;   // zero-mean SSD
 };
 
 // Best corner of `level` within `radius` of `predicted` (level pixels) whose
@@ -59,8 +59,8 @@ PatchMatch SearchCorners(const PatchTemplate& t, const Level& level,
 
 // Best integer position within `radius` of `predicted` (level pixels), without a
 // corner list (levels whose corners were not detected), then as SearchCorners.
-PatchMatch SearchDense(const PatchTemplate& t, const cv::Mat& image, const Eigen::Vector2d& predicted,
-                       double radius, float max_score);
+PatchMatch SearchDense(const PatchTemplate& t, const cv::Mat& image,
+                       const Eigen::Vector2d& predicted, double radius, float max_score);
 
 // Inverse-compositional translation refinement of `uv` (level pixels). Returns
 // false when it diverges or leaves the image.

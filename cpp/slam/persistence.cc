@@ -34,15 +34,23 @@ class Writer {
   }
   void PutPose(const Pose& T) {
     const Eigen::Quaterniond q(T.linear());
-    for (double v : {q.x(), q.y(), q.z(), q.w(), T.translation().x(), T.translation().y(), T.translation().z()}) {
+    for (double v : {q.x(), q.y(), q.z(), q.w(), T.translation().x(), T.translation().y(),
+                     T.translation().z()}) {
       Put(v);
     }
   }
   void PutCamera(const Intrinsics& K) {
-    Put(K.fx); Put(K.fy); Put(K.cx); Put(K.cy); Put<int32_t>(K.width); Put<int32_t>(K.height);
+    Put(K.fx);
+    Put(K.fy);
+    Put(K.cx);
+    Put(K.cy);
+    Put<int32_t>(K.width);
+    Put<int32_t>(K.height);
   }
   void PutMat(const cv::Mat& m) {
-    Put<int32_t>(m.rows); Put<int32_t>(m.cols); Put<int32_t>(m.empty() ? 0 : m.type());
+    Put<int32_t>(m.rows);
+    Put<int32_t>(m.cols);
+    Put<int32_t>(m.empty() ? 0 : m.type());
     for (int r = 0; r < m.rows; ++r) PutBytes(m.ptr(r), m.cols * m.elemSize());
   }
   const std::string& buffer() const { return buffer_; }
@@ -81,15 +89,20 @@ class Reader {
   }
   Intrinsics GetCamera() {
     Intrinsics K;
-    K.fx = Get<double>(); K.fy = Get<double>(); K.cx = Get<double>(); K.cy = Get<double>();
-    K.width = Get<int32_t>(); K.height = Get<int32_t>();
+    K.fx = Get<double>();
+    K.fy = Get<double>();
+    K.cx = Get<double>();
+    K.cy = Get<double>();
+    K.width = Get<int32_t>();
+    K.height = Get<int32_t>();
     Check(K.fx > 0 && K.fy > 0 && K.width > 0 && K.height > 0, "bad camera intrinsics");
     return K;
   }
   cv::Mat GetMat() {
     const int rows = Get<int32_t>(), cols = Get<int32_t>(), type = Get<int32_t>();
     if (rows == 0 || cols == 0) return cv::Mat();
-    Check(rows > 0 && cols > 0 && rows < 100000 && cols < 100000 && (type == CV_8UC1 || type == CV_32FC1),
+    Check(rows > 0 && cols > 0 && rows < 100000 && cols < 100000 &&
+              (type == CV_8UC1 || type == CV_32FC1),
           "bad image header");
     cv::Mat m(rows, cols, type);
     const size_t n = static_cast<size_t>(cols) * m.elemSize();
@@ -131,9 +144,11 @@ std::string ReadPayload(const std::string& path) {
   std::memcpy(&size, file.data() + sizeof(kMagic) + sizeof(version), sizeof(size));
   if (version != kVersion) {
     throw std::runtime_error(path + ": map file format version " + std::to_string(version) +
-                             " is not supported (this build reads version " + std::to_string(kVersion) + ")");
+                             " is not supported (this build reads version " +
+                             std::to_string(kVersion) + ")");
   }
-  if (file.size() < header + size + sizeof(uint32_t)) throw std::runtime_error(path + ": truncated map file");
+  if (file.size() < header + size + sizeof(uint32_t))
+    throw std::runtime_error(path + ": truncated map file");
   if (file.size() > header + size + sizeof(uint32_t)) {
     throw std::runtime_error(path + ": corrupt map file (trailing bytes)");
   }
@@ -291,7 +306,8 @@ std::unique_ptr<SlamSystem> SlamSystem::Load(const std::string& path, const Slam
     const cv::Mat depth = r.GetMat();
     r.Check(!image.empty() && image.type() == CV_8UC1, "keyframe without image");
     r.Check(kf.id >= 0 && kf.id < map.next_keyframe_id, "keyframe id out of range");
-    kf.frame = std::make_shared<Frame>(Frame::Create(image, depth, timestamp, options.tracker.corners));
+    kf.frame =
+        std::make_shared<Frame>(Frame::Create(image, depth, timestamp, options.tracker.corners));
     map.keyframes.emplace(kf.id, std::move(kf));
   }
   const uint64_t num_points = r.Get<uint64_t>();
@@ -320,7 +336,8 @@ std::unique_ptr<SlamSystem> SlamSystem::Load(const std::string& path, const Slam
       p.observations.push_back(o);
     }
     r.Check(map.keyframes.count(p.source_keyframe) > 0, "point without its source keyframe");
-    r.Check(p.source_level >= 0 && p.source_level < options.tracker.corners.num_levels, "bad point level");
+    r.Check(p.source_level >= 0 && p.source_level < options.tracker.corners.num_levels,
+            "bad point level");
     map.points.emplace(p.id, std::move(p));
   }
   r.Check(r.AtEnd(), "unexpected trailing data");

@@ -1,7 +1,6 @@
 #include "slam/pose_optimizer.h"
 
 #include <Eigen/Cholesky>
-
 #include <algorithm>
 #include <cmath>
 
@@ -36,9 +35,8 @@ Eigen::Matrix<double, 6, 6> Adjoint(const Pose& T) {
 
 }  // namespace
 
-bool ReprojectionJacobian(const Intrinsics& K, const Pose& T_cam_world,
-                          const PoseMeasurement& m, Eigen::Vector2d* residual,
-                          Eigen::Matrix<double, 2, 6>* jacobian) {
+bool ReprojectionJacobian(const Intrinsics& K, const Pose& T_cam_world, const PoseMeasurement& m,
+                          Eigen::Vector2d* residual, Eigen::Matrix<double, 2, 6>* jacobian) {
   const Eigen::Vector3d p = T_cam_world * m.point_world;
   if (p.z() <= 1e-6) return false;
   const double iz = 1.0 / p.z();
@@ -93,8 +91,8 @@ PoseEstimate OptimizePose(const Intrinsics& K, const std::vector<PoseMeasurement
         // Depth as a direct measurement of the camera-frame z (rgbd mode).
         const Eigen::Vector3d p = est.T_cam_world * m.point_world;
         const double rz = p.z() - m.depth;
-        const double wz = TukeyWeight(std::abs(rz) / m.depth_sigma, kTukeyC) /
-                          (m.depth_sigma * m.depth_sigma);
+        const double wz =
+            TukeyWeight(std::abs(rz) / m.depth_sigma, kTukeyC) / (m.depth_sigma * m.depth_sigma);
         Eigen::Matrix<double, 1, 6> Jz;
         Jz << 0, 0, 1, p.y(), -p.x(), 0;  // third row of [I, -[p]x]
         H.noalias() += wz * Jz.transpose() * Jz;
@@ -140,7 +138,8 @@ PoseEstimate OptimizePose(const Intrinsics& K, const std::vector<PoseMeasurement
   if (est.num_inliers >= 3) {
     // The increment of T_cam_world maps to T_world_cam = T_cw^-1 Exp(-xi): a right
     // increment; the adjoint of T_world_cam turns it into a world-frame left increment.
-    const Eigen::Matrix<double, 6, 6> cov_cam = H.ldlt().solve(Eigen::Matrix<double, 6, 6>::Identity());
+    const Eigen::Matrix<double, 6, 6> cov_cam =
+        H.ldlt().solve(Eigen::Matrix<double, 6, 6>::Identity());
     const Eigen::Matrix<double, 6, 6> ad = Adjoint(est.T_cam_world.inverse());
     est.covariance = ad * cov_cam * ad.transpose();
   } else {

@@ -4,7 +4,6 @@
 #pragma once
 
 #include <Eigen/Core>
-
 #include <vector>
 
 #include "slam/geometry.h"
@@ -24,17 +23,16 @@ struct PoseEstimate {
   // Covariance of the left increment xi of T_world_cam = Exp(xi) T_world_cam, tangent
   // order (translation, rotation), world axes: the marginal of the tracking problem.
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Identity();
-  std::vector<char> inlier;   // per measurement
+  std::vector<char> inlier;  // per measurement
   int num_inliers = 0;
-  double rms_pixels = 0.0;    // of the inliers' reprojection errors
+  double rms_pixels = 0.0;  // of the inliers' reprojection errors
   bool converged = false;
 };
 
 // Residual and Jacobian of one reprojection measurement with respect to the left
 // increment of T_cam_world (exposed for the Jacobian test). Returns false behind the camera.
-bool ReprojectionJacobian(const Intrinsics& K, const Pose& T_cam_world,
-                          const PoseMeasurement& m, Eigen::Vector2d* residual,
-                          Eigen::Matrix<double, 2, 6>* jacobian);
+bool ReprojectionJacobian(const Intrinsics& K, const Pose& T_cam_world, const PoseMeasurement& m,
+                          Eigen::Vector2d* residual, Eigen::Matrix<double, 2, 6>* jacobian);
 
 // Refines `T_cam_world` by `iterations` robust Gauss-Newton steps. The Tukey scale
 // is re-estimated each iteration from the median error, floored at the measurement

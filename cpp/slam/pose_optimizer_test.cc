@@ -77,7 +77,8 @@ TEST(SlamPoseOptimizer, TukeyRejectsGrossOutliers) {
   const Intrinsics K = testing::TestCamera();
   const Pose truth = Perturbed(Pose::Identity(), -0.1, 0.05);
   auto ms = Measurements(K, truth, 100, 0.5, 4);
-  for (int i = 0; i < 25; ++i) ms[i * 4].uv += Eigen::Vector2d(30.0 + i, -25.0);  // 25% wrong matches
+  for (int i = 0; i < 25; ++i)
+    ms[i * 4].uv += Eigen::Vector2d(30.0 + i, -25.0);  // 25% wrong matches
   const PoseEstimate est = OptimizePose(K, ms, Perturbed(truth, 0.03, 0.02), 15);
   EXPECT_LT((est.T_cam_world.translation() - truth.translation()).norm(), 5e-3);
   for (int i = 0; i < 25; ++i) EXPECT_FALSE(est.inlier[i * 4]) << i;

@@ -41,10 +41,12 @@ TEST(SlamRace, TwoTrackersAndTheMapperThreadShareOneMap) {
 
   int ok1 = 0, ok2 = 0;
   std::thread t1([&] {
-    for (size_t i = 1; i < g1.size(); ++i) ok1 += slam.Track(g1[i], d1[i], i / 30.0, 0).state == TrackingState::kOk;
+    for (size_t i = 1; i < g1.size(); ++i)
+      ok1 += slam.Track(g1[i], d1[i], i / 30.0, 0).state == TrackingState::kOk;
   });
   std::thread t2([&] {
-    for (size_t i = 0; i < g2.size(); ++i) ok2 += slam.Track(g2[i], d2[i], i / 30.0, other).state == TrackingState::kOk;
+    for (size_t i = 0; i < g2.size(); ++i)
+      ok2 += slam.Track(g2[i], d2[i], i / 30.0, other).state == TrackingState::kOk;
   });
   t1.join();
   t2.join();

@@ -53,8 +53,8 @@ cv::Mat RegisterDepth(const cv::Mat& depth_ir, const Intrinsics& ir, const Intri
 ScaleEstimate EstimateScale(const std::vector<double>& visual_distances,
                             const std::vector<double>& depth_distances) {
   MAVCORE_CHECK(visual_distances.size() == depth_distances.size(),
-                visual_distances.size() << " visual distances for " << depth_distances.size()
-                                        << " depth distances");
+                visual_distances.size()
+                    << " visual distances for " << depth_distances.size() << " depth distances");
   ScaleEstimate est;
   const size_t n = visual_distances.size();
   std::vector<double> s(n, 0.0);

@@ -3,7 +3,6 @@
 
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
-
 #include <vector>
 
 #include "slam/geometry.h"
@@ -20,8 +19,9 @@ double DepthToDisparity(double depth, double reference_depth, double focal, doub
 // point of pixel (x, y) with depth Z. The thesis' minus signs belong to its
 // Kinect frame with x, y pointing the other way; `distortion_correction` is its
 // (delta_x, delta_y).
-Eigen::Vector3d DepthPixelToPoint(const Intrinsics& ir, double x, double y, double depth,
-                                  const Eigen::Vector2d& distortion_correction = Eigen::Vector2d::Zero());
+Eigen::Vector3d DepthPixelToPoint(
+    const Intrinsics& ir, double x, double y, double depth,
+    const Eigen::Vector2d& distortion_correction = Eigen::Vector2d::Zero());
 
 // (3.6): a depth image of the IR camera re-projected into the RGB camera
 // (T_rgb_ir = [R | t] of the IR camera in the RGB frame), z-buffered, 0 = no reading.
@@ -29,10 +29,10 @@ cv::Mat RegisterDepth(const cv::Mat& depth_ir, const Intrinsics& ir, const Intri
                       const Pose& T_rgb_ir);
 
 struct ScaleEstimate {
-  double scale = 0.0;           // s_f: mean of the kept ratios (0 when none)
-  double sigma = 0.0;           // their standard deviation
+  double scale = 0.0;  // s_f: mean of the kept ratios (0 when none)
+  double sigma = 0.0;  // their standard deviation
   int num_kept = 0;
-  std::vector<char> kept;       // per input ratio
+  std::vector<char> kept;  // per input ratio
 };
 
 // (3.7)-(3.9) and Algorithm 1: ratios s_i = |p_i^RGB| / |p_v,i| of the visual

@@ -20,7 +20,8 @@ class SlamSystem {
   ~SlamSystem();
 
   // Tracks one frame with tracker `tracker` (thread-safe across different trackers).
-  TrackingResult Track(const cv::Mat& gray, const cv::Mat& depth, double timestamp, int tracker = 0);
+  TrackingResult Track(const cv::Mat& gray, const cv::Mat& depth, double timestamp,
+                       int tracker = 0);
   // Adds a tracker for another camera; it tracks once given a pose (SetTrackerPose).
   int AddTracker(const Intrinsics& camera);
   void SetTrackerPose(int tracker, const Pose& T_world_cam);

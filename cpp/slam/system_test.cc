@@ -40,9 +40,11 @@ SlamOptions Options(DepthMode mode) {
   return o;
 }
 
-std::vector<TrackingResult> TrackFrames(SlamSystem& slam, const Sequence& seq, size_t begin, size_t end) {
+std::vector<TrackingResult> TrackFrames(SlamSystem& slam, const Sequence& seq, size_t begin,
+                                        size_t end) {
   std::vector<TrackingResult> out;
-  for (size_t i = begin; i < end; ++i) out.push_back(slam.Track(seq.gray[i], seq.depth[i], i / 30.0));
+  for (size_t i = begin; i < end; ++i)
+    out.push_back(slam.Track(seq.gray[i], seq.depth[i], i / 30.0));
   return out;
 }
 
@@ -127,7 +129,8 @@ TEST(Slam, BadInputIsAnError) {
   const Sequence& seq = Room90();
   EXPECT_THROW(slam.Track(seq.gray[0], cv::Mat(), 0.0), std::invalid_argument);  // no depth in rgbd
   slam.Track(seq.gray[0], seq.depth[0], 1.0);
-  EXPECT_THROW(slam.Track(seq.gray[1], seq.depth[1], 0.5), std::invalid_argument);  // time goes back
+  EXPECT_THROW(slam.Track(seq.gray[1], seq.depth[1], 0.5),
+               std::invalid_argument);  // time goes back
   EXPECT_THROW(ParseDepthMode("stereo"), std::invalid_argument);
 }
 
@@ -150,7 +153,8 @@ TEST(Slam, MonocularTrajectoryMatchesUpToScale) {
   const Eigen::Matrix4d S = Eigen::umeyama(a, b, true);  // Sim(3) alignment
   double sum = 0;
   for (size_t i = 0; i < est.size(); ++i) {
-    sum += ((S.topLeftCorner<3, 3>() * a.col(i) + S.topRightCorner<3, 1>()) - b.col(i)).squaredNorm();
+    sum +=
+        ((S.topLeftCorner<3, 3>() * a.col(i) + S.topRightCorner<3, 1>()) - b.col(i)).squaredNorm();
   }
   EXPECT_LT(std::sqrt(sum / est.size()), 0.02);
 }
@@ -173,7 +177,8 @@ TEST(Slam, SaveLoadContinueGivesTheSamePoses) {
   ASSERT_EQ(continued.size(), replayed.size());
   for (size_t i = 0; i < continued.size(); ++i) {
     EXPECT_EQ(replayed[i].state, TrackingState::kOk);
-    EXPECT_LT((continued[i].T_world_cam.matrix() - replayed[i].T_world_cam.matrix()).norm(), 1e-9) << i;
+    EXPECT_LT((continued[i].T_world_cam.matrix() - replayed[i].T_world_cam.matrix()).norm(), 1e-9)
+        << i;
   }
   std::remove(path.c_str());
 }
@@ -212,7 +217,8 @@ TEST(Slam, BrokenMapFilesAreClearErrors) {
   expect_error(version, "version 9");
   expect_error("hello", "not a mavcore map");
   WriteAll(path, good);
-  EXPECT_THROW(SlamSystem::Load(path, Options(DepthMode::kMono)), std::runtime_error);  // other mode
+  EXPECT_THROW(SlamSystem::Load(path, Options(DepthMode::kMono)),
+               std::runtime_error);  // other mode
   std::remove(path.c_str());
   EXPECT_THROW(SlamSystem::Load(path, Options(DepthMode::kRgbd)), std::runtime_error);  // missing
 }

@@ -4,9 +4,8 @@
 // behave as on real images; images and depth are exact unless noise is asked for.
 #pragma once
 
-#include <opencv2/imgproc.hpp>
-
 #include <cmath>
+#include <opencv2/imgproc.hpp>
 #include <vector>
 
 #include "slam/geometry.h"
@@ -21,7 +20,8 @@ struct TexturedPlane {
 
 inline cv::Mat MakeTexture(int size, unsigned seed) {
   cv::RNG rng(seed);
-  cv::Mat coarse(size / 32, size / 32, CV_32FC1), mid(size / 8, size / 8, CV_32FC1), fine(size, size, CV_32FC1);
+  cv::Mat coarse(size / 32, size / 32, CV_32FC1), mid(size / 8, size / 8, CV_32FC1),
+      fine(size, size, CV_32FC1);
   rng.fill(coarse, cv::RNG::UNIFORM, 0, 1);
   rng.fill(mid, cv::RNG::UNIFORM, 0, 1);
   rng.fill(fine, cv::RNG::UNIFORM, 0, 1);
@@ -120,7 +120,8 @@ inline std::vector<Pose> SwayTrajectory(int frames, double speed = 1.0) {
   for (int i = 0; i < frames; ++i) {
     const double t = speed * i / 30.0;
     Pose T = Pose::Identity();
-    T.translation() = Eigen::Vector3d(0.3 * std::sin(0.9 * t), 0.08 * std::sin(1.8 * t), 0.25 * std::sin(0.45 * t));
+    T.translation() = Eigen::Vector3d(0.3 * std::sin(0.9 * t), 0.08 * std::sin(1.8 * t),
+                                      0.25 * std::sin(0.45 * t));
     T.linear() = (Eigen::AngleAxisd(0.12 * std::sin(0.7 * t), Eigen::Vector3d::UnitY()) *
                   Eigen::AngleAxisd(0.05 * std::sin(1.1 * t), Eigen::Vector3d::UnitX()))
                      .toRotationMatrix();
@@ -132,7 +133,8 @@ inline std::vector<Pose> SwayTrajectory(int frames, double speed = 1.0) {
 // Translation RMSE between estimated and true poses (same frame, no alignment).
 inline double TranslationRmse(const std::vector<Pose>& est, const std::vector<Pose>& truth) {
   double sum = 0;
-  for (size_t i = 0; i < est.size(); ++i) sum += (est[i].translation() - truth[i].translation()).squaredNorm();
+  for (size_t i = 0; i < est.size(); ++i)
+    sum += (est[i].translation() - truth[i].translation()).squaredNorm();
   return std::sqrt(sum / est.size());
 }
 

@@ -1,13 +1,12 @@
 #include "slam/tracker.h"
 
 #include <Eigen/LU>
-#include <opencv2/calib3d.hpp>
-#include <opencv2/video/tracking.hpp>
-
 #include <algorithm>
 #include <chrono>
-#include <ctime>
 #include <cmath>
+#include <ctime>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/video/tracking.hpp>
 #include <unordered_map>
 
 #include "common/check.h"
@@ -43,8 +42,10 @@ std::vector<int> Spread(const std::vector<int>& pool, int n) {
 
 }  // namespace
 
-double Tracker::MeanProjectionShift(const Intrinsics& camera, const std::vector<Candidate>& candidates,
-                                    const std::vector<int>& chosen, const Pose& T_a, const Pose& T_b) {
+double Tracker::MeanProjectionShift(const Intrinsics& camera,
+                                    const std::vector<Candidate>& candidates,
+                                    const std::vector<int>& chosen, const Pose& T_a,
+                                    const Pose& T_b) {
   double sum = 0.0;
   int n = 0;
   for (int i : chosen) {
@@ -62,7 +63,8 @@ void Tracker::RecordPublished(double timestamp) {
   ++state_.good_streak;
 }
 
-bool Tracker::MotionIsPlausible(const Pose& T_cam_world, const Pose& T_cw_last_good, double timestamp) const {
+bool Tracker::MotionIsPlausible(const Pose& T_cam_world, const Pose& T_cw_last_good,
+                                double timestamp) const {
   const double since = timestamp - state_.last_good_timestamp;
   if (!(since > 0.0 && since < 1e6)) return true;  // nothing published yet (or just loaded)
   const TrackerOptions& to = options_.tracker;
@@ -77,7 +79,8 @@ bool Tracker::MotionIsPlausible(const Pose& T_cam_world, const Pose& T_cw_last_g
                                   (velocity_measured ? 0.0 : to.max_angular_speed * since) + 0.01;
   const Pose T_world_cam = T_cam_world.inverse(), T_world_expected = T_cw_expected.inverse();
   const double translation = (T_world_cam.translation() - T_world_expected.translation()).norm();
-  const double rotation = Eigen::AngleAxisd(T_world_expected.linear().transpose() * T_world_cam.linear()).angle();
+  const double rotation =
+      Eigen::AngleAxisd(T_world_expected.linear().transpose() * T_world_cam.linear()).angle();
   // A monocular map has an arbitrary scale: only the rotation can be checked there.
   const bool metric = options_.mode != DepthMode::kMono;
   return (!metric || translation <= allowed_translation) && rotation <= allowed_rotation;
@@ -85,10 +88,14 @@ bool Tracker::MotionIsPlausible(const Pose& T_cam_world, const Pose& T_cw_last_g
 
 const char* TrackingStateName(TrackingState state) {
   switch (state) {
-    case TrackingState::kNotInitialized: return "not_initialized";
-    case TrackingState::kInitializing: return "initializing";
-    case TrackingState::kOk: return "ok";
-    case TrackingState::kLost: return "lost";
+    case TrackingState::kNotInitialized:
+      return "not_initialized";
+    case TrackingState::kInitializing:
+      return "initializing";
+    case TrackingState::kOk:
+      return "ok";
+    case TrackingState::kLost:
+      return "lost";
   }
   return "unknown";
 }
@@ -139,7 +146,8 @@ bool Tracker::Project(const Pose& T_cam_world, const std::vector<KeyFrameRef>& k
   const Eigen::Vector3d ps = src.T_cam_world * c->position;
   if (ps.z() < 1e-3) return false;
   // Views more than 60 degrees apart see a different patch.
-  if (ps.normalized().dot((src.T_cam_world.linear() * T_cam_world.linear().transpose()) * p.normalized()) < 0.5) {
+  if (ps.normalized().dot((src.T_cam_world.linear() * T_cam_world.linear().transpose()) *
+                          p.normalized()) < 0.5) {
     return false;
   }
   // Affine warp of a fronto-parallel patch: source level pixels -> level-0 target pixels.
@@ -165,7 +173,8 @@ bool Tracker::Project(const Pose& T_cam_world, const std::vector<KeyFrameRef>& k
   return true;
 }
 
-std::vector<Tracker::Match> Tracker::Search(const Frame& frame, const std::vector<KeyFrameRef>& keyframes,
+std::vector<Tracker::Match> Tracker::Search(const Frame& frame,
+                                            const std::vector<KeyFrameRef>& keyframes,
                                             std::vector<Candidate>& candidates,
                                             const std::vector<int>& chosen, const Pose& T_cam_world,
                                             double base_radius, bool lost) {
@@ -177,8 +186,8 @@ std::vector<Tracker::Match> Tracker::Search(const Frame& frame, const std::vecto
     Candidate& c = candidates[index];
     if (!Project(T_cam_world, keyframes, &c)) continue;
     const KeyFrameRef& src = keyframes[c.source];
-    const PatchTemplate t = WarpTemplate(src.frame->levels[c.source_level].image, c.source_uv,
-                                         c.source_from_target);
+    const PatchTemplate t =
+        WarpTemplate(src.frame->levels[c.source_level].image, c.source_uv, c.source_from_target);
     if (!t.valid) continue;
     // Radius from the pose uncertainty: the prediction error scales projected to pixels.
     const double sigma_px = camera_.fx * (state_.sigma_translation / c.z + state_.sigma_rotation);
@@ -187,8 +196,9 @@ std::vector<Tracker::Match> Tracker::Search(const Frame& frame, const std::vecto
     radius = std::min(radius, 40.0);
     const Level& level = frame.levels[c.level];
     const Eigen::Vector2d predicted = ZeroToLevel(c.uv, c.level);
-    const PatchMatch m = level.has_corners ? SearchCorners(t, level, predicted, radius, max_score)
-                                           : SearchDense(t, level.image, predicted, radius, max_score);
+    const PatchMatch m = level.has_corners
+                             ? SearchCorners(t, level, predicted, radius, max_score)
+                             : SearchDense(t, level.image, predicted, radius, max_score);
     if (!m.found) continue;
     matches.push_back(Match{index, LevelToZero(m.uv, c.level), c.level});
   }
@@ -207,17 +217,18 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
   TrackingResult result;
   result.timestamp = timestamp;
   MAVCORE_CHECK(gray.cols == camera_.width && gray.rows == camera_.height,
-                "image is " << gray.cols << "x" << gray.rows << " but the camera is " << camera_.width
-                            << "x" << camera_.height);
+                "image is " << gray.cols << "x" << gray.rows << " but the camera is "
+                            << camera_.width << "x" << camera_.height);
   MAVCORE_CHECK(!state_.has_last || timestamp > state_.last_timestamp,
                 "timestamps must increase: " << timestamp << " after " << state_.last_timestamp);
   const bool mono = options_.mode == DepthMode::kMono;
-  auto frame = std::make_shared<Frame>(
-      Frame::Create(gray, mono ? cv::Mat() : depth, timestamp, options_.tracker.corners,
-                    options_.tracker.detect_min_level));
+  auto frame = std::make_shared<Frame>(Frame::Create(gray, mono ? cv::Mat() : depth, timestamp,
+                                                     options_.tracker.corners,
+                                                     options_.tracker.detect_min_level));
   result.timings.frame_ms = Millis(start);
 
-  if (state_.state == TrackingState::kNotInitialized || state_.state == TrackingState::kInitializing) {
+  if (state_.state == TrackingState::kNotInitialized ||
+      state_.state == TrackingState::kInitializing) {
     bool map_empty;
     {
       auto lock = map_->ReadLock();
@@ -287,7 +298,9 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
       if (d < nearest_keyframe) {
         nearest_keyframe = d;
         nearest_depth = kf.mean_depth;
-        nearest_angle = Eigen::AngleAxisd(kf.T_world_cam.linear().transpose() * T_cw_pred.linear().transpose()).angle();
+        nearest_angle =
+            Eigen::AngleAxisd(kf.T_world_cam.linear().transpose() * T_cw_pred.linear().transpose())
+                .angle();
       }
     }
     candidates.reserve(map_->points.size());
@@ -343,9 +356,11 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
     }
     if (static_cast<int>(coarse.size()) >= 10) {
       const std::vector<Match> matches =
-          Search(*frame, keyframes, candidates, Spread(coarse, to.coarse_points), T_cw, to.coarse_radius, lost);
+          Search(*frame, keyframes, candidates, Spread(coarse, to.coarse_points), T_cw,
+                 to.coarse_radius, lost);
       if (matches.size() >= 10) {
-        const PoseEstimate est = OptimizePose(camera_, measurements_of(matches, false), T_cw, to.pose_iterations);
+        const PoseEstimate est =
+            OptimizePose(camera_, measurements_of(matches, false), T_cw, to.pose_iterations);
         if (est.num_inliers >= 8) T_cw = est.T_cam_world;
       }
     }
@@ -363,7 +378,8 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
   };
   auto fine_from = [&](const Pose& T_start) {
     FineResult f;
-    f.matches = Search(*frame, keyframes, candidates, fine, T_start, lost ? to.coarse_radius : to.fine_radius, lost);
+    f.matches = Search(*frame, keyframes, candidates, fine, T_start,
+                       lost ? to.coarse_radius : to.fine_radius, lost);
     f.measurements = measurements_of(f.matches, rgbd || !mono);
     std::vector<PoseMeasurement> pose_measurements = f.measurements;
     if (!rgbd) {
@@ -377,7 +393,8 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
   // onto the wrong texture from a few coarse matches; the fine search around that
   // pose then finds matches consistent with it (same texture, wrong place). So the
   // fine stage also runs from the prediction, and the better-supported pose wins.
-  if (MeanProjectionShift(camera_, candidates, Spread(visible, 30), T_cw, T_cw_pred) > to.fine_radius) {
+  if (MeanProjectionShift(camera_, candidates, Spread(visible, 30), T_cw, T_cw_pred) >
+      to.fine_radius) {
     FineResult from_prediction = fine_from(T_cw_pred);
     if (from_prediction.est.num_inliers > best.est.num_inliers) best = std::move(from_prediction);
   }
@@ -388,7 +405,8 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
   result.searched = static_cast<int>(fine.size());
   result.matched = static_cast<int>(matches.size());
   result.inliers = est.num_inliers;
-  result.quality = result.searched > 0 ? static_cast<double>(est.num_inliers) / result.searched : 0.0;
+  result.quality =
+      result.searched > 0 ? static_cast<double>(est.num_inliers) / result.searched : 0.0;
 
   bool good = est.converged && est.num_inliers >= to.min_inliers &&
               est.num_inliers >= to.min_inlier_ratio * std::max<int>(1, result.matched);
@@ -399,15 +417,17 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
     std::vector<double> visual, metric;
     for (size_t i = 0; i < matches.size(); ++i) {
       if (!est.inlier[i] || measurements[i].depth <= 0) continue;
-      visual.push_back((est.T_cam_world * measurements[i].point_world).norm());                 // (3.7)
-      metric.push_back(camera_.Backproject(measurements[i].uv, measurements[i].depth).norm());  // (3.8)
+      visual.push_back((est.T_cam_world * measurements[i].point_world).norm());  // (3.7)
+      metric.push_back(
+          camera_.Backproject(measurements[i].uv, measurements[i].depth).norm());  // (3.8)
     }
     if (visual.size() >= 10) {
       const ScaleEstimate s = EstimateScale(visual, metric);
       result.scale = s.scale;
       result.scale_inliers = s.num_kept;
-      const double gate = options_.mode == DepthMode::kDepthFirstFrame ? to.max_scale_deviation
-                                                                        : to.max_metric_scale_deviation;
+      const double gate = options_.mode == DepthMode::kDepthFirstFrame
+                              ? to.max_scale_deviation
+                              : to.max_metric_scale_deviation;
       if (s.num_kept >= 10 && std::abs(s.scale - 1.0) > gate) good = false;
     }
   }
@@ -417,7 +437,8 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
     // demand twice the inliers, a clear majority of the matches and, with depth, a
     // scale consistent with the metric map within 5%.
     good = est.num_inliers >= 2 * to.min_inliers && est.num_inliers >= 0.5 * result.matched &&
-           (mono || !frame->HasDepth() || (result.scale_inliers >= 10 && std::abs(result.scale - 1.0) < 0.05));
+           (mono || !frame->HasDepth() ||
+            (result.scale_inliers >= 10 && std::abs(result.scale - 1.0) < 0.05));
   }
   if (good && !MotionIsPlausible(est.T_cam_world, T_cw_last, timestamp)) good = false;
   {
@@ -493,19 +514,21 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
                     result.searched > to.min_inliers;
   if (state_.frames_since_keyframe >= mo.keyframe_min_frames && (moved || weak) &&
       (mo.synchronous || mapper_->Pending() <= 1)) {  // at most one waiting, as PTAM
-    frame->DetectCorners(options_.tracker.corners);  // all levels, before it is shared
+    frame->DetectCorners(options_.tracker.corners);   // all levels, before it is shared
     KeyFrameCandidate kf;
     kf.tracker = id_;
     kf.frame = frame;
     kf.camera = camera_;
     kf.T_world_cam = state_.T_world_cam;
-    kf.use_depth_for_points = options_.mode == DepthMode::kRgbd || options_.mode == DepthMode::kDepthEveryFrame;
+    kf.use_depth_for_points =
+        options_.mode == DepthMode::kRgbd || options_.mode == DepthMode::kDepthEveryFrame;
     kf.reference_keyframe = state_.reference_keyframe;
     kf.reference_T_world_kf = state_.reference_T_world_kf;
     for (size_t i = 0; i < matches.size(); ++i) {
       if (!est.inlier[i]) continue;
-      kf.matches.emplace_back(candidates[matches[i].candidate].point,
-                              Observation{-1, matches[i].level, matches[i].uv, measurements[i].depth});
+      kf.matches.emplace_back(
+          candidates[matches[i].candidate].point,
+          Observation{-1, matches[i].level, matches[i].uv, measurements[i].depth});
     }
     mapper_->Submit(std::move(kf));
     state_.frames_since_keyframe = 0;
@@ -555,7 +578,8 @@ TrackingResult Tracker::InitializeMono(const std::shared_ptr<Frame>& frame, Trac
   std::nth_element(disp.begin(), disp.begin() + disp.size() / 2, disp.end());
   if (disp[disp.size() / 2] < 0.04 * camera_.width) return result;  // not enough parallax yet
 
-  const cv::Mat K = (cv::Mat_<double>(3, 3) << camera_.fx, 0, camera_.cx, 0, camera_.fy, camera_.cy, 0, 0, 1);
+  const cv::Mat K =
+      (cv::Mat_<double>(3, 3) << camera_.fx, 0, camera_.cx, 0, camera_.fy, camera_.cy, 0, 0, 1);
   cv::Mat mask;
   const cv::Mat E = cv::findEssentialMat(ref, cur, K, cv::RANSAC, 0.999, 1.0, mask);
   if (E.rows != 3) return result;

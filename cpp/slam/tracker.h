@@ -6,9 +6,8 @@
 #pragma once
 
 #include <Eigen/Core>
-#include <opencv2/core.hpp>
-
 #include <memory>
+#include <opencv2/core.hpp>
 #include <vector>
 
 #include "slam/map.h"
@@ -28,7 +27,7 @@ struct StageTimings {
   double scale_ms = 0.0;       // Algorithm 1
   double keyframe_ms = 0.0;    // keyframe decision (and insertion when synchronous)
   double total_ms = 0.0;
-  double cpu_ms = 0.0;         // CPU time of the tracking thread (one core, load-independent)
+  double cpu_ms = 0.0;  // CPU time of the tracking thread (one core, load-independent)
 };
 
 struct TrackingResult {
@@ -38,7 +37,7 @@ struct TrackingResult {
   // World-frame covariance of (translation, rotation) of T_world_cam; very large
   // when the pose is not tracked.
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Identity() * 1e6;
-  double quality = 0.0;   // inliers / searched points
+  double quality = 0.0;  // inliers / searched points
   int searched = 0;
   int matched = 0;
   int inliers = 0;
@@ -120,14 +119,18 @@ class Tracker {
   // False when T_cam_world is farther from the motion-model extrapolation of the
   // last published pose (T_cw_last_good, re-anchored) than TrackerOptions' bounded
   // accelerations allow: a false lock or a slid map region jumps in one frame.
-  bool MotionIsPlausible(const Pose& T_cam_world, const Pose& T_cw_last_good, double timestamp) const;
+  bool MotionIsPlausible(const Pose& T_cam_world, const Pose& T_cw_last_good,
+                         double timestamp) const;
   // Bookkeeping of the motion check when a pose is published (state_.velocity set).
   void RecordPublished(double timestamp);
   // Mean image displacement (level-0 pixels) of the chosen candidates between two poses.
-  static double MeanProjectionShift(const Intrinsics& camera, const std::vector<Candidate>& candidates,
-                                    const std::vector<int>& chosen, const Pose& T_a, const Pose& T_b);
+  static double MeanProjectionShift(const Intrinsics& camera,
+                                    const std::vector<Candidate>& candidates,
+                                    const std::vector<int>& chosen, const Pose& T_a,
+                                    const Pose& T_b);
   TrackingResult TrackImpl(const cv::Mat& gray, const cv::Mat& depth, double timestamp);
-  bool Project(const Pose& T_cam_world, const std::vector<KeyFrameRef>& keyframes, Candidate* c) const;
+  bool Project(const Pose& T_cam_world, const std::vector<KeyFrameRef>& keyframes,
+               Candidate* c) const;
   std::vector<Match> Search(const Frame& frame, const std::vector<KeyFrameRef>& keyframes,
                             std::vector<Candidate>& candidates, const std::vector<int>& chosen,
                             const Pose& T_cam_world, double base_radius, bool lost);
