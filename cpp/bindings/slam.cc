@@ -81,120 +81,86 @@ void BindSlam(py::module_& m) {
       .def_readonly("width", &Intrinsics::width)
       .def_readonly("height", &Intrinsics::height);
 
-#define MAVCORE_FIELD(cls, name, doc) .def_readwrite(#name, &cls::name, doc)
   py::class_<TrackerOptions>(m, "TrackerOptions")
-      .def(py::init<>()) MAVCORE_FIELD(
-          TrackerOptions, corners,
-          "corner detector options (AGAST by default)") MAVCORE_FIELD(TrackerOptions,
-                                                                      detect_min_level,
-                                                                      "corners per frame only on "
-                                                                      "levels >= this (finer: "
-                                                                      "dense search)")
-          MAVCORE_FIELD(TrackerOptions, coarse_points,
-                        "points searched in the coarse stage") MAVCORE_FIELD(TrackerOptions,
-                                                                             coarse_min_level,
-                                                                             "lowest pyramid level "
-                                                                             "of the coarse stage")
-              MAVCORE_FIELD(
-                  TrackerOptions, fine_points,
-                  "points searched in the fine stage") MAVCORE_FIELD(TrackerOptions, coarse_radius,
-                                                                     "base search radius of the "
-                                                                     "coarse stage (level px)")
-                  MAVCORE_FIELD(TrackerOptions, fine_radius,
-                                "base search radius of the fine stage (level px)")
-                      MAVCORE_FIELD(TrackerOptions, max_zmssd_per_pixel,
-                                    "patch acceptance: zero-mean SSD per pixel")
-                          MAVCORE_FIELD(TrackerOptions, pose_iterations,
-                                        "Gauss-Newton iterations per stage")
-                              MAVCORE_FIELD(TrackerOptions, pixel_sigma,
-                                            "corner position noise at level 0 (px)")
-                                  MAVCORE_FIELD(TrackerOptions, min_inliers,
-                                                "fewer inliers means LOST")
-                                      MAVCORE_FIELD(TrackerOptions, min_inlier_ratio,
-                                                    "lower inlier/match ratio means LOST")
-                                          MAVCORE_FIELD(TrackerOptions, max_scale_deviation,
-                                                        "depth-first-frame: LOST when |Algorithm 1 "
-                                                        "scale - 1| exceeds this")
-                                              MAVCORE_FIELD(TrackerOptions,
-                                                            max_metric_scale_deviation,
-                                                            "rgbd, depth-every-frame: LOST when "
-                                                            "|Algorithm 1 scale - 1| exceeds this")
-                                                  MAVCORE_FIELD(
-                                                      TrackerOptions, max_acceleration,
-                                                      "motion check: largest acceleration (m/s^2)")
-                                                      MAVCORE_FIELD(TrackerOptions,
-                                                                    max_angular_acceleration,
-                                                                    "motion check: largest angular "
-                                                                    "acceleration (rad/s^2)")
-                                                          MAVCORE_FIELD(
-                                                              TrackerOptions, max_speed,
-                                                              "motion check: largest speed while "
-                                                              "the velocity is unknown (m/s)")
-                                                              MAVCORE_FIELD(
-                                                                  TrackerOptions, max_angular_speed,
-                                                                  "motion check: largest angular "
-                                                                  "speed while the velocity is "
-                                                                  "unknown (rad/s)")
-                                                                  MAVCORE_FIELD(
-                                                                      TrackerOptions, depth_sigma_a,
-                                                                      "depth noise sigma_z = a + b "
-                                                                      "z^2: a (m)")
-                                                                      MAVCORE_FIELD(
-                                                                          TrackerOptions,
-                                                                          depth_sigma_b,
-                                                                          "depth noise sigma_z = a "
-                                                                          "+ b z^2: b (1/m)");
+      .def(py::init<>())
+      .def_readwrite("corners", &TrackerOptions::corners,
+                     "corner detector options (AGAST by default)")
+      .def_readwrite("detect_min_level", &TrackerOptions::detect_min_level,
+                     "corners per frame only on levels >= this (finer: dense search)")
+      .def_readwrite("coarse_points", &TrackerOptions::coarse_points,
+                     "points searched in the coarse stage")
+      .def_readwrite("coarse_min_level", &TrackerOptions::coarse_min_level,
+                     "lowest pyramid level of the coarse stage")
+      .def_readwrite("fine_points", &TrackerOptions::fine_points,
+                     "points searched in the fine stage")
+      .def_readwrite("coarse_radius", &TrackerOptions::coarse_radius,
+                     "base search radius of the coarse stage (level px)")
+      .def_readwrite("fine_radius", &TrackerOptions::fine_radius,
+                     "base search radius of the fine stage (level px)")
+      .def_readwrite("max_zmssd_per_pixel", &TrackerOptions::max_zmssd_per_pixel,
+                     "patch acceptance: zero-mean SSD per pixel")
+      .def_readwrite("pose_iterations", &TrackerOptions::pose_iterations,
+                     "Gauss-Newton iterations per stage")
+      .def_readwrite("pixel_sigma", &TrackerOptions::pixel_sigma,
+                     "corner position noise at level 0 (px)")
+      .def_readwrite("min_inliers", &TrackerOptions::min_inliers, "fewer inliers means LOST")
+      .def_readwrite("min_inlier_ratio", &TrackerOptions::min_inlier_ratio,
+                     "lower inlier/match ratio means LOST")
+      .def_readwrite("max_scale_deviation", &TrackerOptions::max_scale_deviation,
+                     "depth-first-frame: LOST when |Algorithm 1 scale - 1| exceeds this")
+      .def_readwrite("max_metric_scale_deviation", &TrackerOptions::max_metric_scale_deviation,
+                     "rgbd, depth-every-frame: LOST when |Algorithm 1 scale - 1| exceeds this")
+      .def_readwrite("max_acceleration", &TrackerOptions::max_acceleration,
+                     "motion check: largest acceleration (m/s^2)")
+      .def_readwrite("max_angular_acceleration", &TrackerOptions::max_angular_acceleration,
+                     "motion check: largest angular acceleration (rad/s^2)")
+      .def_readwrite("max_speed", &TrackerOptions::max_speed,
+                     "motion check: largest speed while the velocity is unknown (m/s)")
+      .def_readwrite("max_angular_speed", &TrackerOptions::max_angular_speed,
+                     "motion check: largest angular speed while the velocity is unknown (rad/s)")
+      .def_readwrite("depth_sigma_a", &TrackerOptions::depth_sigma_a,
+                     "depth noise sigma_z = a + b z^2: a (m)")
+      .def_readwrite("depth_sigma_b", &TrackerOptions::depth_sigma_b,
+                     "depth noise sigma_z = a + b z^2: b (1/m)");
   py::class_<MapperOptions>(m, "MapperOptions")
-      .def(py::init<>()) MAVCORE_FIELD(MapperOptions, keyframe_distance_ratio,
-                                       "new keyframe after this fraction of the scene depth")
-          MAVCORE_FIELD(MapperOptions, keyframe_angle_deg, "new keyframe after this rotation (deg)")
-              MAVCORE_FIELD(MapperOptions, keyframe_min_match_ratio,
-                            "new keyframe below this matched fraction")
-                  MAVCORE_FIELD(
-                      MapperOptions, keyframe_min_frames,
-                      "frames between keyframes at least") MAVCORE_FIELD(MapperOptions,
-                                                                         map_min_level,
-                                                                         "finest pyramid level "
-                                                                         "that becomes map points")
-                      MAVCORE_FIELD(MapperOptions, max_new_points,
-                                    "new points per keyframe at most")
-                          MAVCORE_FIELD(MapperOptions, min_point_separation,
-                                        "min distance of new points to mapped ones (px)")
-                              MAVCORE_FIELD(MapperOptions, min_depth,
-                                            "valid depth range: minimum (m)")
-                                  MAVCORE_FIELD(MapperOptions, max_depth,
-                                                "valid depth range: maximum (m)")
-                                      MAVCORE_FIELD(MapperOptions, local_ba_keyframes,
-                                                    "keyframes in the local bundle adjustment")
-                                          MAVCORE_FIELD(MapperOptions, local_ba_iterations,
-                                                        "Ceres iterations of the local BA")
-                                              MAVCORE_FIELD(
-                                                  MapperOptions, global_ba_interval,
-                                                  "global BA every this many keyframes (0 = never)")
-                                                  MAVCORE_FIELD(MapperOptions, global_ba_iterations,
-                                                                "Ceres iterations of the global BA")
-                                                      MAVCORE_FIELD(MapperOptions, huber_pixels,
-                                                                    "Huber threshold (sigmas)")
-                                                          MAVCORE_FIELD(
-                                                              MapperOptions,
-                                                              redundant_keyframe_ratio,
-                                                              "keyframe culling: fraction of "
-                                                              "redundant points")
-                                                              MAVCORE_FIELD(
-                                                                  MapperOptions, synchronous,
-                                                                  "map in the calling thread "
-                                                                  "(deterministic)")
-                                                                  MAVCORE_FIELD(
-                                                                      MapperOptions,
-                                                                      debug_ba_iteration_delay_ms,
-                                                                      "test hook: extra time per "
-                                                                      "BA iteration (ms)");
+      .def(py::init<>())
+      .def_readwrite("keyframe_distance_ratio", &MapperOptions::keyframe_distance_ratio,
+                     "new keyframe after this fraction of the scene depth")
+      .def_readwrite("keyframe_angle_deg", &MapperOptions::keyframe_angle_deg,
+                     "new keyframe after this rotation (deg)")
+      .def_readwrite("keyframe_min_match_ratio", &MapperOptions::keyframe_min_match_ratio,
+                     "new keyframe below this matched fraction")
+      .def_readwrite("keyframe_min_frames", &MapperOptions::keyframe_min_frames,
+                     "frames between keyframes at least")
+      .def_readwrite("map_min_level", &MapperOptions::map_min_level,
+                     "finest pyramid level that becomes map points")
+      .def_readwrite("max_new_points", &MapperOptions::max_new_points,
+                     "new points per keyframe at most")
+      .def_readwrite("min_point_separation", &MapperOptions::min_point_separation,
+                     "min distance of new points to mapped ones (px)")
+      .def_readwrite("min_depth", &MapperOptions::min_depth, "valid depth range: minimum (m)")
+      .def_readwrite("max_depth", &MapperOptions::max_depth, "valid depth range: maximum (m)")
+      .def_readwrite("local_ba_keyframes", &MapperOptions::local_ba_keyframes,
+                     "keyframes in the local bundle adjustment")
+      .def_readwrite("local_ba_iterations", &MapperOptions::local_ba_iterations,
+                     "Ceres iterations of the local BA")
+      .def_readwrite("global_ba_interval", &MapperOptions::global_ba_interval,
+                     "global BA every this many keyframes (0 = never)")
+      .def_readwrite("global_ba_iterations", &MapperOptions::global_ba_iterations,
+                     "Ceres iterations of the global BA")
+      .def_readwrite("huber_pixels", &MapperOptions::huber_pixels, "Huber threshold (sigmas)")
+      .def_readwrite("redundant_keyframe_ratio", &MapperOptions::redundant_keyframe_ratio,
+                     "keyframe culling: fraction of redundant points")
+      .def_readwrite("synchronous", &MapperOptions::synchronous,
+                     "map in the calling thread (deterministic)")
+      .def_readwrite("debug_ba_iteration_delay_ms", &MapperOptions::debug_ba_iteration_delay_ms,
+                     "test hook: extra time per BA iteration (ms)");
   py::class_<SlamOptions>(m, "SlamOptions")
-      .def(py::init<>()) MAVCORE_FIELD(
-          SlamOptions, mode, "use of depth: mono, depth-first-frame, depth-every-frame, rgbd")
-          MAVCORE_FIELD(SlamOptions, tracker, "tracker options")
-              MAVCORE_FIELD(SlamOptions, mapper, "mapper options");
-#undef MAVCORE_FIELD
+      .def(py::init<>())
+      .def_readwrite("mode", &SlamOptions::mode,
+                     "use of depth: mono, depth-first-frame, depth-every-frame, rgbd")
+      .def_readwrite("tracker", &SlamOptions::tracker, "tracker options")
+      .def_readwrite("mapper", &SlamOptions::mapper, "mapper options");
 
   py::class_<TrackingResult>(m, "TrackingResult")
       .def_readonly("state", &TrackingResult::state)
