@@ -172,6 +172,11 @@ void BindSlam(py::module_& m) {
       .def_readonly("searched", &TrackingResult::searched)
       .def_readonly("matched", &TrackingResult::matched)
       .def_readonly("inliers", &TrackingResult::inliers)
+      .def_property_readonly(
+          "reason", [](const TrackingResult& r) { return std::string(LostReasonName(r.reason)); },
+          "why the frame has no pose ('none' when tracked): no_depth, not_registered, "
+          "few_visible_points, not_converged, few_inliers, low_inlier_ratio, scale_gate, "
+          "recovery_check, motion_check")
       .def_readonly("keyframe_added", &TrackingResult::keyframe_added)
       .def_readonly("scale", &TrackingResult::scale)
       .def_readonly("scale_inliers", &TrackingResult::scale_inliers)

@@ -100,6 +100,32 @@ const char* TrackingStateName(TrackingState state) {
   return "unknown";
 }
 
+const char* LostReasonName(LostReason reason) {
+  switch (reason) {
+    case LostReason::kNone:
+      return "none";
+    case LostReason::kNoDepth:
+      return "no_depth";
+    case LostReason::kNotRegistered:
+      return "not_registered";
+    case LostReason::kFewVisiblePoints:
+      return "few_visible_points";
+    case LostReason::kNotConverged:
+      return "not_converged";
+    case LostReason::kFewInliers:
+      return "few_inliers";
+    case LostReason::kLowInlierRatio:
+      return "low_inlier_ratio";
+    case LostReason::kScaleGate:
+      return "scale_gate";
+    case LostReason::kRecoveryCheck:
+      return "recovery_check";
+    case LostReason::kMotionCheck:
+      return "motion_check";
+  }
+  return "unknown";
+}
+
 Tracker::Tracker(int id, std::shared_ptr<Map> map, Mapper* mapper, const Intrinsics& camera,
                  const SlamOptions& options)
     : id_(id), map_(std::move(map)), mapper_(mapper), camera_(camera), options_(options) {
@@ -222,321 +248,343 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
   MAVCORE_CHECK(!state_.has_last || timestamp > state_.last_timestamp,
                 "timestamps must increase: " << timestamp << " after " << state_.last_timestamp);
   const bool mono = options_.mode == DepthMode::kMono;
-  auto frame = std::make_shared<Frame>(Frame::Create(gray, mono ? cv::Mat() : depth, timestamp,
-                                                     options_.tracker.corners,
-                                                     options_.tracker.detect_min_level));
+  FrameWork w;
+  w.timestamp = timestamp;
+  w.frame = std::make_shared<Frame>(Frame::Create(gray, mono ? cv::Mat() : depth, timestamp,
+                                                  options_.tracker.corners,
+                                                  options_.tracker.detect_min_level));
   result.timings.frame_ms = Millis(start);
 
   if (state_.state == TrackingState::kNotInitialized ||
       state_.state == TrackingState::kInitializing) {
-    bool map_empty;
-    {
-      auto lock = map_->ReadLock();
-      map_empty = map_->keyframes.empty();
-    }
-    if (!map_empty) {
-      // Another tracker built this map: this one needs a pose (SetPose / relocalizer).
-      result.state = TrackingState::kNotInitialized;
-      result.timings.total_ms = Millis(start);
-      return result;
-    }
-    frame->DetectCorners(options_.tracker.corners);  // the first keyframe (or the KLT start)
-    if (mono) return InitializeMono(frame, result);
-    MAVCORE_CHECK(frame->HasDepth(), "mode " << DepthModeName(options_.mode)
-                                             << " needs a depth image on the first frame");
-    KeyFrameCandidate kf;
-    kf.tracker = id_;
-    kf.frame = frame;
-    kf.camera = camera_;
-    kf.T_world_cam = state_.T_world_cam;
-    kf.use_depth_for_points = true;
-    try {
-      SetReference(mapper_->InitializeFromDepth(kf), state_.T_world_cam);
-    } catch (const std::invalid_argument&) {
-      // Not enough depth or texture yet (e.g. a black frame): try again next frame.
-      result.state = TrackingState::kNotInitialized;
-      result.timings.total_ms = Millis(start);
-      return result;
-    }
-    state_.state = TrackingState::kOk;
-    state_.has_last = true;
-    state_.last_timestamp = timestamp;
-    RecordPublished(timestamp);  // the map's origin; velocity zero
-    state_.frames_since_keyframe = 0;
-    result.state = TrackingState::kOk;
-    result.T_world_cam = state_.T_world_cam;
-    result.covariance = Eigen::Matrix<double, 6, 6>::Identity() * 1e-12;  // the map's origin
-    result.keyframe_added = true;
+    result = Initialize(w.frame, result);
     result.timings.total_ms = Millis(start);
     return result;
   }
 
-  // --- Prediction: constant velocity (thesis 3.1.1), none while lost.
   const auto t_pred = Clock::now();
-  const bool lost = state_.state == TrackingState::kLost;
-  const double dt = state_.has_last ? timestamp - state_.last_timestamp : 0.0;
-  Pose T_cw_last, T_cw_pred;
-
-  // Snapshot of the map under the shared lock.
-  std::vector<KeyFrameRef> keyframes;
-  std::vector<Candidate> candidates;
-  double nearest_keyframe = 1e300, nearest_angle = 1e300, nearest_depth = 1.0;
-  {
-    auto lock = map_->ReadLock();
-    // The last pose was estimated against the map as it was then; bring it to the
-    // map as it is now (in this same lock, so pose and snapshot agree).
-    ReanchorLocked();
-    T_cw_last = state_.T_world_cam.inverse();
-    T_cw_pred = lost ? T_cw_last : ExpSE3(state_.velocity * dt) * T_cw_last;
-    std::unordered_map<int, int> index;
-    index.reserve(map_->keyframes.size());
-    const Eigen::Vector3d centre = T_cw_pred.inverse().translation();
-    for (const auto& [kid, kf] : map_->keyframes) {
-      index[kid] = static_cast<int>(keyframes.size());
-      keyframes.push_back(KeyFrameRef{kid, kf.frame, kf.camera, kf.T_world_cam.inverse()});
-      const double d = (kf.T_world_cam.translation() - centre).norm();
-      if (d < nearest_keyframe) {
-        nearest_keyframe = d;
-        nearest_depth = kf.mean_depth;
-        nearest_angle =
-            Eigen::AngleAxisd(kf.T_world_cam.linear().transpose() * T_cw_pred.linear().transpose())
-                .angle();
-      }
-    }
-    candidates.reserve(map_->points.size());
-    for (const auto& [pid, p] : map_->points) {
-      auto it = index.find(p.source_keyframe);
-      if (it == index.end()) continue;
-      const Eigen::Vector3d pc = T_cw_pred * p.position;
-      if (pc.z() < 1e-3) continue;
-      if (!camera_.InImage(camera_.Project(pc), 0.0)) continue;
-      Candidate c;
-      c.point = pid;
-      c.position = p.position;
-      c.source = it->second;
-      c.source_level = p.source_level;
-      c.source_uv = ZeroToLevel(p.source_uv, p.source_level);
-      candidates.push_back(c);
-    }
-  }
-  std::vector<int> visible;
-  for (size_t i = 0; i < candidates.size(); ++i) {
-    if (Project(T_cw_pred, keyframes, &candidates[i])) visible.push_back(static_cast<int>(i));
-  }
+  TakeSnapshot(w);
   result.timings.prediction_ms = Millis(t_pred);
 
-  const TrackerOptions& to = options_.tracker;
-  auto measurements_of = [&](const std::vector<Match>& matches, bool with_depth) {
-    std::vector<PoseMeasurement> ms;
-    ms.reserve(matches.size());
-    for (const Match& m : matches) {
-      PoseMeasurement pm;
-      pm.point_world = candidates[m.candidate].position;
-      pm.uv = m.uv;
-      pm.sigma = to.pixel_sigma * static_cast<double>(1 << m.level);
-      if (with_depth) {
-        const float z = frame->DepthAt(m.uv.x(), m.uv.y());
-        if (z > 0) {
-          pm.depth = z;
-          pm.depth_sigma = to.depth_sigma_a + to.depth_sigma_b * z * z;
-        }
-      }
-      ms.push_back(pm);
-    }
-    return ms;
-  };
-
-  // --- Coarse stage: few points on the coarse levels, wide radius.
   const auto t_coarse = Clock::now();
-  Pose T_cw = T_cw_pred;
-  {
-    std::vector<int> coarse;
-    for (int i : visible) {
-      if (candidates[i].level >= to.coarse_min_level) coarse.push_back(i);
-    }
-    if (static_cast<int>(coarse.size()) >= 10) {
-      const std::vector<Match> matches =
-          Search(*frame, keyframes, candidates, Spread(coarse, to.coarse_points), T_cw,
-                 to.coarse_radius, lost);
-      if (matches.size() >= 10) {
-        const PoseEstimate est =
-            OptimizePose(camera_, measurements_of(matches, false), T_cw, to.pose_iterations);
-        if (est.num_inliers >= 8) T_cw = est.T_cam_world;
-      }
-    }
-  }
+  const Pose T_coarse = CoarseStage(w, w.T_cw_pred);
   result.timings.coarse_ms = Millis(t_coarse);
 
-  // --- Fine stage: all levels, small radius around the refined projection.
   const auto t_fine = Clock::now();
-  const std::vector<int> fine = Spread(visible, to.fine_points);
-  const bool rgbd = options_.mode == DepthMode::kRgbd;
-  struct FineResult {
-    std::vector<Match> matches;
-    std::vector<PoseMeasurement> measurements;  // with depth whenever the frame has it
-    PoseEstimate est;
-  };
-  auto fine_from = [&](const Pose& T_start) {
-    FineResult f;
-    f.matches = Search(*frame, keyframes, candidates, fine, T_start,
-                       lost ? to.coarse_radius : to.fine_radius, lost);
-    f.measurements = measurements_of(f.matches, rgbd || !mono);
-    std::vector<PoseMeasurement> pose_measurements = f.measurements;
-    if (!rgbd) {
-      for (PoseMeasurement& m : pose_measurements) m.depth = m.depth_sigma = 0.0;
-    }
-    f.est = OptimizePose(camera_, pose_measurements, T_start, to.pose_iterations);
-    return f;
-  };
-  FineResult best = fine_from(T_cw);
+  FineResult fine = FineStage(w, T_coarse);
   // A coarse stage that moved the view by more than the fine radius may have locked
   // onto the wrong texture from a few coarse matches; the fine search around that
   // pose then finds matches consistent with it (same texture, wrong place). So the
   // fine stage also runs from the prediction, and the better-supported pose wins.
-  if (MeanProjectionShift(camera_, candidates, Spread(visible, 30), T_cw, T_cw_pred) >
-      to.fine_radius) {
-    FineResult from_prediction = fine_from(T_cw_pred);
-    if (from_prediction.est.num_inliers > best.est.num_inliers) best = std::move(from_prediction);
+  if (MeanProjectionShift(camera_, w.candidates, Spread(w.visible, 30), T_coarse, w.T_cw_pred) >
+      options_.tracker.fine_radius) {
+    FineResult from_prediction = FineStage(w, w.T_cw_pred);
+    if (from_prediction.est.num_inliers > fine.est.num_inliers) fine = std::move(from_prediction);
   }
-  const std::vector<Match>& matches = best.matches;
-  const std::vector<PoseMeasurement>& measurements = best.measurements;
-  const PoseEstimate& est = best.est;
   result.timings.fine_ms = Millis(t_fine);
-  result.searched = static_cast<int>(fine.size());
-  result.matched = static_cast<int>(matches.size());
-  result.inliers = est.num_inliers;
-  result.quality =
-      result.searched > 0 ? static_cast<double>(est.num_inliers) / result.searched : 0.0;
 
-  bool good = est.converged && est.num_inliers >= to.min_inliers &&
-              est.num_inliers >= to.min_inlier_ratio * std::max<int>(1, result.matched);
-  // --- Algorithm 1: scale between the visual map and the depth image. On a metric
-  // map it stays near 1; far from 1 the pose is wrong (e.g. a false patch lock).
-  const auto t_scale = Clock::now();
-  if (good && !mono && frame->HasDepth()) {
-    std::vector<double> visual, metric;
-    for (size_t i = 0; i < matches.size(); ++i) {
-      if (!est.inlier[i] || measurements[i].depth <= 0) continue;
-      visual.push_back((est.T_cam_world * measurements[i].point_world).norm());  // (3.7)
-      metric.push_back(
-          camera_.Backproject(measurements[i].uv, measurements[i].depth).norm());  // (3.8)
-    }
-    if (visual.size() >= 10) {
-      const ScaleEstimate s = EstimateScale(visual, metric);
-      result.scale = s.scale;
-      result.scale_inliers = s.num_kept;
-      const double gate = options_.mode == DepthMode::kDepthFirstFrame
-                              ? to.max_scale_deviation
-                              : to.max_metric_scale_deviation;
-      if (s.num_kept >= 10 && std::abs(s.scale - 1.0) > gate) good = false;
-    }
-  }
-  result.timings.scale_ms = Millis(t_scale);
-  if (lost && good) {
-    // Leaving LOST from a stale pose with a wide search is where false locks happen:
-    // demand twice the inliers, a clear majority of the matches and, with depth, a
-    // scale consistent with the metric map within 5%.
-    good = est.num_inliers >= 2 * to.min_inliers && est.num_inliers >= 0.5 * result.matched &&
-           (mono || !frame->HasDepth() ||
-            (result.scale_inliers >= 10 && std::abs(result.scale - 1.0) < 0.05));
-  }
-  if (good && !MotionIsPlausible(est.T_cam_world, T_cw_last, timestamp)) good = false;
-  {
-    // Statistics for point culling: one short exclusive section per frame.
-    auto lock = map_->WriteLock();
-    for (size_t i = 0; i < fine.size(); ++i) {
-      auto it = map_->points.find(candidates[fine[i]].point);
-      if (it != map_->points.end()) ++it->second.times_searched;
-    }
-    if (good) {
-      for (size_t i = 0; i < matches.size(); ++i) {
-        if (!est.inlier[i]) continue;
-        auto it = map_->points.find(candidates[matches[i].candidate].point);
-        if (it != map_->points.end()) ++it->second.times_found;
-      }
-    }
-  }
-
-  if (!good) {
+  const auto t_accept = Clock::now();
+  result.reason = Accept(w, fine, &result);
+  result.timings.scale_ms = Millis(t_accept);
+  const bool accepted = result.reason == LostReason::kNone;
+  RecordSearchStatistics(w, fine, accepted);
+  if (!accepted) {
     // Never publish a pose we do not trust: LOST, the last good pose kept.
-    state_.state = TrackingState::kLost;
-    state_.velocity.setZero();
-    state_.good_streak = 0;
-    state_.last_timestamp = timestamp;
-    state_.has_last = true;
+    MarkLost(timestamp);
     result.state = TrackingState::kLost;
     result.T_world_cam = state_.T_world_cam;
     result.timings.total_ms = Millis(start);
     return result;
   }
 
-  const Pose T_cw_new = est.T_cam_world;
+  UpdateMotion(w, fine);
+  result.state = TrackingState::kOk;
+  result.T_world_cam = state_.T_world_cam;
+  result.covariance = fine.est.covariance;
+
+  const auto t_kf = Clock::now();
+  result.keyframe_added = DecideKeyFrame(w, fine, result.searched);
+  result.timings.keyframe_ms = Millis(t_kf);
+  result.timings.total_ms = Millis(start);
+  return result;
+}
+
+TrackingResult Tracker::Initialize(const std::shared_ptr<Frame>& frame, TrackingResult result) {
+  bool map_empty;
+  {
+    auto lock = map_->ReadLock();
+    map_empty = map_->keyframes.empty();
+  }
+  if (!map_empty) {
+    // Another tracker built this map: this one needs a pose (SetPose / relocalizer).
+    result.state = TrackingState::kNotInitialized;
+    result.reason = LostReason::kNotRegistered;
+    return result;
+  }
+  frame->DetectCorners(options_.tracker.corners);  // the first keyframe (or the KLT start)
+  if (options_.mode == DepthMode::kMono) return InitializeMono(frame, result);
+  MAVCORE_CHECK(frame->HasDepth(), "mode " << DepthModeName(options_.mode)
+                                           << " needs a depth image on the first frame");
+  KeyFrameCandidate kf;
+  kf.tracker = id_;
+  kf.frame = frame;
+  kf.camera = camera_;
+  kf.T_world_cam = state_.T_world_cam;
+  kf.use_depth_for_points = true;
+  try {
+    SetReference(mapper_->InitializeFromDepth(kf), state_.T_world_cam);
+  } catch (const std::invalid_argument&) {
+    // Not enough depth or texture yet (e.g. a black frame): try again next frame.
+    result.state = TrackingState::kNotInitialized;
+    result.reason = LostReason::kNoDepth;
+    return result;
+  }
+  state_.state = TrackingState::kOk;
+  state_.has_last = true;
+  state_.last_timestamp = frame->timestamp;
+  RecordPublished(frame->timestamp);  // the map's origin; velocity zero
+  state_.frames_since_keyframe = 0;
+  result.state = TrackingState::kOk;
+  result.T_world_cam = state_.T_world_cam;
+  result.covariance = Eigen::Matrix<double, 6, 6>::Identity() * 1e-12;  // the map's origin
+  result.keyframe_added = true;
+  return result;
+}
+
+void Tracker::TakeSnapshot(FrameWork& w) {
+  // Constant-velocity prediction (thesis 3.1.1), none while lost.
+  w.lost = state_.state == TrackingState::kLost;
+  w.dt = state_.has_last ? w.timestamp - state_.last_timestamp : 0.0;
+  auto lock = map_->ReadLock();
+  // The last pose was estimated against the map as it was then; bring it to the
+  // map as it is now (in this same lock, so pose and snapshot agree).
+  ReanchorLocked();
+  w.T_cw_last = state_.T_world_cam.inverse();
+  w.T_cw_pred = w.lost ? w.T_cw_last : ExpSE3(state_.velocity * w.dt) * w.T_cw_last;
+  std::unordered_map<int, int> index;
+  index.reserve(map_->keyframes.size());
+  const Eigen::Vector3d centre = w.T_cw_pred.inverse().translation();
+  for (const auto& [kid, kf] : map_->keyframes) {
+    index[kid] = static_cast<int>(w.keyframes.size());
+    w.keyframes.push_back(KeyFrameRef{kid, kf.frame, kf.camera, kf.T_world_cam.inverse()});
+    const double d = (kf.T_world_cam.translation() - centre).norm();
+    if (d < w.nearest_keyframe) {
+      w.nearest_keyframe = d;
+      w.nearest_depth = kf.mean_depth;
+      w.nearest_angle =
+          Eigen::AngleAxisd(kf.T_world_cam.linear().transpose() * w.T_cw_pred.linear().transpose())
+              .angle();
+    }
+  }
+  w.candidates.reserve(map_->points.size());
+  for (const auto& [pid, p] : map_->points) {
+    auto it = index.find(p.source_keyframe);
+    if (it == index.end()) continue;
+    const Eigen::Vector3d pc = w.T_cw_pred * p.position;
+    if (pc.z() < 1e-3) continue;
+    if (!camera_.InImage(camera_.Project(pc), 0.0)) continue;
+    Candidate c;
+    c.point = pid;
+    c.position = p.position;
+    c.source = it->second;
+    c.source_level = p.source_level;
+    c.source_uv = ZeroToLevel(p.source_uv, p.source_level);
+    w.candidates.push_back(c);
+  }
+  lock.unlock();
+  for (size_t i = 0; i < w.candidates.size(); ++i) {
+    if (Project(w.T_cw_pred, w.keyframes, &w.candidates[i]))
+      w.visible.push_back(static_cast<int>(i));
+  }
+}
+
+std::vector<PoseMeasurement> Tracker::Measurements(const FrameWork& w,
+                                                   const std::vector<Match>& matches,
+                                                   bool with_depth) const {
+  const TrackerOptions& to = options_.tracker;
+  std::vector<PoseMeasurement> ms;
+  ms.reserve(matches.size());
+  for (const Match& m : matches) {
+    PoseMeasurement pm;
+    pm.point_world = w.candidates[m.candidate].position;
+    pm.uv = m.uv;
+    pm.sigma = to.pixel_sigma * static_cast<double>(1 << m.level);
+    if (with_depth) {
+      const float z = w.frame->DepthAt(m.uv.x(), m.uv.y());
+      if (z > 0) {
+        pm.depth = z;
+        pm.depth_sigma = to.depth_sigma_a + to.depth_sigma_b * z * z;
+      }
+    }
+    ms.push_back(pm);
+  }
+  return ms;
+}
+
+Pose Tracker::CoarseStage(FrameWork& w, const Pose& T_start) {
+  const TrackerOptions& to = options_.tracker;
+  std::vector<int> coarse;
+  for (int i : w.visible) {
+    if (w.candidates[i].level >= to.coarse_min_level) coarse.push_back(i);
+  }
+  if (static_cast<int>(coarse.size()) < 10) return T_start;
+  const std::vector<Match> matches =
+      Search(*w.frame, w.keyframes, w.candidates, Spread(coarse, to.coarse_points), T_start,
+             to.coarse_radius, w.lost);
+  if (matches.size() < 10) return T_start;
+  const PoseEstimate est =
+      OptimizePose(camera_, Measurements(w, matches, false), T_start, to.pose_iterations);
+  return est.num_inliers >= 8 ? est.T_cam_world : T_start;
+}
+
+Tracker::FineResult Tracker::FineStage(FrameWork& w, const Pose& T_start) {
+  const TrackerOptions& to = options_.tracker;
+  const bool rgbd = options_.mode == DepthMode::kRgbd;
+  const bool mono = options_.mode == DepthMode::kMono;
+  FineResult f;
+  f.searched = Spread(w.visible, to.fine_points);
+  f.matches = Search(*w.frame, w.keyframes, w.candidates, f.searched, T_start,
+                     w.lost ? to.coarse_radius : to.fine_radius, w.lost);
+  f.measurements = Measurements(w, f.matches, rgbd || !mono);
+  std::vector<PoseMeasurement> pose_measurements = f.measurements;
+  if (!rgbd) {
+    for (PoseMeasurement& m : pose_measurements) m.depth = m.depth_sigma = 0.0;
+  }
+  f.est = OptimizePose(camera_, pose_measurements, T_start, to.pose_iterations);
+  return f;
+}
+
+LostReason Tracker::Accept(const FrameWork& w, const FineResult& fine,
+                           TrackingResult* result) const {
+  const TrackerOptions& to = options_.tracker;
+  const PoseEstimate& est = fine.est;
+  const bool mono = options_.mode == DepthMode::kMono;
+  result->searched = static_cast<int>(fine.searched.size());
+  result->matched = static_cast<int>(fine.matches.size());
+  result->inliers = est.num_inliers;
+  result->quality =
+      result->searched > 0 ? static_cast<double>(est.num_inliers) / result->searched : 0.0;
+  if (static_cast<int>(w.visible.size()) < to.min_inliers) return LostReason::kFewVisiblePoints;
+  if (!est.converged) return LostReason::kNotConverged;
+  if (est.num_inliers < to.min_inliers) return LostReason::kFewInliers;
+  if (est.num_inliers < to.min_inlier_ratio * std::max<int>(1, result->matched)) {
+    return LostReason::kLowInlierRatio;
+  }
+  // Algorithm 1: scale between the visual map and the depth image. On a metric map
+  // it stays near 1; far from 1 the pose is wrong (e.g. a false patch lock).
+  if (!mono && w.frame->HasDepth()) {
+    std::vector<double> visual, metric;
+    for (size_t i = 0; i < fine.matches.size(); ++i) {
+      const PoseMeasurement& m = fine.measurements[i];
+      if (!est.inlier[i] || m.depth <= 0) continue;
+      visual.push_back((est.T_cam_world * m.point_world).norm());   // (3.7)
+      metric.push_back(camera_.Backproject(m.uv, m.depth).norm());  // (3.8)
+    }
+    if (visual.size() >= 10) {
+      const ScaleEstimate s = EstimateScale(visual, metric);
+      result->scale = s.scale;
+      result->scale_inliers = s.num_kept;
+      const double gate = options_.mode == DepthMode::kDepthFirstFrame
+                              ? to.max_scale_deviation
+                              : to.max_metric_scale_deviation;
+      if (s.num_kept >= 10 && std::abs(s.scale - 1.0) > gate) return LostReason::kScaleGate;
+    }
+  }
+  if (w.lost) {
+    // Leaving LOST from a stale pose with a wide search is where false locks happen:
+    // demand twice the inliers, a clear majority of the matches and, with depth, a
+    // scale consistent with the metric map within 5%.
+    const bool strong = est.num_inliers >= 2 * to.min_inliers &&
+                        est.num_inliers >= 0.5 * result->matched &&
+                        (mono || !w.frame->HasDepth() ||
+                         (result->scale_inliers >= 10 && std::abs(result->scale - 1.0) < 0.05));
+    if (!strong) return LostReason::kRecoveryCheck;
+  }
+  if (!MotionIsPlausible(est.T_cam_world, w.T_cw_last, w.timestamp))
+    return LostReason::kMotionCheck;
+  return LostReason::kNone;
+}
+
+void Tracker::RecordSearchStatistics(const FrameWork& w, const FineResult& fine, bool accepted) {
+  auto lock = map_->WriteLock();
+  for (int index : fine.searched) {
+    auto it = map_->points.find(w.candidates[index].point);
+    if (it != map_->points.end()) ++it->second.times_searched;
+  }
+  if (!accepted) return;
+  for (size_t i = 0; i < fine.matches.size(); ++i) {
+    if (!fine.est.inlier[i]) continue;
+    auto it = map_->points.find(w.candidates[fine.matches[i].candidate].point);
+    if (it != map_->points.end()) ++it->second.times_found;
+  }
+}
+
+void Tracker::MarkLost(double timestamp) {
+  state_.state = TrackingState::kLost;
+  state_.velocity.setZero();
+  state_.good_streak = 0;
+  state_.last_timestamp = timestamp;
+  state_.has_last = true;
+}
+
+void Tracker::UpdateMotion(const FrameWork& w, const FineResult& fine) {
+  const Pose T_cw_new = fine.est.T_cam_world;
   // Motion model update and prediction error scales (for the next search radius).
-  if (!lost && dt > 0) {
-    const Eigen::Matrix<double, 6, 1> error = LogSE3(T_cw_new * T_cw_pred.inverse());
+  if (!w.lost && w.dt > 0) {
+    const Eigen::Matrix<double, 6, 1> error = LogSE3(T_cw_new * w.T_cw_pred.inverse());
     state_.sigma_translation = 0.7 * state_.sigma_translation + 0.3 * error.head<3>().norm();
     state_.sigma_rotation = 0.7 * state_.sigma_rotation + 0.3 * error.tail<3>().norm();
-  }
-  if (dt > 0 && !lost) {
-    state_.velocity = 0.9 * LogSE3(T_cw_new * T_cw_last.inverse()) / dt;  // damped as PTAM
+    state_.velocity = 0.9 * LogSE3(T_cw_new * w.T_cw_last.inverse()) / w.dt;  // damped as PTAM
   } else {
     state_.velocity.setZero();
   }
   state_.T_world_cam = T_cw_new.inverse();
-  {
-    // The reference keyframe: the source of most inliers (the map region this pose
-    // is tied to).
-    std::vector<int> votes(keyframes.size(), 0);
-    for (size_t i = 0; i < matches.size(); ++i) {
-      if (est.inlier[i]) ++votes[candidates[matches[i].candidate].source];
-    }
-    const int best = static_cast<int>(std::max_element(votes.begin(), votes.end()) - votes.begin());
-    SetReference(keyframes[best].id, keyframes[best].T_cam_world.inverse());
+  // The reference keyframe: the source of most inliers (the map region this pose is
+  // tied to).
+  std::vector<int> votes(w.keyframes.size(), 0);
+  for (size_t i = 0; i < fine.matches.size(); ++i) {
+    if (fine.est.inlier[i]) ++votes[w.candidates[fine.matches[i].candidate].source];
   }
-  state_.last_timestamp = timestamp;
+  const int best = static_cast<int>(std::max_element(votes.begin(), votes.end()) - votes.begin());
+  SetReference(w.keyframes[best].id, w.keyframes[best].T_cam_world.inverse());
+  state_.last_timestamp = w.timestamp;
   state_.has_last = true;
   state_.state = TrackingState::kOk;
-  RecordPublished(timestamp);
+  RecordPublished(w.timestamp);
   ++state_.frames_since_keyframe;
-  result.state = TrackingState::kOk;
-  result.T_world_cam = state_.T_world_cam;
-  result.covariance = est.covariance;
+}
 
-  // --- Keyframe decision.
-  const auto t_kf = Clock::now();
+bool Tracker::DecideKeyFrame(const FrameWork& w, const FineResult& fine, int searched) {
   const MapperOptions& mo = options_.mapper;
-  const bool moved = nearest_keyframe > mo.keyframe_distance_ratio * nearest_depth ||
-                     nearest_angle > mo.keyframe_angle_deg * M_PI / 180.0;
+  const TrackerOptions& to = options_.tracker;
+  const bool moved = w.nearest_keyframe > mo.keyframe_distance_ratio * w.nearest_depth ||
+                     w.nearest_angle > mo.keyframe_angle_deg * M_PI / 180.0;
   // Weak: few of the searched points were found (the map covers the view poorly).
   // Against the searched points, not all visible ones: at most fine_points are
   // searched, so a large map made every frame "weak" and every 5th a keyframe.
-  const bool weak = est.num_inliers < mo.keyframe_min_match_ratio * std::max(1, result.searched) &&
-                    result.searched > to.min_inliers;
-  if (state_.frames_since_keyframe >= mo.keyframe_min_frames && (moved || weak) &&
-      (mo.synchronous || mapper_->Pending() <= 1)) {  // at most one waiting, as PTAM
-    frame->DetectCorners(options_.tracker.corners);   // all levels, before it is shared
-    KeyFrameCandidate kf;
-    kf.tracker = id_;
-    kf.frame = frame;
-    kf.camera = camera_;
-    kf.T_world_cam = state_.T_world_cam;
-    kf.use_depth_for_points =
-        options_.mode == DepthMode::kRgbd || options_.mode == DepthMode::kDepthEveryFrame;
-    kf.reference_keyframe = state_.reference_keyframe;
-    kf.reference_T_world_kf = state_.reference_T_world_kf;
-    for (size_t i = 0; i < matches.size(); ++i) {
-      if (!est.inlier[i]) continue;
-      kf.matches.emplace_back(
-          candidates[matches[i].candidate].point,
-          Observation{-1, matches[i].level, matches[i].uv, measurements[i].depth});
-    }
-    mapper_->Submit(std::move(kf));
-    state_.frames_since_keyframe = 0;
-    result.keyframe_added = true;
+  const bool weak = fine.est.num_inliers < mo.keyframe_min_match_ratio * std::max(1, searched) &&
+                    searched > to.min_inliers;
+  if (state_.frames_since_keyframe < mo.keyframe_min_frames || !(moved || weak)) return false;
+  if (!mo.synchronous && mapper_->Pending() > 1) return false;  // at most one waiting, as PTAM
+  w.frame->DetectCorners(options_.tracker.corners);             // all levels, before it is shared
+  KeyFrameCandidate kf;
+  kf.tracker = id_;
+  kf.frame = w.frame;
+  kf.camera = camera_;
+  kf.T_world_cam = state_.T_world_cam;
+  kf.use_depth_for_points =
+      options_.mode == DepthMode::kRgbd || options_.mode == DepthMode::kDepthEveryFrame;
+  kf.reference_keyframe = state_.reference_keyframe;
+  kf.reference_T_world_kf = state_.reference_T_world_kf;
+  for (size_t i = 0; i < fine.matches.size(); ++i) {
+    if (!fine.est.inlier[i]) continue;
+    const Match& m = fine.matches[i];
+    kf.matches.emplace_back(w.candidates[m.candidate].point,
+                            Observation{-1, m.level, m.uv, fine.measurements[i].depth});
   }
-  result.timings.keyframe_ms = Millis(t_kf);
-  result.timings.total_ms = Millis(start);
-  return result;
+  mapper_->Submit(std::move(kf));
+  state_.frames_since_keyframe = 0;
+  return true;
 }
 
 TrackingResult Tracker::InitializeMono(const std::shared_ptr<Frame>& frame, TrackingResult result) {

@@ -13,11 +13,28 @@
 #include "slam/map.h"
 #include "slam/mapper.h"
 #include "slam/options.h"
+#include "slam/pose_optimizer.h"
 
 namespace mavcore::slam {
 
 enum class TrackingState { kNotInitialized, kInitializing, kOk, kLost };
 const char* TrackingStateName(TrackingState state);
+
+// Why a frame got no pose (TrackingResult::reason). Every rejection names one, so a
+// run can say how often each check fired (timings.csv, the run summary).
+enum class LostReason {
+  kNone,              // tracked (or initializing normally)
+  kNoDepth,           // first frame: too few corners with a valid depth to start a map
+  kNotRegistered,     // the map was built by another tracker and this one has no pose yet
+  kFewVisiblePoints,  // too few map points project into the predicted view
+  kNotConverged,      // the robust pose refinement diverged
+  kFewInliers,        // fewer inliers than min_inliers
+  kLowInlierRatio,    // inliers / matches below min_inlier_ratio
+  kScaleGate,         // Algorithm 1's visual/depth scale ratio off 1 (a false lock)
+  kRecoveryCheck,     // leaving LOST: the stricter re-acquisition checks failed
+  kMotionCheck,       // unreachable from the last published pose with bounded accelerations
+};
+const char* LostReasonName(LostReason reason);
 
 struct StageTimings {
   double frame_ms = 0.0;       // pyramid and corners
@@ -41,6 +58,7 @@ struct TrackingResult {
   int searched = 0;
   int matched = 0;
   int inliers = 0;
+  LostReason reason = LostReason::kNone;
   bool keyframe_added = false;
   // Algorithm 1 scale ratio (visual / depth distances) of this frame, 0 when not computed.
   double scale = 0.0;
@@ -116,6 +134,58 @@ class Tracker {
     int level;
   };
 
+  // What the stages of one frame share: the frame, the map snapshot taken under the
+  // read lock and the motion-model prediction.
+  struct FrameWork {
+    std::shared_ptr<Frame> frame;
+    double timestamp = 0.0;
+    bool lost = false;  // the tracker was LOST before this frame
+    double dt = 0.0;    // since the last tracked or lost frame
+    Pose T_cw_last = Pose::Identity();
+    Pose T_cw_pred = Pose::Identity();
+    std::vector<KeyFrameRef> keyframes;
+    std::vector<Candidate> candidates;
+    std::vector<int> visible;  // candidates projecting into the predicted view
+    // The keyframe closest to the prediction (keyframe decision).
+    double nearest_keyframe = 1e300;
+    double nearest_angle = 1e300;
+    double nearest_depth = 1.0;
+  };
+  // The fine stage's outcome: the searched candidates, matches, their measurements
+  // (with depth whenever the frame has it) and the refined pose.
+  struct FineResult {
+    std::vector<int> searched;
+    std::vector<Match> matches;
+    std::vector<PoseMeasurement> measurements;
+    PoseEstimate est;
+  };
+
+  TrackingResult TrackImpl(const cv::Mat& gray, const cv::Mat& depth, double timestamp);
+  // The first frame: a map from depth (or the monocular two-view start).
+  TrackingResult Initialize(const std::shared_ptr<Frame>& frame, TrackingResult result);
+  // Stage "prediction": re-anchoring, constant-velocity prediction and the map
+  // snapshot under the shared lock.
+  void TakeSnapshot(FrameWork& w);
+  // Stage "coarse": few points on the coarse levels, wide radius; returns the
+  // refined pose (or `T_start` when too few coarse matches).
+  Pose CoarseStage(FrameWork& w, const Pose& T_start);
+  // Stage "fine": every level, small radius around `T_start`.
+  FineResult FineStage(FrameWork& w, const Pose& T_start);
+  // Stage "accept": the checks a pose must pass before it is published, in order;
+  // fills the result's counts and Algorithm 1 ratio. kNone when accepted.
+  LostReason Accept(const FrameWork& w, const FineResult& fine, TrackingResult* result) const;
+  // Point statistics for culling (times searched / found), one short exclusive lock.
+  void RecordSearchStatistics(const FrameWork& w, const FineResult& fine, bool accepted);
+  // Stage "motion update": the published pose, velocity, prediction error scales
+  // and the reference keyframe.
+  void UpdateMotion(const FrameWork& w, const FineResult& fine);
+  // Stage "keyframe decision": proposes the frame to the mapper when it adds view.
+  bool DecideKeyFrame(const FrameWork& w, const FineResult& fine, int searched);
+  // A LOST frame: the last good pose kept, the motion model reset.
+  void MarkLost(double timestamp);
+
+  std::vector<PoseMeasurement> Measurements(const FrameWork& w, const std::vector<Match>& matches,
+                                            bool with_depth) const;
   // False when T_cam_world is farther from the motion-model extrapolation of the
   // last published pose (T_cw_last_good, re-anchored) than TrackerOptions' bounded
   // accelerations allow: a false lock or a slid map region jumps in one frame.
@@ -128,7 +198,6 @@ class Tracker {
                                     const std::vector<Candidate>& candidates,
                                     const std::vector<int>& chosen, const Pose& T_a,
                                     const Pose& T_b);
-  TrackingResult TrackImpl(const cv::Mat& gray, const cv::Mat& depth, double timestamp);
   bool Project(const Pose& T_cam_world, const std::vector<KeyFrameRef>& keyframes,
                Candidate* c) const;
   std::vector<Match> Search(const Frame& frame, const std::vector<KeyFrameRef>& keyframes,

@@ -23,6 +23,20 @@ _STATES = {
 }
 
 
+# Why a frame got no pose (SlamEstimate.reason), in the order the tracker checks.
+LOST_REASONS = (
+    "no_depth",  # first frame: too few corners with a valid depth to start a map
+    "not_registered",  # another tracker built the map; this one has no pose yet
+    "few_visible_points",  # too few map points project into the predicted view
+    "not_converged",  # the robust pose refinement diverged
+    "few_inliers",  # fewer inliers than tracker.min_inliers
+    "low_inlier_ratio",  # inliers / matches below tracker.min_inlier_ratio
+    "scale_gate",  # Algorithm 1 visual/depth scale ratio off 1: a false lock
+    "recovery_check",  # leaving LOST: the stricter re-acquisition checks failed
+    "motion_check",  # unreachable from the last pose with bounded accelerations
+)
+
+
 @dataclass
 class SlamEstimate:
     """One tracked frame.
@@ -30,7 +44,8 @@ class SlamEstimate:
     ``T_world_cam`` is meaningful only when ``state == "ok"``; otherwise it is the
     last good pose and ``covariance`` is huge. ``covariance`` is the 6x6 world-frame
     covariance of (translation, rotation) of ``T_world_cam`` (marginal of the
-    tracking problem). ``scale`` is Algorithm 1's visual/depth distance ratio
+    tracking problem). ``reason`` says why a frame has no pose (``"none"`` when
+    tracked; see :data:`LOST_REASONS`). ``scale`` is Algorithm 1's visual/depth distance ratio
     (1 on a metric map; 0 when not computed). ``timings`` are per stage, in ms.
     """
 
@@ -43,6 +58,7 @@ class SlamEstimate:
     matched: int
     searched: int
     keyframe_added: bool
+    reason: str
     scale: float
     timings: dict[str, float] = field(default_factory=dict)
 
@@ -62,6 +78,7 @@ class SlamEstimate:
             matched=r.matched,
             searched=r.searched,
             keyframe_added=r.keyframe_added,
+            reason=r.reason,
             scale=r.scale,
             timings=dict(r.timings),
         )
