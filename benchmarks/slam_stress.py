@@ -46,12 +46,12 @@ def main() -> None:
     parser.add_argument("--out", type=Path, help="also write the table (markdown) here")
     args = parser.parse_args()
 
+    from mavcore.eval import ate
+    from mavcore.io.sequence import open_sequence
+    from mavcore.slam import SlamConfig
+    from mavcore.slam.run import run_slam
     from rich.progress import Progress
     from slam_tables import generated, report
-
-    from mavcore.eval import ate
-    from mavcore.slam import SlamConfig
-    from mavcore.slam.run import open_sequence, run_slam
 
     rows = []
     busy: list[mp.Process] = []

@@ -57,8 +57,9 @@ def peak_mb() -> float:
 def worker(seq_path: str, mode: str, detector: str) -> dict:
     """One SLAM run (in its own process)."""
     from mavcore.eval import ate, rpe
+    from mavcore.io.sequence import open_sequence
     from mavcore.slam import SlamConfig
-    from mavcore.slam.run import open_sequence, run_slam
+    from mavcore.slam.run import run_slam
 
     seq = open_sequence(seq_path)
     config = SlamConfig(mode=mode)
@@ -96,7 +97,7 @@ def worker(seq_path: str, mode: str, detector: str) -> dict:
 def decode_ms(seq_path: Path, frames: int = 60) -> float:
     """CPU ms per frame to decode a frame (RGB and depth PNG) as the SLAM run does:
     the share of the whole-process time that no SLAM change can remove."""
-    from mavcore.slam.run import open_sequence
+    from mavcore.io.sequence import open_sequence
 
     seq = open_sequence(seq_path)
     n = min(frames, len(seq))
@@ -110,8 +111,8 @@ def open3d_worker(seq_path: str) -> dict:
     """Open3D's frame-to-frame RGB-D odometry (hybrid term), poses chained."""
     import open3d as o3d
     from mavcore.eval import ate
+    from mavcore.io.sequence import open_sequence, prefetch
     from mavcore.io.trajectory import Trajectory
-    from mavcore.slam.run import open_sequence, prefetch
 
     seq = open_sequence(seq_path)
     cam = seq.camera

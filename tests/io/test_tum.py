@@ -10,8 +10,9 @@ import pytest
 from mavcore.camera import PinholeCamera
 from mavcore.errors import DataFormatError
 from mavcore.geometry import euler_zyx_to_rotation, make_pose
+from mavcore.io.association import associate
 from mavcore.io.trajectory import Trajectory, read_tum_trajectory, write_tum_trajectory
-from mavcore.io.tum import TumSequence, associate, read_file_list
+from mavcore.io.tum import TumSequence, read_file_list
 
 
 def _trajectory(n: int = 50) -> Trajectory:

@@ -27,3 +27,19 @@ def test_real_frame_maps_in_front_of_the_camera(tum_fr1_xyz_excerpt, tmp_path):
     assert len(read_ply(paths["dense"])) == builder.stats.points
     # The camera's own cell is free space, seen through by every ray.
     assert builder.occupancy.state_at(T_world_cam[:3, 3])[0] == Occupancy.FREE
+
+
+@pytest.mark.realdata
+def test_cli_map_on_euroc(euroc_v101, tmp_path):
+    """`mavcore map` on an EuRoC folder: stereo depth posed by the camera's ground truth."""
+    from mavcore.cli.main import app
+    from typer.testing import CliRunner
+
+    out = tmp_path / "map"
+    result = CliRunner().invoke(
+        app, ["map", str(euroc_v101), "--out", str(out), "--max-frames", "5", "--no-progress"]
+    )
+    assert result.exit_code == 0, result.output
+    for name in ("dense.ply", "occupancy.bt", "cubes.txt", "map.png", "config.yaml"):
+        assert (out / name).is_file(), name
+    assert "5 taken" in result.output

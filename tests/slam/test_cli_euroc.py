@@ -7,8 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from mavcore.io.sequence import open_sequence
 from mavcore.slam import SlamConfig
-from mavcore.slam.run import open_sequence, run_slam
+from mavcore.slam.run import run_slam
 from typer.testing import CliRunner
 
 

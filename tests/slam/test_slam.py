@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 from mavcore.errors import DataFormatError
 from mavcore.eval import ate
+from mavcore.io.sequence import open_sequence
 from mavcore.slam import Slam, SlamConfig, estimate_scale
-from mavcore.slam.run import open_sequence, run_slam
+from mavcore.slam.run import run_slam
 
 
 def _run(seq_dir: Path, mode: str, synchronous: bool = False):

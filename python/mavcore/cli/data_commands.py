@@ -25,11 +25,12 @@ def info(
     sequence: Path = typer.Argument(..., help="TUM RGB-D folder or EuRoC/ASL folder (with mav0/)."),
 ) -> None:
     """Frames, duration, rates and ground-truth coverage of a sequence."""
-    table = Table(title=str(sequence), show_header=False)
-    if (sequence / "mav0").is_dir() or (sequence / "cam0").is_dir():
-        from mavcore.io.euroc import EurocSequence
+    from mavcore.io.euroc import EurocSequence
+    from mavcore.io.formats import read_dataset
 
-        seq = EurocSequence(sequence)
+    table = Table(title=str(sequence), show_header=False)
+    seq = read_dataset(sequence)
+    if isinstance(seq, EurocSequence):
         table.add_row("format", "EuRoC / ASL")
         for cam in (seq.cam0, seq.cam1):
             if cam is None:
@@ -50,9 +51,6 @@ def info(
             )
         frame_times = seq.cam0.timestamps
     else:
-        from mavcore.io.tum import TumSequence
-
-        seq = TumSequence(sequence)
         table.add_row("format", "TUM RGB-D")
         table.add_row(
             "camera",
@@ -107,7 +105,7 @@ def evaluate(
     """ATE RMSE (after alignment) and RPE per frame and per second, via evo."""
     from mavcore.eval import evaluate as run_evaluation
     from mavcore.eval import plot_evaluation
-    from mavcore.io.trajectory import read_trajectory
+    from mavcore.io.formats import read_trajectory
 
     gt = read_trajectory(groundtruth)
     est = read_trajectory(estimate)

@@ -11,22 +11,24 @@ from pathlib import Path
 
 import typer
 from rich.console import Console
-from rich.table import Table
 
 console = Console()
 
 
 def demo(
     out: Path = typer.Option(Path("out/demo"), "--out", "-o", help="Output folder."),
-    mode: str = typer.Option("rgbd", "--mode", "-m", help="SLAM use of depth (see `mavcore slam --help`)."),
+    mode: str = typer.Option(
+        "rgbd", "--mode", "-m", help="SLAM use of depth (see `mavcore slam --help`)."
+    ),
     no_progress: bool = typer.Option(False, "--no-progress", help="No progress bars."),
 ) -> None:
     """Render (once) the embedded default sequence, run SLAM on it, evaluate, and map it."""
-    from mavcore.io.tum import TumSequence
+    from mavcore.io.sequence import open_sequence
     from mavcore.mapping.builder import build_from_sequence
+    from mavcore.report import metrics_table
     from mavcore.slam import SlamConfig
-    from mavcore.slam.cli import write_outputs
-    from mavcore.slam.run import open_sequence, run_slam
+    from mavcore.slam.report import SUMMARY_KEYS, write_outputs
+    from mavcore.slam.run import run_slam
     from mavcore.synth import default_sequence
 
     config = SlamConfig(mode=mode)  # type: ignore[arg-type]  # a bad --mode fails before rendering
@@ -38,16 +40,13 @@ def demo(
     metrics = write_outputs(run, data, slam_out)
     if run.count("ok") < 2:
         raise ValueError(f"{sequence}: SLAM tracked {run.count('ok')} frames, too few to map")
-    builder = build_from_sequence(TumSequence(sequence), run.trajectory, progress=not no_progress)
+    builder = build_from_sequence(data, run.trajectory, progress=not no_progress)
     # The SLAM world is the first camera's frame (y down): its -y is the picture's "up".
     map_paths = builder.write(out / "map", run.slam.points(), up=(0.0, -1.0, 0.0))
 
-    table = Table(title=f"mavcore demo: {data.name} [{mode}]", show_header=False)
-    for key in ("frames", "tracked", "lost", "keyframes", "points", "frames_per_second",
-                "tracking_ms_median", "ate_rmse_m", "rpe_frame_rmse_m"):
-        if key in metrics:
-            value = metrics[key]
-            table.add_row(key, f"{value:.4f}" if isinstance(value, float) else str(value))
+    table = metrics_table(
+        f"mavcore demo: {data.name} [{mode}]", metrics, SUMMARY_KEYS, header=False
+    )
     table.add_row("SLAM outputs", str(slam_out))
     for name, path in map_paths.items():
         table.add_row(name, str(path))

@@ -43,6 +43,7 @@ from mavcore.fusion.pareto import (
 )
 from mavcore.fusion.runner import Estimate, error_norms, run_pareto, run_sckf, vision_only
 from mavcore.fusion.trajectories import TIME_LAWS, TimeLaw, circle_motion
+from mavcore.report import TableData
 
 FloatArray = NDArray[np.float64]
 Mode = Literal["sync", "async"]
@@ -367,44 +368,6 @@ def knee_table(res: ScenarioResult) -> TableData:
 
 
 # ----------------------------------------------------------------------------- tables
-
-
-@dataclass
-class TableData:
-    """A small table: written as markdown and CSV, printed with rich."""
-
-    name: str
-    title: str
-    header: list[str]
-    rows: list[list[str]]
-
-    def markdown(self) -> str:
-        def row(cells: list[str]) -> str:  # a literal | inside a cell must be escaped
-            return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"
-
-        lines = [f"**{self.title}**", "", row(self.header), "|" + "---|" * len(self.header)]
-        lines += [row(r) for r in self.rows]
-        return "\n".join(lines) + "\n"
-
-    def write(self, out_dir: Path) -> None:
-        import csv
-
-        out_dir.mkdir(parents=True, exist_ok=True)
-        (out_dir / f"{self.name}.md").write_text(self.markdown())
-        with (out_dir / f"{self.name}.csv").open("w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(self.header)
-            w.writerows(self.rows)
-
-    def rich(self):  # noqa: ANN201 - rich is imported lazily
-        from rich.table import Table
-
-        table = Table(title=self.title)
-        for h in self.header:
-            table.add_column(h)
-        for r in self.rows:
-            table.add_row(*r)
-        return table
 
 
 def _cell(values: FloatArray) -> str:

@@ -18,6 +18,7 @@ from mavcore.camera import PinholeCamera
 from mavcore.config import read_yaml
 from mavcore.errors import DataFormatError
 from mavcore.geometry import quat_to_rotation
+from mavcore.io.association import associate
 from mavcore.io.images import read_gray
 from mavcore.io.textfiles import check_timestamps, iter_rows, read_numeric_table
 from mavcore.io.trajectory import Trajectory, read_tum_trajectory
@@ -199,8 +200,6 @@ class EurocSequence:
         """(cam0 index, cam1 index) of frames taken together (hardware-synchronized stereo)."""
         if self.cam1 is None:
             return []
-        from mavcore.io.tum import associate
-
         return associate(self.cam0.timestamps, self.cam1.timestamps, max_dt=max_dt)
 
 

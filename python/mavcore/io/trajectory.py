@@ -88,17 +88,6 @@ def read_tum_trajectory(path: str | Path) -> Trajectory:
     return Trajectory(table[:, 0], poses)
 
 
-def read_trajectory(path: str | Path) -> Trajectory:
-    """A trajectory in TUM format, or an EuRoC/ASL ground-truth csv (``.csv``: ns,
-    position, quaternion w x y z, ...)."""
-    path = Path(path)
-    if path.suffix.lower() == ".csv":
-        from mavcore.io.euroc import read_asl_groundtruth
-
-        return read_asl_groundtruth(path)[0]
-    return read_tum_trajectory(path)
-
-
 def write_tum_trajectory(
     path: str | Path, trajectory: Trajectory, header: str | None = None
 ) -> None:

@@ -1,9 +1,7 @@
 """TUM RGB-D benchmark folders: ``rgb.txt``, ``depth.txt``, ``groundtruth.txt``,
 ``accelerometer.txt`` (and mavcore's ``imu.txt``, ``camera.yaml``).
 
-RGB and depth images are associated by nearest timestamp within ``max_dt`` after
-adding ``offset`` to the depth stamps, each depth image used at most once, as the
-benchmark's ``associate.py`` does (greedy on the smallest differences).
+RGB and depth images are associated by :func:`mavcore.io.association.associate`.
 """
 
 from __future__ import annotations
@@ -16,6 +14,7 @@ import numpy as np
 
 from mavcore.camera import CAMERA_PRESETS, PinholeCamera
 from mavcore.errors import DataFormatError
+from mavcore.io.association import associate
 from mavcore.io.images import read_depth_png, read_gray, read_rgb
 from mavcore.io.textfiles import check_timestamps, iter_rows, read_numeric_table
 from mavcore.io.trajectory import Trajectory, read_tum_trajectory
@@ -60,44 +59,6 @@ def read_file_list(path: str | Path) -> tuple[np.ndarray, list[Path]]:
     arr = np.array(stamps, dtype=float)
     check_timestamps(path, arr, np.array(lines))
     return arr, files
-
-
-def associate(
-    first: np.ndarray, second: np.ndarray, max_dt: float = 0.02, offset: float = 0.0
-) -> list[tuple[int, int]]:
-    """Index pairs (i, j) matching ``first[i]`` with ``second[j] + offset``.
-
-    Greedy on increasing |difference|, each index used once, differences above
-    ``max_dt`` rejected; pairs sorted by i."""
-    if max_dt <= 0:
-        raise ValueError(f"max_dt must be positive, got {max_dt}")
-    a = np.asarray(first, dtype=float)
-    b = np.asarray(second, dtype=float) + offset
-    if len(a) == 0 or len(b) == 0:
-        return []
-    # Every pair within max_dt is a candidate, as in associate.py: when ``second`` is
-    # denser than ``first``, a neighbour taken by another image leaves the next one.
-    order = np.argsort(b, kind="stable")
-    b_sorted = b[order]
-    lo = np.searchsorted(b_sorted, a - max_dt, side="left")
-    hi = np.searchsorted(b_sorted, a + max_dt, side="right")
-    candidates: list[tuple[float, int, int]] = []
-    for i in range(len(a)):
-        for j in order[lo[i] : hi[i]]:
-            d = abs(a[i] - b[j])
-            if d < max_dt:
-                candidates.append((d, i, j))
-    candidates.sort()
-    used_a: set[int] = set()
-    used_b: set[int] = set()
-    pairs = []
-    for _, i, j in candidates:
-        if i in used_a or j in used_b:
-            continue
-        used_a.add(i)
-        used_b.add(j)
-        pairs.append((int(i), int(j)))
-    return sorted(pairs)
 
 
 def _camera_for(folder: Path) -> PinholeCamera:

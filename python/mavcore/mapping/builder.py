@@ -12,6 +12,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mavcore.camera import PinholeCamera
+from mavcore.io.formats import Dataset
+from mavcore.io.sequence import RgbdSequence, open_sequence
 from mavcore.io.trajectory import Trajectory
 from mavcore.mapping.cloud import DenseMap, PointCloud, depth_to_cloud
 from mavcore.mapping.config import MappingConfig, SubsamplingConfig
@@ -19,6 +21,7 @@ from mavcore.mapping.cubes import CubeMap
 from mavcore.mapping.occupancy import OccupancyMap
 from mavcore.mapping.ply import write_ply
 from mavcore.mapping.rate import select_frames
+from mavcore.report import progress_bar
 
 
 @dataclass
@@ -126,38 +129,39 @@ def frame_poses(
 
 
 def build_from_sequence(
-    sequence: Any,
+    sequence: str | Path | Dataset | RgbdSequence,
     trajectory: Trajectory | None = None,
     config: MappingConfig | None = None,
     progress: bool = True,
     max_frames: int | None = None,
 ) -> MapBuilder:
-    """Map a TUM-format RGB-D sequence (``mavcore.io.tum.TumSequence``) with the camera
-    poses of ``trajectory`` (default: the sequence's ground truth). Frames outside the
+    """Map an RGB-D sequence (a TUM or EuRoC folder, its reader, or an
+    :class:`~mavcore.io.sequence.RgbdSequence`) with the camera poses of ``trajectory``
+    (default: the sequence's ground truth of the camera). Frames outside the
     trajectory's time span have no pose and are counted in ``stats.frames_without_pose``."""
     if max_frames is not None and max_frames < 1:
         # taken[:0] or taken[:-n] would silently map nothing or drop the last frames.
         raise ValueError(f"max_frames must be >= 1, got {max_frames}")
+    sequence = open_sequence(sequence)
     trajectory = trajectory if trajectory is not None else sequence.groundtruth
     if trajectory is None:
         raise ValueError(
-            f"{sequence.path}: no trajectory given and no groundtruth.txt in the sequence"
+            f"{sequence.path}: no trajectory given and no ground truth in the sequence"
         )
     builder = MapBuilder(sequence.camera, config or MappingConfig())
     # The depth image is the geometry: pose it at the depth stamp (RGB may lag a few ms).
-    times = np.array([f.t_depth for f in sequence.frames])
+    times = sequence.depth_timestamps
     posed, poses = frame_poses(times, trajectory)
     builder.stats.frames_in = len(times)
     builder.stats.frames_without_pose = len(times) - len(posed)
     taken = select_frames(times[posed], poses, builder.config.rate)  # (3.13) time sampling
     if max_frames is not None:
         taken = taken[:max_frames]
-    from rich.progress import Progress
-
-    with Progress(disable=not progress, transient=True) as bar:
+    with progress_bar(progress, transient=True) as bar:
         task = bar.add_task("mapping", total=len(taken))
         for j in taken:
             i = int(posed[j])
-            builder.add_frame(sequence.load_depth(i), poses[j], times[i], sequence.load_rgb(i))
+            rgb, depth = sequence.load_rgbd(i)
+            builder.add_frame(depth, poses[j], times[i], rgb)
             bar.advance(task)
     return builder

@@ -59,13 +59,16 @@ def slam_to_trajectory(slam_trajectory: Trajectory, trajectory: Trajectory) -> n
 
 def map_command(
     sequence: Path = typer.Argument(
-        ..., help="TUM-format RGB-D folder (e.g. made by `mavcore synth`)."
+        ...,
+        help="TUM-format RGB-D folder (e.g. made by `mavcore synth`) or EuRoC/ASL folder "
+        "(depth from the rectified stereo pair).",
     ),
     trajectory: Optional[Path] = typer.Option(
         None,
         "--trajectory",
         "-t",
-        help="TUM trajectory of the camera (T_world_cam); default: the sequence's groundtruth.txt.",
+        help="TUM trajectory of the camera (T_world_cam); default: the sequence's ground truth "
+        "(EuRoC: of the rectified left camera).",
     ),
     out: Path = typer.Option(Path("map_out"), "--out", "-o", help="Output folder."),
     config: Optional[Path] = typer.Option(
@@ -92,10 +95,11 @@ def map_command(
     max_frames: Optional[int] = typer.Option(
         None, "--max-frames", min=1, help="Stop after this many taken frames."
     ),
+    no_progress: bool = typer.Option(False, "--no-progress", help="No progress bars."),
 ) -> None:
     """Build dense.ply, sparse.ply, occupancy.bt, cubes.txt and map.png from posed RGB-D frames."""
+    from mavcore.io.sequence import open_sequence
     from mavcore.io.trajectory import read_tum_trajectory
-    from mavcore.io.tum import TumSequence
     from mavcore.mapping.builder import build_from_sequence
     from mavcore.mapping.config import MappingConfig
     from mavcore.mapping.cubes import CubeState
@@ -105,17 +109,17 @@ def map_command(
         cfg.subsampling.enabled = False
     if every_frame:
         cfg.rate.enabled = False
-    seq = TumSequence(sequence)
+    seq = open_sequence(sequence)
     traj = read_tum_trajectory(trajectory) if trajectory else None
     sparse_points = read_points(sparse) if sparse else None
-    up = (0.0, 0.0, 1.0)  # ground truth worlds (TUM, mavcore synth) are z up
+    up = (0.0, 0.0, 1.0)  # ground truth worlds (TUM, EuRoC, mavcore synth) are z up
     if slam:
         from mavcore.slam import SlamConfig
-        from mavcore.slam.run import open_sequence, run_slam
+        from mavcore.slam.run import run_slam
 
         if sparse_points is not None:
             raise ValueError("give either --sparse or --slam, not both")
-        run = run_slam(open_sequence(sequence), SlamConfig(mode="rgbd"), progress=True)
+        run = run_slam(seq, SlamConfig(mode="rgbd"), progress=not no_progress)
         tracked = run.count("ok")
         console.print(f"slam: {tracked} of {len(run.estimates)} frames tracked")
         if tracked < 2:
@@ -130,7 +134,7 @@ def map_command(
             # alignment of the SLAM poses to the given trajectory.
             T_traj_slam = slam_to_trajectory(run.trajectory, traj)
             sparse_points = sparse_points @ T_traj_slam[:3, :3].T + T_traj_slam[:3, 3]
-    builder = build_from_sequence(seq, traj, cfg, progress=True, max_frames=max_frames)
+    builder = build_from_sequence(seq, traj, cfg, progress=not no_progress, max_frames=max_frames)
     s = builder.stats
     if s.frames_taken == 0:
         raise ValueError(f"{sequence}: no frame has a pose in the trajectory's time span")
