@@ -6,15 +6,53 @@ Conventions (used everywhere in mavcore):
 - Quaternions are ``(qx, qy, qz, qw)`` as in the TUM format, unit norm, qw >= 0
   not enforced.
 - Camera frame: x right, y down, z forward (optical axis), as OpenCV.
+- World frames: the registry below (:data:`WORLD_FRAMES`) names every world mavcore
+  works in, with its vertical; gravity is :data:`GRAVITY_M_S2` everywhere.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 FloatArray = NDArray[np.float64]
+
+#: Magnitude of gravity (m/s^2): the 9.81 of the thesis' gravity vector g = (0, 0, 9.81).
+GRAVITY_M_S2 = 9.81
+
+
+@dataclass(frozen=True)
+class WorldFrame:
+    """A world frame of mavcore: its name, where it is used, and its vertical."""
+
+    name: str
+    up: tuple[float, float, float]  # unit vector against gravity, in this frame
+    description: str
+
+    @property
+    def up_vector(self) -> FloatArray:
+        return np.array(self.up, dtype=float)
+
+    @property
+    def gravity(self) -> FloatArray:
+        """The gravity acceleration vector in this frame (m/s^2, pointing down)."""
+        return -GRAVITY_M_S2 * self.up_vector
+
+
+#: z up: mavcore.synth scenes, TUM and EuRoC (Vicon) ground truth, the fusion
+#: scenario of thesis 4 and the planar servo world (x forward, z up, y out of the plane).
+Z_UP = WorldFrame("z_up", (0.0, 0.0, 1.0), "synth, TUM/EuRoC ground truth, fusion, servo")
+#: North-east-down: the corridor world of (1.1) (x along the corridor, y right, z down).
+NED = WorldFrame("ned", (0.0, 0.0, -1.0), "flow corridor of thesis 2.3, (1.1)")
+#: The SLAM's world is its first camera (x right, y down, z forward), taken as level.
+FIRST_CAMERA = WorldFrame("first_camera", (0.0, -1.0, 0.0), "SLAM world: its first camera")
+WORLD_FRAMES: dict[str, WorldFrame] = {f.name: f for f in (Z_UP, NED, FIRST_CAMERA)}
+
+#: T_zup_ned: NED coordinates into the z-up world, a half turn about x.
+T_ZUP_NED = np.diag([1.0, -1.0, -1.0, 1.0])
 
 
 def make_pose(R: ArrayLike, t: ArrayLike) -> FloatArray:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from mavcore.geometry import euler_zyx_to_rotation
+from mavcore.geometry import GRAVITY_M_S2, euler_zyx_to_rotation
 from mavcore.synth import PRESETS, MinJerkStep, Sine
 from scipy.spatial.transform import Rotation
 
@@ -43,6 +43,6 @@ def test_gyro_and_accelerometer_are_the_pose_derivatives(name: str) -> None:
         # Specific force: R^T (p'' + g e_z).
         p = traj.positions
         acc_fd = (p(t + H) - 2 * p(t) + p(t - H)) / H**2
-        acc_fd[:, 2] += 9.80665
+        acc_fd[:, 2] += GRAVITY_M_S2
         expected = np.einsum("nji,nj->ni", R, acc_fd)
         np.testing.assert_allclose(traj.specific_force_body(t), expected, atol=2e-4)

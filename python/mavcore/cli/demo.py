@@ -23,6 +23,7 @@ def demo(
     no_progress: bool = typer.Option(False, "--no-progress", help="No progress bars."),
 ) -> None:
     """Render (once) the embedded default sequence, run SLAM on it, evaluate, and map it."""
+    from mavcore.geometry import FIRST_CAMERA
     from mavcore.io.sequence import open_sequence
     from mavcore.mapping.builder import build_from_sequence
     from mavcore.report import metrics_table
@@ -42,7 +43,7 @@ def demo(
         raise ValueError(f"{sequence}: SLAM tracked {run.count('ok')} frames, too few to map")
     builder = build_from_sequence(data, run.trajectory, progress=not no_progress)
     # The SLAM world is the first camera's frame (y down): its -y is the picture's "up".
-    map_paths = builder.write(out / "map", run.slam.points(), up=(0.0, -1.0, 0.0))
+    map_paths = builder.write(out / "map", run.slam.points(), up=FIRST_CAMERA.up)
 
     table = metrics_table(
         f"mavcore demo: {data.name} [{mode}]", metrics, SUMMARY_KEYS, header=False

@@ -18,13 +18,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mavcore.camera import PinholeCamera
-from mavcore.flow.corridor import Corridor
+from mavcore.flow.corridor_world import Corridor
 from mavcore.flow.optical_flow import FlowConfig, detect_shi_tomasi, pixels_to_bearings, track_lk
+from mavcore.geometry import T_ZUP_NED
 from mavcore.synth import Scene, TexturedPlane, render_rgbd
 
 FloatArray = NDArray[np.float64]
-# Corridor (z down) to synth (z up) world: half turn about x.
-T_SYNTH_NED = np.diag([1.0, -1.0, -1.0, 1.0])
+# Corridor (z down) to synth (z up) world.
+T_SYNTH_NED = T_ZUP_NED
 # Non-periodic photographs only: on brick or text LK can lock onto the wrong repeat of
 # the pattern and still pass the forward-backward check.
 WALL_TEXTURES = ("gravel", "grass", "moon", "coffee", "chelsea", "astronaut")

@@ -32,11 +32,12 @@ from mavcore.flow.velocity import (
     station_terms,
     tracked_station_bearings,
 )
+from mavcore.geometry import Z_UP
 from mavcore.io.euroc import EurocSequence
 from mavcore.io.textfiles import read_numeric_table
 
 FloatArray = NDArray[np.float64]
-G_WORLD = np.array([0.0, 0.0, -9.81])
+G_WORLD = Z_UP.gravity
 
 
 def read_vicon2gt_biases(path: str | Path) -> tuple[FloatArray, FloatArray, FloatArray]:

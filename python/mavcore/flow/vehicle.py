@@ -10,8 +10,10 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import signal
 from scipy.spatial.transform import Rotation
 
+from mavcore.geometry import GRAVITY_M_S2
+
 FloatArray = NDArray[np.float64]
-GRAVITY = 9.81
+GRAVITY = GRAVITY_M_S2
 
 
 def attitude_from_force(

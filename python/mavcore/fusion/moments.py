@@ -29,10 +29,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mavcore.geometry import Z_UP
+
 FloatArray = NDArray[np.float64]
 
-GRAVITY = np.array([0.0, 0.0, 9.81])
-"""Gravity vector of (4.3), world z up, m/s^2."""
+GRAVITY = -Z_UP.gravity
+"""Gravity vector g = (0, 0, 9.81) of (4.3) (the sign of the thesis), world z up, m/s^2."""
 
 _AXES = (0, 1, 2)  # roll about x, pitch about y, yaw about z
 

@@ -11,6 +11,7 @@ from rich.console import Console
 from rich.table import Table
 
 from mavcore.errors import DataFormatError
+from mavcore.geometry import FIRST_CAMERA, Z_UP
 from mavcore.io.trajectory import Trajectory
 
 console = Console()
@@ -112,7 +113,7 @@ def map_command(
     seq = open_sequence(sequence)
     traj = read_tum_trajectory(trajectory) if trajectory else None
     sparse_points = read_points(sparse) if sparse else None
-    up = (0.0, 0.0, 1.0)  # ground truth worlds (TUM, EuRoC, mavcore synth) are z up
+    up = Z_UP.up  # ground truth worlds (TUM, EuRoC, mavcore synth) are z up
     if slam:
         from mavcore.slam import SlamConfig
         from mavcore.slam.run import run_slam
@@ -127,7 +128,7 @@ def map_command(
         sparse_points = run.slam.points()
         if traj is None:
             traj = run.trajectory
-            up = (0.0, -1.0, 0.0)  # the SLAM's world is its first camera (y down)
+            up = FIRST_CAMERA.up  # the SLAM's world is its first camera (y down)
         else:
             # The SLAM's points are in its own world (its first camera); the dense map is
             # in the trajectory's: move the points there with the rigid (Umeyama)

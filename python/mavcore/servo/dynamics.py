@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mavcore.geometry import GRAVITY_M_S2
 from mavcore.servo.geometry import CylinderGeometry, pitch_rotation
 
 FloatArray = NDArray[np.float64]
@@ -20,7 +21,7 @@ class PlanarQuadrotor:
 
     mass: float = 0.5
     inertia: float = 2.5e-3
-    gravity: float = 9.81
+    gravity: float = GRAVITY_M_S2
 
     def __post_init__(self) -> None:
         if not (self.mass > 0 and self.inertia > 0 and self.gravity > 0):

@@ -11,7 +11,8 @@ from numpy.typing import NDArray
 from pydantic import Field
 
 from mavcore.config import ConfigModel
-from mavcore.synth.trajectory import GRAVITY_M_S2, RigidTrajectory
+from mavcore.geometry import GRAVITY_M_S2
+from mavcore.synth.trajectory import RigidTrajectory
 
 
 class ImuModel(ConfigModel):

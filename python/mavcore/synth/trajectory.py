@@ -15,9 +15,9 @@ from math import comb
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mavcore.geometry import GRAVITY_M_S2
 from mavcore.io.trajectory import Trajectory
 
-GRAVITY_M_S2 = 9.80665
 MAX_ORDER = 3  # value, velocity, acceleration, jerk
 
 
