@@ -57,6 +57,8 @@ def format_value(value: Any, float_format: str = ".4f") -> str:
         return "-"
     if isinstance(value, float):
         return format(value, float_format)
+    if isinstance(value, Mapping):  # e.g. counts per LOST reason
+        return ", ".join(f"{k} {format_value(v, float_format)}" for k, v in value.items()) or "-"
     return str(value)
 
 

@@ -14,12 +14,14 @@ import yaml
 from mavcore.io.sequence import RgbdSequence
 from mavcore.io.trajectory import write_tum_trajectory
 from mavcore.slam.run import SlamRun
+from mavcore.slam.system import SlamEstimate
 
 #: The metrics ``mavcore demo`` shows, in order (``mavcore slam`` shows them all).
 SUMMARY_KEYS = (
     "frames",
     "tracked",
     "lost",
+    "lost_episodes",
     "keyframes",
     "points",
     "frames_per_second",
@@ -32,6 +34,50 @@ SUMMARY_KEYS = (
 def alignment_for(mode: str) -> str:
     """The ATE alignment of a mode: a monocular map has its own scale (Sim(3))."""
     return "sim3" if mode == "mono" else "se3"
+
+
+def lost_episodes(estimates: list[SlamEstimate]) -> list[tuple[int, int]]:
+    """Runs of consecutive frames without a pose after tracking began, as
+    ``(first frame, frame count)``; a run still open at the end counts too."""
+    episodes: list[tuple[int, int]] = []
+    started = False
+    first = -1
+    for i, e in enumerate(estimates):
+        if e.ok:
+            if first >= 0:
+                episodes.append((first, i - first))
+                first = -1
+            started = True
+        elif started and first < 0:
+            first = i
+    if first >= 0:
+        episodes.append((first, len(estimates) - first))
+    return episodes
+
+
+def tracking_summary(estimates: list[SlamEstimate]) -> dict[str, Any]:
+    """Tracked fraction, LOST episodes (count, longest, recovery times) and how many
+    frames each rejection reason cost."""
+    n = len(estimates)
+    episodes = lost_episodes(estimates)
+    recovered = [(first, length) for first, length in episodes if first + length < n]
+    recovery_s = [
+        estimates[first + length].timestamp - estimates[first].timestamp
+        for first, length in recovered
+    ]
+    reasons: dict[str, int] = {}
+    for e in estimates:
+        if e.reason != "none":
+            reasons[e.reason] = reasons.get(e.reason, 0) + 1
+    return {
+        "tracked_fraction": round(sum(e.ok for e in estimates) / n, 4) if n else 0.0,
+        "lost_episodes": len(episodes),
+        "longest_lost_frames": max((length for _, length in episodes), default=0),
+        "unrecovered_frames": episodes[-1][1] if episodes and len(recovered) < len(episodes) else 0,
+        "recovery_s_median": round(float(np.median(recovery_s)), 3) if recovery_s else None,
+        "recovery_s_max": round(float(np.max(recovery_s)), 3) if recovery_s else None,
+        "lost_reasons": dict(sorted(reasons.items(), key=lambda kv: -kv[1])),
+    }
 
 
 def slam_metrics(run: SlamRun, seq: RgbdSequence) -> dict[str, Any]:
@@ -51,6 +97,7 @@ def slam_metrics(run: SlamRun, seq: RgbdSequence) -> dict[str, Any]:
         "keyframes": len(run.slam.keyframes()),
         "points": int(len(run.slam.points())),
     }
+    metrics.update(tracking_summary(run.estimates))
     return metrics
 
 
@@ -64,6 +111,7 @@ def write_timings(run: SlamRun, path: Path) -> Path:
         header = [
             "timestamp",
             "state",
+            "reason",
             "inliers",
             "matched",
             "keyframe",
@@ -76,6 +124,7 @@ def write_timings(run: SlamRun, path: Path) -> Path:
                 [
                     f"{e.timestamp:.6f}",
                     e.state,
+                    e.reason,
                     e.inliers,
                     e.matched,
                     int(e.keyframe_added),
