@@ -44,6 +44,7 @@ py::dict TimingsDict(const slam::StageTimings& t) {
   d["fine_ms"] = t.fine_ms;
   d["scale_ms"] = t.scale_ms;
   d["keyframe_ms"] = t.keyframe_ms;
+  d["relocalization_ms"] = t.relocalization_ms;
   d["total_ms"] = t.total_ms;
   d["cpu_ms"] = t.cpu_ms;
   return d;
@@ -118,6 +119,9 @@ void BindSlam(py::module_& m) {
                      "motion check: largest speed while the velocity is unknown (m/s)")
       .def_readwrite("max_angular_speed", &TrackerOptions::max_angular_speed,
                      "motion check: largest angular speed while the velocity is unknown (rad/s)")
+      .def_readwrite("motion_noise_sigmas", &TrackerOptions::motion_noise_sigmas,
+                     "motion check: also allow this many times the RMS deviation of the "
+                     "recently published poses from the motion model (estimation noise)")
       .def_readwrite("depth_sigma_a", &TrackerOptions::depth_sigma_a,
                      "depth noise sigma_z = a + b z^2: a (m)")
       .def_readwrite("depth_sigma_b", &TrackerOptions::depth_sigma_b,
@@ -155,12 +159,44 @@ void BindSlam(py::module_& m) {
                      "map in the calling thread (deterministic)")
       .def_readwrite("debug_ba_iteration_delay_ms", &MapperOptions::debug_ba_iteration_delay_ms,
                      "test hook: extra time per BA iteration (ms)");
+  py::class_<SmallImageOptions>(m, "SmallImageOptions")
+      .def(py::init<>())
+      .def_readwrite("width", &SmallImageOptions::width,
+                     "small image width (px; thesis 80x60, the height follows the aspect)")
+      .def_readwrite("blur_sigma", &SmallImageOptions::blur_sigma,
+                     "Gaussian blur of the small image (its pixels)")
+      .def_readwrite("esm_iterations", &SmallImageOptions::esm_iterations,
+                     "ESM rotation refinement steps at most");
+  py::class_<RelocalizerOptions>(m, "RelocalizerOptions")
+      .def(py::init<>())
+      .def_readwrite("enabled", &RelocalizerOptions::enabled,
+                     "relocalize when LOST (false: search around the last pose only)")
+      .def_readwrite("small_image", &RelocalizerOptions::small_image, "small blurry images")
+      .def_readwrite("small_image_candidates", &RelocalizerOptions::small_image_candidates,
+                     "keyframes with the closest small images tried by the tracker")
+      .def_readwrite("use_descriptors", &RelocalizerOptions::use_descriptors,
+                     "second stage: ORB descriptors + PnP RANSAC")
+      .def_readwrite("descriptor_keyframes", &RelocalizerOptions::descriptor_keyframes,
+                     "map points of this many best keyframes are matched")
+      .def_readwrite("max_query_features", &RelocalizerOptions::max_query_features,
+                     "query corners described at most")
+      .def_readwrite("max_descriptor_distance", &RelocalizerOptions::max_descriptor_distance,
+                     "largest Hamming distance of a descriptor match (of 256 bits)")
+      .def_readwrite("descriptor_ratio", &RelocalizerOptions::descriptor_ratio,
+                     "ratio test: best / second-best distance at most")
+      .def_readwrite("pnp_reprojection_px", &RelocalizerOptions::pnp_reprojection_px,
+                     "PnP RANSAC inlier threshold (px)")
+      .def_readwrite("pnp_min_inliers", &RelocalizerOptions::pnp_min_inliers,
+                     "PnP inliers needed for a candidate")
+      .def_readwrite("pnp_iterations", &RelocalizerOptions::pnp_iterations,
+                     "PnP RANSAC iterations");
   py::class_<SlamOptions>(m, "SlamOptions")
       .def(py::init<>())
       .def_readwrite("mode", &SlamOptions::mode,
                      "use of depth: mono, depth-first-frame, depth-every-frame, rgbd")
       .def_readwrite("tracker", &SlamOptions::tracker, "tracker options")
-      .def_readwrite("mapper", &SlamOptions::mapper, "mapper options");
+      .def_readwrite("mapper", &SlamOptions::mapper, "mapper options")
+      .def_readwrite("relocalizer", &SlamOptions::relocalizer, "relocalizer options");
 
   py::class_<TrackingResult>(m, "TrackingResult")
       .def_readonly("state", &TrackingResult::state)
@@ -175,8 +211,15 @@ void BindSlam(py::module_& m) {
       .def_property_readonly(
           "reason", [](const TrackingResult& r) { return std::string(LostReasonName(r.reason)); },
           "why the frame has no pose ('none' when tracked): no_depth, not_registered, "
-          "few_visible_points, not_converged, few_inliers, low_inlier_ratio, scale_gate, "
+          "few_visible_points, no_features, not_converged, few_inliers, low_inlier_ratio, "
+          "scale_gate, "
           "recovery_check, motion_check")
+      .def_property_readonly(
+          "recovered_by",
+          [](const TrackingResult& r) { return std::string(RecoverySourceName(r.recovered_by)); },
+          "where a recovered pose came from: none, last_pose, small_image, descriptors")
+      .def_readonly("recovered_keyframe", &TrackingResult::recovered_keyframe,
+                    "the keyframe a recovered pose was matched with (-1: none)")
       .def_readonly("keyframe_added", &TrackingResult::keyframe_added)
       .def_readonly("scale", &TrackingResult::scale)
       .def_readonly("scale_inliers", &TrackingResult::scale_inliers)

@@ -18,6 +18,7 @@
 
 #include "slam/frame.h"
 #include "slam/geometry.h"
+#include "slam/relocalizer.h"
 
 namespace mavcore::slam {
 
@@ -35,6 +36,9 @@ struct KeyFrame {
   Intrinsics camera;
   Pose T_world_cam = Pose::Identity();
   double mean_depth = 1.0;  // of its points, for keyframe selection and epipolar search
+  // The relocalizer's description (small image, descriptors of its points), set by
+  // the mapper once the keyframe's points exist; null until then.
+  std::shared_ptr<const KeyFrameSignature> signature;
 };
 
 struct MapPoint {

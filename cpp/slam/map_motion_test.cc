@@ -88,7 +88,11 @@ TEST(SlamMapMotion, TrackerFollowsTheMapWhenTheMapperMovesIt) {
 // what a false lock on the wrong texture, or a map region that slid, looks like to
 // the tracker. The view itself is trackable, as the run with the motion check
 // switched off shows; with the check it is LOST, and the next true view is OK.
-TEST(SlamMapMotion, PhysicallyImpossibleJumpIsLostNotPublished) {
+TEST(SlamMapMotion, PhysicallyImpossibleJumpIsPublishedOnlyWithRecoveryEvidence) {
+  // The view really jumps 10 cm in one frame (a kidnap, or a false lock's look-alike):
+  // the motion check rejects the tracked pose; a metric map then re-acquires it with
+  // the recovery checks (correct, and flagged as recovered), while a monocular map,
+  // which cannot check its scale, leaves the frame LOST.
   const std::vector<Pose> truth = testing::SwayTrajectory(32);
   Pose jumped = truth[30];
   jumped.translation() += Eigen::Vector3d(0.10, 0.0, 0.0);
@@ -96,25 +100,35 @@ TEST(SlamMapMotion, PhysicallyImpossibleJumpIsLostNotPublished) {
   views.push_back(jumped);
   views.push_back(truth[31]);
   const Sequence seq = Render(views);
-  for (const bool check : {true, false}) {
-    SlamOptions options;
-    options.mode = DepthMode::kRgbd;
-    options.mapper.synchronous = true;
-    if (!check) options.tracker.max_acceleration = 1e9;
-    SlamSystem slam(testing::TestCamera(), options);
-    for (int i = 0; i < 30; ++i)
-      ASSERT_EQ(slam.Track(seq.gray[i], seq.depth[i], i / 30.0).state, TrackingState::kOk);
-    const TrackingResult r = slam.Track(seq.gray[30], seq.depth[30], 30 / 30.0);
-    if (check) {
-      EXPECT_EQ(r.state, TrackingState::kLost);
-    } else {
-      ASSERT_EQ(r.state, TrackingState::kOk);
-      EXPECT_LT(PositionError(r.T_world_cam, jumped), 0.005);
-    }
-    if (check) {
+  for (const DepthMode mode : {DepthMode::kRgbd, DepthMode::kDepthFirstFrame}) {
+    for (const bool check : {true, false}) {
+      SlamOptions options;
+      options.mode = mode;
+      options.mapper.synchronous = true;
+      if (!check) options.tracker.max_acceleration = 1e9;
+      SlamSystem slam(testing::TestCamera(), options);
+      for (int i = 0; i < 30; ++i)
+        ASSERT_EQ(slam.Track(seq.gray[i], seq.depth[i], i / 30.0).state, TrackingState::kOk);
+      const TrackingResult r = slam.Track(seq.gray[30], seq.depth[30], 30 / 30.0);
+      if (!check) {
+        ASSERT_EQ(r.state, TrackingState::kOk);
+        EXPECT_EQ(r.recovered_by, RecoverySource::kNone);
+        EXPECT_LT(PositionError(r.T_world_cam, jumped), 0.005);
+        continue;
+      }
+      if (mode == DepthMode::kRgbd) {
+        ASSERT_EQ(r.state, TrackingState::kOk);
+        EXPECT_EQ(r.recovered_by, RecoverySource::kLastPose);
+        EXPECT_LT(PositionError(r.T_world_cam, jumped), 0.005);
+      } else {
+        EXPECT_EQ(r.state, TrackingState::kLost);
+        EXPECT_EQ(r.reason, LostReason::kMotionCheck);
+      }
       const TrackingResult next = slam.Track(seq.gray[31], seq.depth[31], 31 / 30.0);
       ASSERT_EQ(next.state, TrackingState::kOk);
-      EXPECT_LT(PositionError(next.T_world_cam, truth[31]), 0.005);
+      // depth-first-frame drifts on this sway (1.3 cm by frame 29, measured).
+      EXPECT_LT(PositionError(next.T_world_cam, truth[31]),
+                mode == DepthMode::kRgbd ? 0.005 : 0.03);
     }
   }
 }

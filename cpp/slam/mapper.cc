@@ -88,7 +88,7 @@ struct KeyFrameView {
 }  // namespace
 
 Mapper::Mapper(std::shared_ptr<Map> map, const SlamOptions& options)
-    : map_(std::move(map)), options_(options) {
+    : map_(std::move(map)), options_(options), relocalizer_(options.relocalizer) {
   MAVCORE_CHECK(map_ != nullptr, "mapper needs a map");
   if (!options_.mapper.synchronous) thread_ = std::thread([this] { Run(); });
 }
@@ -171,6 +171,7 @@ int Mapper::InitializeFromDepth(KeyFrameCandidate keyframe) {
     MAVCORE_CHECK(false,
                   "depth initialization found only " << points << " corners with valid depth");
   }
+  DescribeKeyFrame(id);
   return id;
 }
 
@@ -198,6 +199,8 @@ void Mapper::InitializeFromTwoViews(KeyFrameCandidate first, KeyFrameCandidate s
   }
   BundleAdjust({a, b}, options_.mapper.global_ba_iterations, true);
   AddPoints(b, false);
+  DescribeKeyFrame(a);
+  DescribeKeyFrame(b);
 }
 
 void Mapper::Process(KeyFrameCandidate keyframe) {
@@ -205,6 +208,7 @@ void Mapper::Process(KeyFrameCandidate keyframe) {
   const int id = InsertKeyFrame(keyframe);
   if (options_.mode == DepthMode::kDepthEveryFrame) CorrectScale(id, keyframe);
   AddPoints(id, keyframe.use_depth_for_points);
+  DescribeKeyFrame(id);
   // The keyframe and its points are in the map: the trackers can use them now. BA
   // only refines, so it yields to the next waiting keyframe (stops early; the global
   // BA waits for an empty queue). Otherwise a slow BA (a loaded machine) holds the
@@ -435,6 +439,26 @@ void Mapper::AddPoints(int keyframe_id, bool use_depth) {
   std::lock_guard<std::mutex> lock(stats_mutex_);
   stats_.points_created_from_depth += from_depth;
   stats_.points_triangulated += triangulated;
+}
+
+void Mapper::DescribeKeyFrame(int keyframe_id) {
+  if (!options_.relocalizer.enabled) return;
+  std::shared_ptr<const Frame> frame;
+  Intrinsics camera;
+  std::vector<ObservedPoint> points;
+  {
+    auto lock = map_->ReadLock();
+    auto it = map_->keyframes.find(keyframe_id);
+    if (it == map_->keyframes.end()) return;
+    frame = it->second.frame;
+    camera = it->second.camera;
+    points = Relocalizer::ObservedPoints(*map_, keyframe_id);
+  }
+  std::shared_ptr<const KeyFrameSignature> signature =
+      relocalizer_.Describe(*frame, camera, points);
+  auto lock = map_->WriteLock();
+  auto it = map_->keyframes.find(keyframe_id);
+  if (it != map_->keyframes.end()) it->second.signature = std::move(signature);
 }
 
 void Mapper::CorrectScale(int keyframe_id, const KeyFrameCandidate& keyframe) {

@@ -14,6 +14,7 @@
 
 #include "slam/map.h"
 #include "slam/options.h"
+#include "slam/relocalizer.h"
 
 namespace mavcore::slam {
 
@@ -85,6 +86,9 @@ class Mapper {
   int InsertKeyFrame(const KeyFrameCandidate& keyframe);
   void AddPoints(int keyframe_id, bool use_depth);
   void CorrectScale(int keyframe_id, const KeyFrameCandidate& keyframe);
+  // The relocalizer's signature of a keyframe whose points exist (computed outside
+  // the map lock, stored under the exclusive lock).
+  void DescribeKeyFrame(int keyframe_id);
   void BundleAdjust(const std::vector<int>& keyframes, int iterations, bool global);
   void CullKeyFrames(const std::vector<int>& candidates);
   std::vector<int> NewestKeyFrames(int count) const;
@@ -93,6 +97,7 @@ class Mapper {
 
   std::shared_ptr<Map> map_;
   SlamOptions options_;
+  Relocalizer relocalizer_;
 
   mutable std::mutex queue_mutex_;
   std::condition_variable queue_cv_;

@@ -72,6 +72,9 @@ struct TrackerOptions {
   double max_angular_acceleration = 200.0;  // rad/s^2
   double max_speed = 5.0;                   // m/s
   double max_angular_speed = 10.0;          // rad/s
+  // The pose estimates scatter about the true motion: the check also allows this many
+  // times the RMS deviation of the recently published poses from the prediction.
+  double motion_noise_sigmas = 3.0;
   // Depth residual weight in rgbd mode: sigma_z(z) = depth_sigma_a + depth_sigma_b z^2 (m).
   double depth_sigma_a = 0.0015;
   double depth_sigma_b = 0.0025;
@@ -112,10 +115,34 @@ struct MapperOptions {
   double debug_ba_iteration_delay_ms = 0.0;
 };
 
+// The relocalizer's small blurry images (thesis 3.1.3).
+struct SmallImageOptions {
+  int width = 80;           // the thesis' 80x60; the height follows the image aspect
+  double blur_sigma = 2.5;  // Gaussian blur in small-image pixels (PTAM's value)
+  int esm_iterations = 20;  // rotation refinement steps at most
+};
+// The relocalizer (thesis 3.1.3): small images, then descriptors + PnP.
+struct RelocalizerOptions {
+  bool enabled = true;  // false: a LOST tracker only searches around its last pose
+  SmallImageOptions small_image;
+  // Keyframes with the closest small images whose rotation-refined poses the tracker
+  // tries, best first.
+  int small_image_candidates = 2;
+  // Stage 2: descriptors.
+  bool use_descriptors = true;
+  int descriptor_keyframes = 5;      // map points of the best keyframes are matched
+  int max_query_features = 1000;     // query corners described (spread over levels)
+  int max_descriptor_distance = 64;  // Hamming distance of an accepted match (of 256)
+  double descriptor_ratio = 0.8;     // Lowe's ratio test
+  double pnp_reprojection_px = 4.0;  // RANSAC inlier threshold (level-0 pixels)
+  int pnp_min_inliers = 15;
+  int pnp_iterations = 200;
+};
 struct SlamOptions {
   DepthMode mode = DepthMode::kRgbd;
   TrackerOptions tracker;
   MapperOptions mapper;
+  RelocalizerOptions relocalizer;
 };
 
 }  // namespace mavcore::slam

@@ -341,6 +341,14 @@ std::unique_ptr<SlamSystem> SlamSystem::Load(const std::string& path, const Slam
     map.points.emplace(p.id, std::move(p));
   }
   r.Check(r.AtEnd(), "unexpected trailing data");
+  // The relocalizer's signatures are not saved: they follow from the images and points.
+  if (options.relocalizer.enabled) {
+    const Relocalizer relocalizer(options.relocalizer);
+    for (auto& [id, kf] : map.keyframes) {
+      kf.signature =
+          relocalizer.Describe(*kf.frame, kf.camera, Relocalizer::ObservedPoints(map, id));
+    }
+  }
   return system;
 }
 

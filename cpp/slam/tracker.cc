@@ -63,27 +63,64 @@ void Tracker::RecordPublished(double timestamp) {
   ++state_.good_streak;
 }
 
-bool Tracker::MotionIsPlausible(const Pose& T_cam_world, const Pose& T_cw_last_good,
-                                double timestamp) const {
+Tracker::MotionDeviation Tracker::DeviationFromMotionModel(const Pose& T_cam_world,
+                                                           const Pose& T_cw_last_good,
+                                                           double timestamp) const {
+  MotionDeviation d;
   const double since = timestamp - state_.last_good_timestamp;
-  if (!(since > 0.0 && since < 1e6)) return true;  // nothing published yet (or just loaded)
+  if (!(since > 0.0 && since < 1e6)) return d;  // nothing published yet (or just loaded)
   const TrackerOptions& to = options_.tracker;
   // Where the last published pose would be by now at its velocity then (a LOST
   // frame does not change either), and how far bounded accelerations, or speeds
   // when the velocity is not measured yet, can take the camera from there.
   const Pose T_cw_expected = ExpSE3(state_.last_good_velocity * since) * T_cw_last_good;
-  const bool velocity_measured = state_.good_streak >= 2;
-  const double allowed_translation = 0.5 * to.max_acceleration * since * since +
-                                     (velocity_measured ? 0.0 : to.max_speed * since) + 0.01;
-  const double allowed_rotation = 0.5 * to.max_angular_acceleration * since * since +
-                                  (velocity_measured ? 0.0 : to.max_angular_speed * since) + 0.01;
+  d.velocity_measured = state_.good_streak >= 2;
+  // On top, the estimation noise: the published poses themselves scatter about the
+  // true motion (real Kinect data: ~1-2 cm frame to frame, which a 50 m/s^2 bound
+  // alone took for a jump), measured online as the RMS deviation of accepted poses.
+  const double noise_translation =
+      std::max(0.01, to.motion_noise_sigmas * state_.motion_residual_rms_translation);
+  const double noise_rotation =
+      std::max(0.01, to.motion_noise_sigmas * state_.motion_residual_rms_rotation);
+  d.allowed_translation = 0.5 * to.max_acceleration * since * since +
+                          (d.velocity_measured ? 0.0 : to.max_speed * since) + noise_translation;
+  d.allowed_rotation = 0.5 * to.max_angular_acceleration * since * since +
+                       (d.velocity_measured ? 0.0 : to.max_angular_speed * since) + noise_rotation;
   const Pose T_world_cam = T_cam_world.inverse(), T_world_expected = T_cw_expected.inverse();
-  const double translation = (T_world_cam.translation() - T_world_expected.translation()).norm();
-  const double rotation =
+  d.translation = (T_world_cam.translation() - T_world_expected.translation()).norm();
+  d.rotation =
       Eigen::AngleAxisd(T_world_expected.linear().transpose() * T_world_cam.linear()).angle();
+  d.checked = true;
+  return d;
+}
+
+bool Tracker::MotionIsPlausible(const Pose& T_cam_world, const Pose& T_cw_last_good,
+                                double timestamp) const {
+  const MotionDeviation d = DeviationFromMotionModel(T_cam_world, T_cw_last_good, timestamp);
+  if (!d.checked) return true;
+  if (getenv("MAVCORE_DEBUG_MOTION"))
+    fprintf(stderr, "motion t %.4f/%.4f r %.4f/%.4f rms %.4f %.4f streak %d\n", d.translation,
+            d.allowed_translation, d.rotation, d.allowed_rotation,
+            state_.motion_residual_rms_translation, state_.motion_residual_rms_rotation,
+            state_.good_streak);
   // A monocular map has an arbitrary scale: only the rotation can be checked there.
   const bool metric = options_.mode != DepthMode::kMono;
-  return (!metric || translation <= allowed_translation) && rotation <= allowed_rotation;
+  return (!metric || d.translation <= d.allowed_translation) && d.rotation <= d.allowed_rotation;
+}
+
+void Tracker::RecordMotionResidual(const Pose& T_cam_world, const Pose& T_cw_last_good,
+                                   double timestamp) {
+  const MotionDeviation d = DeviationFromMotionModel(T_cam_world, T_cw_last_good, timestamp);
+  if (!d.checked || !d.velocity_measured) return;
+  // Slow exponential average of the squares (about the last 20 frames), so that one
+  // deviation does not open the gate for the next.
+  constexpr double kAlpha = 0.05;
+  auto update = [](double rms, double value) {
+    return std::sqrt((1.0 - kAlpha) * rms * rms + kAlpha * value * value);
+  };
+  state_.motion_residual_rms_translation =
+      update(state_.motion_residual_rms_translation, d.translation);
+  state_.motion_residual_rms_rotation = update(state_.motion_residual_rms_rotation, d.rotation);
 }
 
 const char* TrackingStateName(TrackingState state) {
@@ -100,12 +137,28 @@ const char* TrackingStateName(TrackingState state) {
   return "unknown";
 }
 
+const char* RecoverySourceName(RecoverySource source) {
+  switch (source) {
+    case RecoverySource::kNone:
+      return "none";
+    case RecoverySource::kLastPose:
+      return "last_pose";
+    case RecoverySource::kSmallImage:
+      return "small_image";
+    case RecoverySource::kDescriptors:
+      return "descriptors";
+  }
+  return "unknown";
+}
+
 const char* LostReasonName(LostReason reason) {
   switch (reason) {
     case LostReason::kNone:
       return "none";
     case LostReason::kNoDepth:
       return "no_depth";
+    case LostReason::kNoFeatures:
+      return "no_features";
     case LostReason::kNotRegistered:
       return "not_registered";
     case LostReason::kFewVisiblePoints:
@@ -128,7 +181,12 @@ const char* LostReasonName(LostReason reason) {
 
 Tracker::Tracker(int id, std::shared_ptr<Map> map, Mapper* mapper, const Intrinsics& camera,
                  const SlamOptions& options)
-    : id_(id), map_(std::move(map)), mapper_(mapper), camera_(camera), options_(options) {
+    : id_(id),
+      map_(std::move(map)),
+      mapper_(mapper),
+      camera_(camera),
+      options_(options),
+      relocalizer_(options.relocalizer) {
   MAVCORE_CHECK(map_ != nullptr && mapper_ != nullptr, "tracker needs a map and a mapper");
   MAVCORE_CHECK(camera.fx > 0 && camera.fy > 0 && camera.width > 0 && camera.height > 0,
                 "invalid camera intrinsics");
@@ -255,8 +313,14 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
                                                   options_.tracker.detect_min_level));
   result.timings.frame_ms = Millis(start);
 
-  if (state_.state == TrackingState::kNotInitialized ||
-      state_.state == TrackingState::kInitializing) {
+  bool map_empty;
+  {
+    auto lock = map_->ReadLock();
+    map_empty = map_->keyframes.empty();
+  }
+  const bool registered =
+      state_.state == TrackingState::kOk || state_.state == TrackingState::kLost;
+  if (!registered && map_empty) {
     result = Initialize(w.frame, result);
     result.timings.total_ms = Millis(start);
     return result;
@@ -265,6 +329,13 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
   const auto t_pred = Clock::now();
   TakeSnapshot(w);
   result.timings.prediction_ms = Millis(t_pred);
+  if (!registered || w.lost) {
+    // LOST, or a new camera in another tracker's map: the pose comes from recovery
+    // (the last pose, then the relocalizer) or not at all.
+    result = Recover(w, result, /*has_last_pose=*/registered);
+    result.timings.total_ms = Millis(start);
+    return result;
+  }
 
   const auto t_coarse = Clock::now();
   const Pose T_coarse = CoarseStage(w, w.T_cw_pred);
@@ -284,15 +355,28 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
   result.timings.fine_ms = Millis(t_fine);
 
   const auto t_accept = Clock::now();
-  result.reason = Accept(w, fine, &result);
+  result.reason = Accept(w, fine, /*recovering=*/false, &result);
   result.timings.scale_ms = Millis(t_accept);
   const bool accepted = result.reason == LostReason::kNone;
   RecordSearchStatistics(w, fine, accepted);
   if (!accepted) {
-    // Never publish a pose we do not trust: LOST, the last good pose kept.
-    MarkLost(timestamp);
-    result.state = TrackingState::kLost;
-    result.T_world_cam = state_.T_world_cam;
+    // Never publish a pose we do not trust. A map that is metric at every keyframe
+    // (rgbd, depth-every-frame) can try the recovery in the same frame: a pose
+    // rejected for an unusual motion or weak support is published only if the
+    // stricter recovery checks confirm it, the scale check among them. A monocular
+    // map (mono, depth-first-frame after its first frame) cannot check the scale, and
+    // a region of it can slide with its points, so there the motion check decides.
+    const bool metric_map =
+        options_.mode == DepthMode::kRgbd || options_.mode == DepthMode::kDepthEveryFrame;
+    if (metric_map && w.frame->HasDepth()) {
+      const LostReason first_reason = result.reason;
+      result = Recover(w, result, /*has_last_pose=*/true);
+      if (result.state != TrackingState::kOk) result.reason = first_reason;
+    } else {
+      MarkLost(timestamp);
+      result.state = TrackingState::kLost;
+      result.T_world_cam = state_.T_world_cam;
+    }
     result.timings.total_ms = Millis(start);
     return result;
   }
@@ -309,18 +393,104 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
   return result;
 }
 
-TrackingResult Tracker::Initialize(const std::shared_ptr<Frame>& frame, TrackingResult result) {
-  bool map_empty;
-  {
-    auto lock = map_->ReadLock();
-    map_empty = map_->keyframes.empty();
+TrackingResult Tracker::Recover(FrameWork& w, TrackingResult result, bool has_last_pose) {
+  const auto start = Clock::now();
+  const TrackerOptions& to = options_.tracker;
+  const RelocalizerOptions& ro = options_.relocalizer;
+  // The motion is unknown from here on: no prediction, wide searches.
+  state_.velocity.setZero();
+  state_.good_streak = 0;
+  w.frame->DetectCorners(to.corners);  // every level: the relocalizer describes them
+  int corners = 0;
+  for (const Level& level : w.frame->levels) corners += static_cast<int>(level.corners.size());
+
+  struct Start {
+    Pose T_cam_world;
+    RecoverySource source;
+    int keyframe;
+  };
+  std::vector<Start> starts;
+  if (has_last_pose) starts.push_back({w.T_cw_last, RecoverySource::kLastPose, -1});
+  std::vector<int> ranked;
+  if (ro.enabled && corners >= to.min_inliers) {
+    const SmallImage query(w.frame->levels[0].image, camera_, ro.small_image);
+    for (const RelocalizationCandidate& c :
+         relocalizer_.SmallImageCandidates(*map_, query, &ranked)) {
+      starts.push_back({c.T_world_cam.inverse(), RecoverySource::kSmallImage, c.keyframe});
+    }
   }
-  if (!map_empty) {
-    // Another tracker built this map: this one needs a pose (SetPose / relocalizer).
-    result.state = TrackingState::kNotInitialized;
-    result.reason = LostReason::kNotRegistered;
+
+  LostReason best_reason = corners < to.min_inliers ? LostReason::kNoFeatures
+                           : has_last_pose          ? LostReason::kFewVisiblePoints
+                                                    : LostReason::kNotRegistered;
+  int best_inliers = -1;
+  bool descriptors_tried = false;
+  for (size_t k = 0;; ++k) {
+    if (k == starts.size()) {
+      // The appearance stages failed: descriptors + PnP, from farther viewpoints.
+      if (descriptors_tried || !ro.enabled || !ro.use_descriptors || ranked.empty()) break;
+      descriptors_tried = true;
+      const auto c = relocalizer_.DescriptorCandidate(*map_, *w.frame, camera_, ranked);
+      if (!c) break;
+      starts.push_back({c->T_world_cam.inverse(), RecoverySource::kDescriptors, c->keyframe});
+    }
+    const Start& s = starts[k];
+    // A wide search from the start pose, then a normal-radius search from what it
+    // found: the checks below judge that second search, whose inlier ratio is
+    // comparable with normal tracking (a wide radius admits more false matches).
+    FrameWork attempt = w;
+    attempt.lost = true;
+    TakeSnapshotAt(attempt, s.T_cam_world);
+    FineResult wide = FineStage(attempt, CoarseStage(attempt, s.T_cam_world));
+    if (!wide.est.converged || wide.est.num_inliers < to.min_inliers) {
+      TrackingResult scratch;
+      const LostReason r = Accept(attempt, wide, /*recovering=*/true, &scratch);
+      if (wide.est.num_inliers > best_inliers) best_inliers = wide.est.num_inliers, best_reason = r;
+      continue;
+    }
+    FrameWork verify = w;
+    verify.lost = false;
+    TakeSnapshotAt(verify, wide.est.T_cam_world);
+    const FineResult fine = FineStage(verify, wide.est.T_cam_world);
+    TrackingResult candidate = result;
+    const LostReason reason = Accept(verify, fine, /*recovering=*/true, &candidate);
+    if (reason != LostReason::kNone) {
+      if (fine.est.num_inliers > best_inliers)
+        best_inliers = fine.est.num_inliers, best_reason = reason;
+      continue;
+    }
+    // Recovered: publish, with the motion model restarted and no keyframe from this
+    // frame (the next frames confirm the pose first).
+    RecordSearchStatistics(verify, fine, true);
+    verify.lost = true;  // no velocity from a recovered pose
+    UpdateMotion(verify, fine);
+    state_.sigma_translation = TrackerState{}.sigma_translation;
+    state_.sigma_rotation = TrackerState{}.sigma_rotation;
+    state_.frames_since_keyframe = 0;
+    result = candidate;
+    result.state = TrackingState::kOk;
+    result.reason = LostReason::kNone;
+    result.recovered_by = s.source;
+    result.recovered_keyframe = s.keyframe;
+    result.T_world_cam = state_.T_world_cam;
+    result.covariance = fine.est.covariance;
+    result.timings.relocalization_ms = Millis(start);
     return result;
   }
+  if (has_last_pose) {
+    MarkLost(w.timestamp);
+  } else {  // still no pose in this map
+    state_.last_timestamp = w.timestamp;
+    state_.has_last = true;
+  }
+  result.state = has_last_pose ? TrackingState::kLost : TrackingState::kNotInitialized;
+  result.reason = best_reason;
+  result.T_world_cam = state_.T_world_cam;
+  result.timings.relocalization_ms = Millis(start);
+  return result;
+}
+
+TrackingResult Tracker::Initialize(const std::shared_ptr<Frame>& frame, TrackingResult result) {
   frame->DetectCorners(options_.tracker.corners);  // the first keyframe (or the KLT start)
   if (options_.mode == DepthMode::kMono) return InitializeMono(frame, result);
   MAVCORE_CHECK(frame->HasDepth(), "mode " << DepthModeName(options_.mode)
@@ -361,9 +531,28 @@ void Tracker::TakeSnapshot(FrameWork& w) {
   ReanchorLocked();
   w.T_cw_last = state_.T_world_cam.inverse();
   w.T_cw_pred = w.lost ? w.T_cw_last : ExpSE3(state_.velocity * w.dt) * w.T_cw_last;
+  SnapshotLocked(w, w.T_cw_pred);
+  lock.unlock();
+  SelectVisible(w, w.T_cw_pred);
+}
+
+void Tracker::TakeSnapshotAt(FrameWork& w, const Pose& T_cam_world) {
+  w.keyframes.clear();
+  w.candidates.clear();
+  w.visible.clear();
+  w.nearest_keyframe = w.nearest_angle = 1e300;
+  w.nearest_depth = 1.0;
+  {
+    auto lock = map_->ReadLock();
+    SnapshotLocked(w, T_cam_world);
+  }
+  SelectVisible(w, T_cam_world);
+}
+
+void Tracker::SnapshotLocked(FrameWork& w, const Pose& T_cam_world) const {
   std::unordered_map<int, int> index;
   index.reserve(map_->keyframes.size());
-  const Eigen::Vector3d centre = w.T_cw_pred.inverse().translation();
+  const Eigen::Vector3d centre = T_cam_world.inverse().translation();
   for (const auto& [kid, kf] : map_->keyframes) {
     index[kid] = static_cast<int>(w.keyframes.size());
     w.keyframes.push_back(KeyFrameRef{kid, kf.frame, kf.camera, kf.T_world_cam.inverse()});
@@ -372,7 +561,7 @@ void Tracker::TakeSnapshot(FrameWork& w) {
       w.nearest_keyframe = d;
       w.nearest_depth = kf.mean_depth;
       w.nearest_angle =
-          Eigen::AngleAxisd(kf.T_world_cam.linear().transpose() * w.T_cw_pred.linear().transpose())
+          Eigen::AngleAxisd(kf.T_world_cam.linear().transpose() * T_cam_world.linear().transpose())
               .angle();
     }
   }
@@ -380,7 +569,7 @@ void Tracker::TakeSnapshot(FrameWork& w) {
   for (const auto& [pid, p] : map_->points) {
     auto it = index.find(p.source_keyframe);
     if (it == index.end()) continue;
-    const Eigen::Vector3d pc = w.T_cw_pred * p.position;
+    const Eigen::Vector3d pc = T_cam_world * p.position;
     if (pc.z() < 1e-3) continue;
     if (!camera_.InImage(camera_.Project(pc), 0.0)) continue;
     Candidate c;
@@ -391,9 +580,11 @@ void Tracker::TakeSnapshot(FrameWork& w) {
     c.source_uv = ZeroToLevel(p.source_uv, p.source_level);
     w.candidates.push_back(c);
   }
-  lock.unlock();
+}
+
+void Tracker::SelectVisible(FrameWork& w, const Pose& T_cam_world) const {
   for (size_t i = 0; i < w.candidates.size(); ++i) {
-    if (Project(w.T_cw_pred, w.keyframes, &w.candidates[i]))
+    if (Project(T_cam_world, w.keyframes, &w.candidates[i]))
       w.visible.push_back(static_cast<int>(i));
   }
 }
@@ -454,7 +645,7 @@ Tracker::FineResult Tracker::FineStage(FrameWork& w, const Pose& T_start) {
   return f;
 }
 
-LostReason Tracker::Accept(const FrameWork& w, const FineResult& fine,
+LostReason Tracker::Accept(const FrameWork& w, const FineResult& fine, bool recovering,
                            TrackingResult* result) const {
   const TrackerOptions& to = options_.tracker;
   const PoseEstimate& est = fine.est;
@@ -490,18 +681,23 @@ LostReason Tracker::Accept(const FrameWork& w, const FineResult& fine,
       if (s.num_kept >= 10 && std::abs(s.scale - 1.0) > gate) return LostReason::kScaleGate;
     }
   }
-  if (w.lost) {
-    // Leaving LOST from a stale pose with a wide search is where false locks happen:
-    // demand twice the inliers, a clear majority of the matches and, with depth, a
-    // scale consistent with the metric map within 5%.
-    const bool strong = est.num_inliers >= 2 * to.min_inliers &&
-                        est.num_inliers >= 0.5 * result->matched &&
-                        (mono || !w.frame->HasDepth() ||
-                         (result->scale_inliers >= 10 && std::abs(result->scale - 1.0) < 0.05));
-    if (!strong) return LostReason::kRecoveryCheck;
+  if (recovering) {
+    // Recovery (after LOST, a rejected frame, or a relocalizer guess) is where false
+    // locks happen: the normal-radius search around the found pose must give twice
+    // the inliers tracking needs and, with depth, a scale consistent with the metric
+    // map within 5%; without depth (mono) a clear majority of the matches. The motion
+    // model is not consulted: the camera may really have jumped (kidnapped, or a
+    // blackout), so the evidence must carry the decision alone.
+    const bool depth_checked = !mono && w.frame->HasDepth();
+    const bool strong =
+        est.num_inliers >= 2 * to.min_inliers &&
+        (depth_checked ? result->scale_inliers >= 10 && std::abs(result->scale - 1.0) < 0.05
+                       : est.num_inliers >= 0.5 * result->matched);
+    return strong ? LostReason::kNone : LostReason::kRecoveryCheck;
   }
-  if (!MotionIsPlausible(est.T_cam_world, w.T_cw_last, w.timestamp))
+  if (!MotionIsPlausible(est.T_cam_world, w.T_cw_last, w.timestamp)) {
     return LostReason::kMotionCheck;
+  }
   return LostReason::kNone;
 }
 
@@ -529,6 +725,7 @@ void Tracker::MarkLost(double timestamp) {
 
 void Tracker::UpdateMotion(const FrameWork& w, const FineResult& fine) {
   const Pose T_cw_new = fine.est.T_cam_world;
+  RecordMotionResidual(T_cw_new, w.T_cw_last, w.timestamp);  // before RecordPublished
   // Motion model update and prediction error scales (for the next search radius).
   if (!w.lost && w.dt > 0) {
     const Eigen::Matrix<double, 6, 1> error = LogSE3(T_cw_new * w.T_cw_pred.inverse());

@@ -14,6 +14,7 @@
 #include "slam/mapper.h"
 #include "slam/options.h"
 #include "slam/pose_optimizer.h"
+#include "slam/relocalizer.h"
 
 namespace mavcore::slam {
 
@@ -25,6 +26,7 @@ const char* TrackingStateName(TrackingState state);
 enum class LostReason {
   kNone,              // tracked (or initializing normally)
   kNoDepth,           // first frame: too few corners with a valid depth to start a map
+  kNoFeatures,        // too few corners in the frame (black, blank or blurred image)
   kNotRegistered,     // the map was built by another tracker and this one has no pose yet
   kFewVisiblePoints,  // too few map points project into the predicted view
   kNotConverged,      // the robust pose refinement diverged
@@ -36,13 +38,19 @@ enum class LostReason {
 };
 const char* LostReasonName(LostReason reason);
 
+// Where a pose published after LOST (or a rejected frame, or for a new camera) came
+// from: the last good pose searched widely, or a relocalizer candidate.
+enum class RecoverySource { kNone, kLastPose, kSmallImage, kDescriptors };
+const char* RecoverySourceName(RecoverySource source);
+
 struct StageTimings {
-  double frame_ms = 0.0;       // pyramid and corners
-  double prediction_ms = 0.0;  // motion model and map snapshot
-  double coarse_ms = 0.0;      // coarse search and pose
-  double fine_ms = 0.0;        // fine search and pose
-  double scale_ms = 0.0;       // Algorithm 1
-  double keyframe_ms = 0.0;    // keyframe decision (and insertion when synchronous)
+  double frame_ms = 0.0;           // pyramid and corners
+  double prediction_ms = 0.0;      // motion model and map snapshot
+  double coarse_ms = 0.0;          // coarse search and pose
+  double fine_ms = 0.0;            // fine search and pose
+  double scale_ms = 0.0;           // Algorithm 1
+  double keyframe_ms = 0.0;        // keyframe decision (and insertion when synchronous)
+  double relocalization_ms = 0.0;  // recovery: relocalizer and the tracking attempts
   double total_ms = 0.0;
   double cpu_ms = 0.0;  // CPU time of the tracking thread (one core, load-independent)
 };
@@ -59,6 +67,9 @@ struct TrackingResult {
   int matched = 0;
   int inliers = 0;
   LostReason reason = LostReason::kNone;
+  // A pose published by the recovery: its source and the keyframe it matched.
+  RecoverySource recovered_by = RecoverySource::kNone;
+  int recovered_keyframe = -1;
   bool keyframe_added = false;
   // Algorithm 1 scale ratio (visual / depth distances) of this frame, 0 when not computed.
   double scale = 0.0;
@@ -87,6 +98,10 @@ struct TrackerState {
   double last_good_timestamp = -1e300;
   Eigen::Matrix<double, 6, 1> last_good_velocity = Eigen::Matrix<double, 6, 1>::Zero();
   int good_streak = 0;
+  // RMS deviation of the published poses from the motion-model extrapolation
+  // (estimation noise plus real accelerations): world translation (m), rotation (rad).
+  double motion_residual_rms_translation = 0.0;
+  double motion_residual_rms_rotation = 0.0;
 };
 
 class Tracker {
@@ -166,6 +181,14 @@ class Tracker {
   // Stage "prediction": re-anchoring, constant-velocity prediction and the map
   // snapshot under the shared lock.
   void TakeSnapshot(FrameWork& w);
+  // The map snapshot for another view pose (recovery attempts).
+  void TakeSnapshotAt(FrameWork& w, const Pose& T_cam_world);
+  void SnapshotLocked(FrameWork& w, const Pose& T_cam_world) const;
+  void SelectVisible(FrameWork& w, const Pose& T_cam_world) const;
+  // Recovery: tries the last pose (when `has_last_pose`), the relocalizer's small-image
+  // candidates and its descriptor candidate, each with a wide search and then a
+  // normal one judged by the recovery checks; the first accepted pose is published.
+  TrackingResult Recover(FrameWork& w, TrackingResult result, bool has_last_pose);
   // Stage "coarse": few points on the coarse levels, wide radius; returns the
   // refined pose (or `T_start` when too few coarse matches).
   Pose CoarseStage(FrameWork& w, const Pose& T_start);
@@ -173,7 +196,9 @@ class Tracker {
   FineResult FineStage(FrameWork& w, const Pose& T_start);
   // Stage "accept": the checks a pose must pass before it is published, in order;
   // fills the result's counts and Algorithm 1 ratio. kNone when accepted.
-  LostReason Accept(const FrameWork& w, const FineResult& fine, TrackingResult* result) const;
+  // `recovering`: the stricter recovery checks replace the motion check.
+  LostReason Accept(const FrameWork& w, const FineResult& fine, bool recovering,
+                    TrackingResult* result) const;
   // Point statistics for culling (times searched / found), one short exclusive lock.
   void RecordSearchStatistics(const FrameWork& w, const FineResult& fine, bool accepted);
   // Stage "motion update": the published pose, velocity, prediction error scales
@@ -186,6 +211,18 @@ class Tracker {
 
   std::vector<PoseMeasurement> Measurements(const FrameWork& w, const std::vector<Match>& matches,
                                             bool with_depth) const;
+  // How far T_cam_world is from the motion-model extrapolation of the last published
+  // pose, and how far it may be (bounded accelerations plus the estimation noise).
+  struct MotionDeviation {
+    bool checked = false;  // false before the first published pose
+    bool velocity_measured = false;
+    double translation = 0.0, allowed_translation = 0.0;  // m
+    double rotation = 0.0, allowed_rotation = 0.0;        // rad
+  };
+  MotionDeviation DeviationFromMotionModel(const Pose& T_cam_world, const Pose& T_cw_last_good,
+                                           double timestamp) const;
+  // Updates the RMS deviation of published poses (the noise term of the check).
+  void RecordMotionResidual(const Pose& T_cam_world, const Pose& T_cw_last_good, double timestamp);
   // False when T_cam_world is farther from the motion-model extrapolation of the
   // last published pose (T_cw_last_good, re-anchored) than TrackerOptions' bounded
   // accelerations allow: a false lock or a slid map region jumps in one frame.
@@ -214,6 +251,7 @@ class Tracker {
   Mapper* mapper_;
   Intrinsics camera_;
   SlamOptions options_;
+  Relocalizer relocalizer_;
   TrackerState state_;
 
   // Monocular initialization: reference frame and corners tracked by KLT.

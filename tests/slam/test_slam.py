@@ -182,7 +182,8 @@ def test_coarse_level_map_with_fast_corners(xyz_clean: Path) -> None:
 
 
 def test_second_tracker_registered_into_the_map(xyz_clean: Path) -> None:
-    """A second camera joins the first one's map at a known pose and tracks in it."""
+    """A second camera joins the first one's map (by relocalization, or at a known
+    pose) and tracks in it."""
     seq = open_sequence(xyz_clean)
     slam = Slam(seq.camera, SlamConfig())
     frames = [seq.load(i) for i in range(30)]
@@ -192,8 +193,11 @@ def test_second_tracker_registered_into_the_map(xyz_clean: Path) -> None:
     assert other == 1
     with pytest.raises(ValueError):
         slam.set_tracker_pose(other, np.zeros((4, 4)))
-    # Unregistered, the new tracker cannot place itself (relocalization is elsewhere).
-    assert slam.track(rgb0, depth0, t0, tracker=other).state == "not_initialized"
+    # Unregistered, the new tracker places itself by relocalization: the same view
+    # as keyframe 0, found from its small image.
+    joined = slam.track(rgb0, depth0, t0, tracker=other)
+    assert joined.ok and joined.recovered_by == "small_image" and joined.recovered_keyframe == 0
+    np.testing.assert_allclose(joined.T_world_cam, np.eye(4), atol=2e-3)
     slam.set_tracker_pose(other, np.eye(4))
     for t, rgb, depth in frames[1:]:
         a = slam.track(rgb, depth, t)

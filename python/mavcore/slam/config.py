@@ -20,6 +20,8 @@ _DEFAULT = _core.SlamOptions()
 _T = _DEFAULT.tracker
 _M = _DEFAULT.mapper
 _C = _T.corners
+_R = _DEFAULT.relocalizer
+_S = _R.small_image
 
 
 # TrackerConfig fields that go into the corner detector options instead.
@@ -62,6 +64,7 @@ class TrackerConfig(ConfigModel):
     max_angular_acceleration: float = Field(_T.max_angular_acceleration, gt=0)
     max_speed: float = Field(_T.max_speed, gt=0)
     max_angular_speed: float = Field(_T.max_angular_speed, gt=0)
+    motion_noise_sigmas: float = Field(_T.motion_noise_sigmas, ge=0)
     depth_sigma_a: float = Field(_T.depth_sigma_a, gt=0)
     depth_sigma_b: float = Field(_T.depth_sigma_b, ge=0)
 
@@ -97,6 +100,42 @@ class MapperConfig(ConfigModel):
     )
 
 
+class RelocalizerConfig(ConfigModel):
+    """Relocalization (thesis 3.1.3): small blurry images + ESM rotation, then ORB
+    descriptors + PnP; a LOST tracker (or a new camera) tries it every frame."""
+
+    enabled: bool = Field(
+        _R.enabled, description="relocalize when LOST (false: search around the last pose)"
+    )
+    small_image_width: int = Field(
+        _S.width, ge=8, description="small image width (px; the thesis' 80x60)"
+    )
+    small_image_blur_sigma: float = Field(
+        _S.blur_sigma, ge=0, description="Gaussian blur of the small image (its pixels)"
+    )
+    esm_iterations: int = Field(_S.esm_iterations, ge=1, description="ESM steps at most")
+    small_image_candidates: int = Field(
+        _R.small_image_candidates, ge=0, description="closest keyframes tried by the tracker"
+    )
+    use_descriptors: bool = Field(
+        _R.use_descriptors, description="second stage: ORB descriptors + PnP RANSAC"
+    )
+    descriptor_keyframes: int = Field(_R.descriptor_keyframes, ge=1)
+    max_query_features: int = Field(_R.max_query_features, ge=10)
+    max_descriptor_distance: int = Field(_R.max_descriptor_distance, ge=1, le=256)
+    descriptor_ratio: float = Field(_R.descriptor_ratio, gt=0, le=1)
+    pnp_reprojection_px: float = Field(_R.pnp_reprojection_px, gt=0)
+    pnp_min_inliers: int = Field(_R.pnp_min_inliers, ge=4)
+    pnp_iterations: int = Field(_R.pnp_iterations, ge=1)
+
+
+_SMALL_IMAGE_FIELDS = {
+    "small_image_width": "width",
+    "small_image_blur_sigma": "blur_sigma",
+    "esm_iterations": "esm_iterations",
+}
+
+
 class SlamConfig(ConfigModel):
     """All SLAM parameters; ``mode`` selects how depth is used (thesis 3.2):
 
@@ -112,6 +151,7 @@ class SlamConfig(ConfigModel):
     mode: Mode = "rgbd"
     tracker: TrackerConfig = Field(default_factory=TrackerConfig)
     mapper: MapperConfig = Field(default_factory=MapperConfig)
+    relocalizer: RelocalizerConfig = Field(default_factory=RelocalizerConfig)
 
     def to_core(self) -> _core.SlamOptions:
         """The C++ options struct."""
@@ -145,4 +185,13 @@ class SlamConfig(ConfigModel):
         for name in MapperConfig.model_fields:
             setattr(mapper, name, getattr(m, name))
         o.mapper = mapper
+        relocalizer, small = o.relocalizer, o.relocalizer.small_image
+        for name in RelocalizerConfig.model_fields:
+            value = getattr(self.relocalizer, name)
+            if name in _SMALL_IMAGE_FIELDS:
+                setattr(small, _SMALL_IMAGE_FIELDS[name], value)
+            else:
+                setattr(relocalizer, name, value)
+        relocalizer.small_image = small
+        o.relocalizer = relocalizer
         return o

@@ -28,6 +28,7 @@ LOST_REASONS = (
     "no_depth",  # first frame: too few corners with a valid depth to start a map
     "not_registered",  # another tracker built the map; this one has no pose yet
     "few_visible_points",  # too few map points project into the predicted view
+    "no_features",  # too few corners in the frame (black, blank or blurred image)
     "not_converged",  # the robust pose refinement diverged
     "few_inliers",  # fewer inliers than tracker.min_inliers
     "low_inlier_ratio",  # inliers / matches below tracker.min_inlier_ratio
@@ -45,7 +46,10 @@ class SlamEstimate:
     last good pose and ``covariance`` is huge. ``covariance`` is the 6x6 world-frame
     covariance of (translation, rotation) of ``T_world_cam`` (marginal of the
     tracking problem). ``reason`` says why a frame has no pose (``"none"`` when
-    tracked; see :data:`LOST_REASONS`). ``scale`` is Algorithm 1's visual/depth distance ratio
+    tracked; see :data:`LOST_REASONS`); a pose found by the recovery after LOST says
+    where it came from in ``recovered_by`` (``last_pose``, ``small_image`` or
+    ``descriptors``; ``none`` otherwise) and ``recovered_keyframe``. ``scale`` is
+    Algorithm 1's visual/depth distance ratio
     (1 on a metric map; 0 when not computed). ``timings`` are per stage, in ms.
     """
 
@@ -60,6 +64,8 @@ class SlamEstimate:
     keyframe_added: bool
     reason: str
     scale: float
+    recovered_by: str = "none"
+    recovered_keyframe: int = -1
     timings: dict[str, float] = field(default_factory=dict)
 
     @property
@@ -79,6 +85,8 @@ class SlamEstimate:
             searched=r.searched,
             keyframe_added=r.keyframe_added,
             reason=r.reason,
+            recovered_by=r.recovered_by,
+            recovered_keyframe=r.recovered_keyframe,
             scale=r.scale,
             timings=dict(r.timings),
         )
