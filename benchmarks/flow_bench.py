@@ -21,16 +21,10 @@ import numpy as np
 
 
 def table(rows: list[dict], title: str) -> None:
+    from mavcore.report import TableData
+
     print(f"\n### {title}\n")
-    cols = list(rows[0])
-    print("| " + " | ".join(cols) + " |")
-    print("|" + "---|" * len(cols))
-    for r in rows:
-        cells = [
-            f"{v:.3g}" if isinstance(v, float) else ("-" if v is None else str(v))
-            for v in r.values()
-        ]
-        print("| " + " | ".join(cells) + " |")
+    print(TableData.from_dicts("flow", title, rows).markdown(title=False), end="")
 
 
 def fig25(seeds: int) -> None:
@@ -80,8 +74,8 @@ def solver_cost() -> None:
 
 
 def corridor(seeds: int, camera: bool, out: Path) -> None:
-    from mavcore.flow.cli import write_corridor_outputs
     from mavcore.flow.corridor import CorridorConfig, run_corridor
+    from mavcore.flow.report import write_corridor_outputs
 
     rows = []
     sensing = ["points"] + (["camera"] if camera else [])
@@ -148,7 +142,10 @@ def euroc() -> None:
     rows = []
     gt = seq.groundtruth
     for n_f in (2, None):
-        for label, sigma in (("datasheet", datasheet_accelerometer_noise(seq)), ("static calibration", static)):
+        for label, sigma in (
+            ("datasheet", datasheet_accelerometer_noise(seq)),
+            ("static calibration", static),
+        ):
             res = rest_velocity(seq, 2, n_f, tracks=tracks, sigma_acc=sigma)
             counts = Counter(r.status for r in res)
             errs, speeds = [], []

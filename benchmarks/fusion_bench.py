@@ -18,12 +18,9 @@ import argparse
 import platform
 from pathlib import Path
 
-from mavcore.fusion.scenario import (
-    TIMING_LABELS,
-    FusionScenarioConfig,
-    TableData,
-    measure_step_times,
-)
+from mavcore.fusion.report import TIMING_LABELS
+from mavcore.fusion.scenario import FusionScenarioConfig, measure_step_times
+from mavcore.report import TableData
 from rich.console import Console
 from rich.progress import track
 

@@ -18,6 +18,7 @@ import argparse
 import time
 
 import numpy as np
+from mavcore.report import TableData
 from mavcore.servo import (
     CylinderGeometry,
     CylinderTracker,
@@ -30,6 +31,10 @@ from mavcore.servo.flatness import flat_to_inputs
 from mavcore.servo.scenarios import ServoScenarioConfig, robustness_sweep, run_scenario
 
 
+def print_table(header: list[str], rows: list[list[str]]) -> None:
+    print(TableData("servo", "", header, rows).markdown(title=False), end="")
+
+
 def tracker_table(frames: int) -> None:
     geom, veh = CylinderGeometry(), PlanarQuadrotor()
     traj = plan_image_trajectory(
@@ -37,10 +42,9 @@ def tracker_table(frames: int) -> None:
     )
     ts = np.linspace(0, 4, frames)
     flat = flat_to_inputs(geom, veh, traj.derivatives(ts))
-    print(
-        "| background | frames | lost | edge RMSE [px] | edge max [px] | track [ms] | rate [Hz] | render [ms] |"
-    )
-    print("|---|---|---|---|---|---|---|---|")
+    header = ["background", "frames", "lost", "edge RMSE [px]", "edge max [px]", "track [ms]"]
+    header += ["rate [Hz]", "render [ms]"]
+    rows = []
     for background in ("hubble_deep_field", "grass"):
         cam = CylinderCamera(geom, background_texture=background, noise_levels=2.0)
         images = []
@@ -60,18 +64,20 @@ def tracker_table(frames: int) -> None:
             errs.append(np.abs(e.u - cam.true_edges_px(r, th)))
         err = np.array(errs)
         ms = 1e3 * np.mean(elapsed)
-        print(
-            f"| {background} | {frames} | {lost} | {np.sqrt(np.mean(err**2)):.3f} | {err.max():.3f} | "
-            f"{ms:.2f} | {1e3 / ms:.0f} | {render_ms:.1f} |"
+        rows.append(
+            [background, str(frames), str(lost), f"{np.sqrt(np.mean(err**2)):.3f}"]
+            + [f"{err.max():.3f}", f"{ms:.2f}", f"{1e3 / ms:.0f}", f"{render_ms:.1f}"]
         )
+    print_table(header, rows)
 
 
 def planner_table() -> None:
     geom, veh = CylinderGeometry(), PlanarQuadrotor()
     wp, times = [(-0.25, 1.6), (0.0, 0.6), (0.25, 1.6)], [0.0, 2.0, 4.0]
     ts = np.linspace(0, 4, 2001)
-    print("| planner | time [ms] | snap cost | peak pitch [deg] | max abs(v) | visibility bound |")
-    print("|---|---|---|---|---|---|")
+    header = ["planner", "time [ms]", "snap cost", "peak pitch [deg]", "max abs(v)"]
+    header += ["visibility bound"]
+    rows = []
     free = plan_image_trajectory(geom, veh, wp, times)
     free_pitch = np.degrees(np.abs(flat_to_inputs(geom, veh, free.derivatives(ts)).theta).max())
     for label, limits in (
@@ -99,42 +105,43 @@ def planner_table() -> None:
             if limits is None or limits.half_fov is None
             else f"{np.tan(limits.half_fov - (limits.max_pitch or 0.0)):.4f}"
         )
-        print(
-            f"| {label} | {ms:.1f} | {traj.snap_cost():.4g} | {pitch:.2f} | "
-            f"{np.abs(d[:, 0]).max():.4f} | {bound} |"
+        rows.append(
+            [label, f"{ms:.1f}", f"{traj.snap_cost():.4g}", f"{pitch:.2f}"]
+            + [f"{np.abs(d[:, 0]).max():.4f}", bound]
         )
+    print_table(header, rows)
 
 
 def closed_loop_table() -> None:
-    print(
-        "| scenario | measurement | converged | image RMSE | x RMSE [m] | z RMSE [m] | vision pos. RMSE [m] "
-        "| peak pitch [deg] |"
-    )
-    print("|---|---|---|---|---|---|---|---|")
+    header = ["scenario", "measurement", "converged", "image RMSE", "x RMSE [m]", "z RMSE [m]"]
+    header += ["vision pos. RMSE [m]", "peak pitch [deg]"]
+    rows = []
     for name in ("swoop", "hover", "moving-target"):
         for tracker in (False, True):
             cfg = ServoScenarioConfig(tracker=tracker)
             m = run_scenario(name, cfg).metrics
-            print(
-                f"| {name} | {'ViSP tracker on rendered images' if tracker else 'exact geometry'} | "
-                f"{m['converged']} | {m['image_rmse']:.2e} | {m['x_rmse']:.4f} | {m['z_rmse']:.4f} | "
-                f"{m['vision_position_rmse']:.4f} | {m['peak_pitch_deg']:.1f} |"
+            measurement = "ViSP tracker on rendered images" if tracker else "exact geometry"
+            rows.append(
+                [name, measurement, str(m["converged"]), f"{m['image_rmse']:.2e}"]
+                + [f"{m['x_rmse']:.4f}", f"{m['z_rmse']:.4f}"]
+                + [f"{m['vision_position_rmse']:.4f}", f"{m['peak_pitch_deg']:.1f}"]
             )
+    print_table(header, rows)
 
 
 def sweep_table() -> None:
     delays = [0.0, 0.01, 0.02, 0.04, 0.06, 0.08, 0.1, 0.15]
     noises = [0.0, 3e-4, 1e-3, 2e-3, 3e-3]
-    rows = robustness_sweep(ServoScenarioConfig(), delays, noises, "swoop")
-    print("| delay [ms] | " + " | ".join(f"noise {n:g}" for n in noises) + " |")
-    print("|---|" + "---|" * len(noises))
+    results = robustness_sweep(ServoScenarioConfig(), delays, noises, "swoop")
+    rows = []
     for d in delays:
         cells = [
             f"yes ({r['image_rmse']:.1e})" if r["converged"] else "**no**"
-            for r in rows
+            for r in results
             if r["delay_ms"] == 1e3 * d
         ]
-        print(f"| {1e3 * d:g} | " + " | ".join(cells) + " |")
+        rows.append([f"{1e3 * d:g}", *cells])
+    print_table(["delay [ms]"] + [f"noise {n:g}" for n in noises], rows)
 
 
 def main() -> None:

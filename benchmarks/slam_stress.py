@@ -48,15 +48,15 @@ def main() -> None:
 
     from mavcore.eval import ate
     from mavcore.io.sequence import open_sequence
+    from mavcore.report import TableData, progress_bar
     from mavcore.slam import SlamConfig
     from mavcore.slam.run import run_slam
-    from rich.progress import Progress
     from slam_tables import generated, report
 
     rows = []
     busy: list[mp.Process] = []
     try:
-        with Progress() as progress:
+        with progress_bar() as progress:
             task = progress.add_task("SLAM runs", total=len(PAIRS) * args.runs)
             for preset, mode in PAIRS:
                 seq = open_sequence(generated(preset, True, args.frames))
@@ -79,18 +79,19 @@ def main() -> None:
         for p in busy:
             p.terminate()
 
+    header = ["preset", "mode", "ATE median", "ATE worst run", "worst single frame"]
+    header += ["runs with LOST frames", "LOST frames (max per run)"]
+    cells = [
+        [preset, mode, f"{1e3 * np.median(ates):.1f}", f"{1e3 * max(ates):.1f}"]
+        + [f"{1e3 * max(worst):.1f}", str(sum(n > 0 for n in lost)), str(max(lost))]
+        for preset, mode, ates, worst, lost in rows
+    ]
     lines = [
         "",
         f"{args.runs} runs per row, {args.load} busy processes alongside; errors in mm",
         "",
-        "| preset | mode | ATE median | ATE worst run | worst single frame | runs with LOST frames | LOST frames (max per run) |",  # noqa: E501
-        "|---|---|---|---|---|---|---|",
+        TableData("slam_stress", "", header, cells).markdown(title=False).rstrip(),
     ]
-    for preset, mode, ates, worst, lost in rows:
-        lines.append(
-            f"| {preset} | {mode} | {1e3 * np.median(ates):.1f} | {1e3 * max(ates):.1f} "
-            f"| {1e3 * max(worst):.1f} | {sum(n > 0 for n in lost)} | {max(lost)} |"
-        )
     report(lines, args.out)
 
 

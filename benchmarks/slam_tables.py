@@ -192,7 +192,7 @@ def main() -> None:
         return
 
     from mavcore.paths import shared_data_dir
-    from rich.progress import Progress
+    from mavcore.report import TableData, progress_bar
 
     sequences: list[tuple[str, Path, bool]] = []
     for preset, noise in PRESETS:
@@ -206,7 +206,7 @@ def main() -> None:
     jobs = [(n, p, m) for n, p, _ in sequences for m in MODES]
     if not args.no_open3d:
         jobs += [(n, p, "open3d") for n, p, rgbd in sequences if rgbd]
-    with Progress() as progress:
+    with progress_bar() as progress:
         task = progress.add_task("SLAM runs", total=len(jobs))
         for name, path, mode in jobs:
             progress.update(task, description=f"{name} [{mode}]")
@@ -223,62 +223,60 @@ def main() -> None:
         f"Table 3.1 - RMSE of the translational RPE over 1 s (m/s); detector {args.detector}",
         "",
     ]
-    lines += [
-        "| sequence | RGB (mono) | RGB (mono, Sim3-scaled) | RGB+Depth (every frame) | reduction |",
-        "|---|---|---|---|---|",
-    ]
+    header = ["sequence", "RGB (mono)", "RGB (mono, Sim3-scaled)", "RGB+Depth (every frame)"]
+    rows = []
     reductions = []
     for name, _, _ in sequences:
         mono, depth = get(name, "mono", "rpe_1s"), get(name, "depth-every-frame", "rpe_1s")
         red = None if not mono or depth is None else 100 * (1 - depth / mono)
         if red is not None:
             reductions.append(red)
-        lines.append(
-            f"| {name} | {fmt(mono)} | {fmt(get(name, 'mono', 'rpe_1s_sim3'))} | {fmt(depth)} | {fmt(red, 0)}% |"  # noqa: E501
-        )
+        sim3 = get(name, "mono", "rpe_1s_sim3")
+        rows.append([name, fmt(mono), fmt(sim3), fmt(depth), f"{fmt(red, 0)}%"])
+    rows.append(
+        ["avg. reduction", "", "", "", f"{fmt(np.mean(reductions) if reductions else None, 0)}%"]
+    )
     lines.append(
-        f"| avg. reduction | | | | {fmt(np.mean(reductions) if reductions else None, 0)}% |"
+        TableData("table3_1", "", [*header, "reduction"], rows).markdown(title=False).rstrip()
     )
 
     lines += ["", "Table 3.2 - RMSE of the ATE (m; SE(3)-aligned; mono Sim(3))", ""]
-    lines += [
-        "| sequence | RGB+D 1st frame | RGB+D every frame | rgbd | mono (Sim3) | Open3D RGB-D odometry | every-frame reduction |",  # noqa: E501
-        "|---|---|---|---|---|---|---|",
-    ]
+    header = ["sequence", "RGB+D 1st frame", "RGB+D every frame", "rgbd", "mono (Sim3)"]
+    header += ["Open3D RGB-D odometry", "every-frame reduction"]
+    rows = []
     reductions = []
     for name, _, _ in sequences:
         first, every = get(name, "depth-first-frame", "ate"), get(name, "depth-every-frame", "ate")
         red = None if not first or every is None else 100 * (1 - every / first)
         if red is not None:
             reductions.append(red)
-        lines.append(
-            f"| {name} | {fmt(first)} | {fmt(every)} | {fmt(get(name, 'rgbd', 'ate'))} | {fmt(get(name, 'mono', 'ate'))} "  # noqa: E501
-            f"| {fmt(get(name, 'open3d', 'ate'))} | {fmt(red, 0)}% |"
-        )
-    lines.append(
-        f"| avg. reduction | | | | | | {fmt(np.mean(reductions) if reductions else None, 0)}% |"
-    )
+        others = [fmt(get(name, m, "ate")) for m in ("rgbd", "mono", "open3d")]
+        rows.append([name, fmt(first), fmt(every), *others, f"{fmt(red, 0)}%"])
+    average = fmt(np.mean(reductions) if reductions else None, 0)
+    rows.append(["avg. reduction", "", "", "", "", "", f"{average}%"])
+    lines.append(TableData("table3_2", "", header, rows).markdown(title=False).rstrip())
 
     lines += ["", "Speed and memory (this machine; wall times include other users' load)", ""]
-    lines += [
-        "| sequence | mode | tracked / frames | lost | track ms median (wall) | track ms median (CPU) "  # noqa: E501
-        "| frames/s (wall) | frames/s per CPU-s | peak MB | keyframes | max drift (m) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
+    header = ["sequence", "mode", "tracked / frames", "lost", "track ms median (wall)"]
+    header += ["track ms median (CPU)", "frames/s (wall)", "frames/s per CPU-s", "peak MB"]
+    header += ["keyframes", "max drift (m)"]
+    rows = []
     for name, _, _ in sequences:
         for mode in (*MODES, "open3d"):
             r = results.get((name, mode))
             if r is None:
                 continue
             if "error" in r:
-                lines.append(f"| {name} | {mode} | error: {r['error']} | | | | | | | | |")
+                rows.append([name, mode, f"error: {r['error']}"] + [""] * 8)
                 continue
             tracked = f"{r.get('ok', r['frames'] - r.get('failures', 0))} / {r['frames']}"
-            lines.append(
-                f"| {name} | {mode} | {tracked} | {r.get('lost', r.get('failures', 0))} | {fmt(r.get('track_ms_wall'), 2)} "  # noqa: E501
-                f"| {fmt(r.get('track_ms_cpu'), 2)} | {fmt(r['fps_wall'], 1)} | {fmt(r['fps_cpu'], 1)} "  # noqa: E501
-                f"| {fmt(r['peak_mb'], 0)} | {r.get('keyframes', '-')} | {fmt(r.get('drift_max'))} |"
+            rows.append(
+                [name, mode, tracked, str(r.get("lost", r.get("failures", 0)))]
+                + [fmt(r.get("track_ms_wall"), 2), fmt(r.get("track_ms_cpu"), 2)]
+                + [fmt(r["fps_wall"], 1), fmt(r["fps_cpu"], 1), fmt(r["peak_mb"], 0)]
+                + [str(r.get("keyframes", "-")), fmt(r.get("drift_max"))]
             )
+    lines.append(TableData("speed", "", header, rows).markdown(title=False).rstrip())
     lines += ["", "PNG decoding alone (RGB + depth, one thread), CPU ms per frame:", ""]
     for name, path, rgbd in sequences:
         if rgbd:

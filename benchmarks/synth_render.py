@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 from mavcore.camera import PinholeCamera
+from mavcore.report import TableData
 from mavcore.synth import KinectModel, generate_sequence, get_preset, kinect_depth
 from mavcore.synth.render import render_depth, render_hits
 
@@ -83,12 +84,12 @@ def main() -> None:
     load = os.getloadavg()[0]
     print(f"\nmavcore synth, {size}, preset {args.preset}, {args.frames} frames")
     print(f"{os.cpu_count()} cores, load average {load:.1f} during the run\n")
-    print("| stage | wall ms / frame | frames / s (wall) | CPU ms / frame | frames / s (CPU) |")
-    print("|---|---:|---:|---:|---:|")
-    for label, (wall, cpu) in rows:
-        print(
-            f"| {label} | {wall * 1000:.1f} | {1 / wall:.1f} | {cpu * 1000:.1f} | {1 / cpu:.1f} |"
-        )
+    header = ["stage", "wall ms / frame", "frames / s (wall)", "CPU ms / frame", "frames / s (CPU)"]
+    cells = [
+        [label, f"{wall * 1000:.1f}", f"{1 / wall:.1f}", f"{cpu * 1000:.1f}", f"{1 / cpu:.1f}"]
+        for label, (wall, cpu) in rows
+    ]
+    print(TableData("synth_render", "", header, cells).markdown(title=False), end="")
 
 
 if __name__ == "__main__":

@@ -91,6 +91,15 @@ class TableData:
     header: list[str]
     rows: list[list[str]]
 
+    @classmethod
+    def from_dicts(
+        cls, name: str, title: str, rows: list[dict[str, Any]], float_format: str = ".3g"
+    ) -> TableData:
+        """One row per dictionary, the first one's keys as the header."""
+        header = list(rows[0]) if rows else []
+        cells = [[format_value(r.get(k), float_format) for k in header] for r in rows]
+        return cls(name, title, header, cells)
+
     def markdown(self, title: bool = True) -> str:
         def row(cells: list[str]) -> str:  # a literal | inside a cell must be escaped
             return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"

@@ -7,8 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from mavcore.fusion.models import ImuNoise, Measurements, VisionNoise, simulate_measurements
+from mavcore.fusion.report import write_outputs
 from mavcore.fusion.runner import run_pareto, run_sckf
-from mavcore.fusion.scenario import FusionScenarioConfig, run_scenario, write_outputs
+from mavcore.fusion.scenario import FusionScenarioConfig, run_scenario
 from mavcore.fusion.trajectories import TIME_LAWS, circle_motion, time_law
 from typer.testing import CliRunner
 

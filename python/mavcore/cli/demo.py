@@ -12,15 +12,17 @@ from pathlib import Path
 import typer
 from rich.console import Console
 
+from mavcore.cli.options import no_progress_option, out_option
+
 console = Console()
 
 
 def demo(
-    out: Path = typer.Option(Path("out/demo"), "--out", "-o", help="Output folder."),
+    out: Path = out_option(Path("out/demo")),
     mode: str = typer.Option(
         "rgbd", "--mode", "-m", help="SLAM use of depth (see `mavcore slam --help`)."
     ),
-    no_progress: bool = typer.Option(False, "--no-progress", help="No progress bars."),
+    no_progress: bool = no_progress_option(),
 ) -> None:
     """Render (once) the embedded default sequence, run SLAM on it, evaluate, and map it."""
     from mavcore.geometry import FIRST_CAMERA

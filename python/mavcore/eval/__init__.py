@@ -231,10 +231,9 @@ def evaluate(
 
 def plot_evaluation(gt: Trajectory, result: AteResult, path: str | Path, title: str = "") -> Path:
     """PNG: top view (x-y) of ground truth and aligned estimate, and x/y/z over time."""
-    import matplotlib
+    from mavcore.report import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     path = Path(path)
     est = result.aligned

@@ -5,14 +5,13 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from mavcore.flow.corridor import CorridorRun
+from mavcore.flow.velocity_scenario import CaseResult
+from mavcore.report import pyplot
 
-from mavcore.flow.corridor import CorridorRun  # noqa: E402
-from mavcore.flow.velocity_scenario import CaseResult  # noqa: E402
+plt = pyplot()
 
 _STYLES = [("tab:red", "--"), ("tab:green", ":"), ("tab:blue", "-."), ("tab:purple", "-")]
 

@@ -8,13 +8,7 @@ from typing import Optional
 
 import typer
 
-
-def _progress():  # noqa: ANN202 - rich imported lazily
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    return Progress(
-        TextColumn("{task.description:<24}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn()
-    )
+from mavcore.cli.options import no_progress_option, out_option
 
 
 def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
@@ -32,7 +26,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         runs: Optional[int] = typer.Option(
             None, "--runs", "-n", min=1, help="Monte-Carlo runs per time law (default 50)"
         ),
-        out: Path = typer.Option(Path("out/fusion"), "--out", "-o", help="output folder"),
+        out: Path = out_option(Path("out/fusion"), "tables, figures, config"),
         seed: Optional[int] = typer.Option(
             None, "--seed", min=0, help="seed of all random draws (default 0)"
         ),
@@ -59,6 +53,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
             help="Monte-Carlo runs of the P1/P2 recursion check (0 = skip; batches of 20000; "
             "the sync case needs ~500000 to resolve 5 % of P1)",
         ),
+        no_progress: bool = no_progress_option(),
     ) -> None:
         """Monte-Carlo comparison of vision only, Pareto fusion and SC-KF on a 3D circle under
         three time laws: Tables 4.1 (sync), 4.2 and 4.3 (async), 4.4 (time per step) as
@@ -66,14 +61,9 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         check of the bias/variance recursions and the knee comparison."""
         from rich.console import Console
 
-        from mavcore.fusion.scenario import (
-            FusionScenarioConfig,
-            TableData,
-            recursion_table,
-            run_scenario,
-            timing_table,
-            write_outputs,
-        )
+        from mavcore.fusion.report import recursion_table, timing_table, write_outputs
+        from mavcore.fusion.scenario import FusionScenarioConfig, run_scenario
+        from mavcore.report import TableData, progress_bar
 
         modes = ["sync", "async"] if both else (["async"] if asynchronous else ["sync"])
         if config is not None and both:
@@ -81,7 +71,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         console = Console()
         timings: dict[str, dict[str, float]] = {}
         all_tables: list[TableData] = []
-        with _progress() as bar:
+        with progress_bar(not no_progress) as bar:
             task = bar.add_task(
                 "fusion", total=len(modes) * (4 + int(timing) + int(recursion_runs > 0))
             )
@@ -130,7 +120,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         runs: int = typer.Option(
             20, "--runs", "-n", min=1, help="draws of the simulated attitude and vision noise"
         ),
-        out: Path = typer.Option(Path("out/fusion"), "--out", "-o", help="output folder"),
+        out: Path = out_option(Path("out/fusion"), "tables, figures, config"),
         dropout: float = typer.Option(
             0.0, "--dropout", min=0.0, max=0.9, help="probability of a missing visual displacement"
         ),
@@ -138,6 +128,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
             "0.3,0,-0.3", "--biases", help="visual biases E{w_V} to run, mm, comma-separated"
         ),
         seed: int = typer.Option(0, "--seed", min=0),
+        no_progress: bool = no_progress_option(),
     ) -> None:
         """Pareto fusion and SC-KF on the real 200 Hz EuRoC V1_01 IMU (145 s) with 20 Hz
         visual displacements simulated from the ground truth (thesis noise model)."""
@@ -150,6 +141,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
             run_real_imu,
         )
         from mavcore.paths import shared_data_dir
+        from mavcore.report import progress_bar
 
         if sequence is None:
             data = shared_data_dir()
@@ -164,7 +156,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
             raise ValueError(f"--biases: not a comma-separated list of numbers: {biases_mm!r}")
         console = Console()
         results = []
-        with _progress() as bar:
+        with progress_bar(not no_progress) as bar:
             task = bar.add_task("EuRoC V1_01", total=len(biases))
             for b in biases:
                 cfg = RealImuConfig(runs=runs, dropout=dropout, vision_bias=b, seed=seed)

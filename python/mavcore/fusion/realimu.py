@@ -40,9 +40,10 @@ from mavcore.errors import DataFormatError
 from mavcore.fusion.models import ImuNoise, Measurements, VisionNoise
 from mavcore.fusion.moments import GRAVITY
 from mavcore.fusion.runner import Estimate, error_norms, run_pareto, run_sckf, vision_only
-from mavcore.fusion.scenario import METHOD_LABELS, TableData
+from mavcore.fusion.scenario import METHOD_LABELS
 from mavcore.io.euroc import EurocSequence
 from mavcore.io.trajectory import Trajectory, read_tum_trajectory
+from mavcore.report import TableData, pyplot
 
 FloatArray = NDArray[np.float64]
 
@@ -266,9 +267,7 @@ def real_imu_table(results: list[RealImuResult]) -> TableData:
 
 def plot_real_imu(res: RealImuResult, out_dir: Path) -> list[Path]:
     """Error norms over time and the top view of the paths (first draw) of one run."""
-    from mavcore.fusion.scenario import _plt
-
-    plt = _plt()
+    plt = pyplot()
     out_dir.mkdir(parents=True, exist_ok=True)
     styles = {
         "vision": ("tab:blue", "--"),

@@ -18,7 +18,6 @@ SC-KF variants (both honest, both reported):
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Callable, Literal
 
 import numpy as np
@@ -27,23 +26,13 @@ from pydantic import Field
 
 from mavcore.config import ConfigModel
 from mavcore.fusion.models import (
-    GroundTruth,
     ImuNoise,
     Measurements,
     VisionNoise,
     simulate_measurements,
 )
-from mavcore.fusion.montecarlo import check_recursions
-from mavcore.fusion.pareto import (
-    bias_and_variance,
-    knee_beta_exact,
-    knee_beta_grid,
-    optimal_beta,
-    rho_grid,
-)
 from mavcore.fusion.runner import Estimate, error_norms, run_pareto, run_sckf, vision_only
 from mavcore.fusion.trajectories import TIME_LAWS, TimeLaw, circle_motion
-from mavcore.report import TableData
 
 FloatArray = NDArray[np.float64]
 Mode = Literal["sync", "async"]
@@ -56,6 +45,8 @@ METHOD_LABELS = {
     "sckf_known": "SC-KF, bias mean known",
     "vision_debiased": "Vision minus known bias (reference)",
 }
+SCKF_PRIOR_LAW: TimeLaw = "cubic"
+SCKF_PRIOR_STDS_M = (1e-4, 3e-4, 1e-3, 3e-3)
 LAW_LABELS = {"trapezoidal": "Trapez. velocity", "cubic": "Cubic poly", "quintic": "5th order poly"}
 
 
@@ -150,7 +141,7 @@ class ScenarioResult:
     config: FusionScenarioConfig
     laws: list[LawResult]
     timing_ms: dict[str, dict[str, float]] = field(default_factory=dict)
-    sckf_prior: TableData | None = None  # SC-KF bias-prior sensitivity
+    sckf_prior: dict[str, FloatArray] | None = None  # SC-KF bias-prior sensitivity
 
 
 def _vision_noise(cfg: FusionScenarioConfig, path: FloatArray) -> VisionNoise:
@@ -265,7 +256,7 @@ def run_scenario(
             advance(f"{cfg.mode} {law}")
     res = ScenarioResult(cfg, results)
     if prior_sweep:
-        res.sckf_prior = sckf_prior_table(cfg)
+        res.sckf_prior = sckf_prior_errors(cfg)
         if advance is not None:
             advance(f"{cfg.mode} SC-KF prior")
     if timing:
@@ -275,314 +266,21 @@ def run_scenario(
     return res
 
 
-def recursion_table(
-    cfg: FusionScenarioConfig, runs: int = 20_000, seconds: float = 3.0
-) -> TableData:
-    """Monte-Carlo check of (4.25)/(4.27) with this mode's noise on the first ``seconds``
-    of the cubic-law circle: the derived recursion and the thesis' independence
-    assumption (no kernel-overlap covariance)."""
-    truth = circle_motion("cubic", cfg.duration_s, cfg.dt_imu, cfg.radius, cfg.tilt, cfg.euler)
-    n = int(round(seconds / cfg.dt_imu)) + 1
-    truth = GroundTruth(truth.t[:n], truth.position[:n], truth.acceleration[:n], truth.euler[:n])
-    imu = ImuNoise(cfg.sigma_acc, cfg.sigma_euler)
-    vis = _vision_noise(cfg, truth.position)
-    rows = []
-    for overlap, label in (
-        (True, "derived (with kernel overlap)"),
-        (False, "thesis independence assumption"),
-    ):
-        chk = check_recursions(
-            truth,
-            cfg.samples_per_frame,
-            imu,
-            vis,
-            cfg.target,
-            runs,
-            cfg.seed,
-            overlap_covariance=overlap,
-        )
-        z = chk.mean_gap / chk.mean_sampling_error
-        rows.append(
-            [
-                label,
-                f"{100 * np.max(np.abs(chk.variance_ratio - 1)):.2f} %",
-                f"{100 * np.max(chk.mean_gap):.2f} %",
-                f"{np.max(z):.2f}",
-                f"{np.mean(chk.beta[1:]):.3f}",
-            ]
-        )
-    mean_std = 100 * np.max(chk.mean_sampling_error)
-    header = [
-        "P1, P2 recursion",
-        f"max |var / P2 - 1| (sampling std {100 * np.sqrt(2 / runs):.1f} %)",
-        f"max |mean - P1| / |P1| (sampling std up to {mean_std:.1f} %)",
-        "max |mean - P1| / sampling std",
-        "mean beta",
-    ]
-    title = (
-        f"Bias/variance recursions against {runs} Monte-Carlo runs ({cfg.mode}, N = "
-        f"{cfg.samples_per_frame}, {len(chk.p1)} fused displacements x 3 axes)"
-    )
-    return TableData(f"table_recursions_{cfg.mode}", title, header, rows)
-
-
-def sckf_prior_table(
+def sckf_prior_errors(
     cfg: FusionScenarioConfig,
-    stds_m: tuple[float, ...] = (1e-4, 3e-4, 1e-3, 3e-3),
+    stds_m: tuple[float, ...] = SCKF_PRIOR_STDS_M,
     law: TimeLaw = "cubic",
-) -> TableData:
+) -> dict[str, FloatArray]:
     """Sensitivity of the bias-estimating SC-KF to its bias prior std, next to Pareto and
-    vision only on the same runs."""
+    vision only on the same runs: the time-averaged error norm of every run (m) by label."""
     meas, frames = simulate_law(cfg, law, cfg.runs, cfg.seed)
-    rows = [
-        [METHOD_LABELS["vision"], _cell(error_norms(vision_only(meas), frames).mean(axis=1))],
-        [METHOD_LABELS["pareto"], _cell(error_norms(run_pareto(meas), frames).mean(axis=1))],
-    ]
+    errors = {
+        METHOD_LABELS["vision"]: error_norms(vision_only(meas), frames).mean(axis=1),
+        METHOD_LABELS["pareto"]: error_norms(run_pareto(meas), frames).mean(axis=1),
+    }
     for sd in stds_m:
         est = run_sckf(meas, 0.0, sd, cfg.sckf_velocity_std)
-        rows.append(
-            [f"SC-KF, bias prior 0 ± {sd * 1e3:g} mm", _cell(error_norms(est, frames).mean(axis=1))]
-        )
-    title = f"SC-KF bias prior sensitivity ({cfg.mode}, {LAW_LABELS[law].lower()}, {cfg.runs} runs)"
-    return TableData(
-        f"table_sckf_prior_{cfg.mode}", title, ["Method", "average error norm [m]"], rows
-    )
+        errors[f"SC-KF, bias prior 0 ± {sd * 1e3:g} mm"] = error_norms(est, frames).mean(axis=1)
+    return errors
 
 
-def knee_table(res: ScenarioResult) -> TableData:
-    """Closed-form knee against the thesis' rho search: beta gap and effect on the error."""
-    header = ["Case"] + [LAW_LABELS[r.law] for r in res.laws]
-    rows = [
-        [f"max |beta_exact - beta_grid| (T_rho = {res.config.rho_step})"]
-        + [f"{r.knee_agreement:.2e}" for r in res.laws],
-        [f"{METHOD_LABELS['pareto']} [m]"] + [_cell(r.mean_error["pareto"]) for r in res.laws],
-        [f"{METHOD_LABELS['pareto_grid']} [m]"]
-        + [_cell(r.mean_error["pareto_grid"]) for r in res.laws],
-    ]
-    return TableData(
-        f"table_knee_{res.config.mode}",
-        f"Knee point: closed form against rho search ({res.config.mode})",
-        header,
-        rows,
-    )
-
-
-# ----------------------------------------------------------------------------- tables
-
-
-def _cell(values: FloatArray) -> str:
-    return f"{values.mean():.4f} ± {values.std():.4f}"
-
-
-def error_table(res: ScenarioResult, name: str, title: str, methods: list[str]) -> TableData:
-    """Mean ± std over runs of the time-averaged error norm (m), one column per law."""
-    header = ["Case"] + [LAW_LABELS[r.law] for r in res.laws]
-    rows = [
-        [f"{METHOD_LABELS[m]} [m]"] + [_cell(r.mean_error[m]) for r in res.laws] for m in methods
-    ]
-    return TableData(name, title, header, rows)
-
-
-def improvement_row(res: ScenarioResult, better: str, worse: str) -> list[str]:
-    """Relative error reduction of ``better`` over ``worse`` (mean over runs), per law."""
-    cells = []
-    for r in res.laws:
-        a, b = r.mean_error[better].mean(), r.mean_error[worse].mean()
-        cells.append(f"{100 * (b - a) / b:+.1f} %")
-    return [f"{METHOD_LABELS[better]} vs {METHOD_LABELS[worse]}"] + cells
-
-
-def scenario_tables(res: ScenarioResult) -> list[TableData]:
-    """Table 4.1 (sync) or 4.2 + 4.3 (async) and this mode's Table 4.4 column."""
-    runs = res.config.runs
-    prior = f"SC-KF bias prior 0 ± {res.config.sckf_bias_prior_std * 1e3:g} mm"
-    tables = []
-    all_methods = ["vision", "pareto", "sckf", "sckf_known", "vision_debiased"]
-    if res.config.mode == "sync":
-        t = error_table(
-            res,
-            "table4_1",
-            f"Table 4.1: average error norm, synchronous case ({runs} runs, mean ± std; {prior})",
-            all_methods,
-        )
-        t.rows.append(improvement_row(res, "pareto", "vision"))
-        tables.append(t)
-    else:
-        t = error_table(
-            res,
-            "table4_2",
-            f"Table 4.2: average error norm, asynchronous case ({runs} runs, mean ± std)",
-            ["vision", "pareto"],
-        )
-        t.rows.append(improvement_row(res, "pareto", "vision"))
-        tables.append(t)
-        t3 = error_table(
-            res,
-            "table4_3",
-            f"Table 4.3: Pareto against SC-KF, asynchronous case ({runs} runs; {prior})",
-            ["pareto", "sckf", "sckf_known", "vision_debiased"],
-        )
-        t3.rows.append(improvement_row(res, "pareto", "sckf"))
-        t3.rows.append(improvement_row(res, "pareto", "sckf_known"))
-        tables.append(t3)
-    tables.append(knee_table(res))
-    if res.sckf_prior is not None:
-        tables.append(res.sckf_prior)
-    if res.timing_ms:
-        tables.append(timing_table(res.timing_ms, f"table4_4_{res.config.mode}"))
-    return tables
-
-
-TIMING_LABELS = {
-    "pareto": "Pareto, closed-form knee",
-    "pareto_grid": "Pareto, rho search T_rho = 0.01 (thesis)",
-    "pareto_grid_fine": "Pareto, rho search T_rho = 0.001",
-    "sckf": "SC-KF (one propagation per period)",
-    "sckf_per_sample": "SC-KF (propagation per IMU sample)",
-    "moments": "of which: gravity-compensated acceleration and its error moments (both)",
-}
-
-
-def timing_table(timing_ms: dict[str, dict[str, float]], name: str = "table4_4") -> TableData:
-    """Table 4.4: median time per vision period (ms), one column per mode."""
-    modes = list(timing_ms)
-    header = ["Method [ms per vision period]"] + [f"{m} (this machine)" for m in modes]
-    rows = [
-        [label] + [f"{timing_ms[m][k]:.3f}" for m in modes] for k, label in TIMING_LABELS.items()
-    ]
-    return TableData(
-        name, "Table 4.4: computational time per step (single run, Python/numpy)", header, rows
-    )
-
-
-# ----------------------------------------------------------------------------- figures
-
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def plot_paths(law: LawResult, path: Path, title: str) -> None:
-    """Figs 4.3/4.4: true path, vision-only and Pareto estimates of the first run."""
-    plt = _plt()
-    fig = plt.figure(figsize=(6.4, 5.2))
-    ax = fig.add_subplot(projection="3d")
-    styles = [
-        ("truth", "tab:blue", "--", "ground truth"),
-        ("vision", "tab:green", "-.", "vision only"),
-        ("pareto", "tab:red", "-", "Pareto"),
-    ]
-    for key, color, ls, label in styles:
-        p = law.truth_frames if key == "truth" else law.first_run_positions[key]
-        ax.plot(p[:, 0], p[:, 1], p[:, 2], color=color, ls=ls, label=label, lw=1.2)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("z [m]")
-    ax.set_title(title)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
-def plot_errors(
-    law: LawResult, path: Path, title: str, methods: list[tuple[str, str, str]]
-) -> None:
-    """Figs 4.5-4.7: error norm over time, mean over runs (thick) and first run (thin)."""
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(7.0, 3.8))
-    for key, color, ls in methods:
-        e = law.error_norm[key]
-        ax.plot(
-            law.t_frames,
-            e.mean(axis=0),
-            color=color,
-            ls=ls,
-            lw=1.8,
-            label=f"{METHOD_LABELS[key]} (mean of {len(e)} runs)",
-        )
-        ax.plot(law.t_frames, e[0], color=color, ls=ls, lw=0.6, alpha=0.6)
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("error norm [m]")
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
-def plot_pareto_curve(
-    s: float, b: float, eta_a: float, gamma: float, path: Path, rho_step: float = 0.01
-) -> None:
-    """Fig 4.2: the trade-off curve (P1^2, P2) over rho, with the grid and closed-form knees."""
-    plt = _plt()
-    rhos = np.linspace(0, 1, 2001)
-    beta = optimal_beta(rhos, s, b, eta_a, gamma)
-    p1, p2 = bias_and_variance(beta, s, b, eta_a, gamma)
-    bg, _ = knee_beta_grid(s, b, eta_a, gamma, rho_step)
-    be = knee_beta_exact(s, b, eta_a, gamma)
-    fig, ax = plt.subplots(figsize=(5.4, 4.2))
-    ax.plot(p1**2 * 1e6, p2 * 1e6, color="k", lw=1.2, label="beta*(rho), rho in [0, 1]")
-    g1, g2 = bias_and_variance(
-        optimal_beta(rho_grid(rho_step), s, b, eta_a, gamma), s, b, eta_a, gamma
-    )
-    ax.plot(g1**2 * 1e6, g2 * 1e6, ".", ms=3, color="0.5", label=f"grid T_rho = {rho_step}")
-    for beta_k, mk, lab in [(bg, "s", "knee, rho search"), (be, "*", "knee, closed form")]:
-        q1, q2 = bias_and_variance(beta_k, s, b, eta_a, gamma)
-        ax.plot(
-            q1**2 * 1e6, q2 * 1e6, mk, ms=9, mfc="none", label=f"{lab} (beta = {float(beta_k):.3f})"
-        )
-    lim = max(float(np.max(p1**2)), float(np.max(p2))) * 1e6
-    ax.plot([0, lim], [0, lim], ":", color="tab:blue", lw=0.8, label="P2 = P1^2")
-    ax.set_xlabel("P1^2 [mm^2]")
-    ax.set_ylabel("P2 [mm^2]")
-    ax.set_title("Pareto trade-off of one fusion step")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
-def scenario_figures(res: ScenarioResult, out_dir: Path) -> list[Path]:
-    """Write this mode's figures (first time law for the single-law figures)."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    law = res.laws[0]
-    label = LAW_LABELS[law.law].lower()
-    paths = [out_dir / f"fig4_2_pareto_curve_{res.config.mode}.png"]
-    plot_pareto_curve(*law.knee_example, paths[0], res.config.rho_step)
-    mode = res.config.mode
-    name = "Synchronous" if mode == "sync" else "Asynchronous"
-    # thesis figure numbers: paths 4.3 / 4.4, error norms 4.5 / 4.6, SC-KF comparison 4.7 (async)
-    names = ("fig4_3", "fig4_5", "fig") if mode == "sync" else ("fig4_4", "fig4_6", "fig4_7")
-    p = out_dir / f"{names[0]}_{mode}_paths.png"
-    plot_paths(law, p, f"{name} case, {label} law")
-    paths.append(p)
-    p = out_dir / f"{names[1]}_{mode}_error.png"
-    plot_errors(
-        law,
-        p,
-        f"{name} case: error norm ({label})",
-        [("vision", "tab:blue", "--"), ("pareto", "tab:red", "-")],
-    )
-    paths.append(p)
-    p = out_dir / f"{names[2]}_{mode}_sckf.png"
-    methods = [("sckf", "k", "-."), ("sckf_known", "0.5", ":"), ("pareto", "tab:red", "-")]
-    plot_errors(law, p, f"{name} case: SC-KF and Pareto ({label})", methods)
-    paths.append(p)
-    return paths
-
-
-def write_outputs(res: ScenarioResult, out_dir: Path) -> tuple[list[TableData], list[Path]]:
-    """Tables (md + csv), figures (png) and the configuration (yaml) into ``out_dir``."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    res.config.to_yaml(out_dir / f"config_{res.config.mode}.yaml")
-    tables = scenario_tables(res)
-    for t in tables:
-        t.write(out_dir)
-    return tables, scenario_figures(res, out_dir)

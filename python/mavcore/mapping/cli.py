@@ -10,6 +10,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from mavcore.cli.options import no_progress_option, out_option
 from mavcore.errors import DataFormatError
 from mavcore.geometry import FIRST_CAMERA, Z_UP
 from mavcore.io.trajectory import Trajectory
@@ -71,7 +72,7 @@ def map_command(
         help="TUM trajectory of the camera (T_world_cam); default: the sequence's ground truth "
         "(EuRoC: of the rectified left camera).",
     ),
-    out: Path = typer.Option(Path("map_out"), "--out", "-o", help="Output folder."),
+    out: Path = out_option(Path("map_out")),
     config: Optional[Path] = typer.Option(
         None, "--config", "-c", help="MappingConfig YAML (see config.yaml written by a run)."
     ),
@@ -96,7 +97,7 @@ def map_command(
     max_frames: Optional[int] = typer.Option(
         None, "--max-frames", min=1, help="Stop after this many taken frames."
     ),
-    no_progress: bool = typer.Option(False, "--no-progress", help="No progress bars."),
+    no_progress: bool = no_progress_option(),
 ) -> None:
     """Build dense.ply, sparse.ply, occupancy.bt, cubes.txt and map.png from posed RGB-D frames."""
     from mavcore.io.sequence import open_sequence

@@ -54,10 +54,9 @@ def plot_map(
     vertical: z for ground-truth worlds, -y of the first camera for a SLAM world whose
     origin is that camera) with the camera path and the obstacle cubes, right a 3D view
     of the same with ``up`` upward."""
-    import matplotlib
+    from mavcore.report import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     rng = np.random.default_rng(0)
     pts = np.asarray(points, dtype=float).reshape(-1, 3)

@@ -142,10 +142,9 @@ def tracker_measure(
 def plot_tracked_frames(log: list, path, columns: int = 4) -> bool:
     """PNG montage of kept frames with the exact (green) and tracked (red) edges; False if
     no frame was kept."""
-    import matplotlib
+    from mavcore.report import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     frames = [entry for entry in log if entry[4] is not None]
     if not frames:

@@ -7,8 +7,9 @@ from typing import Optional
 
 import typer
 from rich.console import Console
-from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
+
+from mavcore.cli.options import no_progress_option, out_option
 
 console = Console()
 
@@ -22,12 +23,13 @@ def _run(
     noise: Optional[float],
     initial_error: Optional[float],
     sweep: bool,
+    no_progress: bool = False,
 ) -> None:
+    from mavcore.servo.report import write_outputs
     from mavcore.servo.scenarios import (
         ServoScenarioConfig,
         robustness_sweep,
         run_scenario,
-        write_outputs,
     )
 
     cfg = ServoScenarioConfig.from_yaml(config) if config else ServoScenarioConfig()
@@ -42,16 +44,11 @@ def _run(
     if initial_error is not None:
         updates["initial_error"] = initial_error
     cfg = ServoScenarioConfig.model_validate({**cfg.model_dump(), **updates})
-    columns = (
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        TextColumn("{task.completed:.1f}/{task.total:.1f}"),
-        TimeRemainingColumn(),
-    )
+    from mavcore.report import progress_bar
     from mavcore.servo.scenarios import build_trajectory
 
     duration = build_trajectory(name, cfg).duration + (cfg.hold if name == "swoop" else 0.0)
-    with Progress(*columns, console=console, transient=True) as bar:
+    with progress_bar(not no_progress, transient=True) as bar:
         task = bar.add_task(
             f"{name} ({'tracker' if cfg.tracker else 'geometric'} measurement), sim s",
             total=duration,
@@ -70,7 +67,7 @@ def _run(
     if sweep:
         delays = [0.0, 0.01, 0.02, 0.04, 0.06, 0.08, 0.1, 0.15]
         noises = [0.0, 3e-4, 1e-3, 2e-3, 3e-3]
-        with Progress(*columns, console=console, transient=True) as bar:
+        with progress_bar(not no_progress, transient=True) as bar:
             task = bar.add_task("delay x noise sweep", total=len(delays) * len(noises))
             rows = robustness_sweep(cfg, delays, noises, name, progress=lambda: bar.advance(task))
         sweep_table = Table(title="converged? (image RMSE) by delay and noise")
@@ -101,7 +98,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
 
     def make(name: str, help_text: str):
         def command(
-            out: Path = typer.Option(Path(f"out/{name}"), "--out", "-o", help="Output folder."),
+            out: Path = out_option(Path(f"out/{name}")),
             config: Optional[Path] = typer.Option(
                 None, "--config", "-c", help="ServoScenarioConfig YAML."
             ),
@@ -126,8 +123,9 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
                 help="Also sweep delay x noise (geometric "
                 "measurement) and report where the loop stops converging.",
             ),
+            no_progress: bool = no_progress_option(),
         ) -> None:
-            _run(name, out, config, tracker, delay_ms, noise, initial_error, sweep)
+            _run(name, out, config, tracker, delay_ms, noise, initial_error, sweep, no_progress)
 
         command.__doc__ = help_text
         scenario_app.command(name)(command)

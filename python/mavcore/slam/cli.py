@@ -7,6 +7,7 @@ from typing import Optional
 
 import typer
 
+from mavcore.cli.options import no_progress_option, out_option
 from mavcore.slam.config import MODES
 
 
@@ -23,16 +24,14 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
             None, "--mode", "-m", help=f"use of depth: {', '.join(MODES)} [default: rgbd]"
         ),
         config: Optional[Path] = typer.Option(None, "--config", "-c", help="SlamConfig YAML file"),
-        out: Optional[Path] = typer.Option(
-            None, "--out", "-o", help="output folder [default: ./slam-<sequence>-<mode>]"
-        ),
+        out: Optional[Path] = out_option(None, "default: ./slam-<sequence>-<mode>"),
         frames: Optional[int] = typer.Option(
             None, "--frames", "-n", min=1, help="first N frames only"
         ),
         save_map: Optional[Path] = typer.Option(
             None, "--save-map", help="write the final map here"
         ),
-        no_progress: bool = typer.Option(False, "--no-progress", help="no progress bar"),
+        no_progress: bool = no_progress_option(),
     ) -> None:
         """Track a sequence with the RGB-D keyframe SLAM (thesis 3.1-3.2); writes the
         trajectory, per-frame timings, ATE/RPE and a plot when ground truth exists."""

@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 from mavcore.io.sequence import RgbdSequence, prefetch
 from mavcore.io.sequence import open_sequence as _open_sequence
 from mavcore.io.trajectory import Trajectory
+from mavcore.report import progress_bar
 from mavcore.slam.config import SlamConfig
 from mavcore.slam.system import Slam, SlamEstimate
 
@@ -77,38 +78,16 @@ def run_slam(
     estimates: list[SlamEstimate] = []
     start = time.perf_counter()
     frames = prefetch(seq)
-    if progress:
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeRemainingColumn,
-        )
-
-        bar = Progress(
-            TextColumn(f"slam {seq.name} [{config.mode}]"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn("{task.fields[state]}"),
-            TimeRemainingColumn(),
-            transient=False,
-        )
-    else:
-        bar = None
-    try:
-        if bar is not None:
-            bar.start()
-            task = bar.add_task("track", total=len(seq), state="")
+    label = f"slam {seq.name} [{config.mode}]"
+    with progress_bar(progress) as bar:
+        task = bar.add_task(label, total=len(seq))
         for i, (t, image, depth) in enumerate(frames):
             est = slam.track(image, depth if depth_needed else None, t)
             estimates.append(est)
             if on_frame is not None:
                 on_frame(i, est)
-            if bar is not None and (i % 10 == 0 or i == len(seq) - 1):
-                bar.update(task, completed=i + 1, state=f"{est.state} {est.inliers:4d} inliers")
-    finally:
-        if bar is not None:
-            bar.stop()
+            if i % 10 == 0 or i == len(seq) - 1:
+                state = f"{label} {est.state} {est.inliers:4d} inliers"
+                bar.update(task, completed=i + 1, description=state)
     slam.wait_for_mapper()
     return SlamRun(slam, estimates, time.perf_counter() - start)

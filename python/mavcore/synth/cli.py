@@ -8,6 +8,7 @@ from typing import Optional
 
 import typer
 
+from mavcore.cli.options import no_progress_option, out_option
 from mavcore.synth.presets import PRESETS
 
 
@@ -27,7 +28,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         preset: Optional[str] = typer.Argument(
             None, help=f"trajectory preset: {', '.join(PRESETS)} (or give --recipe)"
         ),
-        out: Path = typer.Option(..., "--out", "-o", help="output folder (TUM layout)"),
+        out: Path = out_option(..., "TUM layout"),
         frames: Optional[int] = typer.Option(
             None, "--frames", "-n", min=1, help="RGB-D frames per vehicle [default: the preset's]"
         ),
@@ -65,6 +66,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         overwrite: bool = typer.Option(
             False, "--overwrite", help="replace a non-empty output folder"
         ),
+        no_progress: bool = no_progress_option(),
     ) -> None:
         """Render a synthetic TUM-format RGB-D + IMU sequence of the photo-textured lab room.
 
@@ -100,7 +102,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
             overrides = {"n_frames": frames, "seed": seed}
             config = config.model_copy(update={k: v for k, v in overrides.items() if v is not None})
             path = generate_sequence(
-                config.preset, out, config=config, progress=True, overwrite=overwrite
+                config.preset, out, config=config, progress=not no_progress, overwrite=overwrite
             )
         elif preset is None:
             raise ValueError("mavcore synth needs a PRESET or --recipe FILE")
@@ -115,7 +117,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
                 camera=_camera(camera),
                 motion_blur_exposure_s=motion_blur,
                 image_noise_levels=image_noise,
-                progress=True,
+                progress=not no_progress,
                 overwrite=overwrite,
             )
         typer.echo(f"wrote {path} ({time.perf_counter() - started:.1f} s)")

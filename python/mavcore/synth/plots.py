@@ -34,10 +34,9 @@ def _draw_scene_top(ax, scene: Scene) -> None:
 
 def plot_overview(out_dir: str | Path, scene: Scene, folders: list[Path]) -> Path:
     """Write ``overview.png`` into ``out_dir`` for the vehicle sequence ``folders``."""
-    import matplotlib
+    from mavcore.report import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     sequences = [TumSequence(f) for f in folders]
     fig = plt.figure(figsize=(14, 6.5), constrained_layout=True)

@@ -33,6 +33,7 @@ from mavcore.geometry import invert_pose
 from mavcore.io.images import write_depth_png
 from mavcore.io.trajectory import write_tum_trajectory
 from mavcore.paths import PACKAGE_DIR, cache_dir, project_root
+from mavcore.report import progress_bar
 from mavcore.synth.imu import ImuModel, simulate_imu
 from mavcore.synth.presets import get_preset
 from mavcore.synth.render import (
@@ -214,39 +215,16 @@ def generate_sequence(
         else [out_dir / f"vehicle{i + 1}" for i in range(len(trajectories))]
     )
     n = config.frame_count()
-    bar = _progress_bar(progress)
-    with bar:
+    with progress_bar(progress) as bar:
         for vehicle, (folder, traj) in enumerate(zip(folders, trajectories)):
-            task = bar.add_task(f"synth {config.preset} -> {folder.name}", total=n) if bar else None
-            advance = (lambda task=task: bar.advance(task)) if bar else (lambda: None)
+            task = bar.add_task(f"synth {config.preset} -> {folder.name}", total=n)
+            advance = lambda task=task: bar.advance(task)  # noqa: E731
             _write_vehicle(folder, scene, traj, config, vehicle, advance)
     if len(folders) > 1:
         _write_recipe(
             out_dir / RECIPE_FILE, config, vehicle=None, vehicles=[f.name for f in folders]
         )
     return out_dir
-
-
-def _progress_bar(enabled: bool):
-    if not enabled:
-        import contextlib
-
-        class _NoBar(contextlib.nullcontext):
-            def __bool__(self) -> bool:
-                return False
-
-        return _NoBar()
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeRemainingColumn,
-    )
-
-    return Progress(
-        TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn()
-    )
 
 
 def frame_times(config: SynthConfig, vehicle: int) -> tuple[np.ndarray, np.ndarray]:
