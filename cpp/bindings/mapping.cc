@@ -109,14 +109,20 @@ void BindMapping(py::module_& m) {
 
   py::class_<SubsamplingOptions>(m, "SubsamplingOptions")
       .def(py::init<>())
-      .def_readwrite("cell_rows", &SubsamplingOptions::cell_rows, "D_R: cell height (px)")
-      .def_readwrite("cell_cols", &SubsamplingOptions::cell_cols, "D_C: cell width (px)")
-      .def_readwrite("step_rows_near", &SubsamplingOptions::step_rows_near, "Delta_R at Z_min")
-      .def_readwrite("step_rows_far", &SubsamplingOptions::step_rows_far, "Delta_R at Z_max")
-      .def_readwrite("step_cols_near", &SubsamplingOptions::step_cols_near, "Delta_C at Z_min")
-      .def_readwrite("step_cols_far", &SubsamplingOptions::step_cols_far, "Delta_C at Z_max")
-      .def_readwrite("z_min", &SubsamplingOptions::z_min, "Z_min of (3.12), metres")
-      .def_readwrite("z_max", &SubsamplingOptions::z_max, "Z_max of (3.12), metres");
+      .def_readwrite("cell_rows", &SubsamplingOptions::cell_rows, "D_R of (3.12): cell height (px)")
+      .def_readwrite("cell_cols", &SubsamplingOptions::cell_cols, "D_C of (3.12): cell width (px)")
+      .def_readwrite("step_rows_near", &SubsamplingOptions::step_rows_near,
+                     "Delta_R at Z_min (Fig 3.6: 5)")
+      .def_readwrite("step_rows_far", &SubsamplingOptions::step_rows_far,
+                     "Delta_R at Z_max (Fig 3.6: 10)")
+      .def_readwrite("step_cols_near", &SubsamplingOptions::step_cols_near,
+                     "Delta_C at Z_min (Fig 3.6: 10)")
+      .def_readwrite("step_cols_far", &SubsamplingOptions::step_cols_far,
+                     "Delta_C at Z_max (Fig 3.6: 20)")
+      .def_readwrite("z_min", &SubsamplingOptions::z_min,
+                     "Z_min of (3.12): nearest depth of the law (m)")
+      .def_readwrite("z_max", &SubsamplingOptions::z_max,
+                     "Z_max of (3.12): farthest depth of the law (m)");
 
   m.def(
       "subsampling_steps",
@@ -157,8 +163,9 @@ void BindMapping(py::module_& m) {
 
   py::class_<OccupancyOptions>(m, "OccupancyOptions")
       .def(py::init<>())
-      .def_readwrite("resolution", &OccupancyOptions::resolution, "leaf size (m)")
-      .def_readwrite("max_range", &OccupancyOptions::max_range, "ray cut (m); <= 0: none")
+      .def_readwrite("resolution", &OccupancyOptions::resolution, "leaf size (m); thesis: 10 cm")
+      .def_readwrite("max_range", &OccupancyOptions::max_range,
+                     "rays cut at this range (m); <= 0: none")
       .def_readwrite("prob_hit", &OccupancyOptions::prob_hit, "hit probability of the sensor model")
       .def_readwrite("prob_miss", &OccupancyOptions::prob_miss,
                      "miss probability of the sensor model")
@@ -166,7 +173,8 @@ void BindMapping(py::module_& m) {
       .def_readwrite("clamp_max", &OccupancyOptions::clamp_max, "upper probability clamp")
       .def_readwrite("occupied_threshold", &OccupancyOptions::occupied_threshold,
                      "probability above which a cell is occupied")
-      .def_readwrite("discretize", &OccupancyOptions::discretize, "one ray per end cell");
+      .def_readwrite("discretize", &OccupancyOptions::discretize,
+                     "one ray per end cell (faster, coarser)");
 
   py::class_<OccupancyMap>(m, "OccupancyMap")
       .def(py::init<const OccupancyOptions&>(), py::arg("options") = OccupancyOptions())
@@ -222,16 +230,19 @@ void BindMapping(py::module_& m) {
 
   py::class_<CubeMapOptions>(m, "CubeMapOptions")
       .def(py::init<>())
-      .def_readwrite("cube_size", &CubeMapOptions::cube_size, "cube side (m)")
+      .def_readwrite("cube_size", &CubeMapOptions::cube_size, "cube side (m); thesis: 10 cm")
       .def_readwrite("obstacle_threshold", &CubeMapOptions::obstacle_threshold,
-                     "inliers for obstacle")
-      .def_readwrite("mark_free", &CubeMapOptions::mark_free, "rays mark crossed cubes free")
+                     "inliers that make a cube an obstacle")
+      .def_readwrite("mark_free", &CubeMapOptions::mark_free, "cubes crossed by rays are free")
       .def_readwrite("free_weight", &CubeMapOptions::free_weight,
-                     "inliers lost per ray crossing a cube (0: thesis counting)")
+                     "inliers a cube loses per ray that crosses it (see cube_map.h); 0: the "
+                     "thesis' pure counting")
       .def_readwrite("max_range", &CubeMapOptions::max_range,
                      "ignore points beyond (m); <= 0: none")
-      .def_readwrite("vanish_distance", &CubeMapOptions::vanish_distance, "D (m); 0: off")
-      .def_readwrite("vanish_time", &CubeMapOptions::vanish_time, "tau (s); 0: off");
+      .def_readwrite("vanish_distance", &CubeMapOptions::vanish_distance,
+                     "D: drop a cube after this travel unrefreshed (m); 0: off")
+      .def_readwrite("vanish_time", &CubeMapOptions::vanish_time,
+                     "tau: drop a cube after this time unrefreshed (s); 0: off");
 
   py::class_<CubeMap>(m, "CubeMap")
       .def(py::init<const CubeMapOptions&>(), py::arg("options") = CubeMapOptions())

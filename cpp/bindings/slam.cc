@@ -86,7 +86,8 @@ void BindSlam(py::module_& m) {
       .def_readwrite("corners", &TrackerOptions::corners,
                      "corner detector options (AGAST by default)")
       .def_readwrite("detect_min_level", &TrackerOptions::detect_min_level,
-                     "corners per frame only on levels >= this (finer: dense search)")
+                     "corners detected per frame only on levels >= this; finer levels are "
+                     "searched pixel by pixel (keyframes get all levels)")
       .def_readwrite("coarse_points", &TrackerOptions::coarse_points,
                      "points searched in the coarse stage")
       .def_readwrite("coarse_min_level", &TrackerOptions::coarse_min_level,
@@ -133,7 +134,8 @@ void BindSlam(py::module_& m) {
       .def_readwrite("keyframe_min_frames", &MapperOptions::keyframe_min_frames,
                      "frames between keyframes at least")
       .def_readwrite("map_min_level", &MapperOptions::map_min_level,
-                     "finest pyramid level that becomes map points")
+                     "finest pyramid level that becomes map points (1 = only the 3 coarsest "
+                     "of 4 levels, thesis 3.1.2)")
       .def_readwrite("max_new_points", &MapperOptions::max_new_points,
                      "new points per keyframe at most")
       .def_readwrite("min_point_separation", &MapperOptions::min_point_separation,
@@ -152,9 +154,10 @@ void BindSlam(py::module_& m) {
       .def_readwrite("redundant_keyframe_ratio", &MapperOptions::redundant_keyframe_ratio,
                      "keyframe culling: fraction of redundant points")
       .def_readwrite("synchronous", &MapperOptions::synchronous,
-                     "map in the calling thread (deterministic)")
+                     "map in the tracking thread: deterministic, slower")
       .def_readwrite("debug_ba_iteration_delay_ms", &MapperOptions::debug_ba_iteration_delay_ms,
-                     "test hook: extra time per BA iteration (ms)");
+                     "test hook: extra time per bundle-adjustment iteration (ms), emulating "
+                     "a loaded machine");
   py::class_<SlamOptions>(m, "SlamOptions")
       .def(py::init<>())
       .def_readwrite("mode", &SlamOptions::mode,

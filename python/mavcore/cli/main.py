@@ -27,7 +27,7 @@ app.add_typer(scenario_app, name="scenario")
 
 def _register() -> None:
     # One line per capability; each module defines register(app, scenario_app).
-    from mavcore.cli import data_commands, demo
+    from mavcore.cli import config_commands, data_commands, demo
     from mavcore.flow import cli as flow_cli
     from mavcore.fusion import cli as fusion_cli
     from mavcore.mapping import cli as mapping_cli
@@ -44,6 +44,7 @@ def _register() -> None:
         servo_cli,
         fusion_cli,
         demo,
+        config_commands,
     ):
         module.register(app, scenario_app)
 

@@ -2,41 +2,25 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 from mavcore import _core
+from mavcore.config import CoreConfig, core_field
 
 
-@dataclass
-class CornerOptions:
-    """Options of :func:`detect_corners` (thesis 3.1.2: AGAST by default, FAST optional)."""
+class CornerOptions(CoreConfig):
+    """Options of :func:`detect_corners` (thesis 3.1.2: AGAST by default, FAST optional);
+    fields, defaults and descriptions are those of the bound ``_core.CornerOptions``."""
 
-    detector: Literal["agast", "fast"] = "agast"
-    num_levels: int = 4
-    threshold: int = 20
-    nonmax_suppression: bool = True
-    cell_size: int = 32
-    max_per_cell: int = 4
-    border: int = 4
+    __core__ = _core.CornerOptions
+
+    detector: Literal["agast", "fast"] = core_field()
 
     def to_core(self) -> _core.CornerOptions:
-        if self.detector not in ("agast", "fast"):
-            raise ValueError(f"detector must be 'agast' or 'fast', got {self.detector!r}")
-        o = _core.CornerOptions()
-        o.detector = (
-            _core.CornerDetector.AGAST if self.detector == "agast" else _core.CornerDetector.FAST
-        )
-        o.num_levels = self.num_levels
-        o.threshold = self.threshold
-        o.nonmax_suppression = self.nonmax_suppression
-        o.cell_size = self.cell_size
-        o.max_per_cell = self.max_per_cell
-        o.border = self.border
-        return o
+        return super().to_core()
 
 
 def detect_corners(

@@ -47,7 +47,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         from mavcore.flow.report import write_corridor_outputs
         from mavcore.report import format_value, progress_bar
 
-        base = CorridorConfig.from_yaml(config) if config else CorridorConfig()
+        base = CorridorConfig.load(config)
         base.seed = seed
         base.corridor = "narrow" if narrow else base.corridor
         base.sensing = "camera" if camera else base.sensing

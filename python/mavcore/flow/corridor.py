@@ -46,6 +46,8 @@ FloatArray = NDArray[np.float64]
 class CorridorConfig(ConfigModel):
     """Scenario parameters (thesis 2.3 where given; noise levels are ours)."""
 
+    env_area = "CORRIDOR"
+
     corridor: Literal["thesis", "narrow"] = "thesis"
     sensing: Literal["points", "camera"] = Field(
         "points",

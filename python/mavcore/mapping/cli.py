@@ -106,7 +106,7 @@ def map_command(
     from mavcore.mapping.config import MappingConfig
     from mavcore.mapping.cubes import CubeState
 
-    cfg = MappingConfig.from_yaml(config) if config else MappingConfig()
+    cfg = MappingConfig.load(config)
     if full:
         cfg.subsampling.enabled = False
     if every_frame:

@@ -1,4 +1,7 @@
-"""Configuration of the mapping capability (one YAML file, sections per stage)."""
+"""Configuration of the mapping capability (one YAML file, sections per stage). The
+sections of the C++ stages mirror their bound options (``_core.SubsamplingOptions``,
+``_core.OccupancyOptions``, ``_core.CubeMapOptions``): defaults and descriptions are
+read from the bindings (see :mod:`mavcore.config`)."""
 
 from __future__ import annotations
 
@@ -7,10 +10,10 @@ from typing import Literal
 from pydantic import Field, model_validator
 
 from mavcore import _core
-from mavcore.config import ConfigModel
+from mavcore.config import ConfigModel, CoreConfig, core_field
 
 
-class SubsamplingConfig(ConfigModel):
+class SubsamplingConfig(CoreConfig):
     """Multi-resolution disparity/depth subsampling (3.12).
 
     The step at a cell of mean depth Z_C is interpolated linearly between the ``*_near``
@@ -19,15 +22,17 @@ class SubsamplingConfig(ConfigModel):
     far gives (3.12) exactly as printed (Delta_max at Z_min).
     """
 
-    enabled: bool = True
-    cell_rows: int = Field(default=40, gt=0, description="D_R: cell height (px)")
-    cell_cols: int = Field(default=40, gt=0, description="D_C: cell width (px)")
-    step_rows_near: int = Field(default=5, ge=1, description="Delta_R at Z_min (Fig 3.6: 5)")
-    step_rows_far: int = Field(default=10, ge=1, description="Delta_R at Z_max (Fig 3.6: 10)")
-    step_cols_near: int = Field(default=10, ge=1, description="Delta_C at Z_min (Fig 3.6: 10)")
-    step_cols_far: int = Field(default=20, ge=1, description="Delta_C at Z_max (Fig 3.6: 20)")
-    z_min: float = Field(default=0.5, gt=0, description="nearest depth of the law (m)")
-    z_max: float = Field(default=4.0, gt=0, description="farthest depth of the law (m)")
+    __core__ = _core.SubsamplingOptions
+
+    enabled: bool = Field(True, description="false: every valid pixel (no subsampling)")
+    cell_rows: int = core_field(gt=0)
+    cell_cols: int = core_field(gt=0)
+    step_rows_near: int = core_field(ge=1)
+    step_rows_far: int = core_field(ge=1)
+    step_cols_near: int = core_field(ge=1)
+    step_cols_far: int = core_field(ge=1)
+    z_min: float = core_field(gt=0)
+    z_max: float = core_field(gt=0)
 
     @model_validator(mode="after")
     def _check_range(self) -> SubsamplingConfig:
@@ -36,13 +41,8 @@ class SubsamplingConfig(ConfigModel):
         return self
 
     def to_core(self) -> _core.SubsamplingOptions:
-        o = _core.SubsamplingOptions()
-        o.cell_rows, o.cell_cols = self.cell_rows, self.cell_cols
-        o.z_min, o.z_max = self.z_min, self.z_max
-        if self.enabled:
-            o.step_rows_near, o.step_rows_far = self.step_rows_near, self.step_rows_far
-            o.step_cols_near, o.step_cols_far = self.step_cols_near, self.step_cols_far
-        else:  # every valid pixel
+        o = super().to_core()
+        if not self.enabled:  # every valid pixel
             o.step_rows_near = o.step_rows_far = o.step_cols_near = o.step_cols_far = 1
         return o
 
@@ -73,14 +73,17 @@ class RateConfig(ConfigModel):
         return self
 
 
-class OccupancyConfig(ConfigModel):
+class OccupancyConfig(CoreConfig):
     """OctoMap occupancy (ray casting from the sensor origin)."""
 
-    resolution: float = Field(default=0.1, gt=0, description="leaf size (m); thesis: 10 cm")
-    max_range: float = Field(default=-1.0, description="rays cut at this range (m); <= 0: none")
-    prob_hit: float = Field(default=0.7, gt=0.5, lt=1)
-    prob_miss: float = Field(default=0.4, gt=0, lt=0.5)
-    discretize: bool = Field(default=False, description="one ray per end cell (faster, coarser)")
+    __core__ = _core.OccupancyOptions
+
+    resolution: float = core_field(gt=0)
+    prob_hit: float = core_field(gt=0.5, lt=1)
+    prob_miss: float = core_field(gt=0, lt=0.5)
+    clamp_min: float = core_field(gt=0, lt=1)
+    clamp_max: float = core_field(gt=0, lt=1)
+    occupied_threshold: float = core_field(gt=0, lt=1)
     source: Literal["subsampled", "full"] = Field(
         default="subsampled",
         description="cloud inserted: the (3.12) subsampled one, or every valid pixel (best "
@@ -88,45 +91,28 @@ class OccupancyConfig(ConfigModel):
     )
 
     def to_core(self) -> _core.OccupancyOptions:
-        o = _core.OccupancyOptions()
-        o.resolution, o.max_range = self.resolution, self.max_range
-        o.prob_hit, o.prob_miss, o.discretize = self.prob_hit, self.prob_miss, self.discretize
-        return o
+        return super().to_core()
 
 
-class CubeConfig(ConfigModel):
+class CubeConfig(CoreConfig):
     """The thesis' cube map (3.5.3)."""
 
-    cube_size: float = Field(default=0.1, gt=0, description="cube side (m); thesis: 10 cm")
-    obstacle_threshold: int = Field(
-        default=10, ge=1, description="inliers that make a cube an obstacle"
-    )
-    mark_free: bool = Field(default=True, description="cubes crossed by rays are free")
-    free_weight: float = Field(
-        default=0.1,
-        ge=0,
-        description="inliers a cube loses per ray that crosses it (see cube_map.h); "
-        "0: the thesis' pure counting",
-    )
-    max_range: float = Field(
-        default=-1.0, description="points beyond this range are ignored (m); <= 0: none"
-    )
-    vanish_distance: float = Field(
-        default=0.0, ge=0, description="D: drop after this travel unrefreshed (m); 0: off"
-    )
-    vanish_time: float = Field(
-        default=0.0, ge=0, description="tau: drop after this time unrefreshed (s); 0: off"
-    )
+    __core__ = _core.CubeMapOptions
+
+    cube_size: float = core_field(gt=0)
+    obstacle_threshold: int = core_field(ge=1)
+    free_weight: float = core_field(ge=0)
+    vanish_distance: float = core_field(ge=0)
+    vanish_time: float = core_field(ge=0)
 
     def to_core(self) -> _core.CubeMapOptions:
-        o = _core.CubeMapOptions()
-        for name in CubeConfig.model_fields:  # the fields mirror CubeMapOptions one to one
-            setattr(o, name, getattr(self, name))
-        return o
+        return super().to_core()
 
 
 class MappingConfig(ConfigModel):
     """All mapping settings; ``MappingConfig.from_yaml(path)`` / ``.to_yaml(path)``."""
+
+    env_area = "MAP"
 
     subsampling: SubsamplingConfig = Field(default_factory=SubsamplingConfig)
     rate: RateConfig = Field(default_factory=RateConfig)

@@ -32,7 +32,7 @@ def _run(
         run_scenario,
     )
 
-    cfg = ServoScenarioConfig.from_yaml(config) if config else ServoScenarioConfig()
+    cfg = ServoScenarioConfig.load(config)
     # The swoop flies with the tracker in the loop unless told otherwise (thesis 2.10).
     if tracker is None and name == "swoop" and config is None:
         tracker = True

@@ -24,6 +24,8 @@ ScenarioName = Literal["swoop", "hover", "moving-target"]
 class ServoScenarioConfig(ConfigModel):
     """Everything a servo scenario run depends on (written next to its results)."""
 
+    env_area = "SERVO"
+
     radius: float = Field(0.05, gt=0, description="cylinder radius R_t [m]")
     max_range: float = Field(3.0, gt=0, description="workspace bound B_r [m]")
     mass: float = Field(0.5, gt=0)

@@ -10,28 +10,17 @@ from numpy.typing import NDArray
 
 from mavcore import _core
 from mavcore.camera import PinholeCamera
+from mavcore.config import CoreConfig
 
 
-@dataclass
-class TrackerOptions:
-    """Options of :class:`CylinderTracker` (see cpp/servo/cylinder_tracker.h)."""
+class TrackerOptions(CoreConfig):
+    """Options of :class:`CylinderTracker`: the bound ``_core.CylinderTrackerOptions``
+    (see cpp/servo/cylinder_tracker.h), defaults and descriptions read from it."""
 
-    range: int = 10
-    threshold: float = 2000.0
-    sample_step: float = 6.0
-    mask_size: int = 5
-    border: int = 6
-    min_sites: int = 8
-    min_width: float = 3.0
-    detect_blur: float = 1.5
-    max_disagreement: float = 3.0
-    min_contrast: float = 7.0
+    __core__ = _core.CylinderTrackerOptions
 
     def to_core(self) -> _core.CylinderTrackerOptions:
-        o = _core.CylinderTrackerOptions()
-        for name in self.__dataclass_fields__:
-            setattr(o, name, getattr(self, name))
-        return o
+        return super().to_core()
 
 
 @dataclass

@@ -43,7 +43,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         from mavcore.slam.report import write_outputs
         from mavcore.slam.run import run_slam
 
-        cfg = SlamConfig.from_yaml(config) if config is not None else SlamConfig()
+        cfg = SlamConfig.load(config)
         if mode is not None:
             if mode not in MODES:
                 raise typer.BadParameter(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
