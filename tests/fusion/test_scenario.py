@@ -135,9 +135,13 @@ def test_cli_bad_options_are_value_errors(tmp_path: Path) -> None:
     from mavcore.cli.main import app
 
     runner = CliRunner()
-    bad = runner.invoke(app, ["scenario", "fusion-euroc", "--biases", "abc", "--out", str(tmp_path)])
+    bad = runner.invoke(
+        app, ["scenario", "fusion-euroc", "--biases", "abc", "--out", str(tmp_path)]
+    )
     assert isinstance(bad.exception, ValueError) and "--biases" in str(bad.exception)
-    both = runner.invoke(app, ["scenario", "fusion", "--both", "--config", str(tmp_path / "c.yaml")])
+    both = runner.invoke(
+        app, ["scenario", "fusion", "--both", "--config", str(tmp_path / "c.yaml")]
+    )
     assert isinstance(both.exception, ValueError) and "one case" in str(both.exception)
 
 

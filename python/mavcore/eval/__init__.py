@@ -161,9 +161,7 @@ def _rpe_over_time(
     t = np.asarray(estimate.timestamps, dtype=float)
     target = t + delta_s
     after = np.clip(np.searchsorted(t, target), 1, len(t) - 1)
-    nearest = np.where(
-        np.abs(t[after - 1] - target) <= np.abs(t[after] - target), after - 1, after
-    )
+    nearest = np.where(np.abs(t[after - 1] - target) <= np.abs(t[after] - target), after - 1, after)
     indices = np.arange(len(t))
     # Past the last pose the "nearest" one is the last, a shorter interval: not a pair.
     inside = target <= t[-1] + 0.5 * float(np.median(np.diff(t)))

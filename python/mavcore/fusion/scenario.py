@@ -282,5 +282,3 @@ def sckf_prior_errors(
         est = run_sckf(meas, 0.0, sd, cfg.sckf_velocity_std)
         errors[f"SC-KF, bias prior 0 ± {sd * 1e3:g} mm"] = error_norms(est, frames).mean(axis=1)
     return errors
-
-

@@ -6,7 +6,8 @@
 - :mod:`~mavcore.servo.flatness`: f, θ, θ̇, M from v and its derivatives (2.35)-(2.41).
 - :mod:`~mavcore.servo.minsnap` / :mod:`~mavcore.servo.planning`: minimum snap (2.42) in v,
   closed-form KKT or OSQP with attitude and visibility limits.
-- :mod:`~mavcore.servo.control`: attitude (2.43)-(2.46), IBVS (2.49)-(2.53), conditions (A.11)-(A.14).
+- :mod:`~mavcore.servo.control`: attitude (2.43)-(2.46), IBVS (2.49)-(2.53), conditions
+  (A.11)-(A.14).
 - :mod:`~mavcore.servo.tracker`: the ViSP cylinder edge tracker of the C++ core.
 - :mod:`~mavcore.servo.simulation` / :mod:`~mavcore.servo.scenarios`: closed loop, swoop, hover,
   moving target.

@@ -66,7 +66,8 @@ class CylinderGeometry:
             x, z = flat[i]
             raise OutsideValidSetError(
                 f"quadrotor position (x={x:.4g}, z={z:.4g}) m (index {i}) is outside the valid set "
-                f"S = {{{2 * self.radius:.4g} <= |r_q| <= {self.max_range:.4g}, z_q > {self.radius:.4g}}}"
+                f"S = {{{2 * self.radius:.4g} <= |r_q| <= {self.max_range:.4g}, "
+                f"z_q > {self.radius:.4g}}}"
                 f" (|r_q| = {np.hypot(x, z):.4g})"
             )
         return r

@@ -162,7 +162,8 @@ def equality_constraints(
     b = np.array(rhs)
     if A.shape[0] > A.shape[1]:
         raise ValueError(
-            f"degree {degree} is too low for {A.shape[0]} conditions on {n_seg} segments: raise the degree"
+            f"degree {degree} is too low for {A.shape[0]} conditions on {n_seg} segments: "
+            "raise the degree"
         )
     Q = np.zeros((n_seg * n, n_seg * n))
     for i in range(n_seg):

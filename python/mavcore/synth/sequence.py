@@ -415,7 +415,8 @@ def default_recipe_path() -> Path:
             return path
     raise FileNotFoundError(
         "default sequence recipe not found (looked in "
-        + ", ".join(str(c) for c in candidates) + "); reinstall mavcore"
+        + ", ".join(str(c) for c in candidates)
+        + "); reinstall mavcore"
     )
 
 
