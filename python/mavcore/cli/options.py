@@ -3,14 +3,14 @@ everywhere: ``--out/-o`` (the output folder) and ``--no-progress``."""
 
 from __future__ import annotations
 
-from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 import typer
 
 
-def out_option(default: Optional[Path], what: str = "") -> Any:
-    """``--out/-o DIR``: the output folder (``what``: what is written there)."""
+def out_option(default: Any, what: str = "") -> Any:
+    """``--out/-o DIR``: the output folder (default a Path, None, or ``...`` for a required
+    option; ``what``: what is written there)."""
     detail = f" ({what})" if what else ""
     return typer.Option(default, "--out", "-o", help=f"Output folder{detail}.")
 

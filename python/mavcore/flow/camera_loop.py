@@ -143,7 +143,7 @@ class CameraSensor:
         rgb, _ = render_rgbd(self.scene, cam.camera, T_SYNTH_NED @ T_ned_cam)
         gray = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY).astype(np.float32)
         if self.image_noise > 0:  # Gaussian sensor noise (thesis 2.3: noise on the image)
-            gray += self.rng.normal(0, self.image_noise, gray.shape).astype(np.float32)
+            gray += np.asarray(self.rng.normal(0, self.image_noise, gray.shape), dtype=np.float32)
         return np.clip(np.rint(gray), 0, 255).astype(np.uint8)
 
     def __call__(

@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Optional
 
 import typer
+from rich.progress import TaskID
 
 from mavcore.cli.options import no_progress_option, out_option
 
@@ -59,9 +60,11 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
                 cfg.navigation.direction_correction = dc
                 label = f"{'with' if dc else 'without'} correction"
                 task = progress.add_task(label, total=1.0)
-                runs.append(
-                    run_corridor(cfg, progress=lambda f, t=task: progress.update(t, completed=f))
-                )
+
+                def advance(fraction: float, task: TaskID = task) -> None:
+                    progress.update(task, completed=fraction)
+
+                runs.append(run_corridor(cfg, progress=advance))
                 progress.update(task, completed=1.0)
         metrics = write_corridor_outputs(runs, out)
         table = Table(

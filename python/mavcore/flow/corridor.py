@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal, Optional
+from typing import Any, Literal, Optional
 
 import numpy as np
 from numpy.typing import NDArray
@@ -398,7 +398,7 @@ def _estimate(
         )
     fk, fs = picked
     sigma_bearing = cfg.camera_bearing_sigma if cfg.sensing == "camera" else cfg.bearing_noise_rad
-    options = dict(sigma_acc=cfg.acc_noise, sigma_bearing=sigma_bearing)
+    options: dict[str, Any] = dict(sigma_acc=cfg.acc_noise, sigma_bearing=sigma_bearing)
     if robust:
         return solve_velocity_robust(
             fk,
@@ -422,7 +422,7 @@ def corridor_metrics(run: CorridorRun) -> dict:
     xy = run.p[:, :2]
     clearance = corridor.clearance(xy)
     speed = np.linalg.norm(run.v[:, :2], axis=1)
-    width = corridor.width_at(xy[:, 0])
+    width = np.asarray(corridor.width_at(xy[:, 0]))
     narrow = width <= corridor_min_width(corridor) + 0.05
     wide = width >= corridor_max_width(corridor) - 0.05
     touching = clearance < run.config.vehicle_radius

@@ -34,10 +34,10 @@ class Corridor:
     def length(self) -> float:
         return self.x[-1] - self.x[0]
 
-    def width_at(self, x: NDArray | float) -> NDArray:
+    def width_at(self, x: NDArray | float) -> NDArray | float:
         return np.interp(x, self.x, self.width)
 
-    def centre_at(self, x: NDArray | float) -> NDArray:
+    def centre_at(self, x: NDArray | float) -> NDArray | float:
         return np.interp(x, self.x, self.centre)
 
     def walls(self) -> tuple[FloatArray, FloatArray]:
@@ -49,7 +49,7 @@ class Corridor:
 
     def segments(self) -> FloatArray:
         """All wall segments (m, 2, 2) (left first)."""
-        segs = []
+        segs: list[FloatArray] = []
         for wall in self.walls():
             segs.extend(np.stack([wall[:-1], wall[1:]], axis=1))
         return np.array(segs)

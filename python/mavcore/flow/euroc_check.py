@@ -33,7 +33,7 @@ from mavcore.flow.velocity import (
     tracked_station_bearings,
 )
 from mavcore.geometry import Z_UP
-from mavcore.io.euroc import EurocSequence
+from mavcore.io.euroc import EurocSequence, ImuStream
 from mavcore.io.textfiles import read_numeric_table
 
 FloatArray = NDArray[np.float64]
@@ -92,12 +92,13 @@ def imu_integration_error(
     gt = seq.groundtruth
     if gt is None or seq.groundtruth_velocity is None or seq.groundtruth_source is None:
         raise DataFormatError(seq.path, "needs the ASL ground truth with velocities")
+    imu = _imu(seq)
     _, b_g_all, b_a_all = read_vicon2gt_biases(seq.groundtruth_source)
     t_rel = gt.timestamps - gt.timestamps[0]
-    T_nominal = float(np.median(np.diff(seq.imu.timestamps)))
+    T_nominal = float(np.median(np.diff(imu.timestamps)))
     sel = (t_rel >= t_start) & (t_rel <= (np.inf if t_end is None else t_end))
-    sel &= gt.timestamps - n * T_nominal >= max(gt.timestamps[0], seq.imu.timestamps[0])
-    sel &= gt.timestamps <= seq.imu.timestamps[-1]
+    sel &= gt.timestamps - n * T_nominal >= max(gt.timestamps[0], imu.timestamps[0])
+    sel &= gt.timestamps <= imu.timestamps[-1]
     idx = np.flatnonzero(sel)
     # One interpolation for all window starts (building the slerp is the costly part).
     T_ws_all = gt.interpolate(gt.timestamps[idx] - n * T_nominal)
@@ -166,18 +167,25 @@ def track_frames(
     return out
 
 
+def _imu(seq: EurocSequence) -> ImuStream:
+    if seq.imu is None:
+        raise DataFormatError(seq.path, "needs the IMU (mav0/imu0)")
+    return seq.imu
+
+
 def datasheet_accelerometer_noise(seq: EurocSequence) -> float:
     """Per-sample accelerometer standard deviation from the datasheet white-noise density
     of ``imu0/sensor.yaml`` at the IMU rate (no rotor vibration)."""
-    rate = 1.0 / float(np.median(np.diff(seq.imu.timestamps)))
-    return float(seq.imu.noise.get("accelerometer_noise_density", 0.0) * np.sqrt(rate))
+    imu = _imu(seq)
+    rate = 1.0 / float(np.median(np.diff(imu.timestamps)))
+    return float(imu.noise.get("accelerometer_noise_density", 0.0) * np.sqrt(rate))
 
 
 def static_accelerometer_noise(seq: EurocSequence, duration: float = 1.0) -> float:
     """Per-sample accelerometer standard deviation (mean over the axes) during the first
     ``duration`` seconds, when the vehicle stands still: a static noise calibration that
     includes the rotor vibration the datasheet density leaves out."""
-    imu = seq.imu
+    imu = _imu(seq)
     m = imu.timestamps < imu.timestamps[0] + duration
     return float(np.mean(imu.acc[m].std(axis=0)))
 
@@ -210,7 +218,8 @@ def rest_velocity(
     if gt is None or seq.groundtruth_source is None:
         raise DataFormatError(seq.path, "needs the ASL ground truth (attitude for gravity)")
     _, b_g_all, b_a_all = read_vicon2gt_biases(seq.groundtruth_source)
-    N = int(round(np.median(np.diff(seq.cam0.timestamps)) / np.median(np.diff(seq.imu.timestamps))))
+    imu_dt = np.median(np.diff(_imu(seq).timestamps))
+    N = int(round(np.median(np.diff(seq.cam0.timestamps)) / imu_dt))
     if sigma_acc is None:
         sigma_acc = static_accelerometer_noise(seq)
     tracks = tracks if tracks is not None else track_frames(seq)

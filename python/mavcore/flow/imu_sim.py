@@ -51,7 +51,7 @@ def simulate_imu_trajectory(
     """Integrate exactly the sample-and-hold motion given the world acceleration and body
     rate functions (evaluated at the start of each period)."""
     n = int(round(duration / T))
-    t = np.arange(n + 1) * T
+    t = np.arange(n + 1, dtype=np.float64) * T
     p = np.zeros((n + 1, 3))
     v = np.zeros((n + 1, 3))
     R = np.zeros((n + 1, 3, 3))

@@ -10,6 +10,7 @@ cameras alike.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import cv2
 import numpy as np
@@ -53,7 +54,7 @@ class FlowTracks:
 
 def _as_gray(image: NDArray) -> NDArray[np.uint8]:
     if image.ndim == 3:
-        return cv2.cvtColor(image, cv2.COLOR_RGB2GRAY)
+        return np.asarray(cv2.cvtColor(image, cv2.COLOR_RGB2GRAY), dtype=np.uint8)
     if image.dtype != np.uint8:
         raise ValueError(f"expected a uint8 image, got {image.dtype}")
     return image
@@ -72,7 +73,9 @@ def detect_shi_tomasi(
         blockSize=cfg.block_size,
         mask=mask,
     )
-    return np.zeros((0, 2), np.float32) if corners is None else corners.reshape(-1, 2)
+    if corners is None:
+        return np.zeros((0, 2), np.float32)
+    return np.asarray(corners, dtype=np.float32).reshape(-1, 2)
 
 
 def track_lk(
@@ -99,7 +102,7 @@ def track_lk(
     empty = np.zeros((0, 2), np.float32)
     if len(p0) == 0:
         return FlowTracks(empty, empty, np.zeros(0, np.float32), 0, np.zeros(0, np.int64))
-    params = dict(
+    params: dict[str, Any] = dict(
         winSize=(cfg.win_size, cfg.win_size),
         maxLevel=cfg.max_level,
         criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, cfg.max_iterations, cfg.epsilon),

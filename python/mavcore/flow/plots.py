@@ -4,12 +4,16 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from mavcore.flow.corridor import CorridorRun
 from mavcore.flow.velocity_scenario import CaseResult
 from mavcore.report import pyplot
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 plt = pyplot()
 
@@ -116,7 +120,7 @@ def plot_velocity_cases(results: Sequence[CaseResult], path: str | Path, seed: i
     return _save(fig, path)
 
 
-def _save(fig: plt.Figure, path: str | Path) -> Path:
+def _save(fig: Figure, path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()

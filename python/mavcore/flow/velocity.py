@@ -12,7 +12,7 @@ frame ``k``. The world acceleration is held constant over each IMU period ``T``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -172,9 +172,9 @@ class LinearSystem:
         return NormalEquations(
             Vw.T @ self.V,
             Hvd,
-            np.bincount(self.feature, w2 * self.c**2, self.n_f),
+            np.bincount(self.feature, w2 * self.c**2, self.n_f).astype(float, copy=False),
             Vw.T @ self.b,
-            np.bincount(self.feature, w2 * self.c * self.b, self.n_f),
+            np.bincount(self.feature, w2 * self.c * self.b, self.n_f).astype(float, copy=False),
         )
 
 
@@ -402,7 +402,9 @@ def solve_velocity(
     threshold = max(min_excitation, excitation_sigmas * float(noise))
     normal = system.normal()
     conditioning = system.conditioning()
-    common = dict(excitation=excitation, excitation_threshold=threshold, conditioning=conditioning)
+    common: dict[str, Any] = dict(
+        excitation=excitation, excitation_threshold=threshold, conditioning=conditioning
+    )
     if excitation <= threshold:
         return VelocityEstimate(
             "unobservable",
@@ -421,10 +423,11 @@ def solve_velocity(
             **common,
         )
     use_schur = method == "schur" or (method == "auto" and n_f > 8)
+    x: FloatArray
     if use_schur:
         x = normal.solve()
     else:
-        x, *_ = np.linalg.lstsq(*system.dense(), rcond=None)
+        x = np.linalg.lstsq(*system.dense(), rcond=None)[0].astype(np.float64, copy=False)
     cov = np.full((3, 3), np.nan)
     if sigma_bearing > 0 and formulation == "bearing" and np.all(x[3:] > 0):
         # Weight each row by its first-order noise (bearing noise grows with the
@@ -527,7 +530,7 @@ def station_terms(
     R = np.asarray(R_k_from, dtype=float)
     stations = np.arange(1, n_s + 1)
     R_s = np.stack([R[s * N] for s in stations])
-    a_bar = np.stack([acceleration_moments(acc, R, s * N) for s in stations])
+    a_bar = np.stack([acceleration_moments(acc, R, int(s) * N) for s in stations])
     return R_s, a_bar, stations.astype(float)
 
 

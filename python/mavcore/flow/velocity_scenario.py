@@ -98,7 +98,10 @@ def run_case(
             noisy_bearings[j] = f / np.linalg.norm(f, axis=1, keepdims=True)
         return noisy_bearings[j]
 
-    ts, vt, ve, st = [], [], [], []
+    ts: list[float] = []
+    vt: list[FloatArray] = []
+    ve: list[FloatArray] = []
+    st: list[str] = []
     n_win = n_s * N
     for k in range(n_win, len(traj.t), N):
         j = np.arange(1, n_win + 1)

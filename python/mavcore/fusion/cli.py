@@ -4,7 +4,7 @@ figures, and the same estimators on the real EuRoC IMU."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
+from typing import Literal, Optional
 
 import typer
 
@@ -65,7 +65,9 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         from mavcore.fusion.scenario import FusionScenarioConfig, run_scenario
         from mavcore.report import TableData, progress_bar
 
-        modes = ["sync", "async"] if both else (["async"] if asynchronous else ["sync"])
+        modes: list[Literal["sync", "async"]] = (
+            ["sync", "async"] if both else (["async"] if asynchronous else ["sync"])
+        )
         if config is not None and both:
             raise ValueError("--config describes one case; drop --both")
         console = Console()
@@ -80,7 +82,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
                     FusionScenarioConfig.from_yaml(config)
                     if config
                     else FusionScenarioConfig.preset(mode)
-                )  # type: ignore[arg-type]
+                )
                 if config and asynchronous and cfg.mode != "async":
                     raise ValueError(f"--async contradicts mode {cfg.mode!r} in {config}")
                 # only the options given on the command line replace the config's values

@@ -87,7 +87,7 @@ def check_recursions(
         total = total + err.sum(axis=0)
         total_sq = total_sq + np.square(err).sum(axis=0)
     assert first is not None
-    mean = total / runs
+    mean = np.asarray(total, dtype=float) / runs  # (M, 3) after the first chunk
     return RecursionCheck(
         p1=first["p1"][0],
         p2=first["p2"][0],

@@ -185,7 +185,11 @@ def real_imu_measurements(data: RealImuData, cfg: RealImuConfig) -> tuple[Measur
     frames = data.positions[: M * N + 1 : N]
     dist = np.linalg.norm(frames[1:] - np.asarray(cfg.target), axis=1)
     vis_noise = VisionNoise(
-        cfg.sigma_v_min, cfg.sigma_v_max, cfg.vision_bias, float(dist.min()), float(dist.max())
+        cfg.sigma_v_min,
+        cfg.sigma_v_max,
+        np.asarray(cfg.vision_bias, dtype=float),
+        float(dist.min()),
+        float(dist.max()),
     )
     var = np.broadcast_to(vis_noise.variance(dist)[None, :, None], (B, M, 3)).copy()
     vis = np.diff(frames, axis=0) + vis_noise.bias + rng.standard_normal((B, M, 3)) * np.sqrt(var)
@@ -234,7 +238,7 @@ def run_real_imu(sequence: str | Path, cfg: RealImuConfig | None = None) -> Real
     return RealImuResult(
         config=cfg,
         data=data,
-        t_frames=np.arange(meas.frames + 1) * cfg.samples_per_frame * meas.dt_imu,
+        t_frames=np.arange(meas.frames + 1, dtype=np.float64) * cfg.samples_per_frame * meas.dt_imu,
         truth_frames=frames,
         error_norm=norms,
         first_run_positions={k: e.positions[0] for k, e in est.items()},

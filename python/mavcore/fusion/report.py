@@ -35,7 +35,7 @@ def recursion_table(
     truth = circle_motion("cubic", cfg.duration_s, cfg.dt_imu, cfg.radius, cfg.tilt, cfg.euler)
     n = int(round(seconds / cfg.dt_imu)) + 1
     truth = GroundTruth(truth.t[:n], truth.position[:n], truth.acceleration[:n], truth.euler[:n])
-    imu = ImuNoise(cfg.sigma_acc, cfg.sigma_euler)
+    imu = ImuNoise(np.asarray(cfg.sigma_acc, dtype=float), np.asarray(cfg.sigma_euler, dtype=float))
     vis = _vision_noise(cfg, truth.position)
     rows = []
     for overlap, label in (

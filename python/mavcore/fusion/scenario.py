@@ -147,7 +147,11 @@ class ScenarioResult:
 def _vision_noise(cfg: FusionScenarioConfig, path: FloatArray) -> VisionNoise:
     dist = np.linalg.norm(path - np.asarray(cfg.target), axis=1)
     return VisionNoise(
-        cfg.sigma_v_min, cfg.sigma_v_max, cfg.vision_bias, float(dist.min()), float(dist.max())
+        cfg.sigma_v_min,
+        cfg.sigma_v_max,
+        np.asarray(cfg.vision_bias, dtype=float),
+        float(dist.min()),
+        float(dist.max()),
     )
 
 
@@ -158,7 +162,7 @@ def simulate_law(
     truth = circle_motion(law, cfg.duration_s, cfg.dt_imu, cfg.radius, cfg.tilt, cfg.euler)
     N = cfg.samples_per_frame
     vis = _vision_noise(cfg, truth.position)
-    imu = ImuNoise(cfg.sigma_acc, cfg.sigma_euler)
+    imu = ImuNoise(np.asarray(cfg.sigma_acc, dtype=float), np.asarray(cfg.sigma_euler, dtype=float))
     rng = np.random.default_rng([seed, TIME_LAWS.index(law)])
     meas = simulate_measurements(truth, N, imu, vis, cfg.target, runs, rng, dropout=cfg.dropout)
     return meas, truth.position[: meas.frames * N + 1 : N]
@@ -239,7 +243,7 @@ def run_scenario(
         results.append(
             LawResult(
                 law=law,
-                t_frames=np.arange(meas.frames + 1) * cfg.dt_vision,
+                t_frames=np.arange(meas.frames + 1, dtype=np.float64) * cfg.dt_vision,
                 truth_frames=frames,
                 mean_error={k: v.mean(axis=1) for k, v in norms.items()},
                 error_norm=norms,

@@ -65,7 +65,7 @@ def circle_motion(
     if duration <= 0 or dt <= 0:
         raise ValueError(f"duration and dt must be positive, got {duration}, {dt}")
     n = int(round(duration / dt))
-    t = np.arange(n + 1) * dt
+    t = np.arange(n + 1, dtype=np.float64) * dt
     s, ds, dds = time_law(law, t / duration)
     ds, dds = ds / duration, dds / duration**2  # derivatives w.r.t. time
     u = np.array([1.0, 0.0, 0.0])

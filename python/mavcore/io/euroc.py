@@ -261,7 +261,7 @@ class StereoRectifier:
         block_size: int = 5,
     ) -> np.ndarray:
         """Depth (float32 m, 0 = none) of the rectified left image by OpenCV's StereoSGBM."""
-        sgbm = cv2.StereoSGBM_create(
+        sgbm = cv2.StereoSGBM.create(
             minDisparity=0,
             numDisparities=num_disparities,
             blockSize=block_size,

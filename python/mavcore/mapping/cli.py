@@ -54,6 +54,7 @@ def slam_to_trajectory(slam_trajectory: Trajectory, trajectory: Trajectory) -> n
     from mavcore.geometry import invert_pose
 
     aligned = ate(trajectory, slam_trajectory, align="se3").aligned
+    assert aligned is not None  # ate always returns the aligned estimate
     # aligned = T_traj_slam @ (SLAM pose) at every matched stamp: read it off the first.
     i = int(np.argmin(np.abs(slam_trajectory.timestamps - aligned.timestamps[0])))
     return aligned.poses[0] @ invert_pose(slam_trajectory.poses[i])

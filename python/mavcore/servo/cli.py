@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
+from typing import TYPE_CHECKING, Any, Optional
 
 import typer
 from rich.console import Console
@@ -11,11 +11,14 @@ from rich.table import Table
 
 from mavcore.cli.options import no_progress_option, out_option
 
+if TYPE_CHECKING:
+    from mavcore.servo.scenarios import ScenarioName
+
 console = Console()
 
 
 def _run(
-    name: str,
+    name: ScenarioName,
     out: Path,
     config: Optional[Path],
     tracker: Optional[bool],
@@ -36,7 +39,7 @@ def _run(
     # The swoop flies with the tracker in the loop unless told otherwise (thesis 2.10).
     if tracker is None and name == "swoop" and config is None:
         tracker = True
-    updates = {} if tracker is None else {"tracker": tracker}
+    updates: dict[str, Any] = {} if tracker is None else {"tracker": tracker}
     if delay_ms is not None:
         updates["delay"] = delay_ms / 1e3
     if noise is not None:
@@ -96,7 +99,7 @@ def _run(
 def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
     """Add the servo scenarios to ``mavcore scenario``."""
 
-    def make(name: str, help_text: str):
+    def make(name: ScenarioName, help_text: str):
         def command(
             out: Path = out_option(Path(f"out/{name}")),
             config: Optional[Path] = typer.Option(

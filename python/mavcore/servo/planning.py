@@ -90,7 +90,7 @@ def plan_image_trajectory(
     for passes in range(1, limits.max_iterations + 1):
         traj_info_passes = passes
         G, h = G_vis, h_vis
-        if limits.max_pitch is not None:
+        if target is not None:  # the attitude limit (None: none)
             G_att, h_att = _attitude_rows(geometry, vehicle, traj, ts, M2, target)
             G, h = np.vstack([G_vis, G_att]), np.concatenate([h_vis, h_att])
         coeffs = solve_qp(A, b, Q, G, h, dim=2, warm_start=coeffs)
@@ -104,11 +104,11 @@ def plan_image_trajectory(
         # onto it (a tightened bound would leave the plan needlessly below the limit, at a
         # higher snap cost); only if that has not settled in half the passes, tighten the
         # bound by the overshoot seen.
-        if passes >= limits.max_iterations // 2:
+        if passes >= limits.max_iterations // 2 and target is not None:
             target *= limits.max_pitch / pitch
     else:
         raise RuntimeError(
-            f"attitude limit {np.degrees(limits.max_pitch):.1f} deg not met after "
+            f"attitude limit {np.degrees(limits.max_pitch or 0.0):.1f} deg not met after "
             f"{limits.max_iterations} passes (peak {np.degrees(pitch):.1f} deg): allow more time"
         )
     traj.info["iterations"] = traj_info_passes

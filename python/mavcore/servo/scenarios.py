@@ -142,7 +142,8 @@ def run_scenario(
     geom, veh, gains = cfg.geometry(), cfg.vehicle(), cfg.gains()
     traj = build_trajectory(name, cfg)
     duration = traj.duration + (cfg.hold if name == "swoop" else 0.0)
-    measure, log = None, None
+    measure = None
+    log: list | None = None
     if cfg.tracker:
         from mavcore.servo.camera_sim import CylinderCamera, tracker_measure
 

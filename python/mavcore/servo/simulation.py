@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 from mavcore.config import ConfigModel
 from mavcore.servo.control import ServoGains, attitude_moment, ibvs_command
 from mavcore.servo.dynamics import PlanarQuadrotor
-from mavcore.servo.flatness import flat_to_inputs
+from mavcore.servo.flatness import FlatState, flat_to_inputs
 from mavcore.servo.geometry import (
     CylinderGeometry,
     OutsideValidSetError,
@@ -186,7 +186,7 @@ def simulate(
     p0, _ = target(t)
     state = np.array([*(r0 + p0), 0.0, 0.0, 0.0, 0.0])  # x, z, θ, ẋ, ż, θ̇ in the world
 
-    def desired(tq: float) -> tuple[FloatArray, object]:
+    def desired(tq: float) -> tuple[FloatArray, FlatState]:
         d = trajectory.derivatives(min(tq, trajectory.times[-1]))
         return d[0], flat_to_inputs(geometry, vehicle, d)
 
@@ -288,6 +288,8 @@ def simulate(
             if progress is not None:
                 progress(t)
         # Attitude loop (2.46) and thrust (2.51) at the current pitch, held over one step.
+        if cmd is None:
+            raise RuntimeError("no position command before the first attitude step")
         thrust = cmd.thrust_at(state[2])
         moment = attitude_moment(gains, vehicle.inertia, state[2], state[5], *theta_ff)
         state = _rk4(vehicle, state, thrust, moment, dt)

@@ -82,7 +82,7 @@ def _to_gray(image: NDArray[np.uint8]) -> NDArray[np.uint8]:
     if img.ndim == 3 and img.shape[2] == 3:
         import cv2
 
-        return cv2.cvtColor(np.ascontiguousarray(img), cv2.COLOR_RGB2GRAY)
+        return np.asarray(cv2.cvtColor(np.ascontiguousarray(img), cv2.COLOR_RGB2GRAY), np.uint8)
     if img.ndim != 2:
         raise ValueError(f"image must be (H, W) or (H, W, 3), got shape {img.shape}")
     return np.ascontiguousarray(img)

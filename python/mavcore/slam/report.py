@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from mavcore.eval import Alignment
 from mavcore.io.sequence import RgbdSequence
 from mavcore.io.trajectory import write_tum_trajectory
 from mavcore.slam.run import SlamRun
@@ -31,7 +32,7 @@ SUMMARY_KEYS = (
 )
 
 
-def alignment_for(mode: str) -> str:
+def alignment_for(mode: str) -> Alignment:
     """The ATE alignment of a mode: a monocular map has its own scale (Sim(3))."""
     return "sim3" if mode == "mono" else "se3"
 

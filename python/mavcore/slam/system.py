@@ -145,9 +145,11 @@ class Slam:
                     f"depth must be float32 {rgb.shape[:2]}, got {depth.dtype} {depth.shape}"
                 )
         if self._undistort is not None:
-            rgb = cv2.remap(rgb, *self._undistort, cv2.INTER_LINEAR)
+            rgb = np.asarray(cv2.remap(rgb, *self._undistort, cv2.INTER_LINEAR), np.uint8)
             if depth is not None:
-                depth = cv2.remap(depth, *self._undistort, cv2.INTER_NEAREST)
+                depth = np.asarray(
+                    cv2.remap(depth, *self._undistort, cv2.INTER_NEAREST), np.float32
+                )
         return SlamEstimate.from_core(self._system.track(rgb, depth, float(t), tracker))
 
     def add_tracker(self, camera: PinholeCamera | None = None) -> int:

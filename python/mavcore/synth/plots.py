@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mavcore.errors import DataFormatError
 from mavcore.io.tum import TumSequence
 from mavcore.synth.scene import Box, Cylinder, Scene
 
@@ -46,6 +47,8 @@ def plot_overview(out_dir: str | Path, scene: Scene, folders: list[Path]) -> Pat
     alt = fig.add_subplot(grid[0, 2])
     for k, seq in enumerate(sequences):
         gt = seq.groundtruth
+        if gt is None:
+            raise DataFormatError(folders[k], "no groundtruth.txt: not a mavcore synth output")
         label = folders[k].name if len(folders) > 1 else "camera"
         top.plot(gt.positions[:, 0], gt.positions[:, 1], lw=1.5, label=label)
         top.plot(*gt.positions[0, :2], "o", color=top.lines[-1].get_color())

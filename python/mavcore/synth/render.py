@@ -102,7 +102,7 @@ def render_depth(
 
 
 def render_rgb_motion_blur(
-    scene: Scene, camera: PinholeCamera, poses_T_world_cam: Sequence[ArrayLike]
+    scene: Scene, camera: PinholeCamera, poses_T_world_cam: Sequence[ArrayLike] | NDArray
 ) -> NDArray[np.float32]:
     """Float RGB averaged over the poses spanning the exposure (motion blur)."""
     if len(poses_T_world_cam) == 0:
@@ -110,7 +110,7 @@ def render_rgb_motion_blur(
     acc = np.zeros((camera.height, camera.width, 3), np.float32)
     for T in poses_T_world_cam:
         acc += render_hits(scene, camera, T)[0]
-    return acc / len(poses_T_world_cam)
+    return acc / np.float32(len(poses_T_world_cam))
 
 
 def depth_or_zero(depth: NDArray) -> NDArray[np.float32]:
@@ -120,7 +120,9 @@ def depth_or_zero(depth: NDArray) -> NDArray[np.float32]:
 def blur(rgb: NDArray[np.float32], sigma_px: float) -> NDArray[np.float32]:
     if sigma_px <= 0:
         return rgb
-    return cv2.GaussianBlur(rgb, (0, 0), sigma_px, borderType=cv2.BORDER_REPLICATE)
+    return np.asarray(
+        cv2.GaussianBlur(rgb, (0, 0), sigma_px, borderType=cv2.BORDER_REPLICATE), np.float32
+    )
 
 
 def to_uint8(rgb: NDArray[np.float32]) -> NDArray[np.uint8]:

@@ -384,6 +384,8 @@ def vehicle_folders(seq_dir: str | Path) -> list[Path]:
     if vehicle is not None:
         return [seq_dir]
     data = read_yaml(seq_dir / RECIPE_FILE, "synth recipe")
+    if not isinstance(data, dict):
+        raise DataFormatError(seq_dir / RECIPE_FILE, "synth recipe must be a YAML mapping")
     return [seq_dir / name for name in data.get("vehicles", [])]
 
 

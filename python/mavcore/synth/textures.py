@@ -111,7 +111,7 @@ def _bilinear_mirrored(image: NDArray[np.float32], s: NDArray, t: NDArray) -> ND
     map_x = np.pad(x.astype(np.float32), (0, pad)).reshape(rows, cols)
     map_y = np.pad(y.astype(np.float32), (0, pad)).reshape(rows, cols)
     out = cv2.remap(image, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
-    return out.reshape(-1, 3)[:n]
+    return np.asarray(out, np.float32).reshape(-1, 3)[:n]
 
 
 @cache
@@ -131,7 +131,9 @@ def photo_texture(name: str) -> Texture:
     rgb = rgb * np.asarray(_TINTS.get(name, (1.0, 1.0, 1.0)), np.float32)
     scale = _MAX_SIDE / max(rgb.shape[:2])
     if scale < 1.0:
-        rgb = cv2.resize(rgb, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+        rgb = np.asarray(
+            cv2.resize(rgb, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA), np.float32
+        )
     levels = [np.ascontiguousarray(rgb)]
     while min(levels[-1].shape[:2]) >= 16:
         levels.append(cv2.pyrDown(levels[-1]))
