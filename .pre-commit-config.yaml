@@ -1,12 +1,25 @@
+# The same pinned tools as scripts/lint.sh (pyproject.toml, extra "lint"), so that a
+# hook and CI never disagree about what the project's configuration means.
 repos:
-  - repo: https://github.com/astral-sh/ruff-pre-commit
-    rev: v0.8.0
+  - repo: local
     hooks:
       - id: ruff
-        args: [--fix]
+        name: ruff check
+        entry: ruff check --fix
+        language: python
+        additional_dependencies: ["ruff==0.17.7"]
+        types_or: [python, pyi]
+        exclude: ^python/mavcore/_core\.pyi$
       - id: ruff-format
-  - repo: https://github.com/pre-commit/mirrors-clang-format
-    rev: v18.1.8
-    hooks:
+        name: ruff format
+        entry: ruff format
+        language: python
+        additional_dependencies: ["ruff==0.17.7"]
+        types_or: [python, pyi]
+        exclude: ^python/mavcore/_core\.pyi$
       - id: clang-format
+        name: clang-format
+        entry: clang-format -i
+        language: python
+        additional_dependencies: ["clang-format==18.1.8"]
         types_or: [c++]

@@ -18,5 +18,5 @@ fi
   -C build-dir=build/release \
   -C cmake.define.MAVCORE_BUILD_TESTS=ON \
   -C cmake.define.MAVCORE_BUILD_BENCHMARKS=ON \
-  "$root[test]"
+  "$root[test,lint]"
 echo "mavcore installed in $venv ($("$venv/bin/python" -c 'import mavcore; print(mavcore.__version__)'))"

@@ -1,13 +1,16 @@
 #!/usr/bin/env bash
-# The whole test suite: installs if needed (scripts/bootstrap.sh), then the C++ tests
-# (ctest on the build tree of the install), the SLAM race test under ThreadSanitizer,
-# and the Python tests (pytest on the installed package). Exits non-zero when any fails.
+# The whole test suite: installs if needed (scripts/bootstrap.sh), then the quality
+# gates (scripts/lint.sh: ruff, clang-format, mypy), the C++ tests (ctest on the build
+# tree of the install), the SLAM race test under ThreadSanitizer, and the Python tests
+# (pytest on the installed package). Exits non-zero when any fails.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$root"
 bash scripts/bootstrap.sh
 venv="${MAVCORE_VENV:-$root/.venv}"
 status=0
+echo "== quality gates (scripts/lint.sh) =="
+MAVCORE_VENV="$venv" bash scripts/lint.sh || status=1
 echo "== C++ tests (ctest) =="
 ctest --test-dir build/release --output-on-failure -j2 || status=1
 echo "== race detector: SLAM tracking and mapping threads under ThreadSanitizer =="
