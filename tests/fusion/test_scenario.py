@@ -7,8 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from mavcore.fusion.models import ImuNoise, Measurements, VisionNoise, simulate_measurements
+from mavcore.fusion.report import write_outputs
 from mavcore.fusion.runner import run_pareto, run_sckf
-from mavcore.fusion.scenario import FusionScenarioConfig, run_scenario, write_outputs
+from mavcore.fusion.scenario import FusionScenarioConfig, run_scenario
 from mavcore.fusion.trajectories import TIME_LAWS, circle_motion, time_law
 from typer.testing import CliRunner
 
@@ -134,9 +135,13 @@ def test_cli_bad_options_are_value_errors(tmp_path: Path) -> None:
     from mavcore.cli.main import app
 
     runner = CliRunner()
-    bad = runner.invoke(app, ["scenario", "fusion-euroc", "--biases", "abc", "--out", str(tmp_path)])
+    bad = runner.invoke(
+        app, ["scenario", "fusion-euroc", "--biases", "abc", "--out", str(tmp_path)]
+    )
     assert isinstance(bad.exception, ValueError) and "--biases" in str(bad.exception)
-    both = runner.invoke(app, ["scenario", "fusion", "--both", "--config", str(tmp_path / "c.yaml")])
+    both = runner.invoke(
+        app, ["scenario", "fusion", "--both", "--config", str(tmp_path / "c.yaml")]
+    )
     assert isinstance(both.exception, ValueError) and "one case" in str(both.exception)
 
 

@@ -161,9 +161,7 @@ def _rpe_over_time(
     t = np.asarray(estimate.timestamps, dtype=float)
     target = t + delta_s
     after = np.clip(np.searchsorted(t, target), 1, len(t) - 1)
-    nearest = np.where(
-        np.abs(t[after - 1] - target) <= np.abs(t[after] - target), after - 1, after
-    )
+    nearest = np.where(np.abs(t[after - 1] - target) <= np.abs(t[after] - target), after - 1, after)
     indices = np.arange(len(t))
     # Past the last pose the "nearest" one is the last, a shorter interval: not a pair.
     inside = target <= t[-1] + 0.5 * float(np.median(np.diff(t)))
@@ -231,10 +229,9 @@ def evaluate(
 
 def plot_evaluation(gt: Trajectory, result: AteResult, path: str | Path, title: str = "") -> Path:
     """PNG: top view (x-y) of ground truth and aligned estimate, and x/y/z over time."""
-    import matplotlib
+    from mavcore.report import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     path = Path(path)
     est = result.aligned

@@ -40,9 +40,10 @@ from mavcore.errors import DataFormatError
 from mavcore.fusion.models import ImuNoise, Measurements, VisionNoise
 from mavcore.fusion.moments import GRAVITY
 from mavcore.fusion.runner import Estimate, error_norms, run_pareto, run_sckf, vision_only
-from mavcore.fusion.scenario import METHOD_LABELS, TableData
+from mavcore.fusion.scenario import METHOD_LABELS
 from mavcore.io.euroc import EurocSequence
 from mavcore.io.trajectory import Trajectory, read_tum_trajectory
+from mavcore.report import TableData, pyplot
 
 FloatArray = NDArray[np.float64]
 
@@ -184,7 +185,11 @@ def real_imu_measurements(data: RealImuData, cfg: RealImuConfig) -> tuple[Measur
     frames = data.positions[: M * N + 1 : N]
     dist = np.linalg.norm(frames[1:] - np.asarray(cfg.target), axis=1)
     vis_noise = VisionNoise(
-        cfg.sigma_v_min, cfg.sigma_v_max, cfg.vision_bias, float(dist.min()), float(dist.max())
+        cfg.sigma_v_min,
+        cfg.sigma_v_max,
+        np.asarray(cfg.vision_bias, dtype=float),
+        float(dist.min()),
+        float(dist.max()),
     )
     var = np.broadcast_to(vis_noise.variance(dist)[None, :, None], (B, M, 3)).copy()
     vis = np.diff(frames, axis=0) + vis_noise.bias + rng.standard_normal((B, M, 3)) * np.sqrt(var)
@@ -233,7 +238,7 @@ def run_real_imu(sequence: str | Path, cfg: RealImuConfig | None = None) -> Real
     return RealImuResult(
         config=cfg,
         data=data,
-        t_frames=np.arange(meas.frames + 1) * cfg.samples_per_frame * meas.dt_imu,
+        t_frames=np.arange(meas.frames + 1, dtype=np.float64) * cfg.samples_per_frame * meas.dt_imu,
         truth_frames=frames,
         error_norm=norms,
         first_run_positions={k: e.positions[0] for k, e in est.items()},
@@ -266,9 +271,7 @@ def real_imu_table(results: list[RealImuResult]) -> TableData:
 
 def plot_real_imu(res: RealImuResult, out_dir: Path) -> list[Path]:
     """Error norms over time and the top view of the paths (first draw) of one run."""
-    from mavcore.fusion.scenario import _plt
-
-    plt = _plt()
+    plt = pyplot()
     out_dir.mkdir(parents=True, exist_ok=True)
     styles = {
         "vision": ("tab:blue", "--"),

@@ -10,6 +10,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from mavcore.cli.options import no_progress_option, out_option
 from mavcore.errors import DataFormatError
 from mavcore.geometry import FIRST_CAMERA, Z_UP
 from mavcore.io.trajectory import Trajectory
@@ -53,6 +54,7 @@ def slam_to_trajectory(slam_trajectory: Trajectory, trajectory: Trajectory) -> n
     from mavcore.geometry import invert_pose
 
     aligned = ate(trajectory, slam_trajectory, align="se3").aligned
+    assert aligned is not None  # ate always returns the aligned estimate
     # aligned = T_traj_slam @ (SLAM pose) at every matched stamp: read it off the first.
     i = int(np.argmin(np.abs(slam_trajectory.timestamps - aligned.timestamps[0])))
     return aligned.poses[0] @ invert_pose(slam_trajectory.poses[i])
@@ -71,7 +73,7 @@ def map_command(
         help="TUM trajectory of the camera (T_world_cam); default: the sequence's ground truth "
         "(EuRoC: of the rectified left camera).",
     ),
-    out: Path = typer.Option(Path("map_out"), "--out", "-o", help="Output folder."),
+    out: Path = out_option(Path("map_out")),
     config: Optional[Path] = typer.Option(
         None, "--config", "-c", help="MappingConfig YAML (see config.yaml written by a run)."
     ),
@@ -96,7 +98,7 @@ def map_command(
     max_frames: Optional[int] = typer.Option(
         None, "--max-frames", min=1, help="Stop after this many taken frames."
     ),
-    no_progress: bool = typer.Option(False, "--no-progress", help="No progress bars."),
+    no_progress: bool = no_progress_option(),
 ) -> None:
     """Build dense.ply, sparse.ply, occupancy.bt, cubes.txt and map.png from posed RGB-D frames."""
     from mavcore.io.sequence import open_sequence
@@ -105,7 +107,7 @@ def map_command(
     from mavcore.mapping.config import MappingConfig
     from mavcore.mapping.cubes import CubeState
 
-    cfg = MappingConfig.from_yaml(config) if config else MappingConfig()
+    cfg = MappingConfig.load(config)
     if full:
         cfg.subsampling.enabled = False
     if every_frame:

@@ -6,7 +6,14 @@ core, Ceres bundle adjustment, metric scale from depth (Algorithm 1).
 >>> est = slam.track(rgb, depth, t)                   # doctest: +SKIP
 """
 
-from mavcore.slam.config import MODES, MapperConfig, Mode, SlamConfig, TrackerConfig
+from mavcore.slam.config import (
+    MODES,
+    MapperConfig,
+    Mode,
+    RelocalizerConfig,
+    SlamConfig,
+    TrackerConfig,
+)
 from mavcore.slam.scale import disparity_to_depth, estimate_scale
 from mavcore.slam.system import Keyframe, Slam, SlamEstimate
 
@@ -15,6 +22,7 @@ __all__ = [
     "Keyframe",
     "MapperConfig",
     "Mode",
+    "RelocalizerConfig",
     "Slam",
     "SlamConfig",
     "SlamEstimate",
