@@ -54,6 +54,9 @@ py::dict TimingsDict(const slam::StageTimings& t) {
 void BindSlam(py::module_& m) {
   using namespace slam;
 
+  // An exception that escaped the mapper (thread): see SlamSystem::Track.
+  py::register_exception<MapperError>(m, "MapperError", PyExc_RuntimeError);
+
   py::enum_<DepthMode>(m, "DepthMode")
       .value("MONO", DepthMode::kMono)
       .value("DEPTH_FIRST_FRAME", DepthMode::kDepthFirstFrame)
@@ -154,7 +157,9 @@ void BindSlam(py::module_& m) {
       .def_readwrite("synchronous", &MapperOptions::synchronous,
                      "map in the calling thread (deterministic)")
       .def_readwrite("debug_ba_iteration_delay_ms", &MapperOptions::debug_ba_iteration_delay_ms,
-                     "test hook: extra time per BA iteration (ms)");
+                     "test hook: extra time per BA iteration (ms)")
+      .def_readwrite("debug_fail_at_keyframe", &MapperOptions::debug_fail_at_keyframe,
+                     "test hook: the mapper fails on its n-th queued keyframe (-1 = never)");
   py::class_<SlamOptions>(m, "SlamOptions")
       .def(py::init<>())
       .def_readwrite("mode", &SlamOptions::mode,

@@ -26,6 +26,7 @@ class StopWhenAsked : public ceres::IterationCallback {
  public:
   explicit StopWhenAsked(const BaOptions& options) : options_(options) {}
   ceres::CallbackReturnType operator()(const ceres::IterationSummary& iteration) override {
+    if (options_.on_iteration) options_.on_iteration();
     if (iteration.iteration >= options_.min_iterations && options_.should_stop &&
         options_.should_stop()) {
       return ceres::SOLVER_TERMINATE_SUCCESSFULLY;

@@ -51,6 +51,8 @@ struct BaOptions {
   int min_iterations = 0;
   // Test hook: sleep this long after each iteration (emulates a loaded machine).
   double iteration_delay_ms = 0.0;
+  // Called after each iteration before should_stop (test hook: StepGate).
+  std::function<void()> on_iteration;
 };
 
 struct BaSummary {

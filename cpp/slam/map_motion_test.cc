@@ -1,10 +1,8 @@
 // The map moving under the trackers (issue 3, intermittent wrong poses under load):
 // a bundle adjustment that writes back while a tracker runs, and a mapper slowed
-// down as on a loaded machine. Both used to lose tracking or publish wrong poses.
+// down as on a loaded machine (exactly: one BA iteration per 4 frames). Both used to
+// lose tracking or publish wrong poses.
 #include <gtest/gtest.h>
-
-#include <chrono>
-#include <thread>
 
 #include "slam/system.h"
 #include "slam/test_scene.h"
@@ -153,26 +151,32 @@ TEST(SlamMapMotion, SlowBundleAdjustmentDoesNotStarveTheTracker) {
   SlamOptions options;
   options.mode = DepthMode::kRgbd;
   options.mapper.synchronous = false;
-  // Every BA iteration 150 ms longer: an 8-iteration local BA takes over a second
-  // while the tracker crosses into unmapped view. BA must yield to waiting keyframes.
-  options.mapper.debug_ba_iteration_delay_ms = 150.0;
+  // A BA far slower than the camera, made exact: every BA iteration waits at a gate
+  // that the test opens once per 4 frames (150 ms iterations on a loaded machine
+  // against 30 Hz frames). An 8-iteration local BA then spans a second of frames
+  // while the tracker crosses into unmapped view: BA must yield to waiting keyframes.
+  // Between frames the mapper always runs until it is parked (at the gate or idle),
+  // so the interleaving, and the outcome, is the same on any machine.
+  auto gate = std::make_shared<StepGate>();
+  options.mapper.debug_ba_gate = gate;
   SlamSystem slam(testing::TestCamera(), options);
   int ok = 0;
   double worst = 0.0;
-  // Frames arrive at 30 Hz, as from a camera: fed as fast as the tracker runs, the
-  // outcome would depend on the tracker's speed (at 2 ms per frame the whole pan is
-  // over within one slowed BA iteration, and no mapper could keep up).
-  const auto start = std::chrono::steady_clock::now();
   for (size_t i = 0; i < seq.gray.size(); ++i) {
-    std::this_thread::sleep_until(start +
-                                  std::chrono::microseconds(static_cast<long>(i * 1e6 / 30.0)));
     const TrackingResult r = slam.Track(seq.gray[i], seq.depth[i], i / 30.0);
+    if (i % 4 == 3) {
+      gate->Step();
+    } else {
+      gate->WaitParked();
+    }
     if (r.state != TrackingState::kOk) continue;
     ++ok;
     worst = std::max(worst, PositionError(r.T_world_cam, seq.truth[i]));
   }
+  gate->Open();
+  slam.WaitForMapper();
   EXPECT_EQ(ok, static_cast<int>(seq.gray.size()));
-  EXPECT_LT(worst, 0.02);  // 0.010 without the delay (exact data, 69 degree pan)
+  EXPECT_LT(worst, 0.02);  // 0.010 without the gate (exact data, 69 degree pan)
   EXPECT_GT(slam.mapper_stats().ba_stopped_early, 0);
 }
 

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <set>
+#include <sstream>
 
 #include "common/check.h"
 #include "slam/bundle_adjustment.h"
@@ -98,25 +99,71 @@ Mapper::~Mapper() {
     std::lock_guard<std::mutex> lock(queue_mutex_);
     stop_ = true;
   }
+  // A BA held at the test gate must finish for the thread to stop.
+  if (options_.mapper.debug_ba_gate) options_.mapper.debug_ba_gate->Open();
   queue_cv_.notify_all();
   if (thread_.joinable()) thread_.join();
 }
 
 void Mapper::Submit(KeyFrameCandidate keyframe) {
   if (options_.mapper.synchronous) {
-    Process(std::move(keyframe));
+    ThrowIfFailed();
+    if (!ProcessOrFail(std::move(keyframe))) ThrowIfFailed();
     return;
   }
   {
     std::lock_guard<std::mutex> lock(queue_mutex_);
+    if (!failure_.empty()) return;  // the caller's next Track or WaitIdle reports it
     queue_.push_back(std::move(keyframe));
+    if (options_.mapper.debug_ba_gate) options_.mapper.debug_ba_gate->Busy();
   }
   queue_cv_.notify_one();
 }
 
 void Mapper::WaitIdle() {
-  std::unique_lock<std::mutex> lock(queue_mutex_);
-  idle_cv_.wait(lock, [this] { return queue_.empty() && busy_ == 0; });
+  {
+    std::unique_lock<std::mutex> lock(queue_mutex_);
+    idle_cv_.wait(lock, [this] { return queue_.empty() && busy_ == 0; });
+  }
+  ThrowIfFailed();
+}
+
+bool Mapper::Failed() const {
+  std::lock_guard<std::mutex> lock(queue_mutex_);
+  return !failure_.empty();
+}
+
+void Mapper::ThrowIfFailed() const {
+  std::lock_guard<std::mutex> lock(queue_mutex_);
+  if (!failure_.empty()) throw MapperError(failure_);
+}
+
+bool Mapper::ProcessOrFail(KeyFrameCandidate keyframe) {
+  int number;
+  {
+    std::lock_guard<std::mutex> lock(queue_mutex_);
+    number = keyframes_started_++;
+  }
+  const double timestamp = keyframe.frame ? keyframe.frame->timestamp : 0.0;
+  std::string what;
+  try {
+    MAVCORE_CHECK(number != options_.mapper.debug_fail_at_keyframe,
+                  "test hook debug_fail_at_keyframe=" << number);
+    Process(std::move(keyframe));
+    return true;
+  } catch (const std::exception& e) {
+    what = e.what();
+  } catch (...) {
+    what = "unknown exception";
+  }
+  std::ostringstream os;
+  os << "the SLAM mapper failed on keyframe candidate " << number << " (frame at t=" << timestamp
+     << " s): " << what << "; the SLAM system is unusable, start a new one (its map is still "
+     << "readable)";
+  std::lock_guard<std::mutex> lock(queue_mutex_);
+  failure_ = os.str();
+  queue_.clear();
+  return false;
 }
 
 bool Mapper::KeyFrameWaiting() const {
@@ -139,13 +186,16 @@ void Mapper::Run() {
     KeyFrameCandidate keyframe;
     {
       std::unique_lock<std::mutex> lock(queue_mutex_);
+      if (queue_.empty() && options_.mapper.debug_ba_gate) options_.mapper.debug_ba_gate->Idle();
       queue_cv_.wait(lock, [this] { return stop_ || !queue_.empty(); });
       if (stop_) return;
       keyframe = std::move(queue_.front());
       queue_.pop_front();
       ++busy_;
     }
-    Process(std::move(keyframe));
+    // Nothing escapes the thread (that would std::terminate the process): a
+    // failure is kept and reported to the callers (ThrowIfFailed).
+    ProcessOrFail(std::move(keyframe));
     {
       std::lock_guard<std::mutex> lock(queue_mutex_);
       --busy_;
@@ -558,6 +608,10 @@ void Mapper::BundleAdjust(const std::vector<int>& keyframes, int iterations, boo
   ba.huber_sigmas = options_.mapper.huber_pixels;
   ba.use_depth = use_depth;
   ba.should_stop = [this] { return KeyFrameWaiting(); };
+  // Only the mapper thread waits at the gate (the caller's synchronous BAs never).
+  if (options_.mapper.debug_ba_gate && std::this_thread::get_id() == thread_.get_id()) {
+    ba.on_iteration = [gate = options_.mapper.debug_ba_gate] { gate->AtIteration(); };
+  }
   // With depth every keyframe's points are metric when inserted and BA only refines,
   // so it may yield at once; triangulated maps (depth-first-frame, mono) get their
   // depths from BA alone, so half of its iterations always run there.

@@ -7,8 +7,11 @@
 #include <atomic>
 #include <condition_variable>
 #include <deque>
+#include <exception>
 #include <memory>
 #include <mutex>
+#include <stdexcept>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -53,6 +56,13 @@ struct MapperStats {
   double last_global_ba_ms = 0.0;
 };
 
+// The mapper failed: an exception escaped the processing of a keyframe. The
+// message names the keyframe and the original error. Python: mavcore.slam.MapperError.
+class MapperError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 class Mapper {
  public:
   Mapper(std::shared_ptr<Map> map, const SlamOptions& options);
@@ -69,9 +79,18 @@ class Mapper {
 
   // Queues a keyframe (processed in the mapper thread, or right away when
   // options.mapper.synchronous). Thread-safe: any tracker may call it.
+  // Synchronous mode throws MapperError when processing fails; a failed mapper
+  // drops what it is given.
   void Submit(KeyFrameCandidate keyframe);
-  // Blocks until every submitted keyframe has been processed.
+  // Blocks until every submitted keyframe has been processed; throws MapperError
+  // when the mapper has failed.
   void WaitIdle();
+  // Failure is final: an exception in Process (the mapper thread, or the caller's
+  // in synchronous mode) is kept, the queue dropped, and every later ThrowIfFailed
+  // / WaitIdle throws MapperError naming it. The map stays readable (each update
+  // is under the map lock) but may hold a half-processed keyframe.
+  void ThrowIfFailed() const;
+  bool Failed() const;
   // Keyframes waiting or being processed.
   int Pending() const;
   MapperStats Stats() const;
@@ -82,6 +101,8 @@ class Mapper {
  private:
   void Run();
   void Process(KeyFrameCandidate keyframe);
+  // Process, turning any exception into the mapper's failure (returns false then).
+  bool ProcessOrFail(KeyFrameCandidate keyframe);
   int InsertKeyFrame(const KeyFrameCandidate& keyframe);
   void AddPoints(int keyframe_id, bool use_depth);
   void CorrectScale(int keyframe_id, const KeyFrameCandidate& keyframe);
@@ -100,6 +121,8 @@ class Mapper {
   std::deque<KeyFrameCandidate> queue_;
   int busy_ = 0;
   bool stop_ = false;
+  std::string failure_;  // empty while the mapper works
+  int keyframes_started_ = 0;  // queued keyframes taken up (debug_fail_at_keyframe)
   std::mutex process_mutex_;  // one keyframe at a time, whichever thread runs it
 
   mutable std::mutex stats_mutex_;

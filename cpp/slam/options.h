@@ -2,9 +2,11 @@
 // thesis is silent; the Python SlamConfig mirrors this struct field by field.
 #pragma once
 
+#include <memory>
 #include <string>
 
 #include "features/corners.h"
+#include "slam/step_gate.h"
 
 namespace mavcore::slam {
 
@@ -110,6 +112,13 @@ struct MapperOptions {
   // sleeps), so the trackers run on while BA holds the mapper and then moves the map
   // under them: what a heavily loaded machine does. 0 in normal use.
   double debug_ba_iteration_delay_ms = 0.0;
+  // Test hook: the mapper fails (throws, as a failed check would) when it starts
+  // processing its n-th queued keyframe (0-based; -1 = never): what any bug in the
+  // mapper thread looks like to the caller (see SlamSystem on how it surfaces).
+  int debug_fail_at_keyframe = -1;
+  // Test hook (C++ only): when set, every bundle-adjustment iteration waits at this
+  // gate until the test lets it run (deterministic interleaving of tracker and mapper).
+  std::shared_ptr<StepGate> debug_ba_gate;
 };
 
 struct SlamOptions {

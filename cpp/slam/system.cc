@@ -24,6 +24,7 @@ SlamSystem::~SlamSystem() {
 TrackingResult SlamSystem::Track(const cv::Mat& gray, const cv::Mat& depth, double timestamp,
                                  int tracker) {
   MAVCORE_CHECK(tracker >= 0 && tracker < NumTrackers(), "no tracker " << tracker);
+  mapper_->ThrowIfFailed();
   return trackers_[tracker]->Track(gray, depth, timestamp);
 }
 

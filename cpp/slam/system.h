@@ -20,6 +20,8 @@ class SlamSystem {
   ~SlamSystem();
 
   // Tracks one frame with tracker `tracker` (thread-safe across different trackers).
+  // Track, WaitForMapper and Save throw MapperError once the mapper has failed
+  // (an exception in the mapper thread): the system is then failed for good.
   TrackingResult Track(const cv::Mat& gray, const cv::Mat& depth, double timestamp,
                        int tracker = 0);
   // Adds a tracker for another camera; it tracks once given a pose (SetTrackerPose).

@@ -8,16 +8,20 @@ core, Ceres bundle adjustment, metric scale from depth (Algorithm 1).
 
 from mavcore.slam.config import MODES, MapperConfig, Mode, SlamConfig, TrackerConfig
 from mavcore.slam.scale import disparity_to_depth, estimate_scale
-from mavcore.slam.system import Keyframe, Slam, SlamEstimate
+from mavcore.slam.depth_check import ImplausibleDepthError, SlamWarning
+from mavcore.slam.system import Keyframe, MapperError, Slam, SlamEstimate
 
 __all__ = [
     "MODES",
+    "ImplausibleDepthError",
     "Keyframe",
+    "MapperError",
     "MapperConfig",
     "Mode",
     "Slam",
     "SlamConfig",
     "SlamEstimate",
+    "SlamWarning",
     "TrackerConfig",
     "disparity_to_depth",
     "estimate_scale",

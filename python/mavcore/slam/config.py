@@ -95,6 +95,12 @@ class MapperConfig(ConfigModel):
         description="test hook: extra time per bundle-adjustment iteration (ms), emulating "
         "a loaded machine",
     )
+    debug_fail_at_keyframe: int = Field(
+        _M.debug_fail_at_keyframe,
+        ge=-1,
+        description="test hook: the mapper fails on its n-th queued keyframe (-1 = never); "
+        "the next track / wait_for_mapper / save raises MapperError",
+    )
 
 
 class SlamConfig(ConfigModel):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -14,6 +15,11 @@ from mavcore import _core
 from mavcore.camera import PinholeCamera
 from mavcore.errors import DataFormatError
 from mavcore.slam.config import SlamConfig
+from mavcore.slam.depth_check import ImplausibleDepthError, SlamWarning, diagnose_depth
+
+# An exception escaped the mapper (its thread, or the caller's in synchronous mode):
+# raised by the next track / wait_for_mapper / save; the system is failed for good.
+MapperError = _core.MapperError
 
 _STATES = {
     _core.TrackingState.NOT_INITIALIZED: "not_initialized",
@@ -98,6 +104,7 @@ class Slam:
                 camera.K, dist, None, camera.K, size, cv2.CV_32FC1
             )
         self._system = _system or _core.SlamSystem(_intrinsics(camera), self.config.to_core())
+        self._depth_reported = False
 
     def track(
         self,
@@ -131,7 +138,22 @@ class Slam:
             rgb = cv2.remap(rgb, *self._undistort, cv2.INTER_LINEAR)
             if depth is not None:
                 depth = cv2.remap(depth, *self._undistort, cv2.INTER_NEAREST)
-        return SlamEstimate.from_core(self._system.track(rgb, depth, float(t), tracker))
+        est = SlamEstimate.from_core(self._system.track(rgb, depth, float(t), tracker))
+        if est.state == "not_initialized" and depth is not None and not self._depth_reported:
+            self._report_depth(depth)
+        return est
+
+    def _report_depth(self, depth: NDArray[np.float32]) -> None:
+        """A depth frame that did not start the map: say why, once (a unit error is an
+        :class:`ImplausibleDepthError`, anything else a :class:`SlamWarning`)."""
+        if self.config.mode == "mono" or self._system.keyframes():
+            return  # mono needs no depth; an existing map needs a pose, not depth
+        self._depth_reported = True
+        m = self.config.mapper
+        diagnosis = diagnose_depth(depth, m.min_depth, m.max_depth)
+        if diagnosis.fatal:
+            raise ImplausibleDepthError(diagnosis.message)
+        warnings.warn(diagnosis.message, SlamWarning, stacklevel=3)
 
     def add_tracker(self, camera: PinholeCamera | None = None) -> int:
         """Add a tracker (another camera or vehicle) that tracks against and extends
@@ -189,6 +211,8 @@ class Slam:
         )
         try:
             self._system.save(str(path), metadata)
+        except MapperError:
+            raise
         except RuntimeError as exc:
             raise DataFormatError(path, str(exc).removeprefix(f"{path}: ")) from None
         return path
