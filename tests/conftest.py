@@ -1,11 +1,21 @@
-"""Shared fixtures: the real sensor data folder (skipped with a reason when absent)."""
+"""Shared fixtures: the real sensor data folder (skipped with a reason when absent;
+a failure instead with ``MAVCORE_REQUIRE_DATA=1``, as CI sets it)."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
 from mavcore.paths import shared_data_dir
+
+
+def _missing(reason: str) -> None:
+    """Skip, or fail where the real data must be there (CI: a vanished data folder
+    must not turn the real-data tests into silent skips)."""
+    if os.environ.get("MAVCORE_REQUIRE_DATA") == "1":
+        pytest.fail(f"MAVCORE_REQUIRE_DATA=1 but {reason}", pytrace=False)
+    pytest.skip(reason)
 
 
 @pytest.fixture(scope="session")
@@ -13,7 +23,7 @@ def shared_data() -> Path:
     """``$MAVCORE_DATA`` or ``../shared/data``; tests using it skip when it is absent."""
     path = shared_data_dir()
     if path is None:
-        pytest.skip("real sensor data not found: set MAVCORE_DATA to the shared data folder")
+        _missing("real sensor data not found: set MAVCORE_DATA to the shared data folder")
     return path
 
 
@@ -21,7 +31,7 @@ def shared_data() -> Path:
 def euroc_v101(shared_data: Path) -> Path:
     path = shared_data / "euroc" / "V1_01_easy"
     if not path.is_dir():
-        pytest.skip(f"EuRoC V1_01_easy not found under {shared_data}")
+        _missing(f"EuRoC V1_01_easy not found under {shared_data}")
     return path
 
 
@@ -29,5 +39,5 @@ def euroc_v101(shared_data: Path) -> Path:
 def tum_fr1_xyz_excerpt(shared_data: Path) -> Path:
     path = shared_data / "tum" / "rgbd_dataset_freiburg1_xyz_excerpt"
     if not path.is_dir():
-        pytest.skip(f"TUM freiburg1_xyz excerpt not found under {shared_data}")
+        _missing(f"TUM freiburg1_xyz excerpt not found under {shared_data}")
     return path

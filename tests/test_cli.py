@@ -106,8 +106,32 @@ def test_demo_refuses_a_bad_mode_before_rendering(
 
 
 def test_eval_reads_asl_csv_ground_truth(euroc_v101: Path) -> None:
+    # The same vicon2gt trajectory in ASL csv (ns, q_wxyz) and TUM txt (s, q_xyzw): a
+    # reader that mixed the quaternion order or the time unit would leave pairs unmatched
+    # or an error far above the files' 6-digit rounding (no alignment to hide it).
+    import re
+
+    from mavcore.io.euroc import read_asl_groundtruth
+    from scipy.spatial.transform import Rotation
+
     gt = euroc_v101 / "groundtruth" / "V1_01_easy_vicon2gt_asl.csv"
     tum = euroc_v101 / "groundtruth" / "V1_01_easy_vicon2gt_tum.txt"
-    out = run("eval", str(gt), str(tum))
+    out = run("eval", str(gt), str(tum), "--align", "none")
     assert out.returncode == 0, out.stderr
-    assert "2895" in out.stdout  # every pose paired
+    cells = r"\s*│\s*([\d.]+)" * 4 + r"\s*│\s*(\d+)"
+    rows = {
+        name: [float(v) for v in values[:4]] + [int(values[4])]
+        for name, *values in re.findall(r"(ATE|RPE / frame)" + cells, out.stdout)
+    }
+    assert rows["ATE"] == [0.0, 0.0, 0.0, 0.0, 2895], out.stdout  # every pose paired
+    assert rows["RPE / frame"] == [0.0, 0.0, 0.0, 0.0, 2894], out.stdout
+    # The first row's values, as written in the csv.
+    traj, velocity = read_asl_groundtruth(gt)
+    assert len(traj) == 2895
+    assert traj.timestamps[0] == pytest.approx(1403715273.262142976, abs=1e-6)
+    np.testing.assert_allclose(traj.poses[0, :3, 3], [0.878895, 2.1834, 0.948427])
+    q_xyzw = [-0.824237, -0.106942, -0.551702, 0.069433]
+    np.testing.assert_allclose(
+        traj.poses[0, :3, :3], Rotation.from_quat(q_xyzw).as_matrix(), atol=1e-6
+    )
+    np.testing.assert_allclose(velocity[0], [0.00157587, 0.00179383, -0.00231615])

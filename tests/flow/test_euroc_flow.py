@@ -43,6 +43,20 @@ def test_vehicle_at_rest_is_reported_unobservable_not_fast(seq):
     results = rest_velocity(seq, n_s=2, n_f=None, tracks=tracks, sigma_acc=sigma)
     statuses = [r.status for r in results]
     assert statuses.count("unobservable") >= 0.9 * len(results)
+    # Each verdict is the measured excitation against its threshold, not a default.
+    for r in results:
+        if r.status == "unobservable":
+            assert np.isfinite(r.excitation) and r.excitation <= r.excitation_threshold
+    # Positive control on the same windows: with the datasheet noise (20x lower, no
+    # rotor vibration) the vibration passes as excitation and the solver answers
+    # (measured: 11 of 93 ok). A solver that always says "unobservable" fails here.
+    from mavcore.flow.euroc_check import datasheet_accelerometer_noise
+
+    loose = rest_velocity(
+        seq, n_s=2, n_f=None, tracks=tracks, sigma_acc=datasheet_accelerometer_noise(seq)
+    )
+    assert sum(r.ok for r in loose) >= 8
+    assert all(r.excitation > r.excitation_threshold for r in loose if r.ok)
     for k, r in enumerate(results, start=2):
         if r.ok:
             i = int(np.argmin(np.abs(gt.timestamps - seq.cam0.timestamps[k])))

@@ -190,23 +190,27 @@ def test_cli_empty_bias_list_is_a_value_error(tmp_path: Path) -> None:
     assert isinstance(bad.exception, ValueError) and "--biases" in str(bad.exception)
 
 
-def test_step_times_count_computation_not_waiting(monkeypatch: pytest.MonkeyPatch) -> None:
-    # Table 4.4 compares ~0.05 ms steps on a shared machine: time spent descheduled (here a
-    # 5 ms sleep inside every step) must not count as the method's cost
+def test_step_times_are_thread_cpu_time_around_each_whole_step(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # Table 4.4 compares ~0.05 ms steps on a shared machine: the clock is the thread's
+    # CPU time (time descheduled or asleep does not count), read before the step's
+    # moments, after them and after the update. Checked exactly with a clock that
+    # ticks once per reading instead of against the wall clock.
+    import itertools
     import time
 
     import mavcore.fusion.runner as runner
 
+    assert runner._clock is time.thread_time
     meas = _single(_two_runs_with_dropout(), 0)
-    compute = runner.world_acceleration
-
-    def with_wait(*args: np.ndarray) -> np.ndarray:
-        time.sleep(0.005)
-        return compute(*args)
-
-    monkeypatch.setattr(runner, "world_acceleration", with_wait)
-    for est in (run_pareto(meas), run_sckf(meas, 0.0, 1e-3)):
-        assert 0 < np.median(est.step_seconds) < 0.004, est.step_seconds
+    for run in (run_pareto, lambda m: run_sckf(m, 0.0, 1e-3)):
+        ticks = itertools.count()
+        monkeypatch.setattr(runner, "_clock", lambda: float(next(ticks)))
+        est = run(meas)
+        np.testing.assert_array_equal(est.moment_seconds, 1.0)
+        np.testing.assert_array_equal(est.step_seconds, 2.0)
+        assert next(ticks) == 3 * meas.frames  # no other reading, none skipped
 
 
 def test_real_imu_figures_name_their_bias_and_dropout(
