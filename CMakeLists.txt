@@ -20,6 +20,13 @@ if(MAVCORE_TSAN)
   add_compile_options(-fsanitize=thread -g -O1)
   add_link_options(-fsanitize=thread)
 endif()
+option(MAVCORE_ASAN "Build with AddressSanitizer + UndefinedBehaviorSanitizer (test trees)" OFF)
+if(MAVCORE_ASAN)
+  # Any UB report ends the test (no recovery), so a clean ctest run means clean.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer -g -O1)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/cpp/cmake")
 include(MavcoreDependencies)

@@ -8,6 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "common/atomic_file.h"
 #include "common/check.h"
 
 namespace mavcore::mapping {
@@ -155,10 +156,14 @@ std::vector<Eigen::Vector3d> OccupancyMap::Cells(Occupancy state) const {
 void OccupancyMap::Save(const std::string& path) const {
   MAVCORE_CHECK(EndsWith(path, ".bt") || EndsWith(path, ".ot"),
                 "occupancy file must end in .bt or .ot: " << path);
-  std::shared_lock lock(mutex_);
-  CaptureCerr capture;
-  const bool ok = EndsWith(path, ".bt") ? tree_->writeBinaryConst(path) : tree_->write(path);
-  if (!ok) throw std::runtime_error("cannot write occupancy map " + path + Reason(capture));
+  std::ostringstream bytes;
+  {
+    std::shared_lock lock(mutex_);
+    CaptureCerr capture;
+    const bool ok = EndsWith(path, ".bt") ? tree_->writeBinaryConst(bytes) : tree_->write(bytes);
+    if (!ok) throw std::runtime_error("cannot write occupancy map " + path + Reason(capture));
+  }
+  WriteFileAtomically(path, bytes.str());  // old file or complete new one, never torn
 }
 
 std::unique_ptr<OccupancyMap> OccupancyMap::Load(const std::string& path) {

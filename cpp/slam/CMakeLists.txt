@@ -8,6 +8,7 @@ mavcore_add_gtest(slam_test
   SOURCES pose_optimizer_test.cc scale_test.cc patch_test.cc bundle_adjustment_test.cc system_test.cc
           map_motion_test.cc failure_test.cc
   DEPS mavcore::slam Ceres::ceres)
-# Concurrent tracking and mapping (two trackers, threaded mapper): meant for a
+# Concurrent tracking and mapping (two trackers, threaded mapper, saves, the maps
+# fed and read concurrently): meant for a
 # ThreadSanitizer tree (-DMAVCORE_TSAN=ON), see cpp/slam/README.md.
-mavcore_add_gtest(slam_race_test SOURCES race_test.cc DEPS mavcore::slam)
+mavcore_add_gtest(slam_race_test SOURCES race_test.cc DEPS mavcore::slam mavcore::mapping)

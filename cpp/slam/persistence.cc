@@ -11,6 +11,7 @@
 #include <stdexcept>
 #include <type_traits>
 
+#include "common/atomic_file.h"
 #include "slam/system.h"
 
 namespace mavcore::slam {
@@ -165,6 +166,9 @@ std::string ReadPayload(const std::string& path) {
 
 void SlamSystem::Save(const std::string& path, const std::string& metadata) {
   mapper_->WaitIdle();
+  // The trackers pause while their states are saved (Track may run in other threads).
+  std::vector<std::unique_lock<std::mutex>> paused;
+  for (std::mutex& m : tracker_mutexes_) paused.emplace_back(m);
   // The saved tracker poses must refer to the map as saved (the loaded trackers
   // have no reference keyframe to follow).
   for (auto& t : trackers_) t->Reanchor();
@@ -224,27 +228,17 @@ void SlamSystem::Save(const std::string& path, const std::string& metadata) {
   const std::string& payload = w.buffer();
   const uint32_t crc = static_cast<uint32_t>(
       crc32(0L, reinterpret_cast<const Bytef*>(payload.data()), static_cast<uInt>(payload.size())));
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error(path + ": cannot write map file");
-    out.write(kMagic, sizeof(kMagic));
-    out.write(reinterpret_cast<const char*>(&kVersion), sizeof(kVersion));
-    const uint64_t size = payload.size();
-    out.write(reinterpret_cast<const char*>(&size), sizeof(size));
-    out.write(payload.data(), static_cast<std::streamsize>(payload.size()));
-    out.write(reinterpret_cast<const char*>(&crc), sizeof(crc));
-    out.flush();
-    if (!out) {
-      std::remove(tmp.c_str());
-      throw std::runtime_error(path + ": writing the map file failed");
-    }
-  }
-  // Atomic replace: readers see the old file or the complete new one.
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error(path + ": cannot move the map file into place");
-  }
+  std::string file;
+  file.reserve(sizeof(kMagic) + sizeof(kVersion) + sizeof(uint64_t) + payload.size() +
+               sizeof(crc));
+  const uint64_t size = payload.size();
+  file.append(kMagic, sizeof(kMagic));
+  file.append(reinterpret_cast<const char*>(&kVersion), sizeof(kVersion));
+  file.append(reinterpret_cast<const char*>(&size), sizeof(size));
+  file.append(payload);
+  file.append(reinterpret_cast<const char*>(&crc), sizeof(crc));
+  // Readers (and a process killed meanwhile) see the old file or the complete new one.
+  WriteFileAtomically(path, file);
 }
 
 std::string SlamSystem::ReadMetadata(const std::string& path) {

@@ -14,6 +14,7 @@ SlamSystem::SlamSystem(const Intrinsics& camera, const SlamOptions& options)
   MAVCORE_CHECK(options.mapper.local_ba_keyframes >= 2, "local BA needs at least 2 keyframes");
   mapper_ = std::make_unique<Mapper>(map_, options_);
   trackers_.push_back(std::make_unique<Tracker>(0, map_, mapper_.get(), camera, options_));
+  tracker_mutexes_.emplace_back();
 }
 
 SlamSystem::~SlamSystem() {
@@ -25,17 +26,20 @@ TrackingResult SlamSystem::Track(const cv::Mat& gray, const cv::Mat& depth, doub
                                  int tracker) {
   MAVCORE_CHECK(tracker >= 0 && tracker < NumTrackers(), "no tracker " << tracker);
   mapper_->ThrowIfFailed();
+  std::lock_guard<std::mutex> lock(tracker_mutexes_[tracker]);
   return trackers_[tracker]->Track(gray, depth, timestamp);
 }
 
 int SlamSystem::AddTracker(const Intrinsics& camera) {
   const int id = NumTrackers();
   trackers_.push_back(std::make_unique<Tracker>(id, map_, mapper_.get(), camera, options_));
+  tracker_mutexes_.emplace_back();
   return id;
 }
 
 void SlamSystem::SetTrackerPose(int tracker, const Pose& T_world_cam) {
   MAVCORE_CHECK(tracker >= 0 && tracker < NumTrackers(), "no tracker " << tracker);
+  std::lock_guard<std::mutex> lock(tracker_mutexes_[tracker]);
   trackers_[tracker]->SetPose(T_world_cam);
 }
 

@@ -3,7 +3,9 @@
 // AddTracker). Also the map persistence entry points.
 #pragma once
 
+#include <deque>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -19,7 +21,9 @@ class SlamSystem {
   SlamSystem(const Intrinsics& camera, const SlamOptions& options);
   ~SlamSystem();
 
-  // Tracks one frame with tracker `tracker` (thread-safe across different trackers).
+  // Tracks one frame with tracker `tracker`. Thread-safe: different trackers run in
+  // parallel, calls on the same tracker one after the other, Save in between (only
+  // AddTracker must not run concurrently with anything).
   // Track, WaitForMapper and Save throw MapperError once the mapper has failed
   // (an exception in the mapper thread): the system is then failed for good.
   TrackingResult Track(const cv::Mat& gray, const cv::Mat& depth, double timestamp,
@@ -51,6 +55,7 @@ class SlamSystem {
   std::shared_ptr<Map> map_;
   std::unique_ptr<Mapper> mapper_;
   std::vector<std::unique_ptr<Tracker>> trackers_;
+  std::deque<std::mutex> tracker_mutexes_;  // one per tracker: Track, SetTrackerPose, Save
 };
 
 }  // namespace mavcore::slam
