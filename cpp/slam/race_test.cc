@@ -16,33 +16,60 @@
 namespace mavcore::slam {
 namespace {
 
-TEST(SlamRace, TwoTrackersAndTheMapperThreadShareOneMap) {
-  // OpenCV's own worker pool is not instrumented: keep its calls on this thread.
-  cv::setNumThreads(0);
-  const Intrinsics K{262.5, 262.5, 159.5, 119.5, 320, 240};
-  testing::Room room(2);
-  const auto first = testing::SwayTrajectory(40, 2.0);
-  std::vector<Pose> second = testing::SwayTrajectory(40, 1.3);
-  for (Pose& T : second) T.translation() += Eigen::Vector3d(0.15, 0.0, 0.1);
+const Intrinsics K{262.5, 262.5, 159.5, 119.5, 320, 240};
+
+// Two cameras swaying side by side in one room: their images and depth.
+struct TwoCameras {
+  std::vector<Pose> second;
   std::vector<cv::Mat> g1, d1, g2, d2;
+};
+
+TwoCameras Render(int frames) {
+  TwoCameras c;
+  testing::Room room(2);
+  const auto first = testing::SwayTrajectory(frames, 2.0);
+  c.second = testing::SwayTrajectory(frames, 1.3);
+  for (Pose& T : c.second) T.translation() += Eigen::Vector3d(0.15, 0.0, 0.1);
   for (size_t i = 0; i < first.size(); ++i) {
     cv::Mat g, d;
     room.Render(K, first[i], &g, &d);
-    g1.push_back(g);
-    d1.push_back(d);
-    room.Render(K, second[i], &g, &d);
-    g2.push_back(g);
-    d2.push_back(d);
+    c.g1.push_back(g);
+    c.d1.push_back(d);
+    room.Render(K, c.second[i], &g, &d);
+    c.g2.push_back(g);
+    c.d2.push_back(d);
   }
+  return c;
+}
+
+SlamOptions RaceOptions() {
   SlamOptions options;
   options.mode = DepthMode::kRgbd;
   options.mapper.synchronous = false;
   options.mapper.global_ba_interval = 3;
   options.tracker.min_inliers = 15;
-  SlamSystem slam(K, options);
-  ASSERT_EQ(slam.Track(g1[0], d1[0], 0.0).state, TrackingState::kOk);
+  return options;
+}
+
+// Starts the map with camera 1's first frame and registers camera 2; returns its id.
+int Start(SlamSystem& slam, const TwoCameras& c) {
+  EXPECT_EQ(slam.Track(c.g1[0], c.d1[0], 0.0).state, TrackingState::kOk);
   const int other = slam.AddTracker(K);
-  slam.SetTrackerPose(other, second[0]);
+  slam.SetTrackerPose(other, c.second[0]);
+  return other;
+}
+
+TEST(SlamRace, TwoTrackersAndTheMapperThreadShareOneMap) {
+  // OpenCV's own worker pool is not instrumented: keep its calls on this thread.
+  cv::setNumThreads(0);
+  const TwoCameras c = Render(40);
+  const auto& g1 = c.g1;
+  const auto& d1 = c.d1;
+  const auto& g2 = c.g2;
+  const auto& d2 = c.d2;
+  const SlamOptions options = RaceOptions();
+  SlamSystem slam(K, options);
+  const int other = Start(slam, c);
 
   int ok1 = 0, ok2 = 0;
   std::thread t1([&] {
@@ -79,30 +106,10 @@ std::vector<float> Cloud(const Intrinsics& K, const cv::Mat& depth, const Pose& 
 
 TEST(SlamRace, SaveAndMapReadersWhileTwoTrackersInsertFrames) {
   cv::setNumThreads(0);
-  const Intrinsics K{262.5, 262.5, 159.5, 119.5, 320, 240};
-  testing::Room room(2);
-  const auto first = testing::SwayTrajectory(30, 2.0);
-  std::vector<Pose> second = testing::SwayTrajectory(30, 1.3);
-  for (Pose& T : second) T.translation() += Eigen::Vector3d(0.15, 0.0, 0.1);
-  std::vector<cv::Mat> g1, d1, g2, d2;
-  for (size_t i = 0; i < first.size(); ++i) {
-    cv::Mat g, d;
-    room.Render(K, first[i], &g, &d);
-    g1.push_back(g);
-    d1.push_back(d);
-    room.Render(K, second[i], &g, &d);
-    g2.push_back(g);
-    d2.push_back(d);
-  }
-  SlamOptions options;
-  options.mode = DepthMode::kRgbd;
-  options.mapper.synchronous = false;
-  options.mapper.global_ba_interval = 3;
-  options.tracker.min_inliers = 15;
+  const TwoCameras c = Render(30);
+  const SlamOptions options = RaceOptions();
   SlamSystem slam(K, options);
-  ASSERT_EQ(slam.Track(g1[0], d1[0], 0.0).state, TrackingState::kOk);
-  const int other = slam.AddTracker(K);
-  slam.SetTrackerPose(other, second[0]);
+  const int other = Start(slam, c);
   mapping::OccupancyOptions occupancy_options;
   occupancy_options.max_range = 4.0;
   mapping::OccupancyMap occupancy(occupancy_options);
@@ -130,8 +137,8 @@ TEST(SlamRace, SaveAndMapReadersWhileTwoTrackersInsertFrames) {
   size_t queries = 0;
   const std::string map_path = ::testing::TempDir() + "race.mavmap";
   const std::string bt_path = ::testing::TempDir() + "race.bt";
-  std::thread t1(track, 0, std::cref(g1), std::cref(d1), 1, &ok1);
-  std::thread t2(track, other, std::cref(g2), std::cref(d2), 0, &ok2);
+  std::thread t1(track, 0, std::cref(c.g1), std::cref(c.d1), 1, &ok1);
+  std::thread t2(track, other, std::cref(c.g2), std::cref(c.d2), 0, &ok2);
   std::thread saver([&] {
     while (running > 0 && saves < 4) {  // each save flushes megabytes to the disk
       slam.Save(map_path);

@@ -9,6 +9,7 @@ import numpy as np
 import yaml
 from numpy.typing import ArrayLike, NDArray
 
+from mavcore.atomic import write_text_atomic
 from mavcore.config import read_yaml
 from mavcore.errors import DataFormatError
 
@@ -94,7 +95,7 @@ class PinholeCamera:
                 "depth_factor": self.depth_factor,
             }
         }
-        Path(path).write_text(yaml.safe_dump(data, sort_keys=False))
+        write_text_atomic(path, yaml.safe_dump(data, sort_keys=False))
 
     @classmethod
     def from_yaml(cls, path: str | Path) -> PinholeCamera:

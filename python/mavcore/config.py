@@ -9,6 +9,7 @@ from typing import TypeVar
 import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError
 
+from mavcore.atomic import write_text_atomic
 from mavcore.errors import DataFormatError
 
 C = TypeVar("C", bound="ConfigModel")
@@ -59,5 +60,5 @@ class ConfigModel(BaseModel):
         """YAML text of this configuration (written to ``path`` when given)."""
         text = yaml.safe_dump(self.model_dump(mode="json"), sort_keys=False)
         if path is not None:
-            Path(path).write_text(text)
+            write_text_atomic(path, text)
         return text

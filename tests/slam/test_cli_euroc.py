@@ -51,8 +51,9 @@ def _rotated_views(seq, total_deg: float):
     z * r'_z / r_z. The ground truth turns with it. The real EuRoC excerpt stands
     still (2.3 mm, 0.2 deg): only a known motion of the real images lets a tracker
     that never moves fail."""
-    import cv2
     from dataclasses import replace
+
+    import cv2
     from scipy.spatial.transform import Rotation
 
     cam = seq.camera

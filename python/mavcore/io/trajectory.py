@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation, Slerp
 
+from mavcore.atomic import atomic_write
 from mavcore.errors import DataFormatError
 from mavcore.geometry import pose_to_tum, quat_to_rotation
 from mavcore.io.textfiles import check_timestamps, read_numeric_table
@@ -102,15 +103,11 @@ def read_trajectory(path: str | Path) -> Trajectory:
 def write_tum_trajectory(
     path: str | Path, trajectory: Trajectory, header: str | None = None
 ) -> None:
-    """Write ``timestamp tx ty tz qx qy qz qw`` rows (atomic: temp file then rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("w") as f:
+    """Write ``timestamp tx ty tz qx qy qz qw`` rows (atomic: see :mod:`mavcore.atomic`)."""
+    with atomic_write(path) as f:
         if header:
             for line in header.splitlines():
                 f.write(f"# {line}\n")
         for t, T in zip(trajectory.timestamps, trajectory.poses):
             row = pose_to_tum(T)
             f.write(f"{t:.6f} " + " ".join(f"{v:.9f}" for v in row) + "\n")
-    tmp.replace(path)

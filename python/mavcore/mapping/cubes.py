@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mavcore import _core
+from mavcore.atomic import atomic_write
 from mavcore.errors import DataFormatError
 from mavcore.io.textfiles import read_numeric_table
 from mavcore.mapping.cloud import PointCloud
@@ -138,13 +139,13 @@ class CubeMap:
             ]
         )
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        np.savetxt(
-            path,
-            table,
-            fmt=["%.6f"] * 3 + ["%d", "%d"] + ["%.6f"] * 3 + ["%.6f", "%.6f"],
-            header=header,
-        )
+        with atomic_write(path) as f:  # old file or complete new one, never torn
+            np.savetxt(
+                f,
+                table,
+                fmt=["%.6f"] * 3 + ["%d", "%d"] + ["%.6f"] * 3 + ["%.6f", "%.6f"],
+                header=header,
+            )
         return path
 
     @classmethod

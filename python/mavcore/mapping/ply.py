@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mavcore.atomic import atomic_write
 from mavcore.errors import DataFormatError
 
 _PLY_TYPES = {
@@ -79,10 +80,9 @@ def write_ply(path: str | Path, points: ArrayLike, colors: ArrayLike | None = No
         f"element vertex {len(xyz)}\n{props}end_header\n"
     )
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("wb") as f:
+    with atomic_write(path, "wb") as f:  # old file or complete new one, never torn
         f.write(header.encode("ascii"))
-        records.tofile(f)
+        f.write(records.tobytes())
     return path
 
 

@@ -7,8 +7,8 @@ core, Ceres bundle adjustment, metric scale from depth (Algorithm 1).
 """
 
 from mavcore.slam.config import MODES, MapperConfig, Mode, SlamConfig, TrackerConfig
-from mavcore.slam.scale import disparity_to_depth, estimate_scale
 from mavcore.slam.depth_check import ImplausibleDepthError, SlamWarning
+from mavcore.slam.scale import disparity_to_depth, estimate_scale
 from mavcore.slam.system import Keyframe, MapperError, Slam, SlamEstimate
 
 __all__ = [
