@@ -55,6 +55,9 @@ py::dict TimingsDict(const slam::StageTimings& t) {
 void BindSlam(py::module_& m) {
   using namespace slam;
 
+  // An exception that escaped the mapper (thread): see SlamSystem::Track.
+  py::register_exception<MapperError>(m, "MapperError", PyExc_RuntimeError);
+
   py::enum_<DepthMode>(m, "DepthMode")
       .value("MONO", DepthMode::kMono)
       .value("DEPTH_FIRST_FRAME", DepthMode::kDepthFirstFrame)
@@ -161,7 +164,9 @@ void BindSlam(py::module_& m) {
                      "map in the tracking thread: deterministic, slower")
       .def_readwrite("debug_ba_iteration_delay_ms", &MapperOptions::debug_ba_iteration_delay_ms,
                      "test hook: extra time per bundle-adjustment iteration (ms), emulating "
-                     "a loaded machine");
+                     "a loaded machine")
+      .def_readwrite("debug_fail_at_keyframe", &MapperOptions::debug_fail_at_keyframe,
+                     "test hook: the mapper fails on its n-th queued keyframe (-1 = never)");
   py::class_<SmallImageOptions>(m, "SmallImageOptions")
       .def(py::init<>())
       .def_readwrite("width", &SmallImageOptions::width,

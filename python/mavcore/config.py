@@ -28,6 +28,7 @@ from pydantic._internal._model_construction import ModelMetaclass
 from pydantic.fields import FieldInfo
 from pydantic_core import PydanticUndefined
 
+from mavcore.atomic import write_text_atomic
 from mavcore.errors import DataFormatError
 
 C = TypeVar("C", bound="ConfigModel")
@@ -94,7 +95,7 @@ class ConfigModel(BaseModel):
         """YAML text of this configuration (written to ``path`` when given)."""
         text = yaml.safe_dump(self.model_dump(mode="json"), sort_keys=False)
         if path is not None:
-            Path(path).write_text(text)
+            write_text_atomic(path, text)
         return text
 
 

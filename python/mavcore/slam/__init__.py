@@ -14,18 +14,22 @@ from mavcore.slam.config import (
     SlamConfig,
     TrackerConfig,
 )
+from mavcore.slam.depth_check import ImplausibleDepthError, SlamWarning
 from mavcore.slam.scale import disparity_to_depth, estimate_scale
-from mavcore.slam.system import Keyframe, Slam, SlamEstimate
+from mavcore.slam.system import Keyframe, MapperError, Slam, SlamEstimate
 
 __all__ = [
     "MODES",
+    "ImplausibleDepthError",
     "Keyframe",
+    "MapperError",
     "MapperConfig",
     "Mode",
     "RelocalizerConfig",
     "Slam",
     "SlamConfig",
     "SlamEstimate",
+    "SlamWarning",
     "TrackerConfig",
     "disparity_to_depth",
     "estimate_scale",
