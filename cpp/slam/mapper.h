@@ -126,9 +126,9 @@ class Mapper {
   std::deque<KeyFrameCandidate> queue_;
   int busy_ = 0;
   bool stop_ = false;
-  std::string failure_;  // empty while the mapper works
+  std::string failure_;        // empty while the mapper works
   int keyframes_started_ = 0;  // queued keyframes taken up (debug_fail_at_keyframe)
-  std::mutex process_mutex_;  // one keyframe at a time, whichever thread runs it
+  std::mutex process_mutex_;   // one keyframe at a time, whichever thread runs it
 
   mutable std::mutex stats_mutex_;
   MapperStats stats_;

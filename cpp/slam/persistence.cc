@@ -229,8 +229,7 @@ void SlamSystem::Save(const std::string& path, const std::string& metadata) {
   const uint32_t crc = static_cast<uint32_t>(
       crc32(0L, reinterpret_cast<const Bytef*>(payload.data()), static_cast<uInt>(payload.size())));
   std::string file;
-  file.reserve(sizeof(kMagic) + sizeof(kVersion) + sizeof(uint64_t) + payload.size() +
-               sizeof(crc));
+  file.reserve(sizeof(kMagic) + sizeof(kVersion) + sizeof(uint64_t) + payload.size() + sizeof(crc));
   const uint64_t size = payload.size();
   file.append(kMagic, sizeof(kMagic));
   file.append(reinterpret_cast<const char*>(&kVersion), sizeof(kVersion));

@@ -97,8 +97,8 @@ std::vector<float> Cloud(const Intrinsics& K, const cv::Mat& depth, const Pose& 
       const float z = depth.at<float>(v, u);
       if (!(z > 0)) continue;
       const Eigen::Vector3d p = T_world_cam * K.Backproject(Eigen::Vector2d(u, v), z);
-      xyz.insert(xyz.end(), {static_cast<float>(p.x()), static_cast<float>(p.y()),
-                             static_cast<float>(p.z())});
+      xyz.insert(xyz.end(),
+                 {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())});
     }
   }
   return xyz;
