@@ -13,7 +13,7 @@ from mavcore.errors import DataFormatError
 from mavcore.features import CornerOptions
 from mavcore.mapping.config import CubeConfig, MappingConfig, OccupancyConfig, SubsamplingConfig
 from mavcore.servo.tracker import TrackerOptions
-from mavcore.slam.config import MapperConfig, SlamConfig, TrackerConfig
+from mavcore.slam.config import MapperConfig, RelocalizerConfig, SlamConfig, TrackerConfig
 from typer.testing import CliRunner
 
 SECTIONS = [
@@ -46,6 +46,22 @@ def test_slam_tracker_flattens_the_corner_options() -> None:
     # every corner option is a tracker field (legacy YAML names kept)
     assert {"detector", "corner_threshold", "pyramid_levels", "corners_per_cell"} <= set(fields)
     assert len(fields) == len(tracker_members) + len(corner_members)
+
+
+def _members_equal(a, b, path: str) -> None:
+    """Every bound member of two C++ options structs, recursively."""
+    for name in core_members(type(a)):
+        x, y = getattr(a, name), getattr(b, name)
+        if type(x).__module__ == _core.__name__ and not hasattr(type(x), "__members__"):
+            _members_equal(x, y, f"{path}.{name}")  # a nested options struct
+        else:
+            assert x == y, f"{path}.{name}: {x} != {y}"
+
+
+def test_default_config_is_the_cpp_default() -> None:
+    # Nested structs too: the tracker's corner options (16 px cells, 3 per cell,
+    # border 6) are not a bare CornerOptions() (32 px, 4, border 4).
+    _members_equal(SlamConfig().to_core(), _core.SlamOptions(), "slam")
 
 
 def test_to_core_sets_every_member() -> None:
@@ -98,6 +114,7 @@ def test_config_dump_slam_documents_every_field_and_reads_back(tmp_path: Path) -
         set(SlamConfig.model_fields)
         | set(TrackerConfig.model_fields)
         | set(MapperConfig.model_fields)
+        | set(RelocalizerConfig.model_fields)
     )
     assert dumped == expected
     path = tmp_path / "slam.yaml"

@@ -205,9 +205,11 @@ class _CoreConfigMeta(ModelMetaclass):
             generated: dict[str, Any] = {}
             for member, (default, doc) in core_members(core).items():
                 if member in flatten:
-                    for sub, (sub_default, sub_doc) in core_members(type(default)).items():
+                    # Defaults of the nested struct as the outer one sets them (the
+                    # tracker's corners differ from a bare CornerOptions()).
+                    for sub, (_, sub_doc) in core_members(type(default)).items():
                         field = flatten[member].get(sub, f"{member.rstrip('s')}_{sub}")
-                        generated[field] = (sub_default, sub_doc)
+                        generated[field] = (getattr(default, sub), sub_doc)
                 elif member not in exclude:
                     generated[member] = (default, doc)
             ordered: dict[str, Any] = {}
