@@ -182,6 +182,8 @@ void BindSlam(py::module_& m) {
       .def_readwrite("small_image", &RelocalizerOptions::small_image, "small blurry images")
       .def_readwrite("small_image_candidates", &RelocalizerOptions::small_image_candidates,
                      "keyframes with the closest small images tried by the tracker")
+      .def_readwrite("small_image_shortlist", &RelocalizerOptions::small_image_shortlist,
+                     "closest small images (by SSD) aligned by ESM and ranked by the residual")
       .def_readwrite("use_descriptors", &RelocalizerOptions::use_descriptors,
                      "second stage: ORB descriptors + PnP RANSAC")
       .def_readwrite("descriptor_keyframes", &RelocalizerOptions::descriptor_keyframes,
@@ -219,7 +221,8 @@ void BindSlam(py::module_& m) {
       .def_property_readonly(
           "reason", [](const TrackingResult& r) { return std::string(LostReasonName(r.reason)); },
           "why the frame has no pose ('none' when tracked): no_depth, not_registered, "
-          "few_visible_points, no_features, not_converged, few_inliers, low_inlier_ratio, "
+          "few_visible_points, no_features, few_matches, not_converged, few_inliers, "
+          "low_inlier_ratio, "
           "scale_gate, "
           "recovery_check, motion_check")
       .def_property_readonly(

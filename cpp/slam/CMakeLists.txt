@@ -6,7 +6,7 @@ mavcore_add_library(slam
        ZLIB::ZLIB Threads::Threads)
 mavcore_add_gtest(slam_test
   SOURCES pose_optimizer_test.cc scale_test.cc patch_test.cc bundle_adjustment_test.cc system_test.cc
-          map_motion_test.cc failure_test.cc
+          map_motion_test.cc failure_test.cc relocalizer_test.cc
   DEPS mavcore::slam Ceres::ceres)
 # Concurrent tracking and mapping (two trackers, threaded mapper, saves, the maps
 # fed and read concurrently): meant for a

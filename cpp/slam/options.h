@@ -137,6 +137,9 @@ struct RelocalizerOptions {
   // Keyframes with the closest small images whose rotation-refined poses the tracker
   // tries, best first.
   int small_image_candidates = 2;
+  // How many of the closest small images (by SSD) are aligned by ESM and ranked again
+  // by their residual error.
+  int small_image_shortlist = 5;
   // Stage 2: descriptors.
   bool use_descriptors = true;
   int descriptor_keyframes = 5;      // map points of the best keyframes are matched

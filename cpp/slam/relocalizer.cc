@@ -150,21 +150,42 @@ std::vector<RelocalizationCandidate> Relocalizer::SmallImageCandidates(
     ranked->clear();
     for (const auto& [d, i] : distances) ranked->push_back(entries[i].id);
   }
-  std::vector<RelocalizationCandidate> candidates;
-  const double pixels = std::max(1, query.width() * query.height());
+  // The closest small images are aligned by ESM and ranked again by the photometric
+  // error left after the rotation: a keyframe a few degrees away from the query
+  // (pure rotation shifts the whole image) compares badly before alignment.
+  struct Aligned {
+    double rms;
+    int entry;
+    int64_t distance;
+    Eigen::Matrix3d R_query_kf;
+  };
+  std::vector<Aligned> aligned;
+  const int shortlist = std::max(options_.small_image_candidates, options_.small_image_shortlist);
   for (const auto& [d, i] : distances) {
+    if (static_cast<int>(aligned.size()) >= shortlist) break;
+    double rms = 0.0, overlap = 0.0;
+    const Eigen::Matrix3d R =
+        query.AlignRotation(entries[i].signature->small_image, Eigen::Matrix3d::Identity(),
+                            options_.small_image.esm_iterations, &rms, &overlap);
+    // Views that hardly overlap after alignment are no candidates.
+    if (overlap < 0.5) rms = 1e9;
+    aligned.push_back(Aligned{rms, i, d, R});
+  }
+  std::stable_sort(aligned.begin(), aligned.end(),
+                   [](const Aligned& a, const Aligned& b) { return a.rms < b.rms; });
+  std::vector<RelocalizationCandidate> candidates;
+  for (const Aligned& a : aligned) {
     if (static_cast<int>(candidates.size()) >= options_.small_image_candidates) break;
-    const KeyFrameEntry& e = entries[i];
-    // The rotation that maps the keyframe's view onto the query's (about a common
-    // centre): the camera is placed at the keyframe with that orientation.
-    const Eigen::Matrix3d R_query_kf = query.AlignRotation(
-        e.signature->small_image, Eigen::Matrix3d::Identity(), options_.small_image.esm_iterations);
+    if (a.rms >= 1e9) break;
+    const KeyFrameEntry& e = entries[a.entry];
+    // The camera is placed at the keyframe, turned by the aligned rotation (about a
+    // common centre).
     RelocalizationCandidate c;
     c.keyframe = e.id;
     c.method = RelocalizationMethod::kSmallImage;
-    c.score = static_cast<double>(d) / (256.0 * pixels);
+    c.score = a.rms;
     c.T_world_cam = e.T_world_cam;
-    c.T_world_cam.linear() = e.T_world_cam.linear() * R_query_kf.transpose();
+    c.T_world_cam.linear() = e.T_world_cam.linear() * a.R_query_kf.transpose();
     Normalize(c.T_world_cam);
     candidates.push_back(c);
   }

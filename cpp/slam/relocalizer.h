@@ -48,7 +48,7 @@ struct RelocalizationCandidate {
   int keyframe = -1;  // the matched keyframe
   Pose T_world_cam = Pose::Identity();
   RelocalizationMethod method = RelocalizationMethod::kSmallImage;
-  double score = 0.0;  // small image: SSD per pixel (variance units); descriptors: PnP inliers
+  double score = 0.0;  // small image: RMS error after ESM (std devs); descriptors: PnP inliers
 };
 
 // ORB descriptors at given corners of a frame's pyramid (orientation by intensity

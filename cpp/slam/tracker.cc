@@ -40,6 +40,13 @@ std::vector<int> Spread(const std::vector<int>& pool, int n) {
   return out;
 }
 
+// Corners detected so far (the levels Frame::Create detected).
+int CountCorners(const Frame& frame) {
+  int n = 0;
+  for (const Level& level : frame.levels) n += static_cast<int>(level.corners.size());
+  return n;
+}
+
 }  // namespace
 
 double Tracker::MeanProjectionShift(const Intrinsics& camera,
@@ -163,6 +170,8 @@ const char* LostReasonName(LostReason reason) {
       return "not_registered";
     case LostReason::kFewVisiblePoints:
       return "few_visible_points";
+    case LostReason::kFewMatches:
+      return "few_matches";
     case LostReason::kNotConverged:
       return "not_converged";
     case LostReason::kFewInliers:
@@ -326,6 +335,21 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
     return result;
   }
 
+  if (CountCorners(*w.frame) < options_.tracker.min_inliers) {
+    // A black, blank or badly blurred image: nothing to search, nothing to relocalize.
+    if (registered) {
+      MarkLost(timestamp);
+    } else {
+      state_.last_timestamp = timestamp;
+      state_.has_last = true;
+    }
+    result.state = registered ? TrackingState::kLost : TrackingState::kNotInitialized;
+    result.reason = LostReason::kNoFeatures;
+    result.T_world_cam = state_.T_world_cam;
+    result.timings.total_ms = Millis(start);
+    return result;
+  }
+
   const auto t_pred = Clock::now();
   TakeSnapshot(w);
   result.timings.prediction_ms = Millis(t_pred);
@@ -401,8 +425,6 @@ TrackingResult Tracker::Recover(FrameWork& w, TrackingResult result, bool has_la
   state_.velocity.setZero();
   state_.good_streak = 0;
   w.frame->DetectCorners(to.corners);  // every level: the relocalizer describes them
-  int corners = 0;
-  for (const Level& level : w.frame->levels) corners += static_cast<int>(level.corners.size());
 
   struct Start {
     Pose T_cam_world;
@@ -412,7 +434,7 @@ TrackingResult Tracker::Recover(FrameWork& w, TrackingResult result, bool has_la
   std::vector<Start> starts;
   if (has_last_pose) starts.push_back({w.T_cw_last, RecoverySource::kLastPose, -1});
   std::vector<int> ranked;
-  if (ro.enabled && corners >= to.min_inliers) {
+  if (ro.enabled) {
     const SmallImage query(w.frame->levels[0].image, camera_, ro.small_image);
     for (const RelocalizationCandidate& c :
          relocalizer_.SmallImageCandidates(*map_, query, &ranked)) {
@@ -420,9 +442,8 @@ TrackingResult Tracker::Recover(FrameWork& w, TrackingResult result, bool has_la
     }
   }
 
-  LostReason best_reason = corners < to.min_inliers ? LostReason::kNoFeatures
-                           : has_last_pose          ? LostReason::kFewVisiblePoints
-                                                    : LostReason::kNotRegistered;
+  LostReason best_reason =
+      has_last_pose ? LostReason::kFewVisiblePoints : LostReason::kNotRegistered;
   int best_inliers = -1;
   bool descriptors_tried = false;
   for (size_t k = 0;; ++k) {
@@ -656,6 +677,7 @@ LostReason Tracker::Accept(const FrameWork& w, const FineResult& fine, bool reco
   result->quality =
       result->searched > 0 ? static_cast<double>(est.num_inliers) / result->searched : 0.0;
   if (static_cast<int>(w.visible.size()) < to.min_inliers) return LostReason::kFewVisiblePoints;
+  if (result->matched < to.min_inliers) return LostReason::kFewMatches;
   if (!est.converged) return LostReason::kNotConverged;
   if (est.num_inliers < to.min_inliers) return LostReason::kFewInliers;
   if (est.num_inliers < to.min_inlier_ratio * std::max<int>(1, result->matched)) {

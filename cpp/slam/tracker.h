@@ -29,6 +29,7 @@ enum class LostReason {
   kNoFeatures,        // too few corners in the frame (black, blank or blurred image)
   kNotRegistered,     // the map was built by another tracker and this one has no pose yet
   kFewVisiblePoints,  // too few map points project into the predicted view
+  kFewMatches,        // fewer of the searched points found in the image than min_inliers
   kNotConverged,      // the robust pose refinement diverged
   kFewInliers,        // fewer inliers than min_inliers
   kLowInlierRatio,    // inliers / matches below min_inlier_ratio

@@ -101,6 +101,7 @@ class RelocalizerConfig(CoreConfig):
     small_image_blur_sigma: float = core_field(ge=0)
     esm_iterations: int = core_field(ge=1)
     small_image_candidates: int = core_field(ge=0)
+    small_image_shortlist: int = core_field(ge=1)
     descriptor_keyframes: int = core_field(ge=1)
     max_query_features: int = core_field(ge=10)
     max_descriptor_distance: int = core_field(ge=1, le=256)

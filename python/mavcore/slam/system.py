@@ -35,6 +35,7 @@ LOST_REASONS = (
     "not_registered",  # another tracker built the map; this one has no pose yet
     "few_visible_points",  # too few map points project into the predicted view
     "no_features",  # too few corners in the frame (black, blank or blurred image)
+    "few_matches",  # fewer of the searched points found in the image than min_inliers
     "not_converged",  # the robust pose refinement diverged
     "few_inliers",  # fewer inliers than tracker.min_inliers
     "low_inlier_ratio",  # inliers / matches below tracker.min_inlier_ratio
