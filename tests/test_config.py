@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 import yaml
 from mavcore import _core
-from mavcore.config import core_members
+from mavcore.config import CoreConfig, core_members
 from mavcore.errors import DataFormatError
 from mavcore.features import CornerOptions
 from mavcore.mapping.config import CubeConfig, MappingConfig, OccupancyConfig, SubsamplingConfig
@@ -124,6 +124,32 @@ def test_environment_overrides_defaults_and_the_file_overrides_both(
     monkeypatch.setenv("MAVCORE_SLAM__TRACKER__MIN_INLIERS", "2")
     with pytest.raises(DataFormatError, match="min_inliers"):
         SlamConfig.load()
+
+
+def _all_fields(model: type) -> set[str]:
+    names = set()
+    for name, info in model.model_fields.items():
+        names.add(name)
+        if isinstance(info.annotation, type) and issubclass(info.annotation, CoreConfig):
+            names |= _all_fields(info.annotation)
+    return names
+
+
+def test_an_undeclared_nested_struct_becomes_its_own_section() -> None:
+    """What a new nested options struct in the bindings gets with no Python edit."""
+
+    class Everything(CoreConfig):
+        __core__ = _core.SlamOptions
+        __core_exclude__ = ("mode",)
+
+    config = Everything()
+    assert isinstance(config.tracker, CoreConfig) and isinstance(config.tracker.corners, CoreConfig)
+    assert config.tracker.corners.threshold == _core.CornerOptions().threshold
+    config.tracker.corners.threshold = 33
+    config.mapper.max_depth = 5.0
+    o = config.to_core()
+    assert o.tracker.corners.threshold == 33 and o.mapper.max_depth == 5.0
+    assert type(config).model_fields["mapper"].description == "mapper options"
 
 
 def _write(path: Path, text: str) -> Path:

@@ -166,7 +166,18 @@ def enum_names(enum_type: Any) -> tuple[str, ...]:
     return tuple(name.lower().replace("_", "-") for name in enum_type.__members__)
 
 
+def _is_struct(value: Any) -> bool:
+    """A bound C++ struct (it has bound members), not a number or an enum."""
+    return any(isinstance(a, property) for a in vars(type(value)).values()) and not hasattr(
+        type(value), "__members__"
+    )
+
+
 def _annotation(value: Any) -> Any:
+    if isinstance(value, str):
+        return str
+    if isinstance(value, (list, tuple)):
+        return list[type(value[0])] if value else list  # type: ignore[misc]
     if isinstance(value, bool):
         return bool
     if isinstance(value, int) and not isinstance(value, enum.Enum):
@@ -197,6 +208,7 @@ class _CoreConfigMeta(ModelMetaclass):
 
     def __new__(mcs, name: str, bases: tuple[type, ...], namespace: dict[str, Any], **kwargs: Any):
         core = namespace.get("__core__")
+        module = namespace.get("__module__", __name__)
         if core is not None:
             annotations = dict(namespace.get("__annotations__", {}))
             exclude = set(namespace.get("__core_exclude__", ()))
@@ -212,6 +224,16 @@ class _CoreConfigMeta(ModelMetaclass):
             ordered: dict[str, Any] = {}
             for field, (default, doc) in generated.items():
                 declared = namespace.get(field, PydanticUndefined)
+                if field not in annotations and _is_struct(default):
+                    # A nested struct nobody declared: its own section, generated alike.
+                    section = _CoreConfigMeta(
+                        "".join(p.title() for p in field.split("_")) + "Config",
+                        (CoreConfig,),
+                        {"__core__": type(default), "__doc__": doc, "__module__": module},
+                    )
+                    ordered[field] = section
+                    namespace[field] = Field(default_factory=section, description=doc)
+                    continue
                 ordered[field] = annotations.pop(field, None) or _annotation(default)
                 if isinstance(declared, FieldInfo):  # written out in full: taken as it is
                     continue
