@@ -15,7 +15,7 @@ fi
 "$venv/bin/python" -m pip install -q --upgrade pip
 # The build requirements in the environment itself: a rebuild on import cannot use the
 # temporary environment of an isolated build.
-"$venv/bin/python" -m pip install -q "scikit-build-core>=0.10" "pybind11>=2.10" "pybind11-stubgen>=2.5" ninja
+"$venv/bin/python" -m pip install -q "scikit-build-core>=0.10" "pybind11>=2.10" "pybind11-stubgen>=2.5" ninja "cmake>=3.18"
 "$venv/bin/python" -m pip install -q --no-build-isolation \
   -C editable.rebuild=true \
   -C build-dir=build/editable \
