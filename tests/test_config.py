@@ -38,6 +38,28 @@ def test_every_bound_member_is_a_documented_field_with_the_cpp_default(section, 
         assert value == (default if not hasattr(default, "name") else default.name.lower()), name
 
 
+def _members(o) -> dict:
+    out = {}
+    for name, attr in vars(type(o)).items():
+        if isinstance(attr, property):
+            value = getattr(o, name)
+            nested = any(isinstance(a, property) for a in vars(type(value)).values())
+            out[name] = _members(value) if nested else repr(value)
+    return out
+
+
+def test_default_configs_give_exactly_the_cpp_defaults() -> None:
+    """Nested structs included: TrackerOptions gives its corner options its own defaults
+    (cell 16, 3 a cell, border 6), not those of a bare CornerOptions."""
+    assert _members(SlamConfig().to_core()) == _members(_core.SlamOptions())
+    mapping = MappingConfig()
+    assert _members(mapping.subsampling.to_core()) == _members(_core.SubsamplingOptions())
+    assert _members(mapping.occupancy.to_core()) == _members(_core.OccupancyOptions())
+    assert _members(mapping.cubes.to_core()) == _members(_core.CubeMapOptions())
+    assert _members(CornerOptions().to_core()) == _members(_core.CornerOptions())
+    assert TrackerConfig().corner_cell_size == _core.TrackerOptions().corners.cell_size
+
+
 def test_slam_tracker_flattens_the_corner_options() -> None:
     corner_members = core_members(_core.CornerOptions)
     tracker_members = set(core_members(_core.TrackerOptions)) - {"corners"}
@@ -94,12 +116,7 @@ def test_config_dump_slam_documents_every_field_and_reads_back(tmp_path: Path) -
     for i, line in keys:
         assert lines[i - 1].lstrip().startswith("# "), f"no description above {line!r}"
     dumped = {line.split(":")[0].strip() for _, line in keys}
-    expected = (
-        set(SlamConfig.model_fields)
-        | set(TrackerConfig.model_fields)
-        | set(MapperConfig.model_fields)
-    )
-    assert dumped == expected
+    assert dumped == _all_fields(SlamConfig)
     path = tmp_path / "slam.yaml"
     path.write_text(result.output)
     assert SlamConfig.from_yaml(path) == SlamConfig()

@@ -151,9 +151,11 @@ def core_field(**constraints: Any) -> Any:
     return _CoreField(constraints)
 
 
-def core_members(core_type: type) -> dict[str, tuple[Any, str]]:
-    """The bound members of a C++ options struct: name -> (default, docstring)."""
-    default = core_type()
+def core_members(core_type: type, instance: Any = None) -> dict[str, tuple[Any, str]]:
+    """The bound members of a C++ options struct: name -> (default, docstring). The
+    defaults are those of ``instance`` when given: a struct nested in another one takes
+    the defaults its parent gives it (TrackerOptions sets its own corner options)."""
+    default = core_type() if instance is None else instance
     return {
         name: (getattr(default, name), attr.__doc__ or "")
         for name, attr in vars(core_type).items()
@@ -214,9 +216,11 @@ class _CoreConfigMeta(ModelMetaclass):
             exclude = set(namespace.get("__core_exclude__", ()))
             flatten: dict[str, dict[str, str]] = namespace.get("__core_flatten__", {})
             generated: dict[str, Any] = {}
-            for member, (default, doc) in core_members(core).items():
+            for member, (default, doc) in core_members(
+                core, namespace.get("__core_default__")
+            ).items():
                 if member in flatten:
-                    for sub, (sub_default, sub_doc) in core_members(type(default)).items():
+                    for sub, (sub_default, sub_doc) in core_members(type(default), default).items():
                         field = flatten[member].get(sub, f"{member.rstrip('s')}_{sub}")
                         generated[field] = (sub_default, sub_doc)
                 elif member not in exclude:
@@ -229,7 +233,12 @@ class _CoreConfigMeta(ModelMetaclass):
                     section = _CoreConfigMeta(
                         "".join(p.title() for p in field.split("_")) + "Config",
                         (CoreConfig,),
-                        {"__core__": type(default), "__doc__": doc, "__module__": module},
+                        {
+                            "__core__": type(default),
+                            "__core_default__": default,  # the parent's defaults for it
+                            "__doc__": doc,
+                            "__module__": module,
+                        },
                     )
                     ordered[field] = section
                     namespace[field] = Field(default_factory=section, description=doc)
@@ -248,11 +257,14 @@ class _CoreConfigMeta(ModelMetaclass):
 class CoreConfig(ConfigModel, metaclass=_CoreConfigMeta):
     """A configuration section mirroring a bound C++ options struct (see the module
     docstring). Subclasses set ``__core__`` (the bound struct), and may set
+    ``__core_default__`` (the instance whose values are the defaults, for a struct
+    nested in another: ``_core.SlamOptions().tracker``),
     ``__core_exclude__`` (members not exposed) and ``__core_flatten__`` (a nested struct's
     members as fields of this section: ``{"corners": {"threshold": "corner_threshold"}}``,
     unnamed ones get the prefix ``corner_``)."""
 
     __core__: ClassVar[type | None] = None
+    __core_default__: ClassVar[Any] = None  # defaults from this instance (None: core())
     __core_exclude__: ClassVar[tuple[str, ...]] = ()
     __core_flatten__: ClassVar[dict[str, dict[str, str]]] = {}
 

@@ -16,12 +16,14 @@ from mavcore.config import CoreConfig, core_field, enum_names
 
 Mode = Literal["mono", "depth-first-frame", "depth-every-frame", "rgbd"]
 MODES: tuple[str, ...] = enum_names(_core.DepthMode)
+_SLAM_DEFAULTS = _core.SlamOptions()
 
 
 class TrackerConfig(CoreConfig):
     """Tracking (thesis 3.1.1): corners, patch search, robust pose, LOST test."""
 
     __core__ = _core.TrackerOptions
+    __core_default__ = _SLAM_DEFAULTS.tracker  # the defaults SlamOptions gives it
     # The corner detector's options as fields of this section, under their YAML names.
     __core_flatten__ = {
         "corners": {
@@ -65,6 +67,7 @@ class MapperConfig(CoreConfig):
     """Mapping (thesis 3.1.1-3.1.2): keyframes, new points, bundle adjustment, culling."""
 
     __core__ = _core.MapperOptions
+    __core_default__ = _SLAM_DEFAULTS.mapper
 
     keyframe_distance_ratio: float = core_field(gt=0)
     keyframe_angle_deg: float = core_field(gt=0)
@@ -89,6 +92,7 @@ class RelocalizerConfig(CoreConfig):
     descriptors + PnP; a LOST tracker (or a new camera) tries it every frame."""
 
     __core__ = _core.RelocalizerOptions
+    __core_default__ = _SLAM_DEFAULTS.relocalizer
     __core_flatten__ = {
         "small_image": {
             "width": "small_image_width",
