@@ -8,12 +8,12 @@ from pathlib import Path
 import pytest
 import yaml
 from mavcore import _core
-from mavcore.config import core_members
+from mavcore.config import CoreConfig, core_members
 from mavcore.errors import DataFormatError
 from mavcore.features import CornerOptions
 from mavcore.mapping.config import CubeConfig, MappingConfig, OccupancyConfig, SubsamplingConfig
 from mavcore.servo.tracker import TrackerOptions
-from mavcore.slam.config import MapperConfig, RelocalizerConfig, SlamConfig, TrackerConfig
+from mavcore.slam.config import MapperConfig, SlamConfig, TrackerConfig
 from typer.testing import CliRunner
 
 SECTIONS = [
@@ -38,6 +38,28 @@ def test_every_bound_member_is_a_documented_field_with_the_cpp_default(section, 
         assert value == (default if not hasattr(default, "name") else default.name.lower()), name
 
 
+def _members(o) -> dict:
+    out = {}
+    for name, attr in vars(type(o)).items():
+        if isinstance(attr, property):
+            value = getattr(o, name)
+            nested = any(isinstance(a, property) for a in vars(type(value)).values())
+            out[name] = _members(value) if nested else repr(value)
+    return out
+
+
+def test_default_configs_give_exactly_the_cpp_defaults() -> None:
+    """Nested structs included: TrackerOptions gives its corner options its own defaults
+    (cell 16, 3 a cell, border 6), not those of a bare CornerOptions."""
+    assert _members(SlamConfig().to_core()) == _members(_core.SlamOptions())
+    mapping = MappingConfig()
+    assert _members(mapping.subsampling.to_core()) == _members(_core.SubsamplingOptions())
+    assert _members(mapping.occupancy.to_core()) == _members(_core.OccupancyOptions())
+    assert _members(mapping.cubes.to_core()) == _members(_core.CubeMapOptions())
+    assert _members(CornerOptions().to_core()) == _members(_core.CornerOptions())
+    assert TrackerConfig().corner_cell_size == _core.TrackerOptions().corners.cell_size
+
+
 def test_slam_tracker_flattens_the_corner_options() -> None:
     corner_members = core_members(_core.CornerOptions)
     tracker_members = set(core_members(_core.TrackerOptions)) - {"corners"}
@@ -46,22 +68,6 @@ def test_slam_tracker_flattens_the_corner_options() -> None:
     # every corner option is a tracker field (legacy YAML names kept)
     assert {"detector", "corner_threshold", "pyramid_levels", "corners_per_cell"} <= set(fields)
     assert len(fields) == len(tracker_members) + len(corner_members)
-
-
-def _members_equal(a, b, path: str) -> None:
-    """Every bound member of two C++ options structs, recursively."""
-    for name in core_members(type(a)):
-        x, y = getattr(a, name), getattr(b, name)
-        if type(x).__module__ == _core.__name__ and not hasattr(type(x), "__members__"):
-            _members_equal(x, y, f"{path}.{name}")  # a nested options struct
-        else:
-            assert x == y, f"{path}.{name}: {x} != {y}"
-
-
-def test_default_config_is_the_cpp_default() -> None:
-    # Nested structs too: the tracker's corner options (16 px cells, 3 per cell,
-    # border 6) are not a bare CornerOptions() (32 px, 4, border 4).
-    _members_equal(SlamConfig().to_core(), _core.SlamOptions(), "slam")
 
 
 def test_to_core_sets_every_member() -> None:
@@ -110,13 +116,7 @@ def test_config_dump_slam_documents_every_field_and_reads_back(tmp_path: Path) -
     for i, line in keys:
         assert lines[i - 1].lstrip().startswith("# "), f"no description above {line!r}"
     dumped = {line.split(":")[0].strip() for _, line in keys}
-    expected = (
-        set(SlamConfig.model_fields)
-        | set(TrackerConfig.model_fields)
-        | set(MapperConfig.model_fields)
-        | set(RelocalizerConfig.model_fields)
-    )
-    assert dumped == expected
+    assert dumped == _all_fields(SlamConfig)
     path = tmp_path / "slam.yaml"
     path.write_text(result.output)
     assert SlamConfig.from_yaml(path) == SlamConfig()
@@ -141,6 +141,32 @@ def test_environment_overrides_defaults_and_the_file_overrides_both(
     monkeypatch.setenv("MAVCORE_SLAM__TRACKER__MIN_INLIERS", "2")
     with pytest.raises(DataFormatError, match="min_inliers"):
         SlamConfig.load()
+
+
+def _all_fields(model: type) -> set[str]:
+    names = set()
+    for name, info in model.model_fields.items():
+        names.add(name)
+        if isinstance(info.annotation, type) and issubclass(info.annotation, CoreConfig):
+            names |= _all_fields(info.annotation)
+    return names
+
+
+def test_an_undeclared_nested_struct_becomes_its_own_section() -> None:
+    """What a new nested options struct in the bindings gets with no Python edit."""
+
+    class Everything(CoreConfig):
+        __core__ = _core.SlamOptions
+        __core_exclude__ = ("mode",)
+
+    config = Everything()
+    assert isinstance(config.tracker, CoreConfig) and isinstance(config.tracker.corners, CoreConfig)
+    assert config.tracker.corners.threshold == _core.CornerOptions().threshold
+    config.tracker.corners.threshold = 33
+    config.mapper.max_depth = 5.0
+    o = config.to_core()
+    assert o.tracker.corners.threshold == 33 and o.mapper.max_depth == 5.0
+    assert type(config).model_fields["mapper"].description == "mapper options"
 
 
 def _write(path: Path, text: str) -> Path:

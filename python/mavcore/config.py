@@ -152,9 +152,11 @@ def core_field(**constraints: Any) -> Any:
     return _CoreField(constraints)
 
 
-def core_members(core_type: type) -> dict[str, tuple[Any, str]]:
-    """The bound members of a C++ options struct: name -> (default, docstring)."""
-    default = core_type()
+def core_members(core_type: type, instance: Any = None) -> dict[str, tuple[Any, str]]:
+    """The bound members of a C++ options struct: name -> (default, docstring). The
+    defaults are those of ``instance`` when given: a struct nested in another one takes
+    the defaults its parent gives it (TrackerOptions sets its own corner options)."""
+    default = core_type() if instance is None else instance
     return {
         name: (getattr(default, name), attr.__doc__ or "")
         for name, attr in vars(core_type).items()
@@ -167,7 +169,18 @@ def enum_names(enum_type: Any) -> tuple[str, ...]:
     return tuple(name.lower().replace("_", "-") for name in enum_type.__members__)
 
 
+def _is_struct(value: Any) -> bool:
+    """A bound C++ struct (it has bound members), not a number or an enum."""
+    return any(isinstance(a, property) for a in vars(type(value)).values()) and not hasattr(
+        type(value), "__members__"
+    )
+
+
 def _annotation(value: Any) -> Any:
+    if isinstance(value, str):
+        return str
+    if isinstance(value, (list, tuple)):
+        return list[type(value[0])] if value else list  # type: ignore[misc]
     if isinstance(value, bool):
         return bool
     if isinstance(value, int) and not isinstance(value, enum.Enum):
@@ -198,23 +211,39 @@ class _CoreConfigMeta(ModelMetaclass):
 
     def __new__(mcs, name: str, bases: tuple[type, ...], namespace: dict[str, Any], **kwargs: Any):
         core = namespace.get("__core__")
+        module = namespace.get("__module__", __name__)
         if core is not None:
             annotations = dict(namespace.get("__annotations__", {}))
             exclude = set(namespace.get("__core_exclude__", ()))
             flatten: dict[str, dict[str, str]] = namespace.get("__core_flatten__", {})
             generated: dict[str, Any] = {}
-            for member, (default, doc) in core_members(core).items():
+            for member, (default, doc) in core_members(
+                core, namespace.get("__core_default__")
+            ).items():
                 if member in flatten:
-                    # Defaults of the nested struct as the outer one sets them (the
-                    # tracker's corners differ from a bare CornerOptions()).
-                    for sub, (_, sub_doc) in core_members(type(default)).items():
+                    for sub, (sub_default, sub_doc) in core_members(type(default), default).items():
                         field = flatten[member].get(sub, f"{member.rstrip('s')}_{sub}")
-                        generated[field] = (getattr(default, sub), sub_doc)
+                        generated[field] = (sub_default, sub_doc)
                 elif member not in exclude:
                     generated[member] = (default, doc)
             ordered: dict[str, Any] = {}
             for field, (default, doc) in generated.items():
                 declared = namespace.get(field, PydanticUndefined)
+                if field not in annotations and _is_struct(default):
+                    # A nested struct nobody declared: its own section, generated alike.
+                    section = _CoreConfigMeta(
+                        "".join(p.title() for p in field.split("_")) + "Config",
+                        (CoreConfig,),
+                        {
+                            "__core__": type(default),
+                            "__core_default__": default,  # the parent's defaults for it
+                            "__doc__": doc,
+                            "__module__": module,
+                        },
+                    )
+                    ordered[field] = section
+                    namespace[field] = Field(default_factory=section, description=doc)
+                    continue
                 ordered[field] = annotations.pop(field, None) or _annotation(default)
                 if isinstance(declared, FieldInfo):  # written out in full: taken as it is
                     continue
@@ -229,11 +258,14 @@ class _CoreConfigMeta(ModelMetaclass):
 class CoreConfig(ConfigModel, metaclass=_CoreConfigMeta):
     """A configuration section mirroring a bound C++ options struct (see the module
     docstring). Subclasses set ``__core__`` (the bound struct), and may set
+    ``__core_default__`` (the instance whose values are the defaults, for a struct
+    nested in another: ``_core.SlamOptions().tracker``),
     ``__core_exclude__`` (members not exposed) and ``__core_flatten__`` (a nested struct's
     members as fields of this section: ``{"corners": {"threshold": "corner_threshold"}}``,
     unnamed ones get the prefix ``corner_``)."""
 
     __core__: ClassVar[type | None] = None
+    __core_default__: ClassVar[Any] = None  # defaults from this instance (None: core())
     __core_exclude__: ClassVar[tuple[str, ...]] = ()
     __core_flatten__: ClassVar[dict[str, dict[str, str]]] = {}
 
