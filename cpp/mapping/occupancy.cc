@@ -31,6 +31,11 @@ class CaptureCerr {
 
 std::string Reason(const CaptureCerr& capture) {
   std::string t = capture.text();
+  // OctoMap may echo bytes of a corrupt file: keep the message printable ASCII (a
+  // Python exception message must be valid text).
+  for (char& c : t) {
+    if (c != '\n' && (c < 0x20 || c > 0x7e)) c = '?';
+  }
   while (!t.empty() && (t.back() == '\n' || t.back() == ' ')) t.pop_back();
   return t.empty() ? "" : " (OctoMap: " + t + ")";
 }

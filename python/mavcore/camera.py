@@ -33,11 +33,15 @@ class PinholeCamera:
     name: str = "custom"
 
     def __post_init__(self) -> None:
-        if not (self.fx > 0 and self.fy > 0):
+        if not (0 < self.fx < np.inf and 0 < self.fy < np.inf):
             raise ValueError(f"focal lengths must be positive, got fx={self.fx}, fy={self.fy}")
+        if not (np.isfinite(self.cx) and np.isfinite(self.cy)):
+            raise ValueError(f"principal point must be finite, got ({self.cx}, {self.cy})")
+        if not all(np.isfinite(d) for d in self.distortion):
+            raise ValueError(f"distortion coefficients must be finite, got {self.distortion}")
         if self.width <= 0 or self.height <= 0:
             raise ValueError(f"image size must be positive, got {self.width}x{self.height}")
-        if self.depth_factor <= 0:
+        if not 0 < self.depth_factor < np.inf:
             raise ValueError(f"depth_factor must be positive, got {self.depth_factor}")
 
     @property

@@ -30,6 +30,7 @@ from pydantic_core import PydanticUndefined
 
 from mavcore.atomic import write_text_atomic
 from mavcore.errors import DataFormatError
+from mavcore.io.textfiles import read_text_file
 
 C = TypeVar("C", bound="ConfigModel")
 
@@ -39,12 +40,7 @@ def read_yaml(path: str | Path, what: str = "file") -> object:
 
     OpenCV-style ``%YAML:1.0`` directives (EuRoC sensor files) are tolerated."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise DataFormatError(path, f"{what} not found") from None
-    except OSError as exc:
-        raise DataFormatError(path, f"cannot read {what}: {exc.strerror}") from None
+    text = read_text_file(path, what)
     if text.startswith("%YAML:"):
         text = "#" + text  # keeps line numbers
     try:

@@ -70,6 +70,9 @@ def _associate(
 ) -> tuple[PoseTrajectory3D, PoseTrajectory3D]:
     if not max_dt > 0:
         raise ValueError(f"max_dt must be positive, got {max_dt} s")
+    for name, traj in (("ground truth", gt), ("estimate", est)):
+        if len(traj) < 2:
+            raise ValueError(f"the {name} has {len(traj)} poses: at least 2 are needed")
     try:
         ref, estimate = sync.associate_trajectories(to_evo(gt), to_evo(est), max_diff=max_dt)
     except sync.SyncException:

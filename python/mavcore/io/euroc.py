@@ -38,10 +38,15 @@ def _matrix(path: Path, data: dict, key: str) -> np.ndarray:
     entry = data.get(key)
     if not isinstance(entry, dict) or "data" not in entry:
         raise DataFormatError(path, f"missing {key} matrix")
-    values = np.asarray(entry["data"], dtype=float)
-    rows, cols = int(entry.get("rows", 4)), int(entry.get("cols", 4))
-    if values.size != rows * cols:
-        raise DataFormatError(path, f"{key} has {values.size} values for {rows}x{cols}")
+    try:
+        values = np.asarray(entry["data"], dtype=float)
+        rows, cols = int(entry.get("rows", 4)), int(entry.get("cols", 4))
+    except (TypeError, ValueError) as exc:
+        raise DataFormatError(path, f"bad {key} matrix: {exc}") from None
+    if (rows, cols) != (4, 4) or values.size != 16:
+        raise DataFormatError(path, f"{key} has {values.size} values for {rows}x{cols}, not 4x4")
+    if not np.all(np.isfinite(values)):
+        raise DataFormatError(path, f"{key} has a non-finite value")
     return values.reshape(rows, cols)
 
 
@@ -88,16 +93,19 @@ def _read_camera(folder: Path) -> CameraStream:
     model = data.get("distortion_model", "radial-tangential")
     if model not in ("radial-tangential", "radtan"):
         raise DataFormatError(yaml_path, f"unsupported distortion model {model!r}")
-    camera = PinholeCamera(
-        fx,
-        fy,
-        cx,
-        cy,
-        width=width,
-        height=height,
-        distortion=tuple(float(d) for d in data.get("distortion_coefficients", [])),
-        name=folder.name,
-    )
+    try:
+        camera = PinholeCamera(
+            fx,
+            fy,
+            cx,
+            cy,
+            width=width,
+            height=height,
+            distortion=tuple(float(d) for d in data.get("distortion_coefficients", [])),
+            name=folder.name,
+        )
+    except (TypeError, ValueError) as exc:
+        raise DataFormatError(yaml_path, f"bad camera: {exc}") from None
     csv = folder / "data.csv"
     stamps: list[float] = []
     files: list[Path] = []
@@ -129,16 +137,19 @@ def _read_imu(folder: Path) -> ImuStream:
     csv = folder / "data.csv"
     table, lines = read_numeric_table(csv, 7)
     check_timestamps(csv, table[:, 0], lines, unit="ns")
-    noise = {
-        k: float(data[k])
-        for k in (
-            "gyroscope_noise_density",
-            "gyroscope_random_walk",
-            "accelerometer_noise_density",
-            "accelerometer_random_walk",
-        )
-        if k in data
-    }
+    try:
+        noise = {
+            k: float(data[k])
+            for k in (
+                "gyroscope_noise_density",
+                "gyroscope_random_walk",
+                "accelerometer_noise_density",
+                "accelerometer_random_walk",
+            )
+            if k in data
+        }
+    except (TypeError, ValueError) as exc:
+        raise DataFormatError(yaml_path, f"bad noise density: {exc}") from None
     return ImuStream(
         table[:, 0] * NS, table[:, 1:4], table[:, 4:7], _matrix(yaml_path, data, "T_BS"), noise
     )

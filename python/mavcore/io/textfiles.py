@@ -15,6 +15,24 @@ from mavcore.errors import DataFormatError
 _NANOSECOND_LIMIT = 1e12
 
 
+def read_text_file(path: Path, what: str = "file") -> str:
+    """The UTF-8 text of ``path``; a missing, unreadable or binary file is a
+    :class:`DataFormatError` (with the line of the first byte that is not UTF-8)."""
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise DataFormatError(path, f"{what} not found") from None
+    except OSError as exc:
+        raise DataFormatError(path, f"cannot read {what}: {exc.strerror}") from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise DataFormatError(
+            path, f"{what} is not UTF-8 text (byte 0x{data[exc.start]:02x})", line
+        ) from None
+
+
 def iter_rows(
     path: Path, comment: str = "#", delimiter: str | None = None
 ) -> Iterator[tuple[int, list[str]]]:
@@ -22,12 +40,7 @@ def iter_rows(
 
     A first data line that is a column header (``timestamp filename``, as in some
     copies of the TUM lists) is recognised by its first word and passed over."""
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise DataFormatError(path, "file not found") from None
-    except OSError as exc:
-        raise DataFormatError(path, f"cannot read: {exc.strerror}") from exc
+    text = read_text_file(path)
     first = True
     for number, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()

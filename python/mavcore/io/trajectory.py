@@ -28,8 +28,23 @@ class Trajectory:
         self.poses = np.asarray(self.poses, dtype=float).reshape(-1, 4, 4)
         if len(self.timestamps) != len(self.poses):
             raise ValueError(f"{len(self.timestamps)} timestamps for {len(self.poses)} poses")
+        if not np.all(np.isfinite(self.timestamps)):
+            raise ValueError("trajectory timestamps must be finite (no nan or inf)")
+        if not np.all(np.isfinite(self.poses)):
+            i = int(np.argwhere(~np.isfinite(self.poses))[0, 0])
+            raise ValueError(f"trajectory pose {i} is not finite (nan or inf)")
         if len(self.timestamps) > 1 and np.any(np.diff(self.timestamps) <= 0):
             raise ValueError("trajectory timestamps must be strictly increasing")
+        R = self.poses[:, :3, :3]
+        rigid = np.abs(R @ np.swapaxes(R, 1, 2) - np.eye(3)).max(axis=(1, 2)) < 1e-4
+        rigid &= np.abs(self.poses[:, 3] - [0.0, 0.0, 0.0, 1.0]).max(axis=1) < 1e-9
+        rigid &= np.linalg.det(R) > 0
+        if not np.all(rigid):
+            i = int(np.flatnonzero(~rigid)[0])
+            raise ValueError(
+                f"trajectory pose {i} is not a rigid transform (rotation orthonormal, "
+                "det +1, last row 0 0 0 1)"
+            )
 
     def __len__(self) -> int:
         return len(self.timestamps)

@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 from mavcore import _core
 from mavcore.atomic import atomic_write
 from mavcore.errors import DataFormatError
-from mavcore.io.textfiles import read_numeric_table
+from mavcore.io.textfiles import read_numeric_table, read_text_file
 from mavcore.mapping.cloud import PointCloud
 from mavcore.mapping.config import CubeConfig
 from mavcore.mapping.occupancy import _points3
@@ -155,7 +155,7 @@ class CubeMap:
         if not path.is_file():
             raise DataFormatError(path, "cube map file not found")
         meta: dict[str, str] = {}
-        lines = path.read_text().splitlines()
+        lines = read_text_file(path, "cube map file").splitlines()
         if not lines or lines[0].lstrip("# ").strip() != FORMAT_TAG:
             raise DataFormatError(
                 path, f"not a cube map file (first line must be '# {FORMAT_TAG}')", 1
@@ -167,12 +167,21 @@ class CubeMap:
         try:
             size = float(meta["cube_size"])
             threshold = int(meta["obstacle_threshold"])
+            odometer = float(meta.get("odometer", 0.0))
+            clock = float(meta.get("time", 0.0))
         except (KeyError, ValueError):
             raise DataFormatError(
-                path, "header lacks a valid cube_size or obstacle_threshold"
+                path, "header lacks a valid cube_size, obstacle_threshold, odometer or time"
             ) from None
+        if not (np.isfinite(size) and size > 0 and threshold >= 1):
+            raise DataFormatError(path, f"bad cube_size {size} or obstacle_threshold {threshold}")
+        if not (np.isfinite(odometer) and np.isfinite(clock)):
+            raise DataFormatError(path, f"bad odometer {odometer} or time {clock}")
         base = config or CubeConfig()
-        out = cls(base.model_copy(update={"cube_size": size, "obstacle_threshold": threshold}))
+        try:
+            out = cls(base.model_copy(update={"cube_size": size, "obstacle_threshold": threshold}))
+        except ValueError as exc:
+            raise DataFormatError(path, f"bad header: {exc}") from None
         table, numbers = read_numeric_table(path, 10)
         states = table[:, 3]
         bad = np.flatnonzero(
@@ -182,13 +191,22 @@ class CubeMap:
             raise DataFormatError(
                 path, f"bad state code {table[bad[0], 3]:g}", int(numbers[bad[0]])
             )
-        out._map.restore(
-            table[:, :3],
-            states.astype(np.uint8),
-            table[:, 4].astype(np.uint32),
-            table[:, 5:8].astype(np.float32),
-            table[:, 8].copy(),
-            table[:, 9].copy(),
-        )
-        out._map.set_clock(float(meta.get("odometer", 0.0)), float(meta.get("time", 0.0)))
+        counts = table[:, 4]
+        bad = np.flatnonzero((counts != np.round(counts)) | (counts < 0) | (counts >= 2**32))
+        if len(bad):
+            raise DataFormatError(
+                path, f"bad inlier count {counts[bad[0]]:g}", int(numbers[bad[0]])
+            )
+        try:
+            out._map.restore(
+                table[:, :3],
+                states.astype(np.uint8),
+                table[:, 4].astype(np.uint32),
+                table[:, 5:8].astype(np.float32),
+                table[:, 8].copy(),
+                table[:, 9].copy(),
+            )
+        except ValueError as exc:  # e.g. a cube outside the map's key range
+            raise DataFormatError(path, str(exc)) from None
+        out._map.set_clock(odometer, clock)
         return out

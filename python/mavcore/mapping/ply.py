@@ -103,6 +103,9 @@ def read_ply(path: str | Path) -> NDArray:
         words = line.split()
         if not words or words[0] in ("ply", "comment", "obj_info"):
             continue
+        needed = {"format": 3, "element": 3, "property": 3}.get(words[0], 1)
+        if len(words) < needed:
+            raise DataFormatError(path, f"incomplete header line {line!r}", number)
         if words[0] == "format" and words[1:2] != ["binary_little_endian"]:
             raise DataFormatError(
                 path, f"only binary_little_endian PLY is read, got {words[1]}", number
@@ -112,14 +115,22 @@ def read_ply(path: str | Path) -> NDArray:
                 raise DataFormatError(
                     path, f"only a single 'vertex' element is read, got {words[1]}", number
                 )
-            count = int(words[2])
+            try:
+                count = int(words[2])
+            except ValueError:
+                count = -1
+            if count < 0:
+                raise DataFormatError(path, f"bad vertex count {words[2]!r}", number)
         if words[0] == "property":
             if words[1] == "list" or words[1] not in _PLY_TYPES:
                 raise DataFormatError(path, f"unsupported property type {words[1]}", number)
             fields.append((words[2], "<" + _PLY_TYPES[words[1]]))
     if count is None:
         raise DataFormatError(path, "no 'element vertex' in the header")
-    dtype = np.dtype(fields)
+    try:
+        dtype = np.dtype(fields)
+    except (ValueError, TypeError) as exc:  # e.g. a property named twice
+        raise DataFormatError(path, f"bad vertex properties: {exc}") from None
     body = data[end + len(b"end_header\n") :]
     if len(body) != count * dtype.itemsize:
         raise DataFormatError(
