@@ -121,7 +121,8 @@ class Reader {
 
  private:
   void Need(size_t n) const {
-    if (pos_ + n > data_.size()) throw std::runtime_error(path_ + ": truncated map file");
+    // n comes from the file: compare without pos_ + n, which a huge n wraps around.
+    if (n > data_.size() - pos_) throw std::runtime_error(path_ + ": truncated map file");
   }
   const std::string& data_;
   std::string path_;
