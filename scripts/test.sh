@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The whole test suite: installs if needed (scripts/bootstrap.sh), then the quality
 # gates (scripts/lint.sh: ruff, clang-format, mypy), the C++ tests (ctest on the build
-# tree of the install), the SLAM race test under ThreadSanitizer, and the Python tests
+# tree of the install), the race test under ThreadSanitizer, the C++ tests under
+# AddressSanitizer + UndefinedBehaviorSanitizer, and the Python tests
 # (pytest on the installed package). Exits non-zero when any fails.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
@@ -13,8 +14,9 @@ echo "== quality gates (scripts/lint.sh) =="
 MAVCORE_VENV="$venv" bash scripts/lint.sh || status=1
 echo "== C++ tests (ctest) =="
 ctest --test-dir build/release --output-on-failure -j2 || status=1
-echo "== race detector: SLAM tracking and mapping threads under ThreadSanitizer =="
-# A separate tree with only the SLAM race test, built with -fsanitize=thread.
+echo "== race detector: SLAM threads, saves and the maps under ThreadSanitizer =="
+# A separate tree with only the race test, built with -fsanitize=thread.
+start=$SECONDS
 cmake -S . -B build/tsan -G Ninja -DMAVCORE_TSAN=ON -DMAVCORE_BUILD_TESTS=ON \
   -DMAVCORE_BUILD_PYTHON=OFF -DMAVCORE_BUILD_BENCHMARKS=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
 if cmake --build build/tsan -j2 --target slam_race_test >/dev/null; then
@@ -22,6 +24,20 @@ if cmake --build build/tsan -j2 --target slam_race_test >/dev/null; then
 else
   echo "ThreadSanitizer build failed"; status=1
 fi
+echo "(ThreadSanitizer step: $((SECONDS - start)) s)"
+echo "== C++ tests under AddressSanitizer + UndefinedBehaviorSanitizer =="
+# Its own tree with the gtest targets only; any report fails the test (no recovery).
+start=$SECONDS
+cmake -S . -B build/asan -G Ninja -DMAVCORE_ASAN=ON -DMAVCORE_BUILD_TESTS=ON \
+  -DMAVCORE_BUILD_PYTHON=OFF -DMAVCORE_BUILD_BENCHMARKS=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+if cmake --build build/asan -j2 --target features_test slam_test slam_race_test mapping_test \
+  servo_test >/dev/null; then
+  ASAN_OPTIONS="detect_leaks=1 abort_on_error=0" UBSAN_OPTIONS="print_stacktrace=1" \
+    ctest --test-dir build/asan --output-on-failure -j2 || status=1
+else
+  echo "AddressSanitizer build failed"; status=1
+fi
+echo "(AddressSanitizer step: $((SECONDS - start)) s)"
 echo "== Python tests (pytest) =="
 "$venv/bin/python" -m pytest tests -n 2 -q || status=1
 exit "$status"
