@@ -98,7 +98,7 @@ def main() -> None:
     base = [r[1] for r in rows if r[0] >= args.warmup]
     if len(base) >= 2:
         growth = 100.0 * (base[-1] - base[0]) / base[0]
-        print(f"resident memory after warm-up: {base[0]:.0f} -> {base[-1]:.0f} MB ({growth:+.1f} %)")
+        print(f"memory after warm-up: {base[0]:.0f} -> {base[-1]:.0f} MB ({growth:+.1f} %)")
     for text in exceptions[:3]:
         print(text)
 
