@@ -292,7 +292,7 @@ def _rng() -> np.random.Generator:
 
 
 def _load_trajectory(path: Path) -> object:
-    from mavcore.io.trajectory import read_trajectory
+    from mavcore.io.formats import read_trajectory
 
     return read_trajectory(path)
 

@@ -32,11 +32,11 @@ def main() -> None:
     parser.add_argument("--warmup", type=int, default=2000, help="frames before the memory base")
     args = parser.parse_args()
 
+    from mavcore.io.sequence import open_sequence
     from mavcore.mapping.cloud import depth_to_cloud
     from mavcore.mapping.cubes import CubeMap
     from mavcore.mapping.occupancy import OccupancyMap
     from mavcore.slam import Slam, SlamConfig
-    from mavcore.slam.run import open_sequence
     from mavcore.synth import generate_sequence
 
     with tempfile.TemporaryDirectory(prefix="mavcore-soak-") as tmp:

@@ -93,8 +93,8 @@ def _serve(src: Path, work: Path) -> None:
 def maps(tmp_path_factory: pytest.TempPathFactory, xyz_clean: Path) -> Path:
     """Two SLAM maps (2 and 3 frames of the generated sequence), saved with a
     synchronous mapper: the fork server's loaded systems then run no thread."""
+    from mavcore.io.sequence import open_sequence
     from mavcore.slam import Slam, SlamConfig
-    from mavcore.slam.run import open_sequence
 
     src = tmp_path_factory.mktemp("maps")
     seq = open_sequence(xyz_clean)

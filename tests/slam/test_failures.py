@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from mavcore.io.sequence import open_sequence
 from mavcore.slam import ImplausibleDepthError, MapperError, Slam, SlamConfig, SlamWarning
-from mavcore.slam.run import open_sequence
 
 
 @pytest.fixture(scope="module")
