@@ -2,5 +2,6 @@
 add_subdirectory(common)
 add_subdirectory(features)
 add_subdirectory(mapping)
+add_subdirectory(planning)
 add_subdirectory(servo)
 add_subdirectory(slam)

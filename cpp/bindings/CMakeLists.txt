@@ -4,6 +4,7 @@ pybind11_add_module(_core
   module.cc
   features.cc
   mapping.cc
+  planning.cc
   servo.cc
   slam.cc
 )

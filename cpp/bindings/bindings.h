@@ -7,6 +7,7 @@ namespace mavcore::bindings {
 
 void BindFeatures(pybind11::module_& m);
 void BindMapping(pybind11::module_& m);
+void BindPlanning(pybind11::module_& m);
 void BindServo(pybind11::module_& m);
 void BindSlam(pybind11::module_& m);
 

@@ -19,6 +19,7 @@ PYBIND11_MODULE(_core, m) {
 
   mavcore::bindings::BindFeatures(m);
   mavcore::bindings::BindMapping(m);
+  mavcore::bindings::BindPlanning(m);
   mavcore::bindings::BindServo(m);
   mavcore::bindings::BindSlam(m);
 }

@@ -1,0 +1,311 @@
+#include "planning/dstar_lite.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "common/check.h"
+
+namespace mavcore::planning {
+
+namespace {
+constexpr double kInf = std::numeric_limits<double>::infinity();
+const double kSqrt2 = std::sqrt(2.0);
+const double kSqrt3 = std::sqrt(3.0);
+
+// Keys are rounded to 1e-9 cells: g + h + km sums the same distances in different
+// orders, so keys equal in exact arithmetic differ in their last bits, and a tie broken
+// the wrong way (by the first component instead of the second, min(g, rhs)) stopped the
+// search before a cell the path needed (found by the random-grid test).
+double Quantize(double x) { return std::isfinite(x) ? std::round(x * 1e9) * 1e-9 : x; }
+}  // namespace
+
+DStarLite::DStarLite(int nx, int ny, int nz, std::vector<uint8_t> blocked)
+    : nx_(nx), ny_(ny), nz_(nz), blocked_(std::move(blocked)) {
+  MAVCORE_CHECK(nx > 0 && ny > 0 && nz > 0,
+                "grid dimensions must be positive, got " << nx << "x" << ny << "x" << nz);
+  MAVCORE_CHECK(
+      blocked_.size() == size_t(nx) * ny * nz,
+      "blocked mask has " << blocked_.size() << " cells, the grid " << size_t(nx) * ny * nz);
+  Reset();
+}
+
+bool DStarLite::Inside(const Cell& c) const {
+  return c[0] >= 0 && c[1] >= 0 && c[2] >= 0 && c[0] < nx_ && c[1] < ny_ && c[2] < nz_;
+}
+
+Cell DStarLite::CellOf(size_t i) const {
+  const int z = static_cast<int>(i % nz_);
+  const int y = static_cast<int>((i / nz_) % ny_);
+  const int x = static_cast<int>(i / (size_t(nz_) * ny_));
+  return {x, y, z};
+}
+
+double DStarLite::Heuristic(const Cell& a, const Cell& b) const {
+  std::array<int, 3> d{std::abs(a[0] - b[0]), std::abs(a[1] - b[1]), std::abs(a[2] - b[2])};
+  std::sort(d.begin(), d.end());  // d[0] <= d[1] <= d[2]
+  // Exact 26-connected distance on an empty grid: sqrt3 diagonal steps while all three
+  // axes differ, then sqrt2 steps, then straight ones.
+  return kSqrt3 * d[0] + kSqrt2 * (d[1] - d[0]) + (d[2] - d[1]);
+}
+
+DStarLite::Key DStarLite::CalculateKey(int u) const {
+  const double m = std::min(g_[u], rhs_[u]);
+  return {Quantize(m + Heuristic(start_, CellOf(u)) + km_), Quantize(m)};
+}
+
+void DStarLite::Reset() {
+  const size_t n = blocked_.size();
+  g_.assign(n, kInf);
+  rhs_.assign(n, kInf);
+  queued_key_.assign(n, Key{kInf, kInf});
+  open_.assign(n, 0);
+  queue_ = {};
+  km_ = 0.0;
+}
+
+void DStarLite::SetGoal(const Cell& goal) {
+  MAVCORE_CHECK(Inside(goal), "goal cell (" << goal[0] << ", " << goal[1] << ", " << goal[2]
+                                            << ") is outside the grid");
+  Reset();
+  goal_ = goal;
+  has_goal_ = true;
+  start_ = last_start_ = goal;  // replaced by the first Plan
+  const int gi = static_cast<int>(Index(goal));
+  rhs_[gi] = 0.0;
+  queued_key_[gi] = CalculateKey(gi);
+  open_[gi] = 1;
+  queue_.push({queued_key_[gi], gi});
+}
+
+double DStarLite::MoveCost(const Cell& u, const Cell& v) const {
+  if (blocked_[Index(u)] || blocked_[Index(v)]) return kInf;
+  const int dx = v[0] - u[0], dy = v[1] - u[1], dz = v[2] - u[2];
+  const int steps = std::abs(dx) + std::abs(dy) + std::abs(dz);
+  if (steps > 1) {
+    // No corner cutting: every cell of the block spanned by the move must be free.
+    for (int ix = 0; ix <= std::abs(dx); ++ix)
+      for (int iy = 0; iy <= std::abs(dy); ++iy)
+        for (int iz = 0; iz <= std::abs(dz); ++iz) {
+          const Cell c{u[0] + (dx < 0 ? -ix : ix), u[1] + (dy < 0 ? -iy : iy),
+                       u[2] + (dz < 0 ? -iz : iz)};
+          if (blocked_[Index(c)]) return kInf;
+        }
+  }
+  return steps == 1 ? 1.0 : (steps == 2 ? kSqrt2 : kSqrt3);
+}
+
+template <typename F>
+void DStarLite::ForNeighbours(int u, F&& f) const {
+  const Cell c = CellOf(u);
+  for (int dz = -1; dz <= 1; ++dz)
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        if (dx == 0 && dy == 0 && dz == 0) continue;
+        const Cell n{c[0] + dx, c[1] + dy, c[2] + dz};
+        if (!Inside(n)) continue;
+        f(static_cast<int>(Index(n)), c, n);
+      }
+}
+
+void DStarLite::UpdateVertex(int u) {
+  if (g_[u] != rhs_[u]) {
+    const Key k = CalculateKey(u);
+    if (!open_[u] || k != queued_key_[u]) {  // lazy update: stale entries are skipped
+      queued_key_[u] = k;
+      open_[u] = 1;
+      queue_.push({k, u});
+    }
+  } else {
+    open_[u] = 0;
+  }
+}
+
+void DStarLite::ComputeShortestPath() {
+  const int si = static_cast<int>(Index(start_));
+  while (!queue_.empty()) {
+    const Entry top = queue_.top();
+    const int u = top.index;
+    if (!open_[u] || top.key != queued_key_[u]) {  // removed or re-keyed
+      queue_.pop();
+      continue;
+    }
+    const Key start_key = CalculateKey(si);
+    // Stop only once the start is consistent (the paper's Figure 3 test, rhs != g): with
+    // the start left over-consistent, stale g values next to new obstacles could lead
+    // the greedy extraction into a dead end.
+    if (!(top.key < start_key) && rhs_[si] == g_[si]) break;
+    ++last_expansions_;
+    const Key k_new = CalculateKey(u);
+    if (top.key < k_new) {
+      queue_.pop();
+      queued_key_[u] = k_new;
+      queue_.push({k_new, u});
+    } else if (g_[u] > rhs_[u]) {
+      queue_.pop();
+      open_[u] = 0;
+      g_[u] = rhs_[u];
+      ForNeighbours(u, [&](int s, const Cell& cu, const Cell& cs) {
+        if (s != static_cast<int>(Index(goal_)))
+          rhs_[s] = std::min(rhs_[s], MoveCost(cs, cu) + g_[u]);
+        UpdateVertex(s);
+      });
+    } else {
+      const double g_old = g_[u];
+      g_[u] = kInf;
+      auto repair = [&](int s, const Cell& cs) {
+        if (s != static_cast<int>(Index(goal_))) {
+          // rhs(s) may have come through u: recompute it from s's successors.
+          double best = kInf;
+          ForNeighbours(s, [&](int t, const Cell& c_s, const Cell& c_t) {
+            best = std::min(best, MoveCost(c_s, c_t) + g_[t]);
+          });
+          rhs_[s] = best;
+        }
+        UpdateVertex(s);
+      };
+      ForNeighbours(u, [&](int s, const Cell& cu, const Cell& cs) {
+        if (rhs_[s] == MoveCost(cs, cu) + g_old) repair(s, cs);
+      });
+      repair(u, CellOf(u));
+    }
+  }
+}
+
+size_t DStarLite::UpdateGrid(const std::vector<uint8_t>& blocked) {
+  MAVCORE_CHECK(blocked.size() == blocked_.size(),
+                "new mask has " << blocked.size() << " cells, the grid " << blocked_.size());
+  std::vector<int> changed;
+  for (size_t i = 0; i < blocked.size(); ++i)
+    if ((blocked[i] != 0) != (blocked_[i] != 0)) changed.push_back(static_cast<int>(i));
+  if (changed.empty() || !has_goal_) {
+    blocked_ = blocked;
+    return changed.size();
+  }
+  // The costs of every edge touching a changed cell (and of the diagonals crossing it)
+  // change; recomputing rhs of the cells within one step of a changed cell covers both.
+  km_ += Heuristic(last_start_, start_);
+  last_start_ = start_;
+  blocked_ = blocked;
+  std::vector<uint8_t> seen(blocked_.size(), 0);
+  const int gi = static_cast<int>(Index(goal_));
+  auto recompute = [&](int s) {
+    if (seen[s]) return;
+    seen[s] = 1;
+    if (s != gi) {
+      double best = kInf;
+      ForNeighbours(s, [&](int t, const Cell& c_s, const Cell& c_t) {
+        best = std::min(best, MoveCost(c_s, c_t) + g_[t]);
+      });
+      rhs_[s] = best;
+    }
+    UpdateVertex(s);
+  };
+  for (int c : changed) {
+    recompute(c);
+    ForNeighbours(c, [&](int s, const Cell&, const Cell&) { recompute(s); });
+  }
+  return changed.size();
+}
+
+std::vector<Cell> DStarLite::Plan(const Cell& start) {
+  MAVCORE_CHECK(has_goal_, "Plan called before SetGoal");
+  MAVCORE_CHECK(Inside(start), "start cell (" << start[0] << ", " << start[1] << ", " << start[2]
+                                              << ") is outside the grid");
+  last_expansions_ = 0;
+  // Moving the start: km grows by the heuristic distance moved (D* Lite line 29'), so
+  // the keys already queued stay lower bounds without re-keying the queue.
+  if (start != start_) {
+    km_ += Heuristic(last_start_, start);
+    last_start_ = start;
+  }
+  start_ = start;
+  std::vector<Cell> path;
+  last_cost_ = kInf;
+  if (Blocked(start) || Blocked(goal_)) return path;
+  ComputeShortestPath();
+  const int si = static_cast<int>(Index(start));
+  if (!std::isfinite(g_[si])) return path;
+  last_cost_ = g_[si];
+  // Greedy descent on g + c from the start to the goal.
+  Cell cur = start;
+  path.push_back(cur);
+  const size_t limit = blocked_.size();
+  while (cur != goal_ && path.size() <= limit) {
+    double best = kInf;
+    Cell next = cur;
+    ForNeighbours(static_cast<int>(Index(cur)), [&](int t, const Cell& c_u, const Cell& c_t) {
+      const double v = MoveCost(c_u, c_t) + g_[t];
+      if (v < best) {
+        best = v;
+        next = c_t;
+      }
+    });
+    MAVCORE_CHECK(std::isfinite(best), "D* Lite: no finite successor on the extracted path");
+    cur = next;
+    path.push_back(cur);
+  }
+  if (cur != goal_) path.clear();  // cannot happen with consistent g; never hand back half
+  return path;
+}
+
+bool LineOfSight(const DStarLite& grid, const Cell& a, const Cell& b) {
+  // Amanatides-Woo voxel traversal from the centre of a to the centre of b: visits every
+  // cell the segment passes through.
+  std::array<double, 3> pos{a[0] + 0.5, a[1] + 0.5, a[2] + 0.5};
+  std::array<double, 3> dir{double(b[0] - a[0]), double(b[1] - a[1]), double(b[2] - a[2])};
+  Cell c = a;
+  std::array<int, 3> step{};
+  std::array<double, 3> t_max{}, t_delta{};
+  for (int k = 0; k < 3; ++k) {
+    step[k] = dir[k] > 0 ? 1 : (dir[k] < 0 ? -1 : 0);
+    if (step[k] == 0) {
+      t_max[k] = t_delta[k] = kInf;
+    } else {
+      t_delta[k] = 1.0 / std::abs(dir[k]);
+      const double boundary = step[k] > 0 ? std::floor(pos[k]) + 1.0 : std::floor(pos[k]);
+      t_max[k] = (boundary - pos[k]) / dir[k];
+    }
+  }
+  if (grid.Blocked(c)) return false;
+  while (c != b) {
+    int k = 0;
+    if (t_max[1] < t_max[k]) k = 1;
+    if (t_max[2] < t_max[k]) k = 2;
+    if (t_max[k] > 1.0) break;
+    // Segments through an edge or corner touch every cell meeting there: check them all
+    // (ties of t_max), so a diagonal never slips between two blocked cells.
+    for (int j = 0; j < 3; ++j) {
+      if (j == k || std::abs(t_max[j] - t_max[k]) > 1e-12) continue;
+      Cell side = c;
+      side[j] += step[j];
+      if (grid.Inside(side) && grid.Blocked(side)) return false;
+    }
+    c[k] += step[k];
+    t_max[k] += t_delta[k];
+    if (!grid.Inside(c) || grid.Blocked(c)) return false;
+  }
+  return true;
+}
+
+std::vector<Cell> ShortcutPath(const DStarLite& grid, const std::vector<Cell>& path) {
+  if (path.size() <= 2) return path;
+  std::vector<Cell> out{path.front()};
+  size_t anchor = 0;
+  while (anchor + 1 < path.size()) {
+    // The farthest path cell still visible from the anchor (binary search would miss
+    // visibility that comes back after an obstacle; a linear scan back is exact).
+    size_t next = anchor + 1;
+    for (size_t j = path.size() - 1; j > anchor + 1; --j) {
+      if (LineOfSight(grid, path[anchor], path[j])) {
+        next = j;
+        break;
+      }
+    }
+    out.push_back(path[next]);
+    anchor = next;
+  }
+  return out;
+}
+
+}  // namespace mavcore::planning

@@ -1,0 +1,97 @@
+// Incremental shortest paths on a 3D occupancy grid: D* Lite (Koenig and Likhachev,
+// "D* Lite", AAAI 2002, the optimized version of their Figure 4) with 26-connected moves.
+//
+// Why an incremental planner: the plan supervisor replans every time the path monitor
+// finds a newly seen obstacle cube on the path (thesis 3.5.2, 3.6.4). D* Lite searches
+// backwards from the goal, so when a few cells change and the start moves along the old
+// path, only the part of the search those cells affect is repaired instead of searching
+// the whole grid again (a pure-Python A* took about 1 s on the 100x100x50 m world of
+// Table 3.6 at 1 m cubes; benchmarks/planning_bench.py measures this planner).
+//
+// Grid: nx x ny x nz cells, index i = z + nz (y + ny x) (a C-order numpy (nx, ny, nz)
+// array); `blocked` is the inflated
+// obstacle mask the Python layer builds from the cube map (obstacle cubes, and unknown
+// cubes when asked, grown by the vehicle's half-size). Moves go to the 26 neighbours with
+// length 1, sqrt(2) or sqrt(3) cells; a diagonal move is allowed only when every cell of
+// the 2x2(x2) block it crosses is free, so a path never cuts the corner of a blocked
+// cell. The heuristic is the exact 26-connected distance on an empty grid (consistent).
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <queue>
+#include <vector>
+
+namespace mavcore::planning {
+
+using Cell = std::array<int, 3>;
+
+class DStarLite {
+ public:
+  DStarLite(int nx, int ny, int nz, std::vector<uint8_t> blocked);
+
+  // Sets the goal (a new goal restarts the search from scratch).
+  void SetGoal(const Cell& goal);
+  // Replaces the mask; the cells whose state changed are repaired incrementally.
+  // Returns how many cells changed.
+  size_t UpdateGrid(const std::vector<uint8_t>& blocked);
+  // Shortest path from `start` to the goal (both included), empty when none exists.
+  // The start may move between calls (the km term of D* Lite keeps the queue valid).
+  std::vector<Cell> Plan(const Cell& start);
+  // Path length in cells of the last Plan (inf when no path).
+  double last_cost() const { return last_cost_; }
+  // Vertices expanded by the last Plan (the work the incremental search saved shows here).
+  size_t last_expansions() const { return last_expansions_; }
+
+  bool Blocked(const Cell& c) const { return blocked_[Index(c)] != 0; }
+  bool Inside(const Cell& c) const;
+  int nx() const { return nx_; }
+  int ny() const { return ny_; }
+  int nz() const { return nz_; }
+
+ private:
+  using Key = std::pair<double, double>;
+  struct Entry {
+    Key key;
+    int index;
+    bool operator>(const Entry& o) const { return key > o.key; }
+  };
+
+  size_t Index(const Cell& c) const {
+    return static_cast<size_t>(c[2]) + static_cast<size_t>(nz_) * (c[1] + size_t(ny_) * c[0]);
+  }
+  Cell CellOf(size_t i) const;
+  double Heuristic(const Cell& a, const Cell& b) const;
+  Key CalculateKey(int u) const;
+  void UpdateVertex(int u);
+  void ComputeShortestPath();
+  // Cost of the move u -> v between neighbours (inf when blocked or corner-cutting).
+  double MoveCost(const Cell& u, const Cell& v) const;
+  template <typename F>
+  void ForNeighbours(int u, F&& f) const;
+  void Reset();
+
+  int nx_, ny_, nz_;
+  std::vector<uint8_t> blocked_;
+  std::vector<double> g_, rhs_;
+  std::vector<Key> queued_key_;  // key of the live queue entry; open_ marks membership
+  std::vector<uint8_t> open_;
+  std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> queue_;
+  Cell goal_{-1, -1, -1};
+  Cell start_{-1, -1, -1};
+  Cell last_start_{-1, -1, -1};
+  double km_ = 0.0;
+  bool has_goal_ = false;
+  double last_cost_ = 0.0;
+  size_t last_expansions_ = 0;
+};
+
+// Drops the waypoints a straight segment can skip: keeps a cell only when the next cells
+// are not all visible from the last kept one through free cells (line of sight sampled
+// at a quarter cell against `blocked` dilated by nothing: the mask is already inflated).
+std::vector<Cell> ShortcutPath(const DStarLite& grid, const std::vector<Cell>& path);
+// True when the straight segment between two cell centres crosses only free cells.
+bool LineOfSight(const DStarLite& grid, const Cell& a, const Cell& b);
+
+}  // namespace mavcore::planning
