@@ -1,0 +1,77 @@
+"""Path + trajectory planning in one call, as the plan supervisor uses it (the thesis'
+T_p and T_r are path plus trajectory planning, 3.6.2)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from mavcore.planning.config import PlannerConfig
+from mavcore.planning.grid import PlanningGrid
+from mavcore.planning.planners import PlannedPath, PlanningError, make_planner
+from mavcore.planning.quintic import QuinticTrajectory
+
+
+@dataclass
+class Plan:
+    path: PlannedPath
+    trajectory: QuinticTrajectory
+    total_ms: float  # path + trajectory
+
+
+def free_trajectory(
+    waypoints: ArrayLike,
+    grid: PlanningGrid,
+    config: PlannerConfig,
+    start_velocity: ArrayLike = (0.0, 0.0, 0.0),
+    start_acceleration: ArrayLike = (0.0, 0.0, 0.0),
+    t0: float = 0.0,
+    rounds: int = 6,
+) -> QuinticTrajectory:
+    """Quintic trajectory through the waypoints whose samples (every quarter cube) all lie
+    in free cells: a segment whose curve leaves the free space gets its midpoint as an
+    extra waypoint (the straight segment is free, so the curve is pulled onto it), then
+    the trajectory is fitted again. The first segment keeps the start velocity, which
+    may carry it off the path: that overshoot is checked like the rest."""
+    P = np.asarray(waypoints, float)
+    for _ in range(rounds):
+        traj = QuinticTrajectory.through(
+            P, config.v_max, config.v_min, start_velocity, start_acceleration, t0
+        )
+        ts = traj.times(0.25 * grid.cube_size / config.v_max)
+        bad = ~grid.is_free(traj.sample(ts))
+        if not bad.any():
+            return traj
+        segs = np.unique(
+            np.clip(np.searchsorted(traj.knots, ts[bad], side="right") - 1, 0, len(P) - 2)
+        )
+        mids = 0.5 * (traj.waypoints[segs] + traj.waypoints[segs + 1])
+        P = np.insert(traj.waypoints, segs + 1, mids, axis=0)
+    raise PlanningError(f"trajectory still leaves the free space after {rounds} refinements")
+
+
+class PathPlanner:
+    """Planner (per :class:`PlannerConfig`) + collision-checked quintic trajectory."""
+
+    def __init__(self, config: PlannerConfig | None = None) -> None:
+        self.config = config or PlannerConfig()
+        self.planner = make_planner(self.config)
+
+    def plan(
+        self,
+        grid: PlanningGrid,
+        start: ArrayLike,
+        goal: ArrayLike,
+        start_velocity: ArrayLike = (0.0, 0.0, 0.0),
+        start_acceleration: ArrayLike = (0.0, 0.0, 0.0),
+        t0: float = 0.0,
+    ) -> Plan:
+        t_begin = time.perf_counter()
+        path = self.planner.plan(grid, start, goal)
+        traj = free_trajectory(
+            path.waypoints, grid, self.config, start_velocity, start_acceleration, t0
+        )
+        return Plan(path, traj, 1e3 * (time.perf_counter() - t_begin))

@@ -1,0 +1,175 @@
+"""Path planners on the grown cube grid (PP of Fig 3.14): geometric waypoint paths from
+a start to a goal position, with the time they took.
+
+- :class:`GridPlanner`: D* Lite in C++ (``cpp/planning/dstar_lite.h``), 26-connected,
+  shortest in the grid metric, then line-of-sight shortcuts. It keeps its search between
+  calls: replanning towards the same goal after the map changed repairs the previous
+  search (thesis 3.6.4's continuous replanning).
+- :class:`SamplingPlanner`: OMPL's RRT-Connect in the workspace box, the grown grid as
+  the validity checker, then OMPL's path simplification (shortcutting and smoothing).
+  Fast in open 3-D space, not optimal; seeded for repeatable runs.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from mavcore import _core
+from mavcore.planning.config import PlannerConfig
+from mavcore.planning.grid import PlanningGrid
+
+FloatArray = NDArray[np.float64]
+_OMPL_SEEDED = False
+
+
+class PlanningError(RuntimeError):
+    """No collision-free path (start or goal blocked, or disconnected)."""
+
+
+@dataclass
+class PlannedPath:
+    """Waypoints (n, 3) from the start to the goal, world frame."""
+
+    waypoints: FloatArray
+    method: str
+    planning_ms: float
+    grid_cost_m: float = float("nan")  # grid shortest-path length (GridPlanner only)
+    expansions: int = 0
+    incremental: bool = False  # repaired a previous search
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def length(self) -> float:
+        return float(np.linalg.norm(np.diff(self.waypoints, axis=0), axis=1).sum())
+
+
+def _endpoints_free(grid: PlanningGrid, start: FloatArray, goal: FloatArray) -> None:
+    free = grid.is_free(np.stack([start, goal]))
+    if not free[0]:
+        raise PlanningError(f"start {np.round(start, 3).tolist()} is inside a grown obstacle")
+    if not free[1]:
+        raise PlanningError(f"goal {np.round(goal, 3).tolist()} is inside a grown obstacle")
+
+
+class GridPlanner:
+    """D* Lite on the grown grid; see the module docstring."""
+
+    method = "dstar_lite"
+
+    def __init__(self) -> None:
+        self._planner: _core.DStarLite | None = None
+        self._goal_cell: tuple[int, ...] | None = None
+        self._shape: tuple[int, ...] | None = None
+        self._lo: FloatArray | None = None
+
+    def plan(self, grid: PlanningGrid, start: ArrayLike, goal: ArrayLike) -> PlannedPath:
+        t0 = time.perf_counter()
+        start = np.asarray(start, float).reshape(3)
+        goal = np.asarray(goal, float).reshape(3)
+        _endpoints_free(grid, start, goal)
+        s_cell, g_cell = (tuple(int(v) for v in c) for c in grid.cell_of(np.stack([start, goal])))
+        mask = grid.blocked.view(np.uint8)
+        same_grid = (
+            self._planner is not None
+            and self._shape == grid.shape
+            and self._lo is not None
+            and np.allclose(self._lo, grid.lo)
+        )
+        incremental = same_grid and self._goal_cell == g_cell
+        if incremental:
+            self._planner.update_grid(mask)  # type: ignore[union-attr]
+        else:
+            self._planner = _core.DStarLite(mask)
+            self._planner.set_goal(g_cell)
+            self._goal_cell, self._shape, self._lo = g_cell, grid.shape, grid.lo.copy()
+        planner = self._planner
+        assert planner is not None
+        cells = planner.plan(s_cell)
+        if len(cells) == 0:
+            raise PlanningError("no collision-free path from start to goal in the grown grid")
+        short = planner.shortcut(cells)
+        waypoints = grid.centre_of(short)
+        waypoints[0], waypoints[-1] = start, goal
+        return PlannedPath(
+            waypoints,
+            self.method,
+            1e3 * (time.perf_counter() - t0),
+            grid_cost_m=float(planner.last_cost) * grid.cube_size,
+            expansions=int(planner.last_expansions),
+            incremental=incremental,
+        )
+
+
+class SamplingPlanner:
+    """OMPL RRT-Connect + simplification; see the module docstring."""
+
+    method = "rrt_connect"
+
+    def __init__(self, time_limit: float = 1.0, seed: int = 0) -> None:
+        self.time_limit = time_limit
+        self.seed = seed
+
+    def plan(self, grid: PlanningGrid, start: ArrayLike, goal: ArrayLike) -> PlannedPath:
+        from ompl import base as ob
+        from ompl import geometric as og
+        from ompl import util as ou
+
+        t0 = time.perf_counter()
+        start = np.asarray(start, float).reshape(3)
+        goal = np.asarray(goal, float).reshape(3)
+        _endpoints_free(grid, start, goal)
+        global _OMPL_SEEDED
+        if not _OMPL_SEEDED:
+            # OMPL takes one global seed, before its first random number: a process then
+            # repeats its sequence of plans exactly (a later seed would be ignored).
+            ou.setLogLevel(ou.LogLevel.LOG_WARN)
+            ou.RNG.setSeed(self.seed + 1)
+            _OMPL_SEEDED = True
+        space = ob.RealVectorStateSpace(3)
+        bounds = ob.RealVectorBounds(3)
+        lo, hi = grid.lo, grid.hi
+        for k in range(3):
+            bounds.setLow(k, float(lo[k]))
+            bounds.setHigh(k, float(hi[k]) - 1e-9)
+        space.setBounds(bounds)
+        setup = og.SimpleSetup(space)
+        blocked, cs, origin = grid.blocked, grid.cube_size, grid.lo
+        shape = np.array(grid.shape)
+
+        def valid(state) -> bool:
+            i = int((state[0] - origin[0]) // cs)
+            j = int((state[1] - origin[1]) // cs)
+            k = int((state[2] - origin[2]) // cs)
+            if i < 0 or j < 0 or k < 0 or i >= shape[0] or j >= shape[1] or k >= shape[2]:
+                return False
+            return not blocked[i, j, k]
+
+        setup.setStateValidityChecker(valid)
+        info = setup.getSpaceInformation()
+        extent = float(np.linalg.norm(hi - lo))
+        info.setStateValidityCheckingResolution(0.25 * cs / extent)  # motions at 1/4 cube
+        s, g = space.allocState(), space.allocState()
+        for k in range(3):
+            s[k], g[k] = float(start[k]), float(goal[k])
+        setup.setStartAndGoalStates(s, g)
+        setup.setPlanner(og.RRTConnect(info))
+        solved = setup.solve(self.time_limit)
+        if not setup.haveExactSolutionPath():
+            raise PlanningError(f"RRT-Connect found no path within {self.time_limit} s ({solved})")
+        setup.simplifySolution()
+        path = setup.getSolutionPath()
+        waypoints = np.array(
+            [[path.getState(i)[k] for k in range(3)] for i in range(path.getStateCount())]
+        )
+        waypoints[0], waypoints[-1] = start, goal
+        return PlannedPath(waypoints, self.method, 1e3 * (time.perf_counter() - t0))
+
+
+def make_planner(config: PlannerConfig) -> GridPlanner | SamplingPlanner:
+    if config.method == "dstar_lite":
+        return GridPlanner()
+    return SamplingPlanner(config.rrt_time_limit, config.seed)

@@ -1,0 +1,196 @@
+"""Smooth trajectories through waypoints: one fifth-order polynomial per segment (thesis
+3.5.2, after its reference [76]), joined with equal position, velocity and acceleration
+(C2) at every waypoint, speed at most ``v_max``.
+
+Per axis a segment of duration T is ``p(s) = c0 + c1 s + ... + c5 s^5`` on s in [0, T],
+fixed by its end states (p, v, a): a quintic Hermite segment. Consecutive segments share
+the state of their common waypoint, which makes the whole trajectory C2. The states:
+
+- the first waypoint carries the vehicle's current (p, v, a), so a replanned trajectory
+  continues the one being flown without a jump; the last one is at rest;
+- an inner waypoint gets the velocity along the bisector of its two segments with speed
+  ``v_cruise (1 + cos turn) / 2`` (full speed straight on, half at a right angle, zero
+  for a U-turn) and zero acceleration.
+
+We tried the coupled alternative first (inner velocities and accelerations minimizing the
+integrated squared jerk, one linear system): with per-segment time stretching to respect
+``v_max`` it diverged on sharp grid paths (a stretched segment makes its neighbours
+overshoot). The Hermite segments are independent, so each is stretched alone until its
+sampled peak speed is below ``v_max`` (``peak`` falls with the duration).
+
+Timing: each segment first gets ``length / v_cruise`` (``v_cruise = 0.95 v_max``), which
+is its mean speed unless the stretch slows it. ``v_min`` (the thesis' minimum velocity)
+bounds the inner segments' mean speed from below: :attr:`QuinticTrajectory.min_cruise`
+reports it and :meth:`QuinticTrajectory.through` refuses a ``v_min`` above ``v_cruise``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+FloatArray = NDArray[np.float64]
+
+# Samples per segment for the speed check; the peak between samples is within a fraction
+# of a percent for these smooth segments, and TARGET keeps that below v_max.
+_SPEED_SAMPLES = 16
+_SPEED_TARGET = 0.97
+_CRUISE = 0.95  # cruise speed as a fraction of v_max
+
+
+def _coefficient_maps(T: FloatArray) -> FloatArray:
+    """(m, 6, 6): per segment, coefficients c0..c5 from the end states
+    [p0, v0, a0, p1, v1, a1] (closed form of the three end conditions)."""
+    m = len(T)
+    C = np.zeros((m, 6, 6))
+    C[:, 0, 0] = 1.0
+    C[:, 1, 1] = 1.0
+    C[:, 2, 2] = 0.5
+    # residuals r0 = p1 - p0 - v0 T - a0 T^2/2, r1 = v1 - v0 - a0 T, r2 = a1 - a0
+    R = np.zeros((m, 3, 6))
+    R[:, 0, 3], R[:, 0, 0], R[:, 0, 1], R[:, 0, 2] = 1.0, -1.0, -T, -0.5 * T**2
+    R[:, 1, 4], R[:, 1, 1], R[:, 1, 2] = 1.0, -1.0, -T
+    R[:, 2, 5], R[:, 2, 2] = 1.0, -1.0
+    inv = np.zeros((m, 3, 3))  # c3, c4, c5 from r0, r1, r2
+    inv[:, 0] = np.stack([10 / T**3, -4 / T**2, 0.5 / T], axis=1)
+    inv[:, 1] = np.stack([-15 / T**4, 7 / T**3, -1 / T**2], axis=1)
+    inv[:, 2] = np.stack([6 / T**5, -3 / T**4, 0.5 / T**3], axis=1)
+    C[:, 3:] = inv @ R
+    return C
+
+
+@dataclass
+class QuinticTrajectory:
+    """Piecewise quintic in time: ``coeffs`` (m, 6, 3) per segment, ``knots`` (m+1,)
+    absolute times, ``waypoints`` (m+1, 3) the positions it passes at the knots."""
+
+    coeffs: FloatArray
+    knots: FloatArray
+    waypoints: FloatArray
+    v_max: float
+    v_min: float = 0.0
+
+    @classmethod
+    def through(
+        cls,
+        waypoints: ArrayLike,
+        v_max: float,
+        v_min: float = 0.0,
+        start_velocity: ArrayLike = (0.0, 0.0, 0.0),
+        start_acceleration: ArrayLike = (0.0, 0.0, 0.0),
+        t0: float = 0.0,
+        rounds: int = 12,
+    ) -> QuinticTrajectory:
+        """C2 quintic trajectory through ``waypoints`` (n, 3), from the given start
+        velocity and acceleration to rest at the last waypoint, within ``v_max``."""
+        P = np.asarray(waypoints, dtype=float)
+        if P.ndim != 2 or P.shape[1] != 3 or len(P) < 2:
+            raise ValueError(f"waypoints must be an (n >= 2, 3) array, got shape {P.shape}")
+        if not np.isfinite(P).all():
+            raise ValueError("waypoints must be finite")
+        v_cruise = _CRUISE * v_max
+        if not v_max > 0 or not 0 <= v_min <= v_cruise:
+            raise ValueError(
+                f"need v_max > 0 and 0 <= v_min <= {_CRUISE} v_max, got {v_min}, {v_max}"
+            )
+        keep = np.ones(len(P), bool)  # drop repeated points: a zero-length segment has no time
+        keep[1:] = np.linalg.norm(np.diff(P, axis=0), axis=1) > 1e-9
+        P = P[keep]
+        if len(P) < 2:
+            raise ValueError("waypoints must span a non-zero distance")
+        v0 = np.asarray(start_velocity, float).reshape(3)
+        a0 = np.asarray(start_acceleration, float).reshape(3)
+        speed0 = np.linalg.norm(v0)
+        if speed0 > v_cruise:  # never start above the limit we then promise
+            v0 = v0 * (v_cruise / speed0)
+        D = np.diff(P, axis=0)
+        L = np.linalg.norm(D, axis=1)
+        U = D / L[:, None]
+        V = np.zeros((len(P), 3))
+        A = np.zeros((len(P), 3))
+        V[0], A[0] = v0, a0
+        if len(P) > 2:
+            cos_turn = np.einsum("ij,ij->i", U[:-1], U[1:])
+            bis = U[:-1] + U[1:]
+            norm = np.linalg.norm(bis, axis=1)
+            ok = norm > 1e-9
+            bis[ok] /= norm[ok, None]
+            V[1:-1] = bis * (v_cruise * 0.5 * (1.0 + cos_turn))[:, None]
+        ends = np.stack([P[:-1], V[:-1], A[:-1], P[1:], V[1:], A[1:]], axis=1)  # (m, 6, 3)
+        T = L / v_cruise
+        for _ in range(rounds):
+            coeffs = _coefficient_maps(T) @ ends
+            over = _segment_peak_speeds(coeffs, T) / (_SPEED_TARGET * v_max)
+            if over.max() <= 1.0:
+                break
+            # 5 % beyond the ratio: the peak approaches its limit from above, so the exact
+            # ratio would converge only asymptotically.
+            T = T * np.where(over > 1.0, 1.05 * over, 1.0)
+        else:
+            raise ValueError("could not time the trajectory within v_max")  # pragma: no cover
+        knots = t0 + np.concatenate([[0.0], np.cumsum(T)])
+        return cls(coeffs, knots, P, float(v_max), float(v_min))
+
+    # ------------------------------------------------------------------ evaluation
+    @property
+    def t0(self) -> float:
+        return float(self.knots[0])
+
+    @property
+    def end_time(self) -> float:
+        return float(self.knots[-1])
+
+    @property
+    def duration(self) -> float:
+        return float(self.knots[-1] - self.knots[0])
+
+    @property
+    def goal(self) -> FloatArray:
+        return self.waypoints[-1].copy()
+
+    def sample(self, t: ArrayLike, order: int = 0) -> FloatArray:
+        """Derivative ``order`` (0 position ... 3 jerk) at times ``t`` (clamped to the
+        trajectory; (3,) for a scalar time, (N, 3) otherwise)."""
+        ts = np.atleast_1d(np.asarray(t, dtype=float))
+        ts = np.clip(ts, self.knots[0], self.knots[-1])
+        seg = np.clip(np.searchsorted(self.knots, ts, side="right") - 1, 0, len(self.coeffs) - 1)
+        s = ts - self.knots[seg]
+        c = self.coeffs[seg]  # (N, 6, 3)
+        out = np.zeros((len(ts), 3))
+        for k in range(5, order - 1, -1):  # Horner on the differentiated polynomial
+            factor = np.prod(np.arange(k - order + 1, k + 1)) if order else 1.0
+            out = out * s[:, None] + factor * c[:, k]
+        return out[0] if np.ndim(t) == 0 else out
+
+    def state(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(p, v, a) at time t."""
+        return self.sample(t, 0), self.sample(t, 1), self.sample(t, 2)
+
+    def times(self, step: float) -> FloatArray:
+        n = max(int(np.ceil(self.duration / step)), 1)
+        return np.linspace(self.knots[0], self.knots[-1], n + 1)
+
+    def length(self, step: float = 0.01) -> float:
+        p = self.sample(self.times(step))
+        return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+
+    @property
+    def min_cruise(self) -> float:
+        """Lowest mean speed of the inner segments (inf with fewer than three segments)."""
+        T = np.diff(self.knots)
+        L = np.linalg.norm(np.diff(self.waypoints, axis=0), axis=1)
+        return float((L[1:-1] / T[1:-1]).min()) if len(T) > 2 else float("inf")
+
+
+def _segment_peak_speeds(coeffs: FloatArray, T: FloatArray) -> FloatArray:
+    """Per segment, the largest speed over _SPEED_SAMPLES evenly spaced times."""
+    # v(u T) = sum_k k c_k T^(k-1) u^(k-1): scale the coefficients, then one matmul.
+    scaled = coeffs[:, 1:] * (_K * T[:, None] ** (_K - 1))[:, :, None]  # (m, 5, 3)
+    vel = _U_POWERS @ scaled  # (m, S, 3)
+    return np.sqrt((vel**2).sum(axis=2).max(axis=1))
+
+
+_K = np.arange(1, 6, dtype=float)
+_U_POWERS = np.linspace(0.0, 1.0, _SPEED_SAMPLES)[:, None] ** (_K - 1)  # (S, 5)

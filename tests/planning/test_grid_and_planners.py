@@ -1,0 +1,139 @@
+"""Planning grid from the cube map, D* Lite against brute-force Dijkstra, RRT-Connect."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from mavcore.mapping import CubeConfig, CubeMap, PointCloud
+from mavcore.planning import (
+    GridPlanner,
+    PlanningError,
+    PlanningGrid,
+    SamplingPlanner,
+    VehicleShape,
+    inflation_cells,
+)
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+
+def _cube_map_with_obstacle(centre, n_points=20) -> CubeMap:
+    cubes = CubeMap(CubeConfig(cube_size=0.1, obstacle_threshold=10, mark_free=False))
+    pts = np.repeat(np.asarray(centre, np.float32)[None], n_points, axis=0)
+    cubes.insert(PointCloud(pts, None, np.array([0.0, 0.0, 0.0])), 0.0)
+    return cubes
+
+
+def test_inflation_is_the_vehicle_half_size_in_cubes():
+    # 50 x 50 cm footprint: circumscribed radius 0.354 m -> 4 cubes of 10 cm; 20 cm high: 1.
+    assert inflation_cells(VehicleShape(), 0.1) == (4, 4, 1)
+    assert inflation_cells(VehicleShape(), 1.0) == (1, 1, 1)
+
+
+def test_grid_from_cube_map_grows_obstacles_and_blocks_unknown_on_request():
+    cubes = _cube_map_with_obstacle([1.05, 1.05, 1.05])
+    grid = PlanningGrid.from_cube_map(cubes, [0, 0, 0], [2, 2, 2])
+    assert grid.shape == (20, 20, 20)
+    assert grid.obstacles.sum() == 1 and grid.obstacles[10, 10, 10]
+    blocked = np.argwhere(grid.blocked)
+    assert blocked.min(axis=0).tolist() == [6, 6, 9]
+    assert blocked.max(axis=0).tolist() == [14, 14, 11]
+    assert grid.blocked.sum() == 9 * 9 * 3
+    # Every free cell centre keeps the vehicle's half-size from the obstacle cube's volume.
+    free_centres = grid.centre_of(np.argwhere(~grid.blocked))
+    box_lo, box_hi = np.array([1.0] * 3), np.array([1.1] * 3)
+    gap = np.maximum(np.maximum(box_lo - free_centres, free_centres - box_hi), 0)
+    horizontal = np.linalg.norm(gap[:, :2], axis=1)
+    assert np.all((horizontal >= 0.35) | (gap[:, 2] >= 0.1))
+    unknown = PlanningGrid.from_cube_map(
+        cubes, [0, 0, 0], [2, 2, 2], block_unknown=True, free_around=[[0.5, 0.5, 0.5]]
+    )
+    assert not unknown.is_free([[1.5, 1.5, 1.5]])[0]  # never observed
+    assert unknown.obstacles[1:10, 1:10, 4:7].sum() == 0  # the vehicle's own volume
+
+
+def _brute_force_cost(blocked: np.ndarray, start, goal) -> float:
+    """Dijkstra over every 26-connected move whose 2x2x2 block is free."""
+    shape = blocked.shape
+    index = np.arange(blocked.size).reshape(shape)
+    rows, cols, costs = [], [], []
+    for c in itertools.product(*(range(n) for n in shape)):
+        if blocked[c]:
+            continue
+        for d in itertools.product((-1, 0, 1), repeat=3):
+            n = tuple(np.add(c, d))
+            if d == (0, 0, 0) or min(n) < 0 or any(n[k] >= shape[k] for k in range(3)):
+                continue
+            lo = np.minimum(c, n)
+            hi = np.maximum(c, n) + 1
+            if blocked[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]].any():
+                continue
+            rows.append(index[c])
+            cols.append(index[n])
+            costs.append(np.linalg.norm(d))
+    graph = csr_matrix((costs, (rows, cols)), shape=(blocked.size, blocked.size))
+    return float(dijkstra(graph, indices=index[tuple(start)])[index[tuple(goal)]])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_grid_planner_is_optimal_against_brute_force_and_collision_free(seed):
+    rng = np.random.default_rng(seed)
+    obstacles = rng.random((9, 9, 4)) < 0.12
+    obstacles[:2, :2], obstacles[-2:, -2:] = False, False
+    grid = PlanningGrid.from_mask(obstacles, [0, 0, 0], 1.0, VehicleShape(length=0.1, width=0.1))
+    assert inflation_cells(VehicleShape(length=0.1, width=0.1), 1.0) == (1, 1, 1)
+    start, goal = np.array([0.5, 0.5, 0.5]), np.array([8.5, 8.5, 0.5])
+    if not grid.is_free(np.stack([start, goal])).all():
+        pytest.skip("endpoints grown over")  # pragma: no cover
+    brute = _brute_force_cost(grid.blocked, (0, 0, 0), (8, 8, 0))
+    planner = GridPlanner()
+    if np.isinf(brute):
+        with pytest.raises(PlanningError):
+            planner.plan(grid, start, goal)
+        return
+    path = planner.plan(grid, start, goal)
+    assert path.grid_cost_m == pytest.approx(brute, abs=1e-9)
+    assert path.length <= path.grid_cost_m + 1e-9  # shortcuts only shorten
+    for a, b in zip(path.waypoints[:-1], path.waypoints[1:]):
+        assert grid.segment_free(a, b, step=0.01)
+
+
+def test_grid_planner_repairs_its_search_when_an_obstacle_appears():
+    obstacles = np.zeros((30, 24, 6), bool)
+    grid = PlanningGrid.from_mask(obstacles, [0, 0, 0], 0.1)
+    planner = GridPlanner()
+    start, goal = [0.25, 0.65, 0.35], [2.75, 0.65, 0.35]
+    first = planner.plan(grid, start, goal)
+    assert len(first.waypoints) == 2 and not first.incremental
+    obstacles[14:16, 3:9, :] = True  # a pillar appears on the straight path
+    grid = PlanningGrid.from_mask(obstacles, [0, 0, 0], 0.1)
+    second = planner.plan(grid, [0.55, 0.65, 0.35], goal)
+    assert second.incremental and len(second.waypoints) > 2
+    fresh = GridPlanner().plan(grid, [0.55, 0.65, 0.35], goal)
+    assert second.grid_cost_m == pytest.approx(fresh.grid_cost_m, abs=1e-9)
+    for a, b in zip(second.waypoints[:-1], second.waypoints[1:]):
+        assert grid.segment_free(a, b, step=0.01)
+
+
+def test_planners_refuse_blocked_endpoints():
+    obstacles = np.zeros((10, 10, 10), bool)
+    obstacles[5, 5, 5] = True
+    grid = PlanningGrid.from_mask(obstacles, [0, 0, 0], 0.1)
+    for planner in (GridPlanner(), SamplingPlanner()):
+        with pytest.raises(PlanningError, match="goal"):
+            planner.plan(grid, [0.05, 0.05, 0.05], [0.55, 0.55, 0.55])
+        with pytest.raises(PlanningError, match="start"):
+            planner.plan(grid, [0.55, 0.55, 0.55], [0.05, 0.05, 0.05])
+
+
+def test_rrt_connect_path_is_collision_free_around_a_wall():
+    obstacles = np.zeros((40, 40, 30), bool)
+    obstacles[12:16, 0:30, 0:25] = True  # a wall with a gap at large y and above
+    grid = PlanningGrid.from_mask(obstacles, [0, 0, 0], 0.1)
+    path = SamplingPlanner(time_limit=2.0, seed=0).plan(grid, [0.5, 1.0, 0.5], [3.0, 1.0, 0.75])
+    assert np.allclose(path.waypoints[0], [0.5, 1.0, 0.5])
+    assert np.allclose(path.waypoints[-1], [3.0, 1.0, 0.75])
+    for a, b in zip(path.waypoints[:-1], path.waypoints[1:]):
+        assert grid.segment_free(a, b, step=0.01)
