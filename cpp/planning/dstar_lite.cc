@@ -60,6 +60,10 @@ void DStarLite::Reset() {
   rhs_.assign(n, kInf);
   queued_key_.assign(n, Key{kInf, kInf});
   open_.assign(n, 0);
+  if (mask_known_.size() != n) {
+    move_mask_.assign(n, 0);
+    mask_known_.assign(n, 0);
+  }
   queue_ = {};
   km_ = 0.0;
 }
@@ -95,17 +99,50 @@ double DStarLite::MoveCost(const Cell& u, const Cell& v) const {
   return steps == 1 ? 1.0 : (steps == 2 ? kSqrt2 : kSqrt3);
 }
 
-template <typename F>
-void DStarLite::ForNeighbours(int u, F&& f) const {
+const std::array<DStarLite::Move, 26>& DStarLite::Moves() {
+  static const std::array<Move, 26> moves = [] {
+    std::array<Move, 26> m{};
+    int k = 0;
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz) {
+          if (dx == 0 && dy == 0 && dz == 0) continue;
+          const int steps = std::abs(dx) + std::abs(dy) + std::abs(dz);
+          m[k++] = {{dx, dy, dz}, steps == 1 ? 1.0 : (steps == 2 ? kSqrt2 : kSqrt3)};
+        }
+    return m;
+  }();
+  return moves;
+}
+
+uint32_t DStarLite::MoveMask(int u) const {
+  if (mask_known_[u]) return move_mask_[u];
   const Cell c = CellOf(u);
-  for (int dz = -1; dz <= 1; ++dz)
-    for (int dy = -1; dy <= 1; ++dy)
-      for (int dx = -1; dx <= 1; ++dx) {
-        if (dx == 0 && dy == 0 && dz == 0) continue;
-        const Cell n{c[0] + dx, c[1] + dy, c[2] + dz};
-        if (!Inside(n)) continue;
-        f(static_cast<int>(Index(n)), c, n);
-      }
+  uint32_t bits = 0;
+  const auto& moves = Moves();
+  for (int k = 0; k < 26; ++k) {
+    const Cell n{c[0] + moves[k].d[0], c[1] + moves[k].d[1], c[2] + moves[k].d[2]};
+    if (Inside(n) && std::isfinite(MoveCost(c, n))) bits |= 1u << k;
+  }
+  move_mask_[u] = bits;
+  mask_known_[u] = 1;
+  return bits;
+}
+
+template <typename F>
+void DStarLite::ForMoves(int u, F&& f) const {
+  // Only the moves that are possible (target inside, no blocked cell in their block):
+  // edges of infinite cost never change an rhs, and moves are symmetric, so successors
+  // and predecessors are the same list.
+  uint32_t bits = MoveMask(u);
+  const auto& moves = Moves();
+  const long long stride_y = nz_, stride_x = static_cast<long long>(nz_) * ny_;
+  while (bits) {
+    const int k = __builtin_ctz(bits);
+    bits &= bits - 1;
+    const Move& m = moves[k];
+    f(static_cast<int>(u + m.d[0] * stride_x + m.d[1] * stride_y + m.d[2]), m.cost);
+  }
 }
 
 void DStarLite::UpdateVertex(int u) {
@@ -121,8 +158,15 @@ void DStarLite::UpdateVertex(int u) {
   }
 }
 
+double DStarLite::BestSuccessor(int s) const {
+  double best = kInf;
+  ForMoves(s, [&](int t, double cost) { best = std::min(best, cost + g_[t]); });
+  return best;
+}
+
 void DStarLite::ComputeShortestPath() {
   const int si = static_cast<int>(Index(start_));
+  const int gi = static_cast<int>(Index(goal_));
   while (!queue_.empty()) {
     const Entry top = queue_.top();
     const int u = top.index;
@@ -145,29 +189,21 @@ void DStarLite::ComputeShortestPath() {
       queue_.pop();
       open_[u] = 0;
       g_[u] = rhs_[u];
-      ForNeighbours(u, [&](int s, const Cell& cu, const Cell& cs) {
-        if (s != static_cast<int>(Index(goal_)))
-          rhs_[s] = std::min(rhs_[s], MoveCost(cs, cu) + g_[u]);
+      ForMoves(u, [&](int s, double cost) {
+        if (s != gi) rhs_[s] = std::min(rhs_[s], cost + g_[u]);
         UpdateVertex(s);
       });
     } else {
       const double g_old = g_[u];
       g_[u] = kInf;
-      auto repair = [&](int s, const Cell& cs) {
-        if (s != static_cast<int>(Index(goal_))) {
-          // rhs(s) may have come through u: recompute it from s's successors.
-          double best = kInf;
-          ForNeighbours(s, [&](int t, const Cell& c_s, const Cell& c_t) {
-            best = std::min(best, MoveCost(c_s, c_t) + g_[t]);
-          });
-          rhs_[s] = best;
-        }
+      auto repair = [&](int s) {
+        if (s != gi) rhs_[s] = BestSuccessor(s);  // rhs(s) may have come through u
         UpdateVertex(s);
       };
-      ForNeighbours(u, [&](int s, const Cell& cu, const Cell& cs) {
-        if (rhs_[s] == MoveCost(cs, cu) + g_old) repair(s, cs);
+      ForMoves(u, [&](int s, double cost) {
+        if (rhs_[s] == cost + g_old) repair(s);
       });
-      repair(u, CellOf(u));
+      repair(u);
     }
   }
 }
@@ -187,23 +223,26 @@ size_t DStarLite::UpdateGrid(const std::vector<uint8_t>& blocked) {
   km_ += Heuristic(last_start_, start_);
   last_start_ = start_;
   blocked_ = blocked;
-  std::vector<uint8_t> seen(blocked_.size(), 0);
-  const int gi = static_cast<int>(Index(goal_));
-  auto recompute = [&](int s) {
-    if (seen[s]) return;
-    seen[s] = 1;
-    if (s != gi) {
-      double best = kInf;
-      ForNeighbours(s, [&](int t, const Cell& c_s, const Cell& c_t) {
-        best = std::min(best, MoveCost(c_s, c_t) + g_[t]);
-      });
-      rhs_[s] = best;
-    }
-    UpdateVertex(s);
-  };
+  // Every cell within one step of a changed one may have gained or lost moves.
+  std::vector<int> touched;
   for (int c : changed) {
-    recompute(c);
-    ForNeighbours(c, [&](int s, const Cell&, const Cell&) { recompute(s); });
+    const Cell cc = CellOf(c);
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz) {
+          const Cell n{cc[0] + dx, cc[1] + dy, cc[2] + dz};
+          if (!Inside(n)) continue;
+          const int i = static_cast<int>(Index(n));
+          if (mask_known_[i] == 2) continue;
+          mask_known_[i] = 2;  // marks "touched" until the masks are recomputed below
+          touched.push_back(i);
+        }
+  }
+  for (int i : touched) mask_known_[i] = 0;
+  const int gi = static_cast<int>(Index(goal_));
+  for (int s : touched) {
+    if (s != gi) rhs_[s] = BestSuccessor(s);
+    UpdateVertex(s);
   }
   return changed.size();
 }
@@ -234,11 +273,11 @@ std::vector<Cell> DStarLite::Plan(const Cell& start) {
   while (cur != goal_ && path.size() <= limit) {
     double best = kInf;
     Cell next = cur;
-    ForNeighbours(static_cast<int>(Index(cur)), [&](int t, const Cell& c_u, const Cell& c_t) {
-      const double v = MoveCost(c_u, c_t) + g_[t];
+    ForMoves(static_cast<int>(Index(cur)), [&](int t, double cost) {
+      const double v = cost + g_[t];
       if (v < best) {
         best = v;
-        next = c_t;
+        next = CellOf(t);
       }
     });
     MAVCORE_CHECK(std::isfinite(best), "D* Lite: no finite successor on the extracted path");

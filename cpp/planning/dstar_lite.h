@@ -68,8 +68,17 @@ class DStarLite {
   void ComputeShortestPath();
   // Cost of the move u -> v between neighbours (inf when blocked or corner-cutting).
   double MoveCost(const Cell& u, const Cell& v) const;
+  struct Move {
+    std::array<int, 3> d;
+    double cost;
+  };
+  static const std::array<Move, 26>& Moves();
+  // Bit k: move k is possible from u (computed on first use, reset around changes).
+  uint32_t MoveMask(int u) const;
+  // f(neighbour index, move cost) for every possible move from u.
   template <typename F>
-  void ForNeighbours(int u, F&& f) const;
+  void ForMoves(int u, F&& f) const;
+  double BestSuccessor(int s) const;
   void Reset();
 
   int nx_, ny_, nz_;
@@ -77,6 +86,8 @@ class DStarLite {
   std::vector<double> g_, rhs_;
   std::vector<Key> queued_key_;  // key of the live queue entry; open_ marks membership
   std::vector<uint8_t> open_;
+  mutable std::vector<uint32_t> move_mask_;
+  mutable std::vector<uint8_t> mask_known_;
   std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> queue_;
   Cell goal_{-1, -1, -1};
   Cell start_{-1, -1, -1};

@@ -71,6 +71,7 @@ class QuinticTrajectory:
     waypoints: FloatArray
     v_max: float
     v_min: float = 0.0
+    c2_start: bool = True  # False when the start acceleration had to be dropped
 
     @classmethod
     def through(
@@ -120,16 +121,24 @@ class QuinticTrajectory:
             V[1:-1] = bis * (v_cruise * 0.5 * (1.0 + cos_turn))[:, None]
         ends = np.stack([P[:-1], V[:-1], A[:-1], P[1:], V[1:], A[1:]], axis=1)  # (m, 6, 3)
         T = L / v_cruise
+        T_cap = 100.0 * T
         for _ in range(rounds):
             coeffs = _coefficient_maps(T) @ ends
             over = _segment_peak_speeds(coeffs, T) / (_SPEED_TARGET * v_max)
-            if over.max() <= 1.0:
+            if over.max() <= 1.0 or np.any(T > T_cap):  # done, or stretching does not help
                 break
             # 5 % beyond the ratio: the peak approaches its limit from above, so the exact
             # ratio would converge only asymptotically.
             T = T * np.where(over > 1.0, 1.05 * over, 1.0)
-        else:
-            raise ValueError("could not time the trajectory within v_max")  # pragma: no cover
+        if over.max() > 1.0:
+            if np.any(a0):
+                # A start acceleration grows the first segment's speed with its duration,
+                # so stretching cannot always bring it under v_max: restart from the
+                # velocity alone (a C1 splice; the actuator lag smooths the step).
+                out = cls.through(P, v_max, v_min, v0, np.zeros(3), t0, rounds)
+                out.c2_start = False
+                return out
+            raise ValueError("could not time the trajectory within v_max")
         knots = t0 + np.concatenate([[0.0], np.cumsum(T)])
         return cls(coeffs, knots, P, float(v_max), float(v_min))
 
