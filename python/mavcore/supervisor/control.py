@@ -81,6 +81,7 @@ class Controller:
     kd: float
     feedforward: bool = True
     force_control: bool = False
+    kd_normal: float = 6.0  # damping along the contact normal (force control only)
 
     def command(
         self, mass: float, position: FloatArray, velocity: FloatArray, ref: Reference
@@ -91,7 +92,7 @@ class Controller:
         u = mass * acc
         if self.force_control:
             n = ref.contact_normal / max(np.linalg.norm(ref.contact_normal), 1e-12)
-            u = u - (u @ n) * n + ref.contact_force * n - mass * self.kd * (velocity @ n) * n
+            u = u - (u @ n) * n + ref.contact_force * n - mass * self.kd_normal * (velocity @ n) * n
         return u
 
 

@@ -221,16 +221,40 @@ class Scan(MacroAction):
             self._cache["path"] = srf.serpentine(self.standoff, self.step)
         return self._cache["path"]
 
+    def route(self, ctx: FlightContext) -> np.ndarray:
+        """The serpentine with detours: waypoints inside a grown obstacle (something on
+        the surface) are dropped and a blocked row is replaced by a planned path around
+        the obstacle; the rest keeps the constant distance."""
+        if "route" in self._cache:
+            return self._cache["route"]
+        from mavcore.planning.planners import GridPlanner, PlanningError
+
+        grid = ctx.grid()
+        pts = self.path(ctx)
+        pts = pts[grid.is_free(pts)]
+        route = [pts[0]] if len(pts) else []
+        for a, b in zip(pts[:-1], pts[1:]):
+            if grid.segment_free(a, b):
+                route.append(b)
+                continue
+            try:
+                route.extend(GridPlanner().plan(grid, a, b).waypoints[1:])
+            except PlanningError:
+                continue  # unreachable row end: skip it
+            self._cache["detours"] = self._cache.get("detours", 0) + 1
+        self._cache["route"] = np.array(route)
+        return self._cache["route"]
+
     def micro(self, ctx):
         self._cache.clear()
         yaw = lambda c: self._cache["surface"].facing_yaw  # noqa: E731
         return [
             SetMode(ctx, Mode.FREE_FLIGHT),
-            PlanPath(ctx, lambda c: self.path(c)[0]),
+            PlanPath(ctx, lambda c: self.route(c)[0]),
             FollowPlan(ctx),
             _FaceLazy(ctx, yaw),
             SetMode(ctx, Mode.SCAN),
-            FollowWaypoints(ctx, "Serpentine", lambda c: self.path(c)[1:], self.speed),
+            FollowWaypoints(ctx, "Serpentine", lambda c: self.route(c)[1:], self.speed),
             SetMode(ctx, Mode.HOVER),
         ]
 
@@ -325,7 +349,7 @@ class Dock(MacroAction):
 
     p: Vec
     normal: Vec
-    force: float = 2.0
+    force: float = 1.0
 
     def micro(self, ctx):
         return [
@@ -348,7 +372,7 @@ class UnDock(MacroAction):
         back = lambda c: c.position - n * self.distance  # noqa: E731
         return [
             SetMode(ctx, Mode.UNDOCKING),
-            FollowWaypoints(ctx, "Retreat", back, self.speed, False, None, False),
+            FollowWaypoints(ctx, "Retreat", back, self.speed, False, None, False, True),
             SetMode(ctx, Mode.HOVER),
         ]
 

@@ -177,13 +177,16 @@ class FollowWaypoints(_Tracking):
         monitored: bool = True,
         yaw: float | None = None,
         free_check: bool = True,
+        from_vehicle: bool = False,
     ) -> None:
         super().__init__(name, ctx)
         self.waypoints, self.speed, self.monitored = waypoints, speed, monitored
-        self.yaw, self.free_check = yaw, free_check
+        self.yaw, self.free_check, self.from_vehicle = yaw, free_check, from_vehicle
 
     def trajectory(self) -> QuinticTrajectory:
         p, v, a = self.reference_state()
+        if self.from_vehicle:  # leaving a contact: the reference was on the surface
+            p, v, a = self.ctx.position, np.zeros(3), np.zeros(3)
         pts = np.asarray(_resolve(self.waypoints, self.ctx), float).reshape(-1, 3)
         pts = np.vstack([p, pts])
         if self.yaw is not None:

@@ -325,3 +325,206 @@ def run_wide_area(
     result = _result(loop, success, 0.0, rec.paths)
     result.extra["boxes"] = boxes
     return result
+
+
+# ---------------------------------------------------------------------- 3.6.2 docking
+# "Hi" in the panel plane (m, panel u to the right, v up), drawn by the delta manipulator.
+HI_STROKES = [
+    [(-0.08, -0.05), (-0.08, 0.05)],
+    [(-0.08, 0.0), (-0.02, 0.0)],
+    [(-0.02, -0.05), (-0.02, 0.05)],
+    [(0.04, -0.05), (0.04, 0.02)],
+    [(0.04, 0.04), (0.04, 0.05)],
+]
+DOCK_START, DOCK_PANEL = (0.3, 0.3, 0.5), (1.5, 1.8, 0.5)
+
+
+def run_docking(seed: int = 0, v_max: float = 0.3, max_time: float = 200.0) -> RunResult:
+    """Physical inspection (3.6.2): write "Hi" on a panel at (1.5, 1.8, 0.5) m facing the
+    start; a box between them is seen on the way. The manipulation goal expands into
+    MoveTo(approach), Approach, Dock, Manipulate, UnDock."""
+    from mavcore.supervisor.sim import Wall
+    from mavcore.supervisor.tasks import ManipulateGoal
+    from mavcore.synth.scene import Box
+
+    rng = np.random.default_rng(seed)
+    scene = room_scene((0.9 + rng.uniform(-0.05, 0.05), 1.0), (0.35, 0.35, 1.2))
+    panel = Box((1.5, 1.85, 0.75), (1.0, 0.1, 1.5), 0.0, "text", 0.5)
+    from mavcore.synth.scene import Scene
+
+    scene = Scene(list(scene.primitives) + [panel], name="docking room")
+    config = LoopConfig(
+        cubes=CubeConfig(cube_size=0.1, obstacle_threshold=10, max_range=4.5),
+        planner=PlannerConfig(v_max=v_max, seed=seed),
+        monitor=MonitorConfig(horizon=3.0),
+    )
+    normal = np.array([0.0, 1.0, 0.0])
+    walls = [Wall(np.array(DOCK_PANEL), normal, 0.25)]
+    loop = ClosedLoop(
+        config,
+        DOCK_START,
+        thesis_yaw(0.0),
+        DepthSensor(scene, room_camera()),
+        Mode.HOVER,
+        walls=walls,
+        clearance=lambda p: scene.distance_to_surface(p),
+    )
+    rec = _PlanRecorder(loop)
+    loop.ps.submit(ManipulateGoal(DOCK_PANEL, tuple(normal), HI_STROKES))
+    forces = []
+    while loop.t < max_time:
+        loop.step()
+        rec()
+        forces.append(loop.contact_force())
+        if loop.ps.idle:
+            break
+    ctx = loop.ctx
+    success = bool(loop.ps.done) and ctx.notes.get("tool_done", 0) == 1
+    result = _result(loop, success, 0.0, rec.paths)
+    modes = [m.value for _, _, m in loop.cm.history]
+    result.extra.update(
+        modes=modes,
+        max_contact_force_n=float(np.max(forces)),
+        macro_starts={m: ctx.started(m) for m in ("MakeContact", "ToolPath", "Retreat")},
+    )
+    # contact: the docked body touches the panel by design; collisions elsewhere count
+    result.collisions = _collisions_excluding(loop, scene, panel)
+    return result
+
+
+def _collisions_excluding(loop: ClosedLoop, scene, excluded) -> int:
+    from mavcore.synth.scene import Scene
+
+    others = [p for p in scene.primitives if p is not excluded]
+    rest = Scene(others, name="without the contact surface")
+    hit = body_collisions(rest.distance_to_surface, loop.states)
+    return int(hit[0] + np.sum(hit[1:] & ~hit[:-1])) if len(hit) else 0
+
+
+# ---------------------------------------------------------------------- 3.6.3 inspection
+WALL_CENTRE, WALL_SIZE = (3.5, 2.0, 1.25), (2.5, 1.5)  # the wall plane x = 3.5, facing -x
+
+
+def estimate_wall(ctx, lo=(2.6, 0.3, 0.3), hi=(4.0, 3.7, 2.4), tol: float = 0.12):
+    """Wall plane from the cube map: a least-squares plane through the obstacle cubes in
+    the region ahead, refitted on its inliers; the extent from the inliers; cubes standing
+    out towards the vehicle by more than ``tol`` are obstacles on the wall (the thesis'
+    affinity test against the wall statistics)."""
+    from mavcore.mapping import CubeState
+    from mavcore.supervisor.macro import Surface
+
+    cubes = ctx.notes["cube_map"].in_box(lo, hi)
+    pts = cubes.centres[cubes.states == CubeState.OBSTACLE]
+    if len(pts) < 10:
+        raise ValueError("too few wall cubes to fit a plane")
+    keep = np.ones(len(pts), bool)
+    for _ in range(3):
+        c = pts[keep].mean(axis=0)
+        _, _, vt = np.linalg.svd(pts[keep] - c)
+        n = vt[2] if vt[2][0] > 0 else -vt[2]  # into the wall (+x here)
+        d = (pts - c) @ n
+        keep = np.abs(d) < tol
+        # the wall is the far plane: cubes in front of it are things on it
+        keep &= d > -tol
+    u = np.cross([0.0, 0.0, 1.0], -n)
+    u /= np.linalg.norm(u)
+    v = np.cross(-n, u)
+    inl = pts[keep]
+    a, b = (inl - c) @ u, (inl - c) @ v
+    centre = c + u * 0.5 * (a.max() + a.min()) + v * 0.5 * (b.max() + b.min())
+    size = (float(a.max() - a.min()), float(b.max() - b.min()))
+    ctx.notes["wall_estimate"] = dict(
+        centre=centre, normal=n, size=size, obstacle_cubes=int(np.sum((pts - c) @ n < -tol))
+    )
+    return Surface(tuple(centre), tuple(u), tuple(v), size, tuple(-n))
+
+
+def run_inspection(
+    seed: int = 0, speed: float = 0.2, standoff: float = 0.8, max_time: float = 400.0
+) -> RunResult:
+    """Visual inspection (3.6.3) of a 2.5 x 1.5 m wall with a box standing out of it:
+    coarse serpentine (rows 0.5 m apart) from twice the standoff, wall fitted from the
+    cube map, fine serpentine (rows 0.25 m apart) at ``standoff`` around the box.
+    Coverage: share of the wall's 5 cm cells (those not behind the box) seen by the
+    camera while in the fine scan at ``standoff`` +- 5 cm."""
+    from mavcore.supervisor.macro import Surface
+    from mavcore.supervisor.tasks import WallInspectionGoal
+    from mavcore.synth.scene import Box, Scene, TexturedPlane
+
+    rng = np.random.default_rng(seed)
+    base = room_scene((0.6, 3.6), (0.3, 0.3, 0.3))  # a small box in a corner, out of the way
+    wall = TexturedPlane(WALL_CENTRE, (0, 1, 0), (0, 0, -1), WALL_SIZE, "brick", 0.8)
+    oy, oz = 2.3 + rng.uniform(-0.2, 0.2), 1.1 + rng.uniform(-0.1, 0.1)
+    bump = Box((3.25, oy, oz), (0.5, 0.4, 0.4), 0.0, "coins", 0.4)
+    scene = Scene(list(base.primitives) + [wall, bump], name="inspection room")
+    wall_id = len(Scene(list(base.primitives)).planes)
+    config = LoopConfig(
+        cubes=CubeConfig(cube_size=0.1, obstacle_threshold=10, max_range=4.5),
+        planner=PlannerConfig(v_max=speed, seed=seed),
+        monitor=MonitorConfig(horizon=2.0),
+    )
+    camera = room_camera()
+    sensor = DepthSensor(scene, camera)
+    start = (0.5, 2.0, 1.0)
+    loop = ClosedLoop(
+        config, start, 0.0, sensor, Mode.HOVER, clearance=lambda p: scene.distance_to_surface(p)
+    )
+    loop.ctx.notes["cube_map"] = loop.cubes
+    cell = 0.05
+    nu, nv = int(round(WALL_SIZE[0] / cell)), int(round(WALL_SIZE[1] / cell))
+    seen = np.zeros((nu, nv), bool)
+
+    def cover(position, yaw):
+        from mavcore.supervisor.sim import camera_pose
+
+        T = camera_pose(position, yaw)
+        hits = scene.raycast(camera, T)
+        mask = hits.surface == wall_id
+        if not mask.any():
+            return
+        pts = camera.depth_to_points(np.where(mask, hits.depth, 0.0).astype(np.float32))
+        pts_w = pts.reshape(-1, 3) @ T[:3, :3].T + T[:3, 3]
+        pts_w = pts_w[mask.ravel()]
+        iu = np.floor((pts_w[:, 1] - (WALL_CENTRE[1] - WALL_SIZE[0] / 2)) / cell).astype(int)
+        iv = np.floor((pts_w[:, 2] - (WALL_CENTRE[2] - WALL_SIZE[1] / 2)) / cell).astype(int)
+        ok = (iu >= 0) & (iu < nu) & (iv >= 0) & (iv < nv)
+        seen[iu[ok], iv[ok]] = True
+
+    guess = Surface(WALL_CENTRE, (0, -1, 0), (0, 0, 1), WALL_SIZE, (-1, 0, 0))
+
+    def fine_estimate(ctx):
+        ctx.notes["fine_scan"] = True
+        return estimate_wall(ctx)
+
+    goal = WallInspectionGoal(
+        view=(WALL_CENTRE[0] - 2 * standoff, WALL_CENTRE[1], WALL_CENTRE[2]),
+        guess=guess,
+        estimate=fine_estimate,
+        standoff=standoff,
+        speed=speed,
+    )
+    rec = _PlanRecorder(loop)
+    loop.ps.submit(goal)
+    next_cover = 0.0
+    while loop.t < max_time:
+        loop.step()
+        rec()
+        if loop.t >= next_cover and loop.cm.mode == Mode.SCAN and loop.ctx.notes.get("fine_scan"):
+            next_cover = loop.t + config.sensor_period
+            p = loop.vehicle.position
+            if abs((WALL_CENTRE[0] - p[0]) - standoff) <= 0.05:
+                cover(p, loop.ts.yaw)
+        if loop.ps.idle:
+            break
+    # cells hidden behind the box do not count
+    us = WALL_CENTRE[1] - WALL_SIZE[0] / 2 + (np.arange(nu) + 0.5) * cell
+    vs = WALL_CENTRE[2] - WALL_SIZE[1] / 2 + (np.arange(nv) + 0.5) * cell
+    U, V = np.meshgrid(us, vs, indexing="ij")
+    hidden = (np.abs(U - oy) < 0.2) & (np.abs(V - oz) < 0.2)
+    coverage = float(seen[~hidden].mean())
+    success = bool(loop.ps.done)
+    result = _result(loop, success, 0.0, rec.paths)
+    result.extra.update(
+        coverage=coverage, wall_estimate=loop.ctx.notes.get("wall_estimate"), bump=(3.25, oy, oz)
+    )
+    return result
