@@ -254,7 +254,9 @@ class Scan(MacroAction):
             FollowPlan(ctx),
             _FaceLazy(ctx, yaw),
             SetMode(ctx, Mode.SCAN),
-            FollowWaypoints(ctx, "Serpentine", lambda c: self.route(c)[1:], self.speed),
+            FollowWaypoints(
+                ctx, "Serpentine", lambda c: self.route(c)[1:], self.speed, hold_yaw=True
+            ),
             SetMode(ctx, Mode.HOVER),
         ]
 
@@ -338,7 +340,9 @@ class Approach(MacroAction):
         front = _v(self.p) - n * self.standoff
         return [
             SetMode(ctx, Mode.APPROACH),
-            FollowWaypoints(ctx, "ApproachWall", front, self.speed, False, None, False),
+            FollowWaypoints(
+                ctx, "ApproachWall", front, self.speed, False, None, False, hold_yaw=True
+            ),
             Hold(ctx, 1.0),
         ]
 
@@ -372,7 +376,9 @@ class UnDock(MacroAction):
         back = lambda c: c.position - n * self.distance  # noqa: E731
         return [
             SetMode(ctx, Mode.UNDOCKING),
-            FollowWaypoints(ctx, "Retreat", back, self.speed, False, None, False, True),
+            FollowWaypoints(
+                ctx, "Retreat", back, self.speed, False, None, False, True, hold_yaw=True
+            ),
             SetMode(ctx, Mode.HOVER),
         ]
 

@@ -112,8 +112,11 @@ class _Tracking(MicroAction):
     def trajectory(self) -> QuinticTrajectory:  # pragma: no cover - abstract
         raise NotImplementedError
 
+    hold_yaw = False  # keep the camera on target_yaw instead of the direction of motion
+
     def start(self) -> None:
         self._traj = self.trajectory()
+        self.ctx.ts.follow_motion = not self.hold_yaw
         self.ctx.ts.follow(self._traj, self.ctx.t)
 
     def update(self) -> Status:
@@ -178,8 +181,10 @@ class FollowWaypoints(_Tracking):
         yaw: float | None = None,
         free_check: bool = True,
         from_vehicle: bool = False,
+        hold_yaw: bool = False,
     ) -> None:
         super().__init__(name, ctx)
+        self.hold_yaw = hold_yaw
         self.waypoints, self.speed, self.monitored = waypoints, speed, monitored
         self.yaw, self.free_check, self.from_vehicle = yaw, free_check, from_vehicle
 

@@ -76,6 +76,7 @@ class TrajectorySupervisor:
         self.yaw_rate = float(yaw_rate)
         self._last_t: float | None = None
         self.look_ahead_turn = 0.5  # m before the goal where the yaw turns to target_yaw
+        self.follow_motion = True  # False: keep target_yaw while moving (scans)
 
     # ------------------------------------------------------------------ sources
     @property
@@ -150,7 +151,8 @@ class TrajectorySupervisor:
         desired = self.target_yaw
         if isinstance(src, QuinticTrajectory):
             to_goal = np.linalg.norm(src.goal - p)
-            if np.linalg.norm(v[:2]) > 0.05 and to_goal > self.look_ahead_turn:
+            moving = np.linalg.norm(v[:2]) > 0.05
+            if self.follow_motion and moving and to_goal > self.look_ahead_turn:
                 desired = float(np.arctan2(v[1], v[0]))
         step = wrap(desired - self.yaw)
         self.yaw = wrap(self.yaw + float(np.clip(step, -self.yaw_rate * dt, self.yaw_rate * dt)))
