@@ -33,6 +33,7 @@ def _register() -> None:
     from mavcore.mapping import cli as mapping_cli
     from mavcore.servo import cli as servo_cli
     from mavcore.slam import cli as slam_cli
+    from mavcore.supervisor import cli as supervisor_cli
     from mavcore.synth import cli as synth_cli
 
     for module in (
@@ -43,6 +44,7 @@ def _register() -> None:
         flow_cli,
         servo_cli,
         fusion_cli,
+        supervisor_cli,
         demo,
         config_commands,
     ):

@@ -37,6 +37,15 @@ def free_trajectory(
     the trajectory is fitted again. The first segment keeps the start velocity, which
     may carry it off the path: that overshoot is checked like the rest."""
     P = np.asarray(waypoints, float)
+    v0 = np.asarray(start_velocity, float).reshape(3)
+    if np.linalg.norm(v0) > 0.05 and len(P) >= 2:
+        # Replanning in flight: carry on along the current velocity for half a second
+        # before turning onto the new path. Without it a first waypoint off to the side
+        # makes the first segment loop out (its start velocity points elsewhere and the
+        # speed limit stretches it in time).
+        q = P[0] + 0.5 * v0
+        if grid.segment_free(P[0], q) and grid.segment_free(q, P[1]):
+            P = np.insert(P, 1, q, axis=0)
     for _ in range(rounds):
         traj = QuinticTrajectory.through(
             P, config.v_max, config.v_min, start_velocity, start_acceleration, t0

@@ -41,16 +41,21 @@ ROOM_TESTS = {
         yaw=0.0,
         target=(2.50, 1.00, 0.75),
         target_yaw=90.0,
-        obstacle=((1.45, 1.00), (0.30, 0.70, 1.60)),
+        obstacle=((1.45, 1.00), (0.30, 0.70, 2.50)),
     ),
     2: dict(
         start=(0.25, 0.70, 0.50),
         yaw=0.0,
         target=(2.50, 3.25, 0.75),
         target_yaw=90.0,
-        obstacle=((1.40, 2.00), (0.50, 0.50, 1.60)),
+        obstacle=((1.40, 2.00), (0.50, 0.50, 2.50)),
     ),
 }
+
+# Flight box of the room runs: below 2 m (the thesis flies at 0.5-0.75 m). With the
+# whole 3 m height the planner, taking unseen space as free, kept trying to climb over
+# the 2.5 m obstacle as its top stayed out of the camera's view.
+ROOM_FLIGHT_BOX = (4.0, 4.0, 2.0)
 
 THESIS_TABLE_3_5 = {  # mean, std, max, min (seconds, metres)
     1: {
@@ -185,6 +190,7 @@ def run_replan(
     shift = along * rng.uniform(-0.1, 0.1) + across * rng.uniform(-0.05, 0.05)
     scene = room_scene((ox + shift[0], oy + shift[1]), size)
     config = LoopConfig(
+        workspace_hi=ROOM_FLIGHT_BOX,
         cubes=CubeConfig(cube_size=0.1, obstacle_threshold=10, max_range=4.5),
         planner=PlannerConfig(method=planner, v_max=v_max, seed=seed),
         monitor=MonitorConfig(horizon=3.0, replan_time=0.3),

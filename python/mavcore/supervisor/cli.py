@@ -1,0 +1,216 @@
+"""``mavcore scenario replan|wide-area|inspection|docking`` (thesis 3.6): closed-loop runs
+of the supervisor and planner, tables with the thesis' values beside ours, metrics.yaml,
+per-run CSV and path plots."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+
+def _progress():
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+    return Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn())
+
+
+def _run_all(label: str, jobs: list, fn):
+    results = []
+    with _progress() as bar:
+        task = bar.add_task(label, total=len(jobs))
+        for job in jobs:
+            results.append(fn(*job))
+            bar.advance(task)
+    return results
+
+
+def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
+    @scenario_app.command("replan")
+    def replan(
+        out: Path = typer.Option(Path("out/replan"), "--out", help="output folder"),
+        runs: int = typer.Option(10, "--runs", min=1, help="runs per test"),
+        seed: int = typer.Option(0, "--seed", help="seed of the first run"),
+        planner: str = typer.Option("dstar_lite", "--planner", help="dstar_lite | rrt_connect"),
+    ) -> None:
+        """Table 3.5: 4x4x3 m room, Tests 1 and 2, hidden obstacle found by the camera."""
+        from mavcore.supervisor.report import (
+            metrics,
+            plot_paths,
+            run_row,
+            stats,
+            write_runs_csv,
+            write_table,
+            write_yaml,
+        )
+        from mavcore.supervisor.scenarios import ROOM_TESTS, THESIS_TABLE_3_5, run_replan
+
+        out.mkdir(parents=True, exist_ok=True)
+        rows, all_metrics = [], {}
+        for test in (1, 2):
+            jobs = [(test, seed + k, planner) for k in range(runs)]
+            res = _run_all(f"Test {test}", jobs, run_replan)
+            per = [run_row(r) for r in res]
+            for q in ("T_p", "T_r", "T_e", "L_p", "N_r"):
+                ours = stats([p[q] for p in per])
+                theirs = THESIS_TABLE_3_5[test].get(q, (None,) * 4)
+                rows.append([f"Test {test}", q, *theirs, *ours])
+            write_runs_csv(out, res, [f"test{test}_seed{seed + k}" for k in range(runs)])
+            (out / "runs.csv").rename(out / f"runs_test{test}.csv")
+            all_metrics[f"test{test}"] = metrics(res)
+            (ox, oy), (sx, sy, _) = ROOM_TESTS[test]["obstacle"]
+            sh = res[0].extra["obstacle_shift_m"]
+            rect = [
+                (ox + sh[0] - sx / 2, oy + sh[1] - sy / 2, ox + sh[0] + sx / 2, oy + sh[1] + sy / 2)
+            ]
+            plot_paths(
+                out / f"paths_test{test}.png",
+                res[0],
+                f"Test {test}: planned and executed (seed {seed})",
+                rect,
+                (0, 4, 0, 4),
+            )
+        cols = [
+            "test",
+            "quantity",
+            "thesis mean",
+            "thesis std",
+            "thesis max",
+            "thesis min",
+            "ours mean",
+            "ours std",
+            "ours max",
+            "ours min",
+        ]
+        md = write_table(
+            out,
+            "table_3_5",
+            cols,
+            rows,
+            "Table 3.5 (times in s, lengths in m; N_r replanning episodes)",
+        )
+        write_yaml(out / "metrics.yaml", all_metrics)
+        typer.echo(md)
+        typer.echo(f"wrote {out}")
+
+    @scenario_app.command("wide-area")
+    def wide_area(
+        out: Path = typer.Option(Path("out/wide-area"), "--out", help="output folder"),
+        runs: int = typer.Option(10, "--runs", min=1, help="runs per case"),
+        seed: int = typer.Option(0, "--seed", help="seed of the first run"),
+        cases: str = typer.Option("LL,LH,HL,HH", "--cases", help="comma-separated cases"),
+        planner: str = typer.Option("dstar_lite", "--planner", help="dstar_lite | rrt_connect"),
+    ) -> None:
+        """Table 3.6: 100x100x50 m, 4 / 9 obstacles, visibility horizon 15 / 25 m."""
+        from mavcore.supervisor.report import (
+            metrics,
+            plot_paths,
+            run_row,
+            stats,
+            write_runs_csv,
+            write_table,
+            write_yaml,
+        )
+        from mavcore.supervisor.scenarios import THESIS_TABLE_3_6, run_wide_area
+
+        out.mkdir(parents=True, exist_ok=True)
+        rows, all_metrics = [], {}
+        for case in [c.strip() for c in cases.split(",") if c.strip()]:
+            if case not in THESIS_TABLE_3_6:
+                raise typer.BadParameter(f"unknown case {case!r} (LL, LH, HL, HH)")
+            res = _run_all(case, [(case, seed + k, planner) for k in range(runs)], run_wide_area)
+            per = [run_row(r) for r in res]
+            for q in ("T_p", "T_r", "T_e", "L_p", "N_r"):
+                m, s, _, _ = stats([p[q] for p in per])
+                rows.append([case, q, *THESIS_TABLE_3_6[case][q], m, s])
+            write_runs_csv(out, res, [f"{case}_seed{seed + k}" for k in range(runs)])
+            (out / "runs.csv").rename(out / f"runs_{case}.csv")
+            all_metrics[case] = metrics(res)
+            boxes = res[0].extra["boxes"]
+            plot_paths(
+                out / f"paths_{case}.png",
+                res[0],
+                f"{case}: planned and executed",
+                boxes[:, [0, 1, 3, 4]],
+                (0, 100, 0, 100),
+            )
+        cols = ["case", "quantity", "thesis mean", "thesis std", "ours mean", "ours std"]
+        md = write_table(
+            out,
+            "table_3_6",
+            cols,
+            rows,
+            "Table 3.6 (times in s, lengths in m; N_r replanning episodes)",
+        )
+        write_yaml(out / "metrics.yaml", all_metrics)
+        typer.echo(md)
+        typer.echo(f"wrote {out}")
+
+    @scenario_app.command("inspection")
+    def inspection(
+        out: Path = typer.Option(Path("out/inspection"), "--out", help="output folder"),
+        runs: int = typer.Option(4, "--runs", min=1, help="runs (speeds 0.1-0.4 m/s cycled)"),
+        seed: int = typer.Option(0, "--seed", help="seed of the first run"),
+    ) -> None:
+        """3.6.3: coarse scan, wall fitted from the cube map, fine serpentine, coverage."""
+        from mavcore.supervisor.report import metrics, plot_paths, write_runs_csv, write_yaml
+        from mavcore.supervisor.scenarios import WALL_CENTRE, WALL_SIZE, run_inspection
+
+        out.mkdir(parents=True, exist_ok=True)
+        speeds = [0.1, 0.2, 0.3, 0.4]
+        jobs = [(seed + k, speeds[k % 4]) for k in range(runs)]
+        res = _run_all("inspection", jobs, run_inspection)
+        write_runs_csv(out, res, [f"seed{s}_v{v}" for s, v in jobs])
+        cov = [r.extra["coverage"] for r in res]
+        data = metrics(
+            res,
+            coverage=float(min(cov)),
+            coverage_mean=float(sum(cov) / len(cov)),
+            speeds=[v for _, v in jobs],
+            wall_estimates=[r.extra["wall_estimate"] for r in res],
+        )
+        write_yaml(out / "metrics.yaml", data)
+        wall = [
+            (
+                WALL_CENTRE[0],
+                WALL_CENTRE[1] - WALL_SIZE[0] / 2,
+                WALL_CENTRE[0] + 0.05,
+                WALL_CENTRE[1] + WALL_SIZE[0] / 2,
+            )
+        ]
+        b = res[0].extra["bump"]
+        wall.append((b[0] - 0.25, b[1] - 0.2, b[0] + 0.25, b[1] + 0.2))
+        plot_paths(out / "paths.png", res[0], "wall inspection (top view)", wall, (0, 4, 0, 4))
+        typer.echo(f"successes {data['successes']}/{len(res)}, coverage min {min(cov):.3f}")
+        typer.echo(f"wrote {out}")
+
+    @scenario_app.command("docking")
+    def docking(
+        out: Path = typer.Option(Path("out/docking"), "--out", help="output folder"),
+        runs: int = typer.Option(3, "--runs", min=1, help="runs"),
+        seed: int = typer.Option(0, "--seed", help="seed of the first run"),
+    ) -> None:
+        """3.6.2: MoveTo(approach), Approach, Dock, Manipulate (write "Hi"), UnDock."""
+        from mavcore.supervisor.report import metrics, plot_paths, write_runs_csv, write_yaml
+        from mavcore.supervisor.scenarios import run_docking
+
+        out.mkdir(parents=True, exist_ok=True)
+        res = _run_all("docking", [(seed + k,) for k in range(runs)], run_docking)
+        write_runs_csv(out, res, [f"seed{seed + k}" for k in range(runs)])
+        approach_s = [r.extra["macro_starts"]["MakeContact"][0] for r in res]
+        data = metrics(
+            res,
+            approach_time_s_mean=float(sum(approach_s) / len(res)),
+            approach_time_s_thesis=25.0,
+            first_planning_s_thesis=0.05,
+            modes=res[0].extra["modes"],
+            max_contact_force_n=[r.extra["max_contact_force_n"] for r in res],
+        )
+        write_yaml(out / "metrics.yaml", data)
+        rects = [(1.0, 1.8, 2.0, 1.9), (0.9 - 0.175, 1.0 - 0.175, 0.9 + 0.175, 1.0 + 0.175)]
+        plot_paths(out / "paths.png", res[0], "docking (top view)", rects, (0, 4, 0, 4))
+        typer.echo(
+            f"successes {data['successes']}/{len(res)}, approach "
+            f"{data['approach_time_s_mean']:.1f} s (thesis about 25 s)"
+        )
+        typer.echo(f"wrote {out}")

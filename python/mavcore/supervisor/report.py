@@ -1,0 +1,163 @@
+"""Tables (markdown + CSV, thesis beside ours), metrics.yaml and path plots of the
+case-study scenarios."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from mavcore.supervisor.scenarios import RunResult
+
+
+def run_row(r: RunResult) -> dict[str, float]:
+    """Per-run quantities in the thesis' units: T_p, T_r (total per run), T_e in s, L_p in
+    m, N_r replanning episodes."""
+    return {
+        "T_p": float(np.sum(r.planning_ms)) / 1e3,
+        "T_r": float(np.sum(r.replanning_ms)) / 1e3,
+        "T_e": r.execution_time_s,
+        "L_p": r.path_length_m,
+        "N_r": float(r.replans),
+    }
+
+
+def stats(values: Sequence[float]) -> tuple[float, float, float, float]:
+    v = np.asarray(values, float)
+    return float(v.mean()), float(v.std()), float(v.max()), float(v.min())
+
+
+def metrics(results: Sequence[RunResult], **extra) -> dict:
+    """The metrics.yaml fields (times of single planning / replanning calls in ms)."""
+    plans = np.concatenate([r.planning_ms for r in results] + [[]])
+    replans = np.concatenate([r.replanning_ms for r in results] + [[]])
+
+    def p95(x):
+        return float(np.percentile(x, 95)) if len(x) else None
+
+    out = {
+        "runs": len(results),
+        "successes": int(sum(r.success for r in results)),
+        "collisions": int(sum(r.collisions for r in results)),
+        "min_clearance_m": float(min(r.min_clearance_m for r in results)),
+        "planning_ms_p95": p95(plans),
+        "replanning_ms_p95": p95(replans),
+        "replans_mean": float(np.mean([r.replans for r in results])),
+        "path_length_m_mean": float(np.mean([r.path_length_m for r in results])),
+        "execution_time_s_mean": float(np.mean([r.execution_time_s for r in results])),
+        "brakes": int(sum(r.brakes for r in results)),
+        "escapes": int(sum(r.escapes for r in results)),
+    }
+    out.update(extra)
+    return out
+
+
+def write_yaml(path: Path, data: dict) -> None:
+    import yaml
+
+    def plain(x):
+        if isinstance(x, dict):
+            return {k: plain(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [plain(v) for v in x]
+        if isinstance(x, np.generic):
+            return x.item()
+        if isinstance(x, np.ndarray):
+            return x.tolist()
+        return x
+
+    path.write_text(yaml.safe_dump(plain(data), sort_keys=False))
+
+
+def write_table(out: Path, name: str, columns: list[str], rows: list[list], caption: str):
+    """``name``.md (a markdown table under ``caption``) and ``name``.csv."""
+
+    def fmt(v):
+        if v is None or (isinstance(v, float) and np.isnan(v)):
+            return "-"
+        return f"{v:.3f}" if isinstance(v, float) else str(v)
+
+    md = [caption, "", "| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    md += ["| " + " | ".join(fmt(v) for v in row) + " |" for row in rows]
+    (out / f"{name}.md").write_text("\n".join(md) + "\n")
+    csv = [",".join(columns)] + [",".join(fmt(v) for v in row) for row in rows]
+    (out / f"{name}.csv").write_text("\n".join(csv) + "\n")
+    return "\n".join(md)
+
+
+def write_runs_csv(out: Path, results: Sequence[RunResult], labels: Sequence[str]) -> None:
+    cols = [
+        "run",
+        "success",
+        "collisions",
+        "min_clearance_m",
+        "T_p",
+        "T_r",
+        "N_r",
+        "T_e",
+        "L_p",
+        "brakes",
+        "escapes",
+    ]
+    lines = [",".join(cols)]
+    for label, r in zip(labels, results):
+        row = run_row(r)
+        vals = [
+            label,
+            int(r.success),
+            r.collisions,
+            f"{r.min_clearance_m:.4f}",
+            f"{row['T_p']:.5f}",
+            f"{row['T_r']:.5f}",
+            r.replans,
+            f"{r.execution_time_s:.2f}",
+            f"{r.path_length_m:.3f}",
+            r.brakes,
+            r.escapes,
+        ]
+        lines.append(",".join(str(v) for v in vals))
+    (out / "runs.csv").write_text("\n".join(lines) + "\n")
+
+
+def plot_paths(path: Path, result: RunResult, title: str, obstacles=None, extent=None) -> Path:
+    """Top view: the first planned trajectory (green, dashed), the replanned ones (light),
+    the executed track (blue); ``obstacles`` as (lo_x, lo_y, hi_x, hi_y) rectangles."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Rectangle
+
+    fig, ax = plt.subplots(figsize=(6, 6))
+    for rect in obstacles if obstacles is not None else []:
+        x0, y0, x1, y1 = rect
+        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, color="0.6", alpha=0.8))
+    for i, p in enumerate(result.planned):
+        if i == 0:
+            ax.plot(p[:, 0], p[:, 1], "g--", lw=1.5, label="first plan")
+        else:
+            ax.plot(
+                p[:, 0],
+                p[:, 1],
+                color="tab:green",
+                alpha=0.25,
+                lw=0.8,
+                label="replanned" if i == 1 else None,
+            )
+    if result.track is not None and len(result.track):
+        ax.plot(result.track[:, 1], result.track[:, 2], "b-", lw=1.5, label="executed")
+        ax.plot(*result.track[0, 1:3], "ko", label="start")
+        ax.plot(*result.track[-1, 1:3], "k*", ms=10, label="end")
+    if extent is not None:
+        ax.set_xlim(extent[0], extent[1])
+        ax.set_ylim(extent[2], extent[3])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title)
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
