@@ -115,15 +115,49 @@ const std::array<DStarLite::Move, 26>& DStarLite::Moves() {
   return moves;
 }
 
+namespace {
+// Bit of neighbour (dx, dy, dz) in a cell's 3x3x3 neighbourhood word.
+constexpr int NeighbourBit(int dx, int dy, int dz) { return (dx + 1) * 9 + (dy + 1) * 3 + dz + 1; }
+
+// Per move: the neighbourhood cells that must be free (the block the move spans,
+// its two ends included), as a 27-bit word.
+const std::array<uint32_t, 26>& RequiredFree() {
+  static const std::array<uint32_t, 26> required = [] {
+    std::array<uint32_t, 26> r{};
+    int k = 0;
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz) {
+          if (dx == 0 && dy == 0 && dz == 0) continue;
+          uint32_t bits = 0;
+          for (int ix = std::min(0, dx); ix <= std::max(0, dx); ++ix)
+            for (int iy = std::min(0, dy); iy <= std::max(0, dy); ++iy)
+              for (int iz = std::min(0, dz); iz <= std::max(0, dz); ++iz)
+                bits |= 1u << NeighbourBit(ix, iy, iz);
+          r[k++] = bits;
+        }
+    return r;
+  }();
+  return required;
+}
+}  // namespace
+
 uint32_t DStarLite::MoveMask(int u) const {
   if (mask_known_[u]) return move_mask_[u];
+  // One look at the 27 cells around u (outside the grid counts as blocked), then every
+  // move is a word test: the same rule as MoveCost, an order of magnitude cheaper.
   const Cell c = CellOf(u);
+  uint32_t blocked = 0;
+  for (int dx = -1; dx <= 1; ++dx)
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dz = -1; dz <= 1; ++dz) {
+        const Cell n{c[0] + dx, c[1] + dy, c[2] + dz};
+        if (!Inside(n) || blocked_[Index(n)]) blocked |= 1u << NeighbourBit(dx, dy, dz);
+      }
   uint32_t bits = 0;
-  const auto& moves = Moves();
-  for (int k = 0; k < 26; ++k) {
-    const Cell n{c[0] + moves[k].d[0], c[1] + moves[k].d[1], c[2] + moves[k].d[2]};
-    if (Inside(n) && std::isfinite(MoveCost(c, n))) bits |= 1u << k;
-  }
+  const auto& required = RequiredFree();
+  for (int k = 0; k < 26; ++k)
+    if ((blocked & required[k]) == 0) bits |= 1u << k;
   move_mask_[u] = bits;
   mask_known_[u] = 1;
   return bits;
