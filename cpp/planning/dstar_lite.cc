@@ -27,7 +27,7 @@ DStarLite::DStarLite(int nx, int ny, int nz, std::vector<uint8_t> blocked)
   MAVCORE_CHECK(
       blocked_.size() == size_t(nx) * ny * nz,
       "blocked mask has " << blocked_.size() << " cells, the grid " << size_t(nx) * ny * nz);
-  Reset();
+  // The search arrays are allocated by SetGoal (without a goal only line-of-sight queries).
 }
 
 bool DStarLite::Inside(const Cell& c) const {
