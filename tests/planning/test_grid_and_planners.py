@@ -118,6 +118,7 @@ def test_grid_planner_repairs_its_search_when_an_obstacle_appears():
 
 
 def test_planners_refuse_blocked_endpoints():
+    pytest.importorskip("ompl", reason="OMPL wheels need Python >= 3.10")
     obstacles = np.zeros((10, 10, 10), bool)
     obstacles[5, 5, 5] = True
     grid = PlanningGrid.from_mask(obstacles, [0, 0, 0], 0.1)
@@ -129,6 +130,7 @@ def test_planners_refuse_blocked_endpoints():
 
 
 def test_rrt_connect_path_is_collision_free_around_a_wall():
+    pytest.importorskip("ompl", reason="OMPL wheels need Python >= 3.10")
     obstacles = np.zeros((40, 40, 30), bool)
     obstacles[12:16, 0:30, 0:25] = True  # a wall with a gap at large y and above
     grid = PlanningGrid.from_mask(obstacles, [0, 0, 0], 0.1)

@@ -114,9 +114,14 @@ class SamplingPlanner:
         self.seed = seed
 
     def plan(self, grid: PlanningGrid, start: ArrayLike, goal: ArrayLike) -> PlannedPath:
-        from ompl import base as ob
-        from ompl import geometric as og
-        from ompl import util as ou
+        try:
+            from ompl import base as ob
+            from ompl import geometric as og
+            from ompl import util as ou
+        except ImportError as exc:  # the wheels need Python >= 3.10
+            raise PlanningError(
+                f"RRT-Connect needs OMPL (pip install ompl): {exc}; use method dstar_lite"
+            ) from None
 
         t0 = time.perf_counter()
         start = np.asarray(start, float).reshape(3)

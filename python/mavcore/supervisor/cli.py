@@ -157,7 +157,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         from mavcore.supervisor.scenarios import WALL_CENTRE, WALL_SIZE, run_inspection
 
         out.mkdir(parents=True, exist_ok=True)
-        speeds = [0.1, 0.2, 0.3, 0.4]
+        speeds = [0.4, 0.3, 0.2, 0.1]
         jobs = [(seed + k, speeds[k % 4]) for k in range(runs)]
         res = _run_all("inspection", jobs, run_inspection)
         write_runs_csv(out, res, [f"seed{s}_v{v}" for s, v in jobs])
