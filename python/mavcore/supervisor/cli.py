@@ -207,7 +207,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
             max_contact_force_n=[r.extra["max_contact_force_n"] for r in res],
         )
         write_yaml(out / "metrics.yaml", data)
-        rects = [(1.0, 1.8, 2.0, 1.9), (0.9 - 0.175, 1.0 - 0.175, 0.9 + 0.175, 1.0 + 0.175)]
+        rects = [(1.0, 1.8, 2.0, 1.9), (0.65, 0.85, 0.95, 1.15)]
         plot_paths(out / "paths.png", res[0], "docking (top view)", rects, (0, 4, 0, 4))
         typer.echo(
             f"successes {data['successes']}/{len(res)}, approach "

@@ -354,7 +354,9 @@ def run_docking(seed: int = 0, v_max: float = 0.3, max_time: float = 200.0) -> R
     from mavcore.synth.scene import Box
 
     rng = np.random.default_rng(seed)
-    scene = room_scene((0.9 + rng.uniform(-0.05, 0.05), 1.0), (0.35, 0.35, 1.2))
+    # the box's grown volume covers the straight line to the approach point and ends one
+    # cube before that point (x fixed: a shift of a cube would put the point inside it)
+    scene = room_scene((0.8, 1.0 + rng.uniform(-0.05, 0.05)), (0.3, 0.3, 1.2))
     panel = Box((1.5, 1.85, 0.75), (1.0, 0.1, 1.5), 0.0, "text", 0.5)
     from mavcore.synth.scene import Scene
 
