@@ -8,6 +8,7 @@ starts: a fine scan is shaped by the wall the coarse scan estimated.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from typing import Union
 
@@ -145,15 +146,40 @@ class _Tracking(MicroAction):
         t_switch = ctx.t + ctx.monitor.config.replan_time
         p, v, a = traj.state(t_switch)
         try:
-            plan = ctx.planner.plan(ctx.grid(), p, traj.goal, v, a, t_switch)
+            if self.keep_waypoints:
+                new_traj, ms = self._replan_through(traj, t_switch, p, v, a)
+            else:
+                plan = ctx.planner.plan(ctx.grid(), p, traj.goal, v, a, t_switch)
+                new_traj, ms = plan.trajectory, plan.total_ms
+                ctx.plan = plan
         except PlanningError as exc:
             ctx.log(self.name, f"replanning failed: {exc}")
             return self.fail("no_path")
-        ctx.replanning_ms.append(plan.total_ms)
-        ctx.plan = plan
-        ctx.ts.follow(plan.trajectory, ctx.t)
-        ctx.log(self.name, f"replanned in {plan.total_ms:.1f} ms")
+        ctx.replanning_ms.append(ms)
+        ctx.ts.follow(new_traj, ctx.t)
+        ctx.log(self.name, f"replanned in {ms:.1f} ms")
         return None
+
+    keep_waypoints = False  # a waypoint route (scan rows) keeps its remaining waypoints
+
+    def _replan_through(self, traj, t_switch, p, v, a):
+        """A path to the next free waypoint still ahead, then the remaining ones."""
+        t0 = time.perf_counter()
+        grid = self.ctx.grid()
+        seg = int(
+            np.clip(
+                np.searchsorted(traj.knots, t_switch, side="right") - 1, 0, len(traj.waypoints) - 2
+            )
+        )
+        rest = traj.waypoints[seg + 1 :]
+        rest = rest[grid.is_free(rest)]
+        if len(rest) == 0:
+            raise PlanningError("no free waypoint left on the route")
+        path = self.ctx.planner.planner.plan(grid, p, rest[0])
+        pts = np.vstack([path.waypoints, rest[1:]])
+        cfg = self.ctx.planner.config.model_copy(update={"v_max": traj.v_max, "v_min": 0.0})
+        new = free_trajectory(pts, grid, cfg, v, a, t_switch)
+        return new, 1e3 * (time.perf_counter() - t0)
 
 
 class FollowPlan(_Tracking):
@@ -185,6 +211,7 @@ class FollowWaypoints(_Tracking):
     ) -> None:
         super().__init__(name, ctx)
         self.hold_yaw = hold_yaw
+        self.keep_waypoints = True
         self.waypoints, self.speed, self.monitored = waypoints, speed, monitored
         self.yaw, self.free_check, self.from_vehicle = yaw, free_check, from_vehicle
 

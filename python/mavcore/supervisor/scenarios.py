@@ -434,10 +434,19 @@ def estimate_wall(ctx, lo=(2.6, 0.3, 0.3), hi=(4.0, 3.7, 2.4), tol: float = 0.12
         keep = np.abs(d) < tol
         # the wall is the far plane: cubes in front of it are things on it
         keep &= d > -tol
+    inl = pts[keep]
+    cloud = ctx.notes.get("last_cloud")
+    if cloud is not None and cloud() is not None:
+        # Cube centres place the plane only to half a cube (a wall on a cube boundary
+        # lands on either side); the last depth cloud's points near that plane give it
+        # to the sensor's accuracy, which a fine scan at +- 5 cm needs.
+        q = cloud().points.astype(float)
+        near = np.abs((q - c) @ n) < tol
+        if near.sum() >= 100:  # offset only (median: points of things on the wall)
+            c = c + n * float(np.median((q[near] - c) @ n))
     u = np.cross([0.0, 0.0, 1.0], -n)
     u /= np.linalg.norm(u)
     v = np.cross(-n, u)
-    inl = pts[keep]
     a, b = (inl - c) @ u, (inl - c) @ v
     centre = c + u * 0.5 * (a.max() + a.min()) + v * 0.5 * (b.max() + b.min())
     size = (float(a.max() - a.min()), float(b.max() - b.min()))
@@ -478,6 +487,7 @@ def run_inspection(
         config, start, 0.0, sensor, Mode.HOVER, clearance=lambda p: scene.distance_to_surface(p)
     )
     loop.ctx.notes["cube_map"] = loop.cubes
+    loop.ctx.notes["last_cloud"] = lambda: sensor.last_cloud
     cell = 0.05
     nu, nv = int(round(WALL_SIZE[0] / cell)), int(round(WALL_SIZE[1] / cell))
     seen = np.zeros((nu, nv), bool)

@@ -59,6 +59,7 @@ class DepthSensor:
         self._render = render_depth
         self.scene, self.camera, self.max_range = scene, camera, max_range
         self.frames = 0
+        self.last_cloud: PointCloud | None = None
 
     def observe(self, cubes: CubeMap, position: FloatArray, yaw: float, t: float) -> bool:
         T = camera_pose(position, yaw)
@@ -67,6 +68,7 @@ class DepthSensor:
         cloud = depth_to_cloud(depth, self.camera, T, None, SubsamplingConfig(enabled=False))
         cubes.insert(cloud, t)
         self.frames += 1
+        self.last_cloud = cloud
         return len(cloud) > 0
 
 
