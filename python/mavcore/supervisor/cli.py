@@ -9,15 +9,11 @@ from pathlib import Path
 import typer
 
 
-def _progress():
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
-
-    return Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn())
-
-
 def _run_all(label: str, jobs: list, fn):
+    from mavcore.report import progress_bar
+
     results = []
-    with _progress() as bar:
+    with progress_bar() as bar:
         task = bar.add_task(label, total=len(jobs))
         for job in jobs:
             results.append(fn(*job))

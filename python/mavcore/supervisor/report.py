@@ -1,5 +1,5 @@
 """Tables (markdown + CSV, thesis beside ours), metrics.yaml and path plots of the
-case-study scenarios."""
+case-study scenarios (on the shared :mod:`mavcore.report` helpers)."""
 
 from __future__ import annotations
 
@@ -71,19 +71,14 @@ def write_yaml(path: Path, data: dict) -> None:
 
 
 def write_table(out: Path, name: str, columns: list[str], rows: list[list], caption: str):
-    """``name``.md (a markdown table under ``caption``) and ``name``.csv."""
+    """``name``.md and ``name``.csv (the project's :class:`~mavcore.report.TableData`);
+    returns the markdown."""
+    from mavcore.report import TableData, format_value
 
-    def fmt(v):
-        if v is None or (isinstance(v, float) and np.isnan(v)):
-            return "-"
-        return f"{v:.3f}" if isinstance(v, float) else str(v)
-
-    md = [caption, "", "| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
-    md += ["| " + " | ".join(fmt(v) for v in row) + " |" for row in rows]
-    (out / f"{name}.md").write_text("\n".join(md) + "\n")
-    csv = [",".join(columns)] + [",".join(fmt(v) for v in row) for row in rows]
-    (out / f"{name}.csv").write_text("\n".join(csv) + "\n")
-    return "\n".join(md)
+    cells = [[format_value(v, ".3f") for v in row] for row in rows]
+    table = TableData(name, caption, columns, cells)
+    table.write(out)
+    return table.markdown()
 
 
 def write_runs_csv(out: Path, results: Sequence[RunResult], labels: Sequence[str]) -> None:
@@ -123,11 +118,11 @@ def write_runs_csv(out: Path, results: Sequence[RunResult], labels: Sequence[str
 def plot_paths(path: Path, result: RunResult, title: str, obstacles=None, extent=None) -> Path:
     """Top view: the first planned trajectory (green, dashed), the replanned ones (light),
     the executed track (blue); ``obstacles`` as (lo_x, lo_y, hi_x, hi_y) rectangles."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.patches import Rectangle
+
+    from mavcore.report import pyplot
+
+    plt = pyplot()
 
     fig, ax = plt.subplots(figsize=(6, 6))
     for rect in obstacles if obstacles is not None else []:
