@@ -27,7 +27,7 @@ def test_cli_writes_a_tum_folder(tmp_path: Path) -> None:
         "synth.yaml",
     ):
         assert (out / name).is_file(), name
-    assert len(list((out / "rgb").glob("*.png"))) == 2
+    assert len(list((out / "rgb").glob("*.jpg"))) == 2  # JPEG colour, as 7-Scenes
     assert (out / "overview.png").stat().st_size > 10_000
     assert f"wrote {out}" in result.output
     assert len(list((out / "depth").glob("*.png"))) == 2
@@ -83,7 +83,14 @@ def test_cli_recipe_reproduces_a_sequence_byte_for_byte(tmp_path: Path) -> None:
 def test_cli_recipe_refuses_options_it_would_ignore(tmp_path: Path) -> None:
     recipe = tmp_path / "recipe.yaml"
     recipe.write_text("preset: xyz\nn_frames: 1\n")
-    for extra in (["--no-noise"], ["--camera", "freiburg1"], ["--motion-blur", "0.01"], ["mav"]):
+    for extra in (
+        ["--no-noise"],
+        ["--camera", "freiburg1"],
+        ["--motion-blur", "0.01"],
+        ["--jpeg-quality", "90"],
+        ["--no-auto-exposure"],
+        ["mav"],
+    ):
         result = CliRunner().invoke(
             app, ["synth", *extra, "--recipe", str(recipe), "-o", str(tmp_path / "out")]
         )

@@ -198,14 +198,16 @@ def test_presets_stay_in_the_room_clear_of_obstacles(name: str) -> None:
     preset = PRESETS[name]
     scene = preset.make_scene()
     (lo, hi) = scene.bounds
-    for traj in preset.make_trajectories():
+    seeds = range(5) if name == "kidnap" else [0]  # kidnap: every seed another target
+    for traj in [traj for seed in seeds for traj in preset.make_trajectories(seed)]:
         t = np.linspace(0.0, preset.default_frames / 30.0 + 0.5, 2000)
         cams = traj.camera_poses(t)[:, :3, 3]
         assert np.all((cams > lo + 0.3) & (cams < hi - 0.3))
         assert scene.distance_to_surface(cams).min() > 0.35
-        # Thesis 3.4 flight limits: speed <= 0.6 m/s, acceleration <= 0.8 m/s^2.
-        assert np.linalg.norm(traj.positions(t, 1), axis=1).max() <= 0.6
-        assert np.linalg.norm(traj.positions(t, 2), axis=1).max() <= 0.8
+        # Quadrotors keep thesis 3.4's flight limits (0.6 m/s, 0.8 m/s^2), hand-held
+        # presets a hand's (1 m/s, 3 m/s^2; kidnap's carry under cover more).
+        assert np.linalg.norm(traj.positions(t, 1), axis=1).max() <= preset.max_speed_m_s
+        assert np.linalg.norm(traj.positions(t, 2), axis=1).max() <= preset.max_acceleration_m_s2
 
 
 def test_bad_folders_are_reported(tmp_path: Path) -> None:

@@ -11,10 +11,12 @@ cast exactly (:func:`render_rgbd`); analytic trajectories give exact IMU reading
 >>> scene = load_scene(seq)
 """
 
+from mavcore.synth.colour import AutoExposureModel
 from mavcore.synth.imu import ImuModel, ImuSamples, simulate_imu
+from mavcore.synth.kinect import KinectModel, kinect_depth, register_depth
 from mavcore.synth.presets import PRESETS, Preset, get_preset, lab_scene
-from mavcore.synth.render import KinectModel, kinect_depth, render_depth, render_rgbd
-from mavcore.synth.scene import Box, Cylinder, RayHits, Scene, TexturedPlane
+from mavcore.synth.render import render_depth, render_rgbd
+from mavcore.synth.scene import Box, Cylinder, Material, RayHits, Scene, TexturedPlane
 from mavcore.synth.sequence import (
     SynthConfig,
     default_sequence,
@@ -26,12 +28,14 @@ from mavcore.synth.sequence import (
 from mavcore.synth.trajectory import Const, MinJerkStep, RigidTrajectory, Signal, Sine
 
 __all__ = [
+    "AutoExposureModel",
     "Box",
     "Const",
     "Cylinder",
     "ImuModel",
     "ImuSamples",
     "KinectModel",
+    "Material",
     "MinJerkStep",
     "PRESETS",
     "Preset",
@@ -50,6 +54,7 @@ __all__ = [
     "load_scene",
     "load_trajectory",
     "read_recipe",
+    "register_depth",
     "render_depth",
     "render_rgbd",
     "simulate_imu",

@@ -2,7 +2,9 @@
 
 Three primitives build every scene: :class:`TexturedPlane` (a rectangle: room walls,
 floor, ceiling, posters, rugs), :class:`Box` (six outward-facing rectangles, turned
-about the vertical) and :class:`Cylinder` (vertical, with caps). A :class:`Scene`
+about the vertical) and :class:`Cylinder` (vertical, with caps). Each carries a
+:class:`Material`: how bright and how textured it looks to the colour camera, and how it
+returns the Kinect's infrared pattern (dark and shiny surfaces give no depth). A :class:`Scene`
 compiles them into flat arrays so that one camera frame is cast with a handful of
 vectorized numpy operations per surface, restricted to the pixels inside the surface's
 projected bounding box.
@@ -46,6 +48,38 @@ def _unit(v: ArrayLike) -> NDArray[np.float64]:
 
 
 @dataclass(frozen=True)
+class Material:
+    """Reflectance of a surface for the colour camera and for the Kinect's IR projector.
+
+    ``albedo`` scales the photograph's colours (a dark surface: 0.1-0.3); ``contrast``
+    scales the texture about its mean colour (a weakly textured painted wall or
+    whiteboard: 0.05-0.2). ``ir_reflectance`` is the diffuse reflectance at the
+    projector's 830 nm (white paint about 0.8, black plastic or fabric 0.03-0.08): the
+    returned pattern weakens with it and with distance squared, and the Kinect reads
+    nothing where it is too weak. ``specular`` is the share of light reflected as a
+    mirror lobe of half-width ``gloss_deg``: it is lost to the diffuse return, and within
+    the lobe (the ray nearly along the normal, as projector and camera sit side by side)
+    the mirrored pattern saturates the IR camera, again without a reading."""
+
+    albedo: float = 1.0
+    contrast: float = 1.0
+    ir_reflectance: float = 0.8
+    specular: float = 0.0
+    gloss_deg: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("albedo", "contrast", "ir_reflectance", "specular"):
+            value = getattr(self, name)
+            if not 0.0 <= value <= (1.0 if name == "specular" else 2.0):
+                raise ValueError(f"material {name} out of range, got {value}")
+        if not 0.0 <= self.gloss_deg < 90.0:
+            raise ValueError(f"material gloss_deg must be in [0, 90), got {self.gloss_deg}")
+
+
+MATTE = Material()
+
+
+@dataclass(frozen=True)
 class TexturedPlane:
     """A textured rectangle.
 
@@ -63,6 +97,7 @@ class TexturedPlane:
     texture: str = "brick"
     tile: float | None = 1.0
     two_sided: bool = True
+    material: Material = MATTE
 
     def __post_init__(self) -> None:
         ex, ey = _unit(self.x_axis), _unit(self.y_axis)
@@ -94,6 +129,7 @@ class Box:
     yaw: float = 0.0
     texture: str = "coins"
     tile: float | None = 0.5
+    material: Material = MATTE
 
     def __post_init__(self) -> None:
         if min(self.size) <= 0:
@@ -118,7 +154,14 @@ class Box:
         ]
         return [
             TexturedPlane(
-                tuple(p), tuple(u), tuple(v), size, self.texture, self.tile, two_sided=False
+                tuple(p),
+                tuple(u),
+                tuple(v),
+                size,
+                self.texture,
+                self.tile,
+                two_sided=False,
+                material=self.material,
             )
             for p, u, v, size in specs
         ]
@@ -133,6 +176,7 @@ class Cylinder:
     height: float
     texture: str = "rocket"
     tile: float | None = 0.6
+    material: Material = MATTE
 
     def __post_init__(self) -> None:
         if self.radius <= 0 or self.height <= 0:
@@ -166,6 +210,7 @@ class _Surface:
     texture: Texture
     s_per_m: float  # photo widths per metre along the surface's first axis
     t_per_m: float
+    material: Material = MATTE
 
 
 class Scene:
@@ -213,14 +258,16 @@ class Scene:
             self._plane_shade[i] = _AMBIENT + (1 - _AMBIENT) * (
                 abs(cos_light) if p.two_sided else max(cos_light, 0.0)
             )
-            self.surfaces.append(self._surface(p.texture, p.tile, p.size))
+            self.surfaces.append(self._surface(p.texture, p.tile, p.size, p.material))
         # Each cylinder adds two surfaces: its side, then its two caps.
         for cyl in self.cylinders:
             self.surfaces.append(
-                self._surface(cyl.texture, cyl.tile, (2 * np.pi * cyl.radius, cyl.height))
+                self._surface(
+                    cyl.texture, cyl.tile, (2 * np.pi * cyl.radius, cyl.height), cyl.material
+                )
             )
             self.surfaces.append(
-                self._surface(cyl.texture, cyl.tile, (2 * cyl.radius, 2 * cyl.radius))
+                self._surface(cyl.texture, cyl.tile, (2 * cyl.radius, 2 * cyl.radius), cyl.material)
             )
         corners = np.concatenate(
             [self._corners.reshape(-1, 3)] + [self._cylinder_corners(c) for c in self.cylinders]
@@ -228,12 +275,28 @@ class Scene:
         self.bounds = np.stack([corners.min(axis=0), corners.max(axis=0)])
 
     @staticmethod
-    def _surface(texture: str, tile: float | None, size: tuple[float, float]) -> _Surface:
+    def _surface(
+        texture: str, tile: float | None, size: tuple[float, float], material: Material
+    ) -> _Surface:
         tex = photo_texture(texture)
         h, w = tex.shape
         if tile is None:
-            return _Surface(tex, 1.0 / size[0], 1.0 / size[1])
-        return _Surface(tex, 1.0 / tile, w / (tile * h))
+            return _Surface(tex, 1.0 / size[0], 1.0 / size[1], material)
+        return _Surface(tex, 1.0 / tile, w / (tile * h), material)
+
+    def material_maps(self, surface: NDArray[np.int32]) -> dict[str, NDArray[np.float32]]:
+        """Per-pixel material properties (``ir_reflectance``, ``specular``, ``gloss_deg``)
+        of a :attr:`RayHits.surface` image; zero where nothing is hit."""
+        table = np.zeros((len(self.surfaces) + 1, 3), np.float32)  # last row: no surface
+        for i, surf in enumerate(self.surfaces):
+            m = surf.material
+            table[i] = (m.ir_reflectance, m.specular, m.gloss_deg)
+        rows = table[np.where(surface >= 0, surface, len(self.surfaces))]
+        return {
+            "ir_reflectance": rows[..., 0],
+            "specular": rows[..., 1],
+            "gloss_deg": rows[..., 2],
+        }
 
     @staticmethod
     def _cylinder_corners(cyl: Cylinder) -> NDArray[np.float64]:

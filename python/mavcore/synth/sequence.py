@@ -4,13 +4,16 @@ recipe (``synth.yaml``) to rebuild the scene and the analytic trajectory.
 Folder layout (one per vehicle; ``two_vehicles`` writes ``vehicle1/`` and ``vehicle2/``
 under the output folder):
 
-- ``rgb/*.png``, ``rgb.txt``; ``depth/*.png`` (16-bit, 5000 units per metre, 0 = no
-  reading), ``depth.txt`` with stamps a few ms after the RGB ones, as from a Kinect;
+- ``rgb/*.jpg`` (``*.png`` with ``jpeg_quality: 0``), ``rgb.txt``; ``depth/*.png``
+  (16-bit, 5000 units per metre, 0 = no reading), ``depth.txt`` with stamps a few ms
+  after the RGB ones, as from a Kinect;
 - ``groundtruth.txt``: T_world_cam at the IMU rate (TUM format);
 - ``imu.txt``: ``timestamp gx gy gz ax ay az`` (body frame, specific force with
   gravity); ``accelerometer.txt``: ``timestamp ax ay az``, the same accelerometer in
   camera axes; ``imu_bias.txt``: the true biases; ``imu.yaml``: noise model, T_cam_imu;
-- ``camera.yaml`` (:meth:`PinholeCamera.to_yaml`) and ``synth.yaml`` (the recipe).
+- ``camera.yaml`` (:meth:`PinholeCamera.to_yaml`) and ``synth.yaml`` (the recipe);
+- ``kidnap.yaml`` for a preset with a blackout: the covered frames, the first frame
+  after them and the poses before and after (:data:`KIDNAP_FILE`).
 """
 
 from __future__ import annotations
@@ -19,9 +22,8 @@ import hashlib
 import os
 import shutil
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, Literal, Optional
 
-import cv2
 import numpy as np
 import yaml
 from pydantic import Field, ValidationError, model_validator
@@ -29,18 +31,26 @@ from pydantic import Field, ValidationError, model_validator
 from mavcore.camera import PinholeCamera
 from mavcore.config import ConfigModel, read_yaml
 from mavcore.errors import DataFormatError
-from mavcore.geometry import invert_pose
+from mavcore.geometry import invert_pose, rotation_angle
 from mavcore.io.images import write_depth_png
 from mavcore.io.trajectory import write_tum_trajectory
 from mavcore.paths import PACKAGE_DIR, cache_dir, project_root
+from mavcore.synth.colour import (
+    AutoExposure,
+    AutoExposureModel,
+    blur_samples,
+    encode_rgb,
+    exposure_flow,
+    flow_motion_blur,
+    luma_mean,
+    sensor_noise,
+)
 from mavcore.synth.imu import ImuModel, simulate_imu
-from mavcore.synth.presets import get_preset
+from mavcore.synth.kinect import KinectModel, kinect_depth, register_depth
+from mavcore.synth.presets import Preset, get_preset
 from mavcore.synth.render import (
-    KinectModel,
-    add_image_noise,
     blur,
     depth_or_zero,
-    kinect_depth,
     render_hits,
     render_rgb_motion_blur,
     to_uint8,
@@ -49,8 +59,9 @@ from mavcore.synth.scene import Scene
 from mavcore.synth.trajectory import RigidTrajectory
 
 # Recorded in synth.yaml; bump when the output format changes.
-GENERATOR_VERSION = 1
+GENERATOR_VERSION = 2
 RECIPE_FILE = "synth.yaml"
+KIDNAP_FILE = "kidnap.yaml"
 
 
 class CameraSpec(ConfigModel):
@@ -97,7 +108,9 @@ class CameraSpec(ConfigModel):
 class SynthConfig(ConfigModel):
     """The recipe of a synthetic sequence; stored as ``synth.yaml`` in its folder."""
 
-    preset: str = Field("xyz", description="trajectory preset: xyz, floor, mav, two_vehicles")
+    preset: str = Field(
+        "xyz", description="trajectory preset: xyz, floor, mav, two_vehicles, handheld, kidnap"
+    )
     seed: int = Field(0, ge=0, description="seed of every random draw (noise, timestamp jitter)")
     n_frames: Optional[int] = Field(  # noqa: UP007 (pydantic evaluates it on Python 3.9)
         None, gt=0, description="RGB-D frames per vehicle (None: the preset's)"
@@ -115,13 +128,27 @@ class SynthConfig(ConfigModel):
     kinect_noise: bool = Field(True, description="apply the structured-light depth model")
     kinect: KinectModel = Field(default_factory=KinectModel)
     image_noise_levels: float = Field(
-        2.0, ge=0, description="Gaussian RGB noise std, grey levels of 255"
+        2.0, ge=0, description="read noise std of the colour sensor, grey levels of 255"
+    )
+    shot_noise_levels: float = Field(
+        3.0, ge=0, description="shot noise std at full white (grows as sqrt), grey levels"
     )
     optics_blur_px: float = Field(0.5, ge=0, description="Gaussian lens blur sigma, pixels")
     motion_blur_exposure_s: float = Field(
-        0.0, ge=0, le=0.033, description="exposure time for motion blur, s"
+        0.016, ge=0, le=0.033, description="exposure time for motion blur, s (0 = sharp)"
     )
-    motion_blur_samples: int = Field(5, ge=2, description="poses averaged over the exposure")
+    motion_blur_method: Literal["flow", "render"] = Field(
+        "flow",
+        description="flow: each pixel averaged along its true image path over the exposure; "
+        "render: the mean of motion_blur_samples renders (exact at occlusions, slow)",
+    )
+    motion_blur_samples: int = Field(
+        5, ge=2, description="poses over the exposure (flow: at least, one per pixel of motion)"
+    )
+    auto_exposure: AutoExposureModel = Field(default_factory=AutoExposureModel)
+    jpeg_quality: int = Field(
+        85, ge=0, le=100, description="colour files as JPEG of this quality (0 = PNG)"
+    )
     imu_noise: bool = Field(True, description="add IMU white noise and bias random walk")
     imu: ImuModel = Field(default_factory=ImuModel)
     tail_s: float = Field(0.1, ge=0.05, description="ground truth / IMU beyond the last frame, s")
@@ -141,8 +168,12 @@ class SynthConfig(ConfigModel):
             update={
                 "kinect_noise": False,
                 "image_noise_levels": 0.0,
+                "shot_noise_levels": 0.0,
                 "imu_noise": False,
                 "optics_blur_px": 0.0,
+                "motion_blur_exposure_s": 0.0,
+                "auto_exposure": self.auto_exposure.model_copy(update={"enabled": False}),
+                "jpeg_quality": 0,
             }
         )
 
@@ -176,9 +207,10 @@ def generate_sequence(
 ) -> Path:
     """Render a synthetic TUM-format RGB-D + IMU sequence into ``out_dir``; returns it.
 
-    ``preset`` is one of xyz, floor, mav, two_vehicles (the latter writes one folder per
-    vehicle below ``out_dir``). ``noise=False`` turns every noise source off (exact
-    depth, images and IMU); ``kinect_noise=False`` only the depth model. Further
+    ``preset`` is one of :data:`~mavcore.synth.presets.PRESETS` (two_vehicles writes one
+    folder per vehicle below ``out_dir``). ``noise=False`` turns every noise source and
+    camera effect off (exact depth, sharp PNG images, exact IMU); ``kinect_noise=False``
+    only the depth model. Further
     ``options`` are :class:`SynthConfig` fields (e.g. ``motion_blur_exposure_s=0.01``);
     ``config`` gives a complete recipe instead."""
     if config is None:
@@ -195,19 +227,10 @@ def generate_sequence(
         if not noise:
             config = config.without_noise()
     preset_obj = get_preset(config.preset)
-    out_dir = Path(out_dir)
-    if out_dir.exists() and any(out_dir.iterdir()):
-        if not overwrite:
-            raise ValueError(
-                f"{out_dir} is not empty (pass overwrite=True / --overwrite to replace it)"
-            )
-        if not (out_dir / RECIPE_FILE).is_file():
-            # Only ever delete what this generator wrote.
-            raise ValueError(f"{out_dir} is not a mavcore synth output; refusing to replace it")
-        shutil.rmtree(out_dir)
+    out_dir = _clear_output(Path(out_dir), RECIPE_FILE, overwrite)
     out_dir.mkdir(parents=True, exist_ok=True)
     scene = preset_obj.make_scene()
-    trajectories = preset_obj.make_trajectories()
+    trajectories = preset_obj.make_trajectories(config.seed)
     folders = (
         [out_dir]
         if len(trajectories) == 1
@@ -219,11 +242,58 @@ def generate_sequence(
         for vehicle, (folder, traj) in enumerate(zip(folders, trajectories)):
             task = bar.add_task(f"synth {config.preset} -> {folder.name}", total=n) if bar else None
             advance = (lambda task=task: bar.advance(task)) if bar else (lambda: None)
-            _write_vehicle(folder, scene, traj, config, vehicle, advance)
+            _write_vehicle(folder, scene, traj, config, vehicle, advance, preset_obj)
     if len(folders) > 1:
         _write_recipe(
             out_dir / RECIPE_FILE, config, vehicle=None, vehicles=[f.name for f in folders]
         )
+    return out_dir
+
+
+TRIALS_FILE = "trials.yaml"
+
+
+def generate_trials(
+    out_dir: str | Path,
+    config: SynthConfig,
+    trials: int,
+    *,
+    progress: bool = False,
+    overwrite: bool = False,
+) -> list[Path]:
+    """``trials`` sequences of one recipe with the seeds ``config.seed``, +1, ... in
+    ``out_dir/trial-000``, ... (for ``kidnap``: as many relocation targets), listed in
+    ``out_dir/trials.yaml``. Returns the sequence folders."""
+    if trials < 1:
+        raise ValueError(f"trials must be at least 1, got {trials}")
+    out_dir = _clear_output(Path(out_dir), TRIALS_FILE, overwrite)
+    folders = []
+    for i in range(trials):
+        trial = config.model_copy(update={"seed": config.seed + i})
+        folders.append(
+            generate_sequence(
+                trial.preset, out_dir / f"trial-{i:03d}", config=trial, progress=progress
+            )
+        )
+    listing = {
+        "preset": config.preset,
+        "trials": [{"folder": f.name, "seed": config.seed + i} for i, f in enumerate(folders)],
+    }
+    (out_dir / TRIALS_FILE).write_text(yaml.safe_dump(listing, sort_keys=False))
+    return folders
+
+
+def _clear_output(out_dir: Path, marker: str, overwrite: bool) -> Path:
+    """Refuse a non-empty ``out_dir`` unless ``overwrite``, and then only delete it if
+    this generator wrote it (it holds ``marker``)."""
+    if out_dir.exists() and any(out_dir.iterdir()):
+        if not overwrite:
+            raise ValueError(
+                f"{out_dir} is not empty (pass overwrite=True / --overwrite to replace it)"
+            )
+        if not (out_dir / marker).is_file():
+            raise ValueError(f"{out_dir} is not a mavcore synth output; refusing to replace it")
+        shutil.rmtree(out_dir)
     return out_dir
 
 
@@ -261,7 +331,13 @@ def frame_times(config: SynthConfig, vehicle: int) -> tuple[np.ndarray, np.ndarr
 
 
 def _write_vehicle(
-    folder: Path, scene: Scene, traj: RigidTrajectory, config: SynthConfig, vehicle: int, advance
+    folder: Path,
+    scene: Scene,
+    traj: RigidTrajectory,
+    config: SynthConfig,
+    vehicle: int,
+    advance,
+    preset: Preset,
 ) -> None:
     camera = config.camera.camera()
     (folder / "rgb").mkdir(parents=True, exist_ok=True)
@@ -269,28 +345,40 @@ def _write_vehicle(
     t_rgb, t_depth = frame_times(config, vehicle)
     t0 = config.start_time
     rgb_lines, depth_lines = [], []
-    half_exposure = 0.5 * config.motion_blur_exposure_s
+    exposure = AutoExposure(config.auto_exposure, config.fps)
+    # One factory calibration per sensor: the registration's small misalignment is fixed
+    # over the sequence, as on a real Kinect.
+    calib_rng = np.random.default_rng([config.seed, vehicle, 3_000_017])
+    T_rgb_ir_calibrated = config.kinect.calibrated_T_rgb_ir(calib_rng)
+    covered = _blackout_test(preset)
     for k, (tr, td) in enumerate(zip(t_rgb, t_depth)):
         rng = np.random.default_rng([config.seed, vehicle, k])
-        if half_exposure > 0:
-            sub = np.linspace(tr - half_exposure, tr + half_exposure, config.motion_blur_samples)
-            rgb = render_rgb_motion_blur(scene, camera, traj.camera_poses(sub))
-        else:
-            rgb, _ = render_hits(scene, camera, traj.camera_poses([tr])[0])
-        rgb = add_image_noise(blur(rgb, config.optics_blur_px), config.image_noise_levels, rng)
-        # Depth is cast at its own timestamp, so RGB-depth association matters as on a Kinect.
-        hits = scene.raycast(camera, traj.camera_poses([td])[0])
-        depth = depth_or_zero(hits.depth)
-        if config.kinect_noise:
-            depth = kinect_depth(depth, hits.cos_incidence, config.kinect, rng, camera.fx)
-        stamp_rgb, stamp_depth = f"{t0 + tr:.6f}", f"{t0 + td:.6f}"
-        cv2.imwrite(
-            str(folder / "rgb" / f"{stamp_rgb}.png"), cv2.cvtColor(to_uint8(rgb), cv2.COLOR_RGB2BGR)
+        radiance = (
+            np.zeros((camera.height, camera.width, 3), np.float32)
+            if covered(tr)
+            else _radiance(scene, camera, traj, tr, config)
         )
+        metered = luma_mean(radiance)
+        gain = exposure.gain(metered)
+        rgb = sensor_noise(radiance, gain, config.image_noise_levels, config.shot_noise_levels, rng)
+        if not (covered(tr) and config.auto_exposure.hold_during_blackout):
+            exposure.update(metered)
+        # Depth is cast at its own timestamp, so RGB-depth association matters as on a Kinect.
+        if covered(td):  # the IR camera is covered too
+            depth = np.zeros((camera.height, camera.width), np.float32)
+        else:
+            depth = _depth(
+                scene, camera, traj.camera_poses([td])[0], config, rng, T_rgb_ir_calibrated
+            )
+        stamp_rgb, stamp_depth = f"{t0 + tr:.6f}", f"{t0 + td:.6f}"
+        data, ext = encode_rgb(to_uint8(rgb), config.jpeg_quality)
+        (folder / "rgb" / f"{stamp_rgb}{ext}").write_bytes(data)
         write_depth_png(folder / "depth" / f"{stamp_depth}.png", depth, camera.depth_factor)
-        rgb_lines.append(f"{stamp_rgb} rgb/{stamp_rgb}.png")
+        rgb_lines.append(f"{stamp_rgb} rgb/{stamp_rgb}{ext}")
         depth_lines.append(f"{stamp_depth} depth/{stamp_depth}.png")
         advance()
+    if preset.blackout_s is not None:
+        _write_kidnap(folder / KIDNAP_FILE, config, preset, traj, t_rgb, t_depth)
     source = f"(mavcore synth, preset {config.preset}, vehicle {vehicle + 1}, seed {config.seed})"
     for name, title, lines in (
         ("rgb.txt", "color images", rgb_lines),
@@ -348,6 +436,135 @@ def _write_vehicle(
     (folder / "imu.yaml").write_text(yaml.safe_dump(imu_yaml, sort_keys=False))
     camera.to_yaml(folder / "camera.yaml")
     _write_recipe(folder / RECIPE_FILE, config, vehicle=vehicle)
+
+
+def _blackout_test(preset: Preset):
+    """Whether the lens is covered at a trajectory time (the preset's blackout)."""
+    if preset.blackout_s is None:
+        return lambda t: False
+    start, end = preset.blackout_s
+    return lambda t: start <= t <= end
+
+
+def _radiance(
+    scene: Scene, camera: PinholeCamera, traj: RigidTrajectory, t: float, config: SynthConfig
+) -> np.ndarray:
+    """Float RGB reaching the sensor over the exposure centred on ``t`` (motion blur),
+    through the lens (optics blur); before gain and noise."""
+    T_mid = traj.camera_poses([t])[0]
+    half = 0.5 * config.motion_blur_exposure_s
+    if half > 0 and config.motion_blur_method == "render":
+        sub = np.linspace(t - half, t + half, config.motion_blur_samples)
+        rgb = render_rgb_motion_blur(scene, camera, traj.camera_poses(sub))
+    else:
+        rgb, hits = render_hits(scene, camera, T_mid)
+        if half > 0:
+            poses = traj.camera_poses([t - half, t + half])
+            start, end = exposure_flow(hits.depth, camera, T_mid, poses)
+            path_px = float(np.linalg.norm(end - start, axis=-1).max())
+            n = blur_samples(path_px, config.motion_blur_samples)
+            rgb = flow_motion_blur(rgb, start, end, n)
+    return blur(rgb, config.optics_blur_px)
+
+
+def _depth(
+    scene: Scene,
+    camera: PinholeCamera,
+    T_world_cam: np.ndarray,
+    config: SynthConfig,
+    rng: np.random.Generator,
+    T_rgb_ir_calibrated: np.ndarray,
+) -> np.ndarray:
+    """The depth frame registered to the colour camera at ``T_world_cam``: exact, or the
+    Kinect's (seen from its IR camera, then registered as OpenNI does)."""
+    model = config.kinect
+    if not config.kinect_noise:
+        return depth_or_zero(scene.raycast(camera, T_world_cam).depth)
+    if not model.register_to_rgb:
+        hits = scene.raycast(camera, T_world_cam)
+        return kinect_depth(
+            depth_or_zero(hits.depth),
+            hits.cos_incidence,
+            model,
+            rng,
+            camera.fx,
+            **scene.material_maps(hits.surface),
+        )
+    ir_camera = model.ir_camera(camera)
+    hits = scene.raycast(ir_camera, T_world_cam @ model.T_rgb_ir())
+    depth_ir = kinect_depth(
+        depth_or_zero(hits.depth),
+        hits.cos_incidence,
+        model,
+        rng,
+        ir_camera.fx,
+        **scene.material_maps(hits.surface),
+    )
+    return register_depth(depth_ir, ir_camera, camera, T_rgb_ir_calibrated)
+
+
+def _write_kidnap(
+    path: Path,
+    config: SynthConfig,
+    preset: Preset,
+    traj: RigidTrajectory,
+    t_rgb: np.ndarray,
+    t_depth: np.ndarray,
+) -> None:
+    """The blackout's frames (indices into rgb.txt / depth.txt, which pair one to one),
+    the first frame after it and the poses around it, for a recovery scenario."""
+    start, end = preset.blackout_s
+    dark = ((t_rgb >= start) & (t_rgb <= end)) | ((t_depth >= start) & (t_depth <= end))
+    if not dark.any() or int(np.flatnonzero(dark)[-1]) + 1 >= len(t_rgb):
+        raise ValueError(
+            f"{preset.name}: {len(t_rgb)} frames do not reach past the blackout "
+            f"({start}-{end} s of trajectory time); render more frames"
+        )
+    covered = np.flatnonzero(dark)
+    before, after = int(covered[0]) - 1, int(covered[-1]) + 1
+    poses = traj.camera_poses(t_rgb)
+    T_before, T_after = poses[before], poses[after]
+    # The frame of the mapping phase whose view the relocated camera revisits: nearest in
+    # position, with 10 cm counted like 10 degrees of turn.
+    dist = np.linalg.norm(poses[: before + 1, :3, 3] - T_after[:3, 3], axis=1)
+    turn = np.array([rotation_angle(T[:3, :3].T @ T_after[:3, :3]) for T in poses[: before + 1]])
+    reference = int(np.argmin(dist + np.rad2deg(turn) * 0.01))
+    data = {
+        "preset": preset.name,
+        "seed": config.seed,
+        "blackout_s": [float(start), float(end)],
+        "blackout_frames": [int(covered[0]), int(covered[-1])],
+        "last_frame_before": before,
+        "first_frame_after": after,
+        "first_timestamp_after": round(float(config.start_time + t_rgb[after]), 6),
+        "reference_frame": reference,
+        "moved_m": round(float(np.linalg.norm(T_after[:3, 3] - T_before[:3, 3])), 4),
+        "turned_deg": round(
+            float(np.rad2deg(rotation_angle(T_before[:3, :3].T @ T_after[:3, :3]))), 3
+        ),
+        "reference_offset_m": round(float(dist[reference]), 4),
+        "reference_offset_deg": round(float(np.rad2deg(turn[reference])), 3),
+        "T_world_cam_before": np.round(T_before, 9).tolist(),
+        "T_world_cam_after": np.round(T_after, 9).tolist(),
+    }
+    header = (
+        "# Kidnap: frames blackout_frames[0]..[1] (indices into rgb.txt / depth.txt) are\n"
+        "# black with no depth (lens covered); the camera reappears at first_frame_after,\n"
+        "# T_world_cam_after, a view of the mapped part (closest: reference_frame).\n"
+    )
+    path.write_text(header + yaml.safe_dump(data, sort_keys=False, default_flow_style=None))
+
+
+def read_kidnap(seq_dir: str | Path) -> dict[str, Any]:
+    """The blackout record (``kidnap.yaml``) of a generated kidnap sequence."""
+    path = Path(seq_dir) / KIDNAP_FILE
+    if not path.is_file():
+        raise DataFormatError(path, "not a kidnap sequence (no kidnap.yaml)")
+    data = read_yaml(path, "kidnap record")
+    required = ("blackout_frames", "first_frame_after", "T_world_cam_after")
+    if not isinstance(data, dict) or any(key not in data for key in required):
+        raise DataFormatError(path, f"a kidnap record needs {', '.join(required)}")
+    return data
 
 
 def _write_rows(path: Path, header: str, stamps: np.ndarray, *columns: np.ndarray) -> None:
@@ -423,7 +640,7 @@ def load_trajectory(seq_dir: str | Path) -> RigidTrajectory:
         raise DataFormatError(
             Path(seq_dir) / RECIPE_FILE, "multi-vehicle folder: open one of its vehicle folders"
         )
-    return get_preset(config.preset).make_trajectories()[vehicle]
+    return get_preset(config.preset).make_trajectories(config.seed)[vehicle]
 
 
 def default_recipe_path() -> Path:
@@ -437,7 +654,8 @@ def default_recipe_path() -> Path:
             return path
     raise FileNotFoundError(
         "default sequence recipe not found (looked in "
-        + ", ".join(str(c) for c in candidates) + "); reinstall mavcore"
+        + ", ".join(str(c) for c in candidates)
+        + "); reinstall mavcore"
     )
 
 

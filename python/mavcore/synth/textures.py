@@ -66,6 +66,11 @@ class Texture:
         h, w = self.levels[0].shape[:2]
         return h, w
 
+    @property
+    def mean_colour(self) -> NDArray[np.float32]:
+        """(3,) mean RGB of the photograph (from its coarsest mip level)."""
+        return self.levels[-1].reshape(-1, 3).mean(axis=0).astype(np.float32)
+
     def sample(self, s: NDArray, t: NDArray, texel_footprint: NDArray) -> NDArray[np.float32]:
         """Colours at texture coordinates ``s, t`` (in units of the full image: 1.0 is one
         image width / height; values outside [0, 1) repeat the image mirrored, so tiles join
