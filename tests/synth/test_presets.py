@@ -9,12 +9,14 @@ import cv2
 import numpy as np
 import pytest
 from mavcore.camera import PinholeCamera
+from mavcore.cli.main import app
 from mavcore.geometry import rotation_angle
 from mavcore.io.tum import TumSequence
 from mavcore.slam.config import SlamConfig
 from mavcore.synth import PRESETS, generate_sequence, load_trajectory, read_recipe
 from mavcore.synth.presets import WHITEBOARD
-from mavcore.synth.sequence import generate_trials, read_kidnap
+from mavcore.synth.sequence import CameraSpec, SynthConfig, read_kidnap
+from typer.testing import CliRunner
 
 TINY = PinholeCamera.preset("ros_default").scaled(0.125)  # 80 x 60
 
@@ -69,16 +71,18 @@ def test_handheld_starts_on_the_whiteboard_and_turns_at_60_deg_per_s() -> None:
 
 @pytest.fixture(scope="module")
 def kidnap(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    # 5 frames per second reach past the 6-7 s blackout (frames 30-34) in 37 frames.
-    out = tmp_path_factory.mktemp("kidnap") / "trials"
-    return generate_trials(out, _kidnap_recipe(), 2, progress=False)[0].parent
-
-
-def _kidnap_recipe():
-    from mavcore.synth import SynthConfig
-    from mavcore.synth.sequence import CameraSpec
-
-    return SynthConfig(preset="kidnap", seed=3, n_frames=37, fps=5.0, camera=CameraSpec.of(TINY))
+    """Two kidnap trials through ``mavcore synth --recipe R --trials 2``; 5 frames per
+    second reach past the 6-7 s blackout (frames 30-34) in 37 frames."""
+    root = tmp_path_factory.mktemp("kidnap")
+    recipe = root / "recipe.yaml"
+    SynthConfig(preset="kidnap", seed=3, n_frames=37, fps=5.0, camera=CameraSpec.of(TINY)).to_yaml(
+        recipe
+    )
+    out = root / "trials"
+    args = ["synth", "--recipe", str(recipe), "--trials", "2", "-o", str(out), "--no-plot"]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    return out
 
 
 def test_kidnap_record_points_at_black_frames_and_a_relocated_pose(kidnap: Path) -> None:

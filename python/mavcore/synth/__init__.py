@@ -1,10 +1,12 @@
 """Synthetic TUM-format RGB-D + IMU sequences of a photo-textured lab room.
 
-Scenes of :class:`TexturedPlane`, :class:`Box` and :class:`Cylinder` primitives are ray
-cast exactly (:func:`render_rgbd`); analytic trajectories give exact IMU readings;
-:func:`generate_sequence` writes a TUM-style folder (plus ``imu.txt``, ``camera.yaml``,
-``imu.yaml`` and the recipe ``synth.yaml``), with optional Kinect-like depth noise
-(thesis 3.2), image noise, optics and motion blur.
+Scenes of :class:`TexturedPlane`, :class:`Box` and :class:`Cylinder` primitives with a
+:class:`Material` are ray cast exactly (:func:`render_rgbd`); analytic trajectories give
+exact IMU readings; :func:`generate_sequence` writes a TUM-style folder (plus
+``imu.txt``, ``camera.yaml``, ``imu.yaml`` and the recipe ``synth.yaml``) with, by
+default, a Kinect v1's depth (thesis 3.2, :mod:`mavcore.synth.kinect`) and colour
+camera (:mod:`mavcore.synth.colour`: motion blur, auto exposure, noise, JPEG);
+``noise=False`` gives exact data.
 
 >>> from mavcore.synth import generate_sequence, load_scene
 >>> seq = generate_sequence("xyz", "out/xyz", seed=0, n_frames=60)

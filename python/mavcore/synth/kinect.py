@@ -147,16 +147,16 @@ class KinectModel(ConfigModel):
 
 def correlated_noise(
     shape: tuple[int, int], length_px: float, rng: np.random.Generator
-) -> NDArray[np.float64]:
+) -> NDArray[np.float32]:
     """Zero-mean, unit-std Gaussian noise with a Gaussian autocorrelation of ``length_px``
     (white noise blurred, rescaled by the discrete kernel's exact gain)."""
-    white = rng.standard_normal(shape)
+    white = rng.standard_normal(shape, dtype=np.float32)
     if length_px <= 0.3:
         return white
     radius = int(np.ceil(3 * length_px))
     kernel = cv2.getGaussianKernel(2 * radius + 1, length_px)
-    field = cv2.sepFilter2D(white, cv2.CV_64F, kernel, kernel, borderType=cv2.BORDER_REFLECT)
-    return field / float(np.sum(kernel**2))  # separable: gain^2 = (sum k^2)^2
+    field = cv2.sepFilter2D(white, cv2.CV_32F, kernel, kernel, borderType=cv2.BORDER_REFLECT)
+    return field / np.float32(np.sum(kernel**2))  # separable: gain^2 = (sum k^2)^2
 
 
 def kinect_depth(
@@ -293,16 +293,15 @@ def projector_shadow(
     right is the mirror image."""
     if projector_right:
         return projector_shadow(depth[:, ::-1], fb_px_m)[:, ::-1]
+    # With h(j) = disp(j) + j along a row, "some k >= 1 has disp(u - k) - disp(u) > k"
+    # reads max_{j < u} h(j) > h(u): one running maximum per row. Pixels without a
+    # surface have disp 0, h(j) = j < u <= h(u), and never shadow anything.
     with np.errstate(divide="ignore"):
         inv = np.where(depth > 0, 1.0 / depth.astype(np.float64), 0.0)
-    disp = fb_px_m * inv  # disparity against infinity, pixels
-    if not np.any(depth > 0):
-        return np.zeros(depth.shape, bool)
-    max_shift = int(np.ceil(disp.max() - disp[depth > 0].min()))
-    shadow = np.zeros(depth.shape, bool)
-    for k in range(1, min(max_shift, depth.shape[1] - 1) + 1):
-        shadow[:, k:] |= (disp[:, :-k] - disp[:, k:] > k) & (depth[:, k:] > 0)
-    return shadow
+    h = fb_px_m * inv + np.arange(depth.shape[1], dtype=np.float64)
+    before = np.maximum.accumulate(h, axis=1)
+    before = np.concatenate([np.full((h.shape[0], 1), -np.inf), before[:, :-1]], axis=1)
+    return (before > h) & (depth > 0)
 
 
 def register_depth(

@@ -54,7 +54,7 @@ BLACK_FABRIC = Material(albedo=0.2, ir_reflectance=0.04)
 DARK_MAT = Material(albedo=0.3, ir_reflectance=0.06)
 METAL = Material(albedo=0.9, ir_reflectance=0.35, specular=0.6, gloss_deg=15.0)
 LAMINATED = Material(ir_reflectance=0.7, specular=0.3, gloss_deg=6.0)
-WHITEBOARD = Material(albedo=1.1, contrast=0.08, ir_reflectance=0.85, specular=0.3, gloss_deg=6.0)
+WHITEBOARD = Material(albedo=1.1, contrast=0.2, ir_reflectance=0.85, specular=0.3, gloss_deg=6.0)
 
 
 def _wall(center, x_axis, size, texture, tile):
@@ -94,7 +94,8 @@ def lab_scene() -> Scene:
         _poster((-hx + eps, -0.9, 1.4), (0.0, -1.0, 0.0), (1.2, 0.8), "coffee"),
         _poster((0.5, hy - eps, 1.5), (-1.0, 0.0, 0.0), (1.0, 1.0), "immunohistochemistry"),
         _poster((-0.7, -hy + eps, 1.5), (1.0, 0.0, 0.0), (1.0, 1.0), "retina"),
-        # A whiteboard: weakly textured (faint marker traces) and glossy.
+        # A whiteboard: weakly textured (faint marker traces: a tenth of the corners of
+        # the photographs) and glossy.
         TexturedPlane(
             (1.3, -hy + eps, 1.45),
             (-1.0, 0.0, 0.0),
