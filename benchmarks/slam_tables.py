@@ -35,13 +35,15 @@ PRESETS = (("xyz", True), ("floor", True), ("mav", True), ("xyz", False))
 def generated(preset: str, noise: bool, frames: int) -> Path:
     """A generated sequence in the cache (rendered once)."""
     from mavcore.paths import cache_dir
-    from mavcore.synth import generate_sequence
+    from mavcore.synth import SynthConfig, generate_sequence
 
-    folder = cache_dir() / "slam-bench" / f"{preset}-{frames}-{'kinect' if noise else 'exact'}"
+    config = SynthConfig(preset=preset, seed=0, n_frames=frames)
+    config = config if noise else config.without_noise()
+    # Keyed by the recipe's and the generator's hash: a changed preset renders anew.
+    kind = "kinect" if noise else "exact"
+    folder = cache_dir() / "slam-bench" / f"{preset}-{frames}-{kind}-{config.digest()}"
     if not (folder / "synth.yaml").is_file():
-        generate_sequence(
-            preset, folder, seed=0, n_frames=frames, noise=noise, progress=True, overwrite=True
-        )
+        generate_sequence(preset, folder, config=config, progress=True, overwrite=True)
     return folder
 
 
