@@ -15,8 +15,8 @@ from mavcore.synth.colour import (
     blur_samples,
     encode_rgb,
     exposure_flow,
-    flow_motion_blur,
     sensor_noise,
+    shutter_image,
 )
 from mavcore.synth.render import render_hits, render_rgb_motion_blur
 
@@ -102,7 +102,7 @@ def test_blur_streak_is_as_long_as_the_true_image_motion() -> None:
     np.testing.assert_allclose(path[..., 0], -camera.fx * speed * exposure / 1.0, rtol=2e-3)
     np.testing.assert_allclose(path[..., 1], 0.0, atol=1e-3)
     n = blur_samples(4.0, 5)
-    blurred = flow_motion_blur(rgb, start, end, n)
+    blurred = shutter_image(rgb, start, end, exposure, 0.0, n)
     row = blurred[60, :, 1]
     sharp = rgb[60, :, 1]
     edge = int(np.flatnonzero(np.abs(np.diff(sharp)) > 0.3)[0])  # first sharp edge
@@ -115,6 +115,34 @@ def test_blur_streak_is_as_long_as_the_true_image_motion() -> None:
         T[1, 3] -= speed * t
     reference = render_rgb_motion_blur(scene, camera, sub)
     assert np.abs(blurred - reference)[:, 10:-10].mean() < 0.01
+
+
+def test_rolling_shutter_slants_vertical_edges_by_the_motion_during_readout() -> None:
+    """Moving sideways at 1 m/s with a 25 ms readout: the bottom row is exposed 25 ms after
+    the top one, so a vertical edge 1 m away shifts by f v t_r / z = 5 px from top to
+    bottom, and the middle row (the frame's time) stays where a global shutter puts it."""
+    camera = PinholeCamera(200.0, 200.0, 79.5, 59.5, 160, 120)
+    speed, readout = 1.0, 0.025
+    poses = []
+    for t in (-readout / 2, readout / 2):
+        T = LOOK_X.copy()
+        T[1, 3] -= speed * t
+        poses.append(T)
+    rgb, hits = render_hits(_edge_scene(), camera, LOOK_X)
+    first, last = exposure_flow(hits.depth, camera, LOOK_X, poses)
+    image = shutter_image(rgb, first, last, 0.0, readout, 1)
+
+    def edge_column(img: np.ndarray, row: int) -> float:
+        # Sub-pixel: where the profile first falls through half the white level.
+        profile = img[row, :, 1]
+        half = 0.5 * profile.max()
+        k = int(np.flatnonzero((profile[:-1] >= half) & (profile[1:] < half))[0])
+        return k + (profile[k] - half) / (profile[k] - profile[k + 1])
+
+    top, middle, bottom = (edge_column(image, r) for r in (0, 60, 119))
+    expected = camera.fx * speed * readout / 1.0
+    assert top - bottom == pytest.approx(expected, abs=0.2)  # later rows: content moved left
+    assert middle == pytest.approx(edge_column(rgb, 60), abs=0.1)
 
 
 def test_sensor_noise_grows_with_gain_and_signal() -> None:

@@ -5,7 +5,8 @@ Scenes of :class:`TexturedPlane`, :class:`Box` and :class:`Cylinder` primitives 
 exact IMU readings; :func:`generate_sequence` writes a TUM-style folder (plus
 ``imu.txt``, ``camera.yaml``, ``imu.yaml`` and the recipe ``synth.yaml``) with, by
 default, a Kinect v1's depth (thesis 3.2, :mod:`mavcore.synth.kinect`) and colour
-camera (:mod:`mavcore.synth.colour`: motion blur, auto exposure, noise, JPEG);
+camera (:mod:`mavcore.synth.colour`: motion blur, rolling shutter, auto exposure,
+noise, JPEG);
 ``noise=False`` gives exact data.
 
 >>> from mavcore.synth import generate_sequence, load_scene

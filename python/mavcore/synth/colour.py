@@ -1,7 +1,8 @@
 """The Kinect's colour camera: what it does to the exact rendered radiance.
 
-In the order the camera applies them: motion blur over the exposure (from the true
-camera motion: each pixel averaged along its own image path, :func:`flow_motion_blur`),
+In the order the camera applies them: motion blur over the exposure and the rolling
+shutter's row-by-row timing (from the true camera motion: each pixel averaged along its
+own image path over its row's exposure, :func:`shutter_image`),
 an auto-exposure gain that follows the view's brightness with a time constant and in
 discrete steps (:class:`AutoExposure`), shot and read noise amplified by that gain
 (:func:`sensor_noise`), 8-bit clipping, and JPEG compression (:func:`encode_rgb`, as the
@@ -121,31 +122,40 @@ def exposure_flow(
     return flow
 
 
-def flow_motion_blur(
+def shutter_image(
     rgb: NDArray[np.float32],
-    flow_start: NDArray[np.float32],
-    flow_end: NDArray[np.float32],
+    flow_first: NDArray[np.float32],
+    flow_last: NDArray[np.float32],
+    exposure_s: float,
+    readout_s: float,
     samples: int,
 ) -> NDArray[np.float32]:
-    """Motion blur of the mid-exposure image ``rgb``, given the (H, W, 2) displacement of
-    each pixel's surface point from mid-exposure to the exposure's start and end
-    (:func:`exposure_flow`).
+    """What a rolling-shutter sensor records of the scene whose sharp image at the frame's
+    time is ``rgb``: row v is exposed over ``exposure_s`` centred on its own time
+    (v / (H - 1) - 1/2) ``readout_s`` (the top row first, the middle row at the frame's
+    time; ``readout_s`` 0 is a global shutter). ``flow_first`` / ``flow_last`` are the
+    (H, W, 2) displacements (:func:`exposure_flow`) of each pixel's surface point at the
+    start and end of the whole span, (exposure_s + readout_s) / 2 either side.
 
-    At a time of the exposure the surface point seen at p moves to p + f(p); to first
-    order the point that lands on p then is the one at p - f(p) at mid-exposure, so the
-    exposed pixel is the mean of the sharp image sampled at p - f(p) over the exposure.
-    Within one exposure (a few ms) the path is straight at constant speed to well under a
-    pixel, so ``samples`` displacements are spaced evenly from ``flow_start`` to
-    ``flow_end``."""
+    At a time the surface point seen at p moves to p + f(p); to first order the point
+    that lands on p then is the one at p - f(p) in ``rgb``, so the recorded pixel is the
+    mean of ``rgb`` sampled at p - f(p) over its row's exposure (motion blur), displaced
+    row by row (rolling-shutter skew). Over a span of tens of ms the image path is
+    straight at constant speed to well under a pixel, so f is interpolated linearly in
+    time between the span's ends, at ``samples`` times per exposure."""
     h, w = rgb.shape[:2]
+    span = exposure_s + readout_s
     u, v = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))
+    row_time = ((np.arange(h, dtype=np.float32) / max(h - 1, 1) - 0.5) * readout_s)[:, None]
+    offsets = np.linspace(-0.5, 0.5, samples) * exposure_s if exposure_s > 0 else [0.0]
     acc = np.zeros_like(rgb)
-    for s in np.linspace(0.0, 1.0, samples, dtype=np.float32):
-        f = flow_start + s * (flow_end - flow_start)
+    for offset in offsets:
+        frac = (row_time + np.float32(offset) + np.float32(0.5 * span)) / np.float32(span)
+        f = flow_first + frac[..., None] * (flow_last - flow_first)
         acc += cv2.remap(
             rgb, u - f[..., 0], v - f[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
         )
-    return acc / np.float32(samples)
+    return acc / np.float32(len(offsets))
 
 
 def blur_samples(path_px: float, minimum: int) -> int:

@@ -41,9 +41,9 @@ from mavcore.synth.colour import (
     blur_samples,
     encode_rgb,
     exposure_flow,
-    flow_motion_blur,
     luma_mean,
     sensor_noise,
+    shutter_image,
 )
 from mavcore.synth.imu import ImuModel, simulate_imu
 from mavcore.synth.kinect import KinectModel, kinect_depth, register_depth
@@ -145,6 +145,13 @@ class SynthConfig(ConfigModel):
     motion_blur_samples: int = Field(
         5, ge=2, description="poses over the exposure (flow: at least, one per pixel of motion)"
     )
+    rolling_shutter_s: float = Field(
+        0.025,
+        ge=0,
+        le=0.033,
+        description="colour readout time from the top row to the bottom one, s (0 = global "
+        "shutter); the frame's stamp is the middle row's time (flow blur only)",
+    )
     auto_exposure: AutoExposureModel = Field(default_factory=AutoExposureModel)
     jpeg_quality: int = Field(
         85, ge=0, le=100, description="colour files as JPEG of this quality (0 = PNG)"
@@ -172,6 +179,7 @@ class SynthConfig(ConfigModel):
                 "imu_noise": False,
                 "optics_blur_px": 0.0,
                 "motion_blur_exposure_s": 0.0,
+                "rolling_shutter_s": 0.0,
                 "auto_exposure": self.auto_exposure.model_copy(update={"enabled": False}),
                 "jpeg_quality": 0,
             }
@@ -452,18 +460,19 @@ def _radiance(
     """Float RGB reaching the sensor over the exposure centred on ``t`` (motion blur),
     through the lens (optics blur); before gain and noise."""
     T_mid = traj.camera_poses([t])[0]
-    half = 0.5 * config.motion_blur_exposure_s
-    if half > 0 and config.motion_blur_method == "render":
-        sub = np.linspace(t - half, t + half, config.motion_blur_samples)
+    exposure = config.motion_blur_exposure_s
+    if exposure > 0 and config.motion_blur_method == "render":
+        sub = np.linspace(t - exposure / 2, t + exposure / 2, config.motion_blur_samples)
         rgb = render_rgb_motion_blur(scene, camera, traj.camera_poses(sub))
     else:
         rgb, hits = render_hits(scene, camera, T_mid)
-        if half > 0:
-            poses = traj.camera_poses([t - half, t + half])
-            start, end = exposure_flow(hits.depth, camera, T_mid, poses)
-            path_px = float(np.linalg.norm(end - start, axis=-1).max())
-            n = blur_samples(path_px, config.motion_blur_samples)
-            rgb = flow_motion_blur(rgb, start, end, n)
+        half_span = 0.5 * (exposure + config.rolling_shutter_s)
+        if half_span > 0:
+            poses = traj.camera_poses([t - half_span, t + half_span])
+            first, last = exposure_flow(hits.depth, camera, T_mid, poses)
+            path_px = float(np.linalg.norm(last - first, axis=-1).max())
+            n = blur_samples(path_px * exposure / (2 * half_span), config.motion_blur_samples)
+            rgb = shutter_image(rgb, first, last, exposure, config.rolling_shutter_s, n)
     return blur(rgb, config.optics_blur_px)
 
 
