@@ -39,7 +39,9 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
             "ros_default", "--camera", help="ros_default, freiburg1/2/3, or a camera.yaml file"
         ),
         no_noise: bool = typer.Option(
-            False, "--no-noise", help="exact data: no depth, image or IMU noise, no blur"
+            False,
+            "--no-noise",
+            help="exact data: no depth, image or IMU noise, no blur, global shutter, PNG",
         ),
         no_kinect_noise: bool = typer.Option(
             False, "--no-kinect-noise", help="exact depth, other noise kept"
@@ -50,6 +52,13 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
             min=0.0,
             max=0.033,
             help="exposure time (s) of motion blur; 0 = sharp [default: 0.016]",
+        ),
+        rolling_shutter: Optional[float] = typer.Option(
+            None,
+            "--rolling-shutter",
+            min=0.0,
+            max=0.033,
+            help="colour readout time (s), top row to bottom; 0 = global [default: 0.025]",
         ),
         image_noise: Optional[float] = typer.Option(
             None, "--image-noise", min=0.0, help="RGB read noise std in grey levels [default: 2]"
@@ -92,7 +101,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         kidnap.yaml: the covered frames and the first frame after); two_vehicles writes
         vehicle1/ and vehicle2/. Depth is a Kinect v1's (disparity steps, correlated
         noise, holes at edges and on dark or shiny surfaces, IR camera registered to the
-        colour one); colour has motion blur, auto exposure, sensor noise and JPEG.
+        colour one); colour has motion blur, rolling shutter, auto exposure, sensor noise and JPEG.
         Presets: xyz (hand-held, facing a desk), floor (hand-held, looking down), mav
         (quadrotor take-off, loops, climb 0.55 -> 2.5 m), two_vehicles (two quadrotors
         over the same floor), handheld (weakly textured start, 60 deg/s turns), kidnap
@@ -110,6 +119,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
                     ("--no-noise", no_noise),
                     ("--no-kinect-noise", no_kinect_noise),
                     ("--motion-blur", motion_blur is not None),
+                    ("--rolling-shutter", rolling_shutter is not None),
                     ("--image-noise", image_noise is not None),
                     ("--jpeg-quality", jpeg_quality is not None),
                     ("--no-auto-exposure", no_auto_exposure),
@@ -129,6 +139,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         else:
             options = {
                 "motion_blur_exposure_s": motion_blur,
+                "rolling_shutter_s": rolling_shutter,
                 "image_noise_levels": image_noise,
                 "jpeg_quality": jpeg_quality,
             }
