@@ -30,6 +30,7 @@ EXACT = KinectModel(
     edge_hole_probability=0.0,
     edge_mixed_probability=0.0,
     ir_signal_sigma=0.0,
+    shadow_fill_px=0.0,
     dropout=0.0,
 )
 
@@ -162,6 +163,16 @@ def test_projector_shadow_on_the_side_away_from_the_projector(projector_right: b
     shadow, lit = (left_gap, right_gap) if projector_right else (right_gap, left_gap)
     assert abs(shadow - expected) <= 1.0
     assert lit == 0
+    # The correlation window fills fill_px (here 4 x 200/580 = 1.4 px) of the shadow from
+    # each rim with the lit neighbour's depth: the near box fattens, the wall advances.
+    filled = _sensor(scene, model.model_copy(update={"shadow_fill_px": 4.0}))[1][row]
+    fill = 4.0 * CAM.fx / model.focal_px
+    gap = np.flatnonzero((filled == 0) & (depth[row] > 0))
+    assert abs(len(gap) - (expected - 2 * np.floor(fill))) <= 1.0
+    near_side, far_side = (
+        (gap[-1] + 1, gap[0] - 1) if projector_right else (gap[0] - 1, gap[-1] + 1)
+    )
+    assert filled[near_side] == pytest.approx(1.5) and filled[far_side] == pytest.approx(3.0)
 
 
 def test_edge_band_has_holes_and_mixed_depths_only_along_edges() -> None:

@@ -10,7 +10,8 @@ checked against real 7-Scenes frames (``benchmarks/kinect_depth_stats.py``):
 - matching noise that is spatially correlated (the correlation window spans several
   pixels), not independent per pixel;
 - no reading where the projector cannot light the surface (its shadow, on the side of an
-  occluding edge away from the projector), where the correlation window straddles a depth
+  occluding edge away from the projector, narrowed by the correlation window, which still
+  matches the lit neighbour's speckles near the rim), where the correlation window straddles a depth
   edge (holes, or a mixed disparity between both sides), where the returned pattern is too
   weak (dark surfaces, far or oblique ones) or saturated (a shiny surface seen along its
   normal), and outside 0.5-4.5 m;
@@ -60,7 +61,7 @@ class KinectModel(ConfigModel):
         0.125, ge=0, description="disparity quantization step (0 = none), px"
     )
     disparity_sigma_px: float = Field(
-        0.03, ge=0, description="std of the per-pixel (independent) disparity error, px"
+        0.015, ge=0, description="std of the per-pixel (independent) disparity error, px"
     )
     correlated_sigma_px: float = Field(
         0.05, ge=0, description="std of the spatially correlated disparity error, px"
@@ -81,6 +82,12 @@ class KinectModel(ConfigModel):
     )
     projector_right: bool = Field(
         True, description="the projector is right (+x) of the IR camera (False: left)"
+    )
+    shadow_fill_px: float = Field(
+        4.0,
+        ge=0,
+        description="shadowed pixels this close to a lit one along the row read its depth "
+        "(half the correlation window), px",
     )
     edge_disparity_px: float = Field(
         1.0, gt=0, description="a disparity jump above this between neighbours is a depth edge, px"
@@ -211,10 +218,31 @@ def kinect_depth(
         z, cos_incidence, model, rng, length, ir_reflectance, specular, gloss_deg
     )
     if model.projector_shadows:
-        valid &= ~projector_shadow(depth, fx * model.baseline_m, model.projector_right)
+        shadow = projector_shadow(depth, fx * model.baseline_m, model.projector_right)
+        lit = valid & ~shadow
+        # The correlation window of a shadowed pixel near the shadow's rim still holds the
+        # lit neighbour's speckles: it matches them and reads that neighbour's depth.
+        source = _nearest_along_rows(lit, model.shadow_fill_px * scale)
+        filled = shadow & valid & (source >= 0)
+        rows = np.nonzero(filled)[0]
+        measured[filled] = measured[rows, source[filled]]
+        valid = lit | filled
     if model.dropout > 0:
         valid &= rng.random(z.shape) >= model.dropout
     return np.where(valid, measured, 0.0).astype(np.float32)
+
+
+def _nearest_along_rows(mask: NDArray[np.bool_], max_px: float) -> NDArray[np.int64]:
+    """Per pixel, the column of the nearest ``mask`` pixel in its row (the left one on a
+    tie) if it lies within ``max_px``, else -1."""
+    h, w = mask.shape
+    cols = np.arange(w)
+    left = np.maximum.accumulate(np.where(mask, cols, -1), axis=1)
+    right = np.minimum.accumulate(np.where(mask, cols, w)[:, ::-1], axis=1)[:, ::-1]
+    d_left = np.where(left >= 0, cols - left, np.iinfo(np.int64).max)
+    d_right = np.where(right < w, right - cols, np.iinfo(np.int64).max)
+    nearest = np.where(d_left <= d_right, left, right)
+    return np.where(np.minimum(d_left, d_right) <= max_px, nearest, -1)
 
 
 def _uniform_field(
