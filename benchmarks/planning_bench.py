@@ -20,9 +20,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-from rich.console import Console
-from rich.progress import track
-
 from mavcore.planning import (
     GridPlanner,
     MonitorConfig,
@@ -32,6 +29,8 @@ from mavcore.planning import (
     QuinticTrajectory,
     SamplingPlanner,
 )
+from rich.console import Console
+from rich.progress import track
 
 
 def _timed(fn, *args):
@@ -75,8 +74,19 @@ def planning_times(trials: int, rng) -> list[list]:
         "wide 100x100x50 m, 1 m": (wide_world, 1.0, ((5, 5, 5), (90, 90, 5))),
     }
     for world, (make, cs, (start, goal)) in worlds.items():
-        stats = {k: [] for k in ("dstar", "dstar_wall", "rrt", "pipe", "rep", "fresh_rep",
-                                 "len_ratio", "rrt_ratio")}
+        stats = {
+            k: []
+            for k in (
+                "dstar",
+                "dstar_wall",
+                "rrt",
+                "pipe",
+                "rep",
+                "fresh_rep",
+                "len_ratio",
+                "rrt_ratio",
+            )
+        }
         for _ in track(range(trials), description=world[:12]):
             mask, _ = make(rng)
             grid = PlanningGrid.from_mask(mask, (0, 0, 0), cs)
@@ -120,19 +130,49 @@ def planning_times(trials: int, rng) -> list[list]:
             stats["rep"].append(cpu_inc)
             stats["fresh_rep"].append(cpu_fr)
         rows += [
-            [world, "D* Lite plan (ms)", p(stats["dstar"], 50), p(stats["dstar"], 95),
-             p(stats["dstar_wall"], 95)],
+            [
+                world,
+                "D* Lite plan (ms)",
+                p(stats["dstar"], 50),
+                p(stats["dstar"], 95),
+                p(stats["dstar_wall"], 95),
+            ],
             [world, "RRT-Connect + simplify (ms)", p(stats["rrt"], 50), p(stats["rrt"], 95), None],
-            [world, "path + quintic, D* Lite (ms)", p(stats["pipe"], 50), p(stats["pipe"], 95),
-             None],
-            [world, "replan, incremental D* Lite (ms)", p(stats["rep"], 50), p(stats["rep"], 95),
-             None],
-            [world, "replan, fresh D* Lite (ms)", p(stats["fresh_rep"], 50),
-             p(stats["fresh_rep"], 95), None],
-            [world, "D* Lite shortcut length / grid optimum", p(stats["len_ratio"], 50),
-             p(stats["len_ratio"], 95), None],
-            [world, "RRT-Connect length / grid optimum", p(stats["rrt_ratio"], 50),
-             p(stats["rrt_ratio"], 95), None],
+            [
+                world,
+                "path + quintic, D* Lite (ms)",
+                p(stats["pipe"], 50),
+                p(stats["pipe"], 95),
+                None,
+            ],
+            [
+                world,
+                "replan, incremental D* Lite (ms)",
+                p(stats["rep"], 50),
+                p(stats["rep"], 95),
+                None,
+            ],
+            [
+                world,
+                "replan, fresh D* Lite (ms)",
+                p(stats["fresh_rep"], 50),
+                p(stats["fresh_rep"], 95),
+                None,
+            ],
+            [
+                world,
+                "D* Lite shortcut length / grid optimum",
+                p(stats["len_ratio"], 50),
+                p(stats["len_ratio"], 95),
+                None,
+            ],
+            [
+                world,
+                "RRT-Connect length / grid optimum",
+                p(stats["rrt_ratio"], 50),
+                p(stats["rrt_ratio"], 95),
+                None,
+            ],
         ]
     return rows
 
@@ -154,21 +194,28 @@ def random_obstacle_runs(runs: int, rng) -> tuple[list[list], dict]:
     from mavcore.supervisor import ClosedLoop, HorizonSensor, LoopConfig, Mode, MoveTo
     from mavcore.supervisor.scenarios import body_collisions, box_distance, box_surface_cubes
 
-    res = {"success": 0, "collisions": 0, "clearance": [], "replans": [], "replan_ms": [],
-           "plan_ms": [], "preempt_ms": []}
+    res = {
+        "success": 0,
+        "collisions": 0,
+        "clearance": [],
+        "replans": [],
+        "replan_ms": [],
+        "plan_ms": [],
+        "preempt_ms": [],
+    }
     for i in track(range(runs), description="random runs"):
         _, rects = room_world(rng, n_pillars=int(rng.integers(3, 7)))
         boxes = np.array([[r[0], r[1], 0.0, r[2], r[3], 2.0] for r in rects])
         config = LoopConfig(
             workspace_hi=(4.0, 4.0, 2.0),
-            cubes=CubeConfig(cube_size=0.1, obstacle_threshold=1, mark_free=False,
-                             free_weight=0.0),
+            cubes=CubeConfig(cube_size=0.1, obstacle_threshold=1, mark_free=False, free_weight=0.0),
             planner=PlannerConfig(v_max=0.3),
             monitor=MonitorConfig(horizon=1.5),
         )
         start, goal = (0.3, 0.3, 0.6), (3.7, 3.7, 0.6)
-        loop = ClosedLoop(config, start, np.pi / 4,
-                          HorizonSensor(box_surface_cubes(boxes, 0.1), 1.5), Mode.HOVER)
+        loop = ClosedLoop(
+            config, start, np.pi / 4, HorizonSensor(box_surface_cubes(boxes, 0.1), 1.5), Mode.HOVER
+        )
         loop.ps.submit(MoveTo(goal))
         loop.run(120.0)
         ok = bool(loop.ps.done) and np.linalg.norm(loop.vehicle.position - goal) < 0.15
@@ -188,16 +235,41 @@ def random_obstacle_runs(runs: int, rng) -> tuple[list[list], dict]:
     rows = [
         ["random room runs", "successes / runs", res["success"], runs, None],
         ["random room runs", "runs with a collision", res["collisions"], runs, None],
-        ["random room runs", "min clearance, centre to surface (m)", min(res["clearance"]),
-         p(res["clearance"], 50), None],
-        ["random room runs", "replans per run (mean, max)", float(np.mean(res["replans"])),
-         float(np.max(res["replans"])), None],
-        ["random room runs", "closed-loop T_p wall (ms, p50 / p95)", p(res["plan_ms"], 50),
-         p(res["plan_ms"], 95), None],
-        ["random room runs", "closed-loop T_r wall (ms, p50 / p95)", p(res["replan_ms"], 50),
-         p(res["replan_ms"], 95), None],
-        ["random room runs", "user task -> new plan started (ms, p50 / p95)",
-         p(res["preempt_ms"], 50), p(res["preempt_ms"], 95), None],
+        [
+            "random room runs",
+            "min clearance, centre to surface (m)",
+            min(res["clearance"]),
+            p(res["clearance"], 50),
+            None,
+        ],
+        [
+            "random room runs",
+            "replans per run (mean, max)",
+            float(np.mean(res["replans"])),
+            float(np.max(res["replans"])),
+            None,
+        ],
+        [
+            "random room runs",
+            "closed-loop T_p wall (ms, p50 / p95)",
+            p(res["plan_ms"], 50),
+            p(res["plan_ms"], 95),
+            None,
+        ],
+        [
+            "random room runs",
+            "closed-loop T_r wall (ms, p50 / p95)",
+            p(res["replan_ms"], 50),
+            p(res["replan_ms"], 95),
+            None,
+        ],
+        [
+            "random room runs",
+            "user task -> new plan started (ms, p50 / p95)",
+            p(res["preempt_ms"], 50),
+            p(res["preempt_ms"], 95),
+            None,
+        ],
     ]
     return rows, res
 

@@ -91,7 +91,7 @@ class Controller:
             acc = acc + ref.acceleration
         u = mass * acc
         if self.force_control:
-            n = ref.contact_normal / max(np.linalg.norm(ref.contact_normal), 1e-12)
+            n = ref.contact_normal / max(float(np.linalg.norm(ref.contact_normal)), 1e-12)
             u = u - (u @ n) * n + ref.contact_force * n - mass * self.kd_normal * (velocity @ n) * n
         return u
 

@@ -321,13 +321,15 @@ class MakeContact(MicroAction):
         self.dwell, self.timeout = dwell, timeout
 
     def start(self) -> None:
-        self._t0, self._since = self.ctx.t, None
+        self._t0 = self.ctx.t
+        self._since: float | None = None
         self.ctx.ts.push(np.asarray(_resolve(self.point, self.ctx), float), self.normal, self.force)
 
     def update(self) -> Status:
         if self.ctx.contact_force() >= 0.8 * self.force:
-            self._since = self.ctx.t if self._since is None else self._since
-            if self.ctx.t - self._since >= self.dwell:
+            since = self.ctx.t if self._since is None else self._since
+            self._since = since
+            if self.ctx.t - since >= self.dwell:
                 return Status.SUCCESS
         else:
             self._since = None

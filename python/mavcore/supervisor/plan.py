@@ -119,6 +119,7 @@ class PlanSupervisor:
         self.root.tick_once()
         if self.root.status == Status.SUCCESS:
             self.status = Status.SUCCESS
+            assert self.task is not None
             self.done.append(self.task)
         elif self.root.status == Status.FAILURE:
             self._recover()
@@ -156,6 +157,7 @@ class PlanSupervisor:
             self._start(self.tp.expand(self.task, self.ctx))
             return
         self.status = Status.FAILURE
+        assert self.task is not None
         self.failed.append(self.task)
 
     # ------------------------------------------------------------------ teleoperation
