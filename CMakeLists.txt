@@ -24,8 +24,14 @@ option(MAVCORE_ASAN "Build with AddressSanitizer + UndefinedBehaviorSanitizer (t
 if(MAVCORE_ASAN)
   # Any UB report ends the test (no recovery), so a clean ctest run means clean.
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
-                      -fno-omit-frame-pointer -g -O1)
+                      -fno-omit-frame-pointer -g)
   add_link_options(-fsanitize=address,undefined)
+  # Eigen stops trusting malloc's 16-byte alignment under ASan and frees through its
+  # own aligned header, while Debian's libceres (built without ASan) allocates with
+  # plain malloc: an Eigen matrix made in Ceres and freed here (GradientChecker's
+  # ProbeResults) reads before the block. glibc's and ASan's malloc both align to 16
+  # on x86-64 / aarch64, so tell Eigen so and both sides agree again.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 
 list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/cpp/cmake")

@@ -30,10 +30,31 @@ echo "== C++ tests under AddressSanitizer + UndefinedBehaviorSanitizer =="
 start=$SECONDS
 cmake -S . -B build/asan -G Ninja -DMAVCORE_ASAN=ON -DMAVCORE_BUILD_TESTS=ON \
   -DMAVCORE_BUILD_PYTHON=OFF -DMAVCORE_BUILD_BENCHMARKS=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
-if cmake --build build/asan -j2 --target features_test slam_test slam_race_test mapping_test \
-  servo_test >/dev/null; then
-  ASAN_OPTIONS="detect_leaks=1 abort_on_error=0" UBSAN_OPTIONS="print_stacktrace=1" \
-    ctest --test-dir build/asan --output-on-failure -j2 || status=1
+asan_tests=(features/features_test mapping/mapping_test servo/servo_test slam/slam_race_test
+  slam/slam_test)
+if cmake --build build/asan -j2 --target "${asan_tests[@]##*/}" >/dev/null; then
+  # Each gtest binary runs as one process (not one per test, as ctest does), so the
+  # ray-cast rooms its tests share are rendered once, not once per test: the same
+  # tests in far less time. Two shards, one per core.
+  export ASAN_OPTIONS="detect_leaks=1 abort_on_error=0" UBSAN_OPTIONS="print_stacktrace=1"
+  export GTEST_TOTAL_SHARDS=2
+  for shard in 0 1; do
+    (
+      rc=0
+      for t in "${asan_tests[@]}"; do
+        log="build/asan/shard$shard-${t##*/}.log"
+        if ! GTEST_SHARD_INDEX=$shard "build/asan/cpp/$t" --gtest_brief=1 >"$log" 2>&1; then
+          echo "ASan/UBSan: build/asan/cpp/$t (shard $shard) failed:"
+          tail -n 80 "$log"
+          rc=1
+        fi
+      done
+      exit $rc
+    ) &
+    pids[$shard]=$!
+  done
+  for shard in 0 1; do wait "${pids[$shard]}" || status=1; done
+  unset GTEST_TOTAL_SHARDS ASAN_OPTIONS UBSAN_OPTIONS
 else
   echo "AddressSanitizer build failed"; status=1
 fi

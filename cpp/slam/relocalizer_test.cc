@@ -214,12 +214,6 @@ TEST(Tracker, KidnappedAfterABlackoutRecoversOnTheFirstFrame) {
     const TrackingResult t = slam.Track(gray, depth, i / 30.0);
     ASSERT_EQ(t.state, TrackingState::kOk);
     tracked_error.push_back(PositionError(t.T_world_cam, truth[0].inverse() * truth[i]));
-    if (i < 8)
-      std::cerr << i << " track err " << PositionError(t.T_world_cam, truth[0].inverse() * truth[i])
-                << " est " << t.T_world_cam.translation().transpose() << " true "
-                << (truth[0].inverse() * truth[i]).translation().transpose() << " rot err "
-                << AngleDeg(t.T_world_cam.linear(), (truth[0].inverse() * truth[i]).linear())
-                << " inl " << t.inliers << "/" << t.matched << "\n";
   }
   const cv::Mat black = cv::Mat::zeros(gray.size(), CV_8UC1);
   const cv::Mat no_depth = cv::Mat::zeros(depth.size(), CV_32FC1);

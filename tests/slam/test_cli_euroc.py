@@ -75,7 +75,7 @@ def _rotated_views(seq, total_deg: float):
 
     T_real_virtual = np.tile(np.eye(4), (n, 1, 1))
     T_real_virtual[:, :3, :3] = rotations
-    return replace(seq, load=load), T_real_virtual
+    return replace(seq, load_frame=load), T_real_virtual
 
 
 def _angle_deg(R: np.ndarray) -> np.ndarray:
