@@ -64,7 +64,24 @@ class MapperError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-class Mapper {
+// Where a tracker sends its keyframes: the local Mapper, or (distributed mapping) a
+// link to a map server that owns the mapper. Implementations are thread-safe.
+class KeyFrameSink {
+ public:
+  virtual ~KeyFrameSink() = default;
+  // Synchronous map start from one RGB-D frame; returns the keyframe id, throws
+  // std::invalid_argument when the frame gives too few depth points.
+  virtual int InitializeFromDepth(KeyFrameCandidate keyframe) = 0;
+  // Synchronous monocular map start from two keyframes and triangulated points.
+  virtual void InitializeFromTwoViews(KeyFrameCandidate first, KeyFrameCandidate second,
+                                      const std::vector<PointSeed>& seeds) = 0;
+  // Queues a keyframe candidate.
+  virtual void Submit(KeyFrameCandidate keyframe) = 0;
+  // Keyframes waiting or being processed (the tracker proposes at most one more).
+  virtual int Pending() const = 0;
+};
+
+class Mapper : public KeyFrameSink {
  public:
   Mapper(std::shared_ptr<Map> map, const SlamOptions& options);
   ~Mapper();
@@ -73,16 +90,16 @@ class Mapper {
 
   // Synchronous map start from one RGB-D frame (no initialization motion needed).
   // Returns the keyframe id; throws when the frame yields too few depth points.
-  int InitializeFromDepth(KeyFrameCandidate keyframe);
+  int InitializeFromDepth(KeyFrameCandidate keyframe) override;
   // Synchronous monocular map start from two keyframes and triangulated points.
   void InitializeFromTwoViews(KeyFrameCandidate first, KeyFrameCandidate second,
-                              const std::vector<PointSeed>& seeds);
+                              const std::vector<PointSeed>& seeds) override;
 
   // Queues a keyframe (processed in the mapper thread, or right away when
   // options.mapper.synchronous). Thread-safe: any tracker may call it.
   // Synchronous mode throws MapperError when processing fails; a failed mapper
   // drops what it is given.
-  void Submit(KeyFrameCandidate keyframe);
+  void Submit(KeyFrameCandidate keyframe) override;
   // Blocks until every submitted keyframe has been processed; throws MapperError
   // when the mapper has failed.
   void WaitIdle();
@@ -93,7 +110,7 @@ class Mapper {
   void ThrowIfFailed() const;
   bool Failed() const;
   // Keyframes waiting or being processed.
-  int Pending() const;
+  int Pending() const override;
   MapperStats Stats() const;
   // Keyframes since the last global BA (saved with the map for identical continuation).
   int KeyFramesSinceGlobalBa() const { return keyframes_since_global_ba_; }

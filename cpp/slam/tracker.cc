@@ -188,7 +188,7 @@ const char* LostReasonName(LostReason reason) {
   return "unknown";
 }
 
-Tracker::Tracker(int id, std::shared_ptr<Map> map, Mapper* mapper, const Intrinsics& camera,
+Tracker::Tracker(int id, std::shared_ptr<Map> map, KeyFrameSink* mapper, const Intrinsics& camera,
                  const SlamOptions& options)
     : id_(id),
       map_(std::move(map)),
@@ -196,7 +196,7 @@ Tracker::Tracker(int id, std::shared_ptr<Map> map, Mapper* mapper, const Intrins
       camera_(camera),
       options_(options),
       relocalizer_(options.relocalizer) {
-  MAVCORE_CHECK(map_ != nullptr && mapper_ != nullptr, "tracker needs a map and a mapper");
+  MAVCORE_CHECK(map_ != nullptr && mapper_ != nullptr, "tracker needs a map and a keyframe sink");
   MAVCORE_CHECK(camera.fx > 0 && camera.fy > 0 && camera.width > 0 && camera.height > 0,
                 "invalid camera intrinsics");
 }

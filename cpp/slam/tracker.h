@@ -107,7 +107,7 @@ struct TrackerState {
 
 class Tracker {
  public:
-  Tracker(int id, std::shared_ptr<Map> map, Mapper* mapper, const Intrinsics& camera,
+  Tracker(int id, std::shared_ptr<Map> map, KeyFrameSink* mapper, const Intrinsics& camera,
           const SlamOptions& options);
 
   // `gray`: CV_8UC1 undistorted image; `depth`: CV_32FC1 metres (0 = none) of the
@@ -249,7 +249,7 @@ class Tracker {
 
   int id_;
   std::shared_ptr<Map> map_;
-  Mapper* mapper_;
+  KeyFrameSink* mapper_;  // the local mapper or a remote map server's link
   Intrinsics camera_;
   SlamOptions options_;
   Relocalizer relocalizer_;
