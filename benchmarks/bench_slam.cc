@@ -1,12 +1,14 @@
 // SLAM hot paths on the ray-cast textured room (640x480): frame preparation
 // (pyramid + corners), tracking per frame against the map built so far (the
 // mapper thread runs as in real use; times are the tracking thread's CPU time),
-// and one local bundle adjustment of the size the mapper solves.
+// one local bundle adjustment of the size the mapper solves, and the relocalizer
+// (one small-image comparison; the candidates for a lost frame among 1000 keyframes).
 #include <benchmark/benchmark.h>
 
 #include <random>
 
 #include "slam/bundle_adjustment.h"
+#include "slam/relocalizer.h"
 #include "slam/system.h"
 #include "slam/test_scene.h"
 
@@ -124,6 +126,69 @@ void BM_LocalBundleAdjustment(benchmark::State& state) {
   state.SetLabel(options.use_depth ? "rgbd (reprojection + depth)" : "reprojection only");
 }
 BENCHMARK(BM_LocalBundleAdjustment)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
+
+// Thesis 3.1.3: one 80x60 small-image comparison (SSD) took 16 us there.
+void BM_SmallImageDistance(benchmark::State& state) {
+  const Frames& f = RoomFrames();
+  const SmallImageOptions options;
+  const SmallImage a(f.gray[0], testing::TestCamera(), options);
+  const SmallImage b(f.gray[75], testing::TestCamera(), options);
+  for (auto _ : state) benchmark::DoNotOptimize(a.Distance(b));
+  state.SetLabel("80x60 small images, one keyframe comparison");
+}
+BENCHMARK(BM_SmallImageDistance)->Unit(benchmark::kMicrosecond);
+
+// The relocalizer's candidates for a lost frame in a map of `range(0)` keyframes: the
+// keyframes of the tracked sway, copied under new ids (same signatures) up to that
+// count. Per query: its small image, SSD against every keyframe, ESM on the
+// shortlist, then descriptors + PnP RANSAC against the closest keyframes (both stages
+// run, as when the small images fail). The tracker's verification of each candidate
+// (a normal tracking search) comes on top.
+void BM_RelocalizationCandidates(benchmark::State& state) {
+  const Frames& f = RoomFrames();
+  SlamOptions options;
+  options.mode = DepthMode::kRgbd;
+  options.mapper.synchronous = true;
+  SlamSystem slam(testing::TestCamera(), options);
+  for (size_t i = 0; i < f.gray.size(); ++i) slam.Track(f.gray[i], f.depth[i], i / 30.0);
+  Map& map = *slam.map();
+  const int wanted = static_cast<int>(state.range(0));
+  int tracked_keyframes = 0;
+  {
+    auto lock = map.WriteLock();
+    std::vector<KeyFrame> originals;
+    for (const auto& [id, kf] : map.keyframes)
+      if (kf.signature) originals.push_back(kf);
+    tracked_keyframes = static_cast<int>(originals.size());
+    int next = map.keyframes.rbegin()->first + 1;
+    for (size_t k = 0; static_cast<int>(map.keyframes.size()) < wanted; ++k) {
+      KeyFrame copy = originals[k % originals.size()];
+      copy.id = next++;
+      map.keyframes[copy.id] = copy;
+    }
+  }
+  const Relocalizer relocalizer(options.relocalizer);
+  // A view between two frames of the sway, 3 cm and 4 degrees off it.
+  Pose view = f.truth[72];
+  view.linear() = view.linear() * Eigen::AngleAxisd(4 * M_PI / 180, Eigen::Vector3d::UnitY());
+  view.translation() += Eigen::Vector3d(0.03, 0.0, 0.0);
+  cv::Mat gray, depth;
+  testing::Room(1).Render(testing::TestCamera(), view, &gray, &depth);
+  const Frame frame = Frame::Create(gray, depth, 0, options.tracker.corners);
+  size_t candidates = 0;
+  for (auto _ : state) {
+    std::vector<int> ranked;
+    const SmallImage query(frame.levels[0].image, testing::TestCamera(),
+                           options.relocalizer.small_image);
+    candidates = relocalizer.SmallImageCandidates(map, query, &ranked).size();
+    candidates +=
+        relocalizer.DescriptorCandidate(map, frame, testing::TestCamera(), ranked) ? 1 : 0;
+  }
+  state.counters["keyframes"] = static_cast<double>(map.keyframes.size());
+  state.counters["distinct"] = tracked_keyframes;
+  state.counters["candidates"] = static_cast<double>(candidates);
+}
+BENCHMARK(BM_RelocalizationCandidates)->Arg(0)->Arg(1000)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

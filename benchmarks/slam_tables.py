@@ -61,6 +61,7 @@ def worker(seq_path: str, mode: str, detector: str) -> dict:
     from mavcore.eval import ate, rpe
     from mavcore.io.sequence import open_sequence
     from mavcore.slam import SlamConfig
+    from mavcore.slam.report import tracking_summary
     from mavcore.slam.run import run_slam
 
     seq = open_sequence(seq_path)
@@ -82,10 +83,15 @@ def worker(seq_path: str, mode: str, detector: str) -> dict:
         "peak_mb": peak_mb(),
         "keyframes": len(run.slam.keyframes()),
     }
+    summary = tracking_summary(run.estimates)
+    out["lost_episodes"] = summary["lost_episodes"]
+    out["longest_lost"] = summary["longest_lost_frames"]
     traj = run.trajectory
     if seq.groundtruth is not None and len(traj) > 10:
         mono = mode == "mono"
-        out["ate"] = ate(seq.groundtruth, traj, align="sim3" if mono else "se3").rmse
+        errors = ate(seq.groundtruth, traj, align="sim3" if mono else "se3")
+        out["ate"], out["ate_max"] = errors.rmse, errors.max
+        out["rpe_frame"] = rpe(seq.groundtruth, traj, 1, "frames").rmse
         out["rpe_1s"] = rpe(seq.groundtruth, traj, 1.0, "seconds").rmse
         out["rpe_1s_sim3"] = rpe(seq.groundtruth, traj, 1.0, "seconds", scale_align=True).rmse
         # Drift: displacement from the first tracked frame, estimate against truth.
@@ -182,6 +188,9 @@ def main() -> None:
     parser.add_argument("--detector", default="agast", choices=("agast", "fast"))
     parser.add_argument("--no-open3d", action="store_true")
     parser.add_argument("--no-euroc", action="store_true")
+    parser.add_argument(
+        "--real-runs", type=int, default=5, help="runs of the default mode on real 7-Scenes"
+    )
     parser.add_argument("--out", type=Path, help="also write the tables (markdown) here")
     parser.add_argument("--worker", nargs="+", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -208,6 +217,14 @@ def main() -> None:
     jobs = [(n, p, m) for n, p, _ in sequences for m in MODES]
     if not args.no_open3d:
         jobs += [(n, p, "open3d") for n, p, rgbd in sequences if rgbd]
+    # The real hand-held Kinect: the default mode (rgbd, asynchronous mapper, as a user
+    # runs it) several times, for the spread, and Open3D once (it is deterministic).
+    kitchen = None if data is None else data / "7scenes" / "redkitchen_frames_000-499"
+    real_name = "7-Scenes redkitchen 0-499 (real Kinect)"
+    if kitchen is not None and kitchen.is_dir() and args.real_runs > 0:
+        jobs += [(real_name, kitchen, f"rgbd#{k + 1}") for k in range(args.real_runs)]
+        if not args.no_open3d:
+            jobs.append((real_name, kitchen, "open3d"))
     with progress_bar() as progress:
         task = progress.add_task("SLAM runs", total=len(jobs))
         for name, path, mode in jobs:
@@ -215,7 +232,8 @@ def main() -> None:
             if mode == "open3d":
                 results[(name, mode)] = spawn("open3d", str(path))
             else:
-                results[(name, mode)] = spawn(str(path), mode, args.detector)
+                slam_mode = mode.split("#")[0]
+                results[(name, mode)] = spawn(str(path), slam_mode, args.detector)
             progress.advance(task)
 
     lines: list[str] = []
@@ -279,6 +297,33 @@ def main() -> None:
                 + [str(r.get("keyframes", "-")), fmt(r.get("drift_max"))]
             )
     lines.append(TableData("speed", "", header, rows).markdown(title=False).rstrip())
+    real = [(m, r) for (n, m), r in results.items() if n == real_name]
+    if real:
+        lines += ["", f"{real_name}: default mode, {args.real_runs} runs, and Open3D", ""]
+        header = ["run", "tracked", "LOST episodes (longest)", "ATE (m)", "worst frame (m)"]
+        header += ["RPE frame (m)", "frames/s (wall)", "keyframes"]
+        rows = []
+        for mode, r in real:
+            if "error" in r:
+                rows.append([mode, f"error: {r['error']}"] + [""] * 6)
+                continue
+            tracked = r.get("ok", r["frames"] - r.get("failures", 0))
+            episodes = r.get("lost_episodes")
+            rows.append(
+                [mode, f"{100 * tracked / r['frames']:.1f} % ({tracked} / {r['frames']})"]
+                + ["-" if episodes is None else f"{episodes} ({r['longest_lost']})"]
+                + [fmt(r.get("ate")), fmt(r.get("ate_max")), fmt(r.get("rpe_frame"))]
+                + [fmt(r["fps_wall"], 1), str(r.get("keyframes", "-"))]
+            )
+        runs = [r for m, r in real if m.startswith("rgbd") and "ate" in r]
+        if runs:
+            ates = [r["ate"] for r in runs]
+            worst = [r["ate_max"] for r in runs]
+            rows.append(
+                ["spread (min-max)", "", "", f"{min(ates):.4f}-{max(ates):.4f}"]
+                + [f"{min(worst):.4f}-{max(worst):.4f}", "", "", ""]
+            )
+        lines.append(TableData("seven_scenes", "", header, rows).markdown(title=False).rstrip())
     lines += ["", "PNG decoding alone (RGB + depth, one thread), CPU ms per frame:", ""]
     for name, path, rgbd in sequences:
         if rgbd:

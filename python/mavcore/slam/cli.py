@@ -61,3 +61,76 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         shown = [key for key in metrics if key not in ("sequence", "mode")]
         Console().print(metrics_table(f"mavcore slam {data.name} [{cfg.mode}]", metrics, shown))
         typer.echo(f"outputs in {out}")
+
+    @scenario_app.command("kidnap")
+    def kidnap(
+        trials: int = typer.Option(20, "--trials", "-t", min=1, help="kidnap trials (seeds)"),
+        seed: int = typer.Option(0, "--seed", help="seed of the first trial"),
+        after: float = typer.Option(
+            0.5,
+            "--after",
+            min=0.1,
+            help="seconds rendered after the blackout (recovery within 3 frames needs 0.1)",
+        ),
+        fps: float = typer.Option(30.0, "--fps", min=5.0, help="frame rate of the rendered trials"),
+        mode: str = typer.Option("rgbd", "--mode", "-m", help=f"use of depth: {', '.join(MODES)}"),
+        config: Optional[Path] = typer.Option(None, "--config", "-c", help="SlamConfig YAML file"),
+        realtime: bool = typer.Option(
+            False,
+            "--realtime",
+            help="asynchronous mapper as in normal use (default: deterministic, the tracker "
+            "waits for the mapper at each keyframe)",
+        ),
+        out: Path = out_option(Path("kidnap"), "metrics.yaml, trials.csv/md"),
+        no_progress: bool = no_progress_option(),
+    ) -> None:
+        """Kidnapped camera (thesis 3.1.3 relocalization): generated sequences map part
+        of the room, cover the lens and carry the camera elsewhere in the mapped part;
+        measures the frames to recover, wrong poses and relocalization time."""
+        import math
+
+        import yaml
+        from rich.console import Console
+
+        from mavcore.atomic import write_text_atomic
+        from mavcore.paths import cache_dir
+        from mavcore.report import TableData, format_value, metrics_table, progress_bar
+        from mavcore.slam.config import SlamConfig
+        from mavcore.slam.kidnap import kidnap_metrics, kidnap_trial_rows, run_kidnap_trials
+        from mavcore.synth.presets import KIDNAP_BLACKOUT_S
+        from mavcore.synth.sequence import SynthConfig, generate_trials
+
+        if mode not in MODES:
+            raise typer.BadParameter(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+        cfg = SlamConfig.load(config)
+        cfg.mode = mode  # type: ignore[assignment]
+        cfg.mapper.synchronous = not realtime
+        # Only the frames up to `after` past the blackout are rendered and tracked: the
+        # mapping sweep, the blackout and the recovery (rendering dominates the run).
+        probe = SynthConfig(preset="kidnap", seed=seed, fps=fps)
+        n_frames = math.ceil((KIDNAP_BLACKOUT_S[1] + after - probe.first_frame_s) * probe.fps)
+        recipe = probe.model_copy(update={"n_frames": n_frames})
+        folder = cache_dir() / "kidnap" / f"{recipe.digest()}-{trials}"
+        folders = sorted(p for p in folder.glob("trial-*") if (p / "kidnap.yaml").is_file())
+        if len(folders) != trials:
+            typer.echo(f"rendering {trials} kidnap sequences into {folder} (once)")
+            folders = generate_trials(
+                folder, recipe, trials, progress=not no_progress, overwrite=True
+            )
+        with progress_bar(not no_progress) as bar:
+            task = bar.add_task(f"kidnap [{mode}]", total=len(folders))
+            results = run_kidnap_trials(folders, cfg, lambda i, t: bar.advance(task))
+        metrics = kidnap_metrics(results)
+        out.mkdir(parents=True, exist_ok=True)
+        rows = kidnap_trial_rows(results)
+        header = list(rows[0])
+        TableData(
+            "trials",
+            f"Kidnap trials [{mode}]",
+            header,
+            [[format_value(r[k], ".3f") for k in header] for r in rows],
+        ).write(out)
+        write_text_atomic(out / "metrics.yaml", yaml.safe_dump(metrics, sort_keys=False))
+        cfg.to_yaml(out / "config.yaml")
+        Console().print(metrics_table(f"mavcore scenario kidnap [{mode}]", metrics))
+        typer.echo(f"outputs in {out}")

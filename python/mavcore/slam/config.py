@@ -85,6 +85,7 @@ class MapperConfig(CoreConfig):
     huber_pixels: float = core_field(gt=0)
     redundant_keyframe_ratio: float = core_field(gt=0, le=1)
     debug_ba_iteration_delay_ms: float = core_field(ge=0)
+    synchronous: bool = core_field()
 
 
 class RelocalizerConfig(CoreConfig):

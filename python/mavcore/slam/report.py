@@ -158,6 +158,8 @@ def write_outputs(run: SlamRun, seq: RgbdSequence, out: Path) -> dict[str, Any]:
         ev = evaluate(seq.groundtruth, traj, align=align)
         metrics["alignment"] = align
         metrics["ate_rmse_m"] = float(ev.ate.rmse)
+        # The worst single frame: a wrong pose published once hides in the RMSE.
+        metrics["ate_max_m"] = float(ev.ate.max)
         metrics["rpe_frame_rmse_m"] = float(ev.rpe_frame.rmse)
         if ev.rpe_second is not None:
             metrics["rpe_second_rmse_m"] = float(ev.rpe_second.rmse)
