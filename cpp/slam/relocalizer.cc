@@ -134,16 +134,34 @@ std::vector<RelocalizationCandidate> Relocalizer::SmallImageCandidates(
     auto lock = map.ReadLock();
     entries.reserve(map.keyframes.size());
     for (const auto& [kid, kf] : map.keyframes) {
-      if (kf.signature && kf.signature->small_image.width() == query.width() &&
-          kf.signature->small_image.height() == query.height()) {
+      if (kf.signature && !kf.signature->small_image.empty()) {
         entries.push_back(KeyFrameEntry{kid, kf.T_world_cam, kf.signature});
       }
     }
   }
-  std::vector<std::pair<int64_t, int>> distances;
+  // Keyframes of another vehicle's camera (other size or intrinsics) are compared with
+  // the query as their camera would have seen it: one resampled query per camera.
+  std::vector<SmallImage> resampled;
+  resampled.reserve(entries.size());  // never reallocated: `views` points into it
+  std::vector<const SmallImage*> views(entries.size(), &query);
+  for (size_t i = 0; i < entries.size(); ++i) {
+    const SmallImage& kf = entries[i].signature->small_image;
+    if (kf.SameCamera(query)) continue;
+    auto it = std::find_if(resampled.begin(), resampled.end(),
+                           [&](const SmallImage& r) { return r.SameCamera(kf); });
+    if (it == resampled.end()) {
+      resampled.push_back(query.InCamera(kf.camera()));
+      it = resampled.end() - 1;
+    }
+    views[i] = &*it;
+  }
+  // Per pixel, so that small images of different sizes rank together.
+  std::vector<std::pair<double, int>> distances;
   distances.reserve(entries.size());
   for (size_t i = 0; i < entries.size(); ++i) {
-    distances.emplace_back(query.Distance(entries[i].signature->small_image), static_cast<int>(i));
+    const SmallImage& kf = entries[i].signature->small_image;
+    distances.emplace_back(static_cast<double>(views[i]->Distance(kf)) / (kf.width() * kf.height()),
+                           static_cast<int>(i));
   }
   std::sort(distances.begin(), distances.end());
   if (ranked) {
@@ -156,7 +174,7 @@ std::vector<RelocalizationCandidate> Relocalizer::SmallImageCandidates(
   struct Aligned {
     double rms;
     int entry;
-    int64_t distance;
+    double distance;
     Eigen::Matrix3d R_query_kf;
   };
   std::vector<Aligned> aligned;
@@ -164,6 +182,7 @@ std::vector<RelocalizationCandidate> Relocalizer::SmallImageCandidates(
   for (const auto& [d, i] : distances) {
     if (static_cast<int>(aligned.size()) >= shortlist) break;
     double rms = 0.0, overlap = 0.0;
+    // ESM warps the query through its own camera (another vehicle's camera included).
     const Eigen::Matrix3d R =
         query.AlignRotation(entries[i].signature->small_image, Eigen::Matrix3d::Identity(),
                             options_.small_image.esm_iterations, &rms, &overlap);

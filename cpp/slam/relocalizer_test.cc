@@ -86,6 +86,33 @@ TEST(SmallImage, EsmRecoversAKnownRotation) {
   }
 }
 
+// Another vehicle's camera: wider (EuRoC-like 752x480, 460 px focal length).
+Intrinsics WideCamera() { return Intrinsics{460.0, 460.0, 375.5, 239.5, 752, 480}; }
+
+TEST(SmallImage, ResampledIntoAnotherCameraMatchesThatCamerasView) {
+  const SmallImageOptions options;
+  const Pose view = Looking(10, -5, {0.1, 0.0, 0.2});
+  cv::Mat wide_gray, wide_depth;
+  TestRoom().Render(WideCamera(), view, &wide_gray, &wide_depth);
+  const SmallImage wide(wide_gray, WideCamera(), options);
+  EXPECT_EQ(wide.width(), 80);
+  EXPECT_EQ(wide.height(), 51);
+  const SmallImage narrow(RenderGray(view), testing::TestCamera(), options);
+  EXPECT_FALSE(narrow.SameCamera(wide));
+  const SmallImage as_wide = narrow.InCamera(wide.camera());
+  EXPECT_TRUE(as_wide.SameCamera(wide));
+  const SmallImage other(RenderGray(Looking(60, 0, {0, 0, 0})), testing::TestCamera(), options);
+  const double same = as_wide.Distance(wide),
+               unrelated = other.InCamera(wide.camera()).Distance(wide);
+  // The narrow view covers the middle of the wide one; its border reads as the mean.
+  EXPECT_LT(same, unrelated / 3) << same << " " << unrelated;
+  // Half the resolution, same field of view: the same small camera, no resampling.
+  const Intrinsics half{262.5, 262.5, 159.5, 119.5, 320, 240};
+  cv::Mat half_gray, half_depth;
+  TestRoom().Render(half, view, &half_gray, &half_depth);
+  EXPECT_TRUE(SmallImage(half_gray, half, options).SameCamera(narrow));
+}
+
 // A mapped pan (keyframes every few degrees) to relocalize in, built once.
 struct MappedPan {
   std::unique_ptr<SlamSystem> slam;
@@ -267,6 +294,26 @@ TEST(Tracker, ANewCameraRegistersItselfByRelocalization) {
   const TrackingResult none = slam.Track(black, depth, 10.0, lost_one);
   EXPECT_EQ(none.state, TrackingState::kNotInitialized);
   EXPECT_EQ(none.reason, LostReason::kNoFeatures);
+}
+
+TEST(Tracker, ACameraOfAnotherSizeRegistersAndTracksInTheMap) {
+  const MappedPan& pan = Pan();
+  SlamSystem& slam = *pan.slam;
+  const int id = slam.AddTracker(WideCamera());
+  const Pose offset = Looking(2, -2, {0.02, 0.01, 0.0});
+  cv::Mat gray, depth;
+  TestRoom().Render(WideCamera(), pan.truth[40] * offset, &gray, &depth);
+  const TrackingResult r = slam.Track(gray, depth, 30.0, id);
+  ASSERT_EQ(r.state, TrackingState::kOk) << LostReasonName(r.reason);
+  EXPECT_NE(r.recovered_by, RecoverySource::kNone);
+  EXPECT_LT(PositionError(r.T_world_cam, pan.tracked[40] * offset), 0.005);
+  // It tracks on along the pan with its own camera.
+  for (int i = 41; i < 50; ++i) {
+    TestRoom().Render(WideCamera(), pan.truth[i] * offset, &gray, &depth);
+    const TrackingResult t = slam.Track(gray, depth, 30.0 + (i - 40) / 30.0, id);
+    ASSERT_EQ(t.state, TrackingState::kOk) << i << " " << LostReasonName(t.reason);
+    EXPECT_LT(PositionError(t.T_world_cam, pan.tracked[i] * offset), 0.005) << i;
+  }
 }
 
 // One test per LOST reason the tracker can be driven to deterministically.

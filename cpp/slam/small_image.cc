@@ -41,6 +41,10 @@ SmallImage::SmallImage(const cv::Mat& gray, const Intrinsics& camera,
     cv::GaussianBlur(values_, values_, cv::Size(0, 0), options.blur_sigma, options.blur_sigma,
                      cv::BORDER_REPLICATE);
   }
+  Standardize();
+}
+
+void SmallImage::Standardize() {
   // Zero mean and unit variance: the comparison ignores exposure (gain and offset).
   cv::Scalar mean, stddev;
   cv::meanStdDev(values_, mean, stddev);
@@ -48,6 +52,7 @@ SmallImage::SmallImage(const cv::Mat& gray, const Intrinsics& camera,
   values_.convertTo(values_, CV_32F, scale, -mean[0] * scale);
   cv::Sobel(values_, grad_x_, CV_32F, 1, 0, 1, 0.5, 0, cv::BORDER_REPLICATE);
   cv::Sobel(values_, grad_y_, CV_32F, 0, 1, 1, 0.5, 0, cv::BORDER_REPLICATE);
+  const int width = values_.cols, height = values_.rows;
   quantized_.resize(static_cast<size_t>(width) * height);
   for (int r = 0; r < height; ++r) {
     const float* row = values_.ptr<float>(r);
@@ -58,6 +63,37 @@ SmallImage::SmallImage(const cv::Mat& gray, const Intrinsics& camera,
           static_cast<int16_t>(std::clamp(std::lround(row[c] * 16.0f), -127L, 127L));
     }
   }
+}
+
+bool SmallImage::SameCamera(const SmallImage& other) const {
+  const Intrinsics &a = camera_, &b = other.camera_;
+  return a.width == b.width && a.height == b.height && std::abs(a.fx - b.fx) < 1e-9 &&
+         std::abs(a.fy - b.fy) < 1e-9 && std::abs(a.cx - b.cx) < 1e-9 &&
+         std::abs(a.cy - b.cy) < 1e-9;
+}
+
+SmallImage SmallImage::InCamera(const Intrinsics& small_camera) const {
+  MAVCORE_CHECK(!empty(), "resampling an empty small image");
+  MAVCORE_CHECK(small_camera.width >= 8 && small_camera.height >= 6 && small_camera.fx > 0 &&
+                    small_camera.fy > 0,
+                "invalid small camera " << small_camera.width << "x" << small_camera.height);
+  SmallImage out;
+  out.camera_ = small_camera;
+  out.values_ = cv::Mat::zeros(small_camera.height, small_camera.width, CV_32F);
+  // Same centre and orientation: a pixel's ray in the new camera, projected into this
+  // one (the homography K_this K_new^-1).
+  const Intrinsics& K = camera_;
+  for (int r = 0; r < small_camera.height; ++r) {
+    float* row = out.values_.ptr<float>(r);
+    for (int c = 0; c < small_camera.width; ++c) {
+      const double u = K.fx * (c - small_camera.cx) / small_camera.fx + K.cx;
+      const double v = K.fy * (r - small_camera.cy) / small_camera.fy + K.cy;
+      if (u >= 0.0 && v >= 0.0 && u < width() - 1 && v < height() - 1)
+        row[c] = SampleBilinear(values_, u, v);
+    }
+  }
+  out.Standardize();
+  return out;
 }
 
 int64_t SmallImage::Distance(const SmallImage& other) const {

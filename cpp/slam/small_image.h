@@ -27,6 +27,14 @@ class SmallImage {
   int height() const { return values_.rows; }
   // The camera of the small image (the source camera scaled to its size).
   const Intrinsics& camera() const { return camera_; }
+  // True when `other` has the same small camera (size and intrinsics): the two can
+  // be compared pixel by pixel.
+  bool SameCamera(const SmallImage& other) const;
+  // This view as `small_camera` would see it from the same centre and orientation
+  // (another vehicle's camera: other size, focal length or principal point), by
+  // resampling the normalized image; pixels outside this view are set to the mean
+  // (0). Lets cameras of different vehicles be compared (thesis 3.1.3).
+  SmallImage InCamera(const Intrinsics& small_camera) const;
 
   // Sum of squared differences of the normalized images (in units of 1/256 of a
   // variance per pixel): 0 for the same view; about 2 * 256 * pixels for unrelated
@@ -43,6 +51,9 @@ class SmallImage {
                                 double* overlap = nullptr) const;
 
  private:
+  // Zero mean and unit variance of values_, then its gradients and quantized copy.
+  void Standardize();
+
   cv::Mat values_;                  // CV_32FC1, zero mean, unit variance
   cv::Mat grad_x_, grad_y_;         // CV_32FC1 central differences of values_
   std::vector<int16_t> quantized_;  // values_ * 16, clamped: the fast SSD
