@@ -101,7 +101,9 @@ class CubeConfig(CoreConfig):
 
     cube_size: float = core_field(gt=0)
     obstacle_threshold: int = core_field(ge=1)
+    mark_free: bool = core_field()
     free_weight: float = core_field(ge=0)
+    max_range: float = core_field()
     vanish_distance: float = core_field(ge=0)
     vanish_time: float = core_field(ge=0)
 

@@ -33,7 +33,7 @@ def thesis_yaw(degrees: float) -> float:
 
 
 # ---------------------------------------------------------------------- Table 3.5
-ROOM_TESTS = {
+ROOM_TESTS: dict[int, dict[str, Any]] = {
     # start (m), start orientation (deg), target (m), target orientation (deg), obstacle
     # (centre x, y; size x, y, z) on the straight path, hidden from the start view
     1: dict(
@@ -161,7 +161,9 @@ class _PlanRecorder:
     """Keeps every trajectory the loop started (initial plan and replans) for plots."""
 
     def __init__(self, loop: ClosedLoop) -> None:
-        self.loop, self.paths, self._last = loop, [], None
+        self.loop = loop
+        self._last: Any = None
+        self.paths: list[Any] = []
 
     def __call__(self) -> None:
         plan = self.loop.ctx.plan
@@ -210,7 +212,7 @@ def run_replan(
         rec()
         if loop.ps.idle:
             break
-    success = bool(loop.ps.done) and np.linalg.norm(loop.vehicle.position - target) < 0.15
+    success = bool(loop.ps.done) and bool(np.linalg.norm(loop.vehicle.position - target) < 0.15)
     result = _result(loop, success, 0.0, rec.paths)
     result.extra["obstacle_shift_m"] = shift.tolist()
     return result
@@ -256,7 +258,7 @@ def wide_area_obstacles(n: int, seed: int) -> np.ndarray:
     100 x 100 x 50 m world near the start-target diagonal: footprints 8-16 m, heights
     15-50 m, at least 10 m from the start and the target."""
     rng = np.random.default_rng(seed)
-    boxes = []
+    boxes: list[list[float]] = []
     start, target = np.array(WIDE_START[:2]), np.array(WIDE_TARGET[:2])
     while len(boxes) < n:
         s = rng.uniform(20, 80)
@@ -327,7 +329,7 @@ def run_wide_area(
         rec()
         if loop.ps.idle:
             break
-    success = bool(loop.ps.done) and np.linalg.norm(loop.vehicle.position - WIDE_TARGET) < 0.3
+    success = bool(loop.ps.done) and bool(np.linalg.norm(loop.vehicle.position - WIDE_TARGET) < 0.3)
     result = _result(loop, success, 0.0, rec.paths)
     result.extra["boxes"] = boxes
     return result
