@@ -16,9 +16,10 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
 
     @app.command("slam")
     def slam(
-        seq: Optional[Path] = typer.Argument(
+        seqs: Optional[list[Path]] = typer.Argument(
             None,
-            help="TUM-format RGB-D folder or EuRoC/ASL folder [default: the embedded sequence]",
+            help="TUM-format RGB-D folder or EuRoC/ASL folder [default: the embedded "
+            "sequence]; several: one vehicle each, tracked in one map",
         ),
         mode: Optional[str] = typer.Option(
             None, "--mode", "-m", help=f"use of depth: {', '.join(MODES)} [default: rgbd]"
@@ -34,7 +35,10 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         no_progress: bool = no_progress_option(),
     ) -> None:
         """Track a sequence with the RGB-D keyframe SLAM (thesis 3.1-3.2); writes the
-        trajectory, per-frame timings, ATE/RPE and a plot when ground truth exists."""
+        trajectory, per-frame timings, ATE/RPE and a plot when ground truth exists.
+        Several sequences are vehicles sharing one map (thesis 3.1.3), frames
+        interleaved by timestamp: the first starts the map, the others join it by
+        relocalization; outputs per vehicle in OUT/vehicle<N>/ and the map in OUT."""
         from rich.console import Console
 
         from mavcore.io.sequence import open_sequence
@@ -48,11 +52,16 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
             if mode not in MODES:
                 raise typer.BadParameter(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
             cfg.mode = mode  # type: ignore[assignment]
-        if seq is None:
+        if len(seqs or []) > 1:
+            from mavcore.slam.vehicles import run_vehicles_cli
+
+            run_vehicles_cli(seqs or [], cfg, out, frames, save_map, not no_progress)
+            return
+        if not seqs:
             from mavcore.synth import default_sequence
 
-            seq = default_sequence(progress=not no_progress)
-        data = open_sequence(seq, max_frames=frames)
+            seqs = [default_sequence(progress=not no_progress)]
+        data = open_sequence(seqs[0], max_frames=frames)
         out = out or Path(f"slam-{data.name}-{cfg.mode}")
         run = run_slam(data, cfg, progress=not no_progress)
         metrics = write_outputs(run, data, out)

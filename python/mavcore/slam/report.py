@@ -5,6 +5,7 @@ metrics, plot). Used by ``mavcore slam``, ``mavcore demo`` and the benchmarks.""
 from __future__ import annotations
 
 import csv
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -13,8 +14,8 @@ import yaml
 
 from mavcore.eval import Alignment
 from mavcore.io.sequence import RgbdSequence
-from mavcore.io.trajectory import write_tum_trajectory
-from mavcore.slam.run import SlamRun
+from mavcore.io.trajectory import Trajectory, write_tum_trajectory
+from mavcore.slam.run import SlamRun, VehiclesRun
 from mavcore.slam.system import SlamEstimate
 
 #: The metrics ``mavcore demo`` shows, in order (``mavcore slam`` shows them all).
@@ -66,6 +67,7 @@ def tracking_summary(estimates: list[SlamEstimate]) -> dict[str, Any]:
         estimates[first + length].timestamp - estimates[first].timestamp
         for first, length in recovered
     ]
+    first_ok = next((i for i, e in enumerate(estimates) if e.ok), None)
     reasons: dict[str, int] = {}
     for e in estimates:
         if e.reason != "none":
@@ -78,6 +80,14 @@ def tracking_summary(estimates: list[SlamEstimate]) -> dict[str, Any]:
         "recovery_s_median": round(float(np.median(recovery_s)), 3) if recovery_s else None,
         "recovery_s_max": round(float(np.max(recovery_s)), 3) if recovery_s else None,
         "lost_reasons": dict(sorted(reasons.items(), key=lambda kv: -kv[1])),
+        # From the first frame to the first tracked pose (a joining vehicle: its
+        # registration by relocalization); None when never tracked.
+        "first_pose_frame": first_ok,
+        "first_pose_s": (
+            round(estimates[first_ok].timestamp - estimates[0].timestamp, 4)
+            if first_ok is not None
+            else None
+        ),
     }
 
 
@@ -166,3 +176,111 @@ def write_outputs(run: SlamRun, seq: RgbdSequence, out: Path) -> dict[str, Any]:
         )
     (out / "metrics.yaml").write_text(yaml.safe_dump(metrics, sort_keys=False))
     return metrics
+
+
+@dataclass
+class SharedFrameAte:
+    """Every vehicle's ATE after ONE rigid alignment of all vehicles together (Umeyama
+    on the stacked associated positions, ``p_gt = R p + t``): a vehicle registered at
+    a wrong place in the shared map shows here, not in its own best-aligned ATE."""
+
+    rmse_m: list[float | None]  # None: fewer than 2 associated poses
+    R: np.ndarray
+    t: np.ndarray
+
+
+def shared_frame_ate(
+    groundtruths: list[Trajectory], trajectories: list[Trajectory], max_dt: float = 0.02
+) -> SharedFrameAte:
+    """See :class:`SharedFrameAte`."""
+    from evo.core import sync
+    from evo.core.geometry import umeyama_alignment
+
+    from mavcore.eval import to_evo
+
+    pairs: list[tuple[np.ndarray, np.ndarray] | None] = []
+    for gt, traj in zip(groundtruths, trajectories):
+        if len(traj) < 2:
+            pairs.append(None)
+            continue
+        ref, est = sync.associate_trajectories(to_evo(gt), to_evo(traj), max_diff=max_dt)
+        pairs.append((ref.positions_xyz, est.positions_xyz))
+    used = [p for p in pairs if p is not None]
+    if not used:
+        return SharedFrameAte([None] * len(pairs), np.eye(3), np.zeros(3))
+    ref_xyz = np.vstack([r for r, _ in used])
+    est_xyz = np.vstack([e for _, e in used])
+    R, t, _ = umeyama_alignment(est_xyz.T, ref_xyz.T, with_scale=False)
+    rmse: list[float | None] = []
+    for p in pairs:
+        if p is None:
+            rmse.append(None)
+        else:
+            err = np.linalg.norm(p[1] @ R.T + t - p[0], axis=1)
+            rmse.append(float(np.sqrt(np.mean(err**2))))
+    return SharedFrameAte(rmse, R, t)
+
+
+def write_vehicle_outputs(
+    run: VehiclesRun, seqs: list[RgbdSequence], out: Path, save_map: bool = True
+) -> dict[str, Any]:
+    """Per vehicle, in ``out/vehicle<N>/``, what :func:`write_outputs` writes for one
+    sequence (trajectory, timings.csv, metrics.yaml, plot; the map counts are the
+    shared map's); in ``out/``: ``metrics.yaml`` with every vehicle's metrics and its
+    ATE in the shared frame, a top view of all trajectories (``trajectories.png``)
+    and the shared map (``map.mavmap``). Returns the metrics."""
+    out.mkdir(parents=True, exist_ok=True)
+    vehicles: dict[str, Any] = {}
+    keyframes = run.slam.keyframes()
+    for i, (r, seq) in enumerate(zip(run.runs, seqs)):
+        m = write_outputs(r, seq, out / f"vehicle{i + 1}")
+        m["keyframes_of_vehicle"] = sum(k.tracker == i for k in keyframes)
+        vehicles[f"vehicle{i + 1}"] = m
+    metrics: dict[str, Any] = {
+        "mode": run.slam.config.mode,
+        "wall_seconds": round(run.wall_seconds, 2),
+        "keyframes": len(keyframes),
+        "points": int(len(run.slam.points())),
+    }
+    groundtruths = [s.groundtruth for s in seqs if s.groundtruth is not None]
+    if len(groundtruths) == len(seqs) and run.slam.config.mode != "mono":
+        shared = shared_frame_ate(groundtruths, [r.trajectory for r in run.runs])
+        for name, value in zip(vehicles, shared.rmse_m):
+            vehicles[name]["ate_shared_frame_m"] = value
+        plot_vehicles(groundtruths, run, shared, out / "trajectories.png")
+    metrics["vehicles"] = vehicles
+    (out / "metrics.yaml").write_text(yaml.safe_dump(metrics, sort_keys=False))
+    if save_map:
+        run.slam.save(out / "map.mavmap")
+    return metrics
+
+
+def plot_vehicles(
+    groundtruths: list[Trajectory], run: VehiclesRun, shared: SharedFrameAte, path: Path
+) -> Path:
+    """Top view of every vehicle's ground truth (wide) and tracked positions in the
+    ground-truth frame by the shared alignment, each vehicle's first tracked pose
+    marked (thesis Fig 3.10)."""
+    from mavcore.report import pyplot
+
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(7, 6))
+    colours = ["tab:blue", "tab:red", "tab:green", "tab:purple"]
+    for i, (gt, r) in enumerate(zip(groundtruths, run.runs)):
+        c = colours[i % len(colours)]
+        ax.plot(gt.positions[:, 0], gt.positions[:, 1], "-", color=c, lw=3, alpha=0.25)
+        traj = r.trajectory
+        if len(traj):
+            xyz = traj.positions @ shared.R.T + shared.t
+            ax.plot(xyz[:, 0], xyz[:, 1], "-", color=c, lw=1, label=f"vehicle {i + 1}")
+            ax.plot(xyz[0, 0], xyz[0, 1], "o", color=c, ms=7)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title("one map: tracked (o = first pose) over ground truth (wide)")
+    ax.legend()
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

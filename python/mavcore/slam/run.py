@@ -4,9 +4,10 @@ stereo folders). Used by the CLI, the demo and the benchmarks."""
 
 from __future__ import annotations
 
+import heapq
 import time
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -91,3 +92,61 @@ def run_slam(
                 bar.update(task, completed=i + 1, description=state)
     slam.wait_for_mapper()
     return SlamRun(slam, estimates, time.perf_counter() - start)
+
+
+@dataclass
+class VehiclesRun:
+    """The result of :func:`run_slam_vehicles`: one :class:`SlamRun` per vehicle (its
+    own estimates; ``slam`` is the shared system, ``runs[i]`` tracker ``i``)."""
+
+    slam: Slam
+    runs: list[SlamRun]
+    wall_seconds: float
+
+
+def run_slam_vehicles(
+    seqs: list[RgbdSequence],
+    config: SlamConfig | None = None,
+    progress: bool = True,
+    slam: Slam | None = None,
+) -> VehiclesRun:
+    """Track several vehicles' sequences against one map (thesis 3.1.3), their frames
+    interleaved by timestamp (a vehicle that starts later has a later first stamp).
+
+    Without ``slam``, the first sequence's camera is tracker 0 and starts the map;
+    every other vehicle gets a tracker of its own camera that joins by relocalization
+    (:meth:`Slam.add_tracker`). With ``slam`` (e.g. :meth:`Slam.load`), every sequence
+    gets a new tracker that joins the loaded map."""
+    if not seqs:
+        raise ValueError("no sequences to track")
+    config = config or (slam.config if slam is not None else SlamConfig())
+    depth_needed = config.mode != "mono"
+    if slam is None:
+        slam = Slam(seqs[0].camera, config)
+        trackers = [0] + [slam.add_tracker(s.camera) for s in seqs[1:]]
+    else:
+        trackers = [slam.add_tracker(s.camera) for s in seqs]
+    estimates: list[list[SlamEstimate]] = [[] for _ in seqs]
+    start = time.perf_counter()
+    # Each sequence decoded ahead in its own threads, merged in timestamp order.
+    streams = [_tagged(s, v) for v, s in enumerate(seqs)]
+    total = sum(len(s) for s in seqs)
+    label = "slam " + " + ".join(s.name for s in seqs) + f" [{config.mode}]"
+    with progress_bar(progress) as bar:
+        task = bar.add_task(label, total=total)
+        for i, (t, v, image, depth) in enumerate(heapq.merge(*streams, key=lambda f: f[0])):
+            est = slam.track(image, depth if depth_needed else None, t, trackers[v])
+            estimates[v].append(est)
+            if i % 10 == 0 or i == total - 1:
+                bar.update(
+                    task, completed=i + 1, description=f"{label} vehicle {v + 1} {est.state}"
+                )
+    slam.wait_for_mapper()
+    wall = time.perf_counter() - start
+    return VehiclesRun(slam, [SlamRun(slam, e, wall) for e in estimates], wall)
+
+
+def _tagged(seq: RgbdSequence, vehicle: int) -> Iterator[tuple[float, int, NDArray, NDArray]]:
+    """The frames of ``seq`` as (timestamp, vehicle, image, depth)."""
+    for t, image, depth in prefetch(seq, workers=1):
+        yield t, vehicle, image, depth

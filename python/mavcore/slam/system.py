@@ -5,6 +5,7 @@ from __future__ import annotations
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -119,18 +120,43 @@ class Slam:
     nearest-neighbour sampling), so the core works with an ideal pinhole.
     """
 
-    def __init__(self, camera: PinholeCamera, config: SlamConfig | None = None, *, _system=None):
+    def __init__(
+        self,
+        camera: PinholeCamera,
+        config: SlamConfig | None = None,
+        *,
+        tracker_cameras: tuple[PinholeCamera, ...] = (),
+        _system=None,
+    ):
         self.camera = camera
         self.config = config or SlamConfig()
-        self._undistort = None
+        # Per tracker: its camera and, for a distorted lens, the undistortion maps.
+        self._cameras: list[PinholeCamera] = []
+        self._undistort: list[tuple[Any, Any] | None] = []  # cv2 remap tables
+        self._system = _system or _core.SlamSystem(_intrinsics(camera), self.config.to_core())
+        for c in (camera, *tracker_cameras):
+            self._add_camera(c)
+        if len(self._cameras) != self._system.num_trackers:
+            raise ValueError(
+                f"{len(self._cameras)} cameras for {self._system.num_trackers} trackers"
+            )
+        self._depth_reported = False
+
+    def _add_camera(self, camera: PinholeCamera) -> None:
+        undistort = None
         if any(abs(d) > 0 for d in camera.distortion):
             dist = np.array(camera.distortion, dtype=float)
             size = (camera.width, camera.height)
-            self._undistort = cv2.initUndistortRectifyMap(
+            undistort = cv2.initUndistortRectifyMap(
                 camera.K, dist, None, camera.K, size, cv2.CV_32FC1
             )
-        self._system = _system or _core.SlamSystem(_intrinsics(camera), self.config.to_core())
-        self._depth_reported = False
+        self._cameras.append(camera)
+        self._undistort.append(undistort)
+
+    @property
+    def cameras(self) -> list[PinholeCamera]:
+        """The camera of each tracker, by tracker id."""
+        return list(self._cameras)
 
     def track(
         self,
@@ -143,16 +169,19 @@ class Slam:
         metres (0 = no reading) of the same size, or None (needed except in mono mode).
         ``tracker`` selects the camera (see :meth:`add_tracker`); the C++ work runs
         without the GIL, so trackers of different cameras can run in parallel threads.
-        Extra trackers must have the primary camera's image size."""
+        The images are of that tracker's camera."""
+        if not 0 <= tracker < len(self._cameras):
+            raise ValueError(f"no tracker {tracker} (the system has {len(self._cameras)})")
+        camera = self._cameras[tracker]
         rgb = np.asarray(rgb)
         if rgb.dtype != np.uint8 or rgb.ndim not in (2, 3) or (rgb.ndim == 3 and rgb.shape[2] != 3):
             raise ValueError(
                 f"image must be uint8 (H, W, 3) or (H, W), got {rgb.dtype} {rgb.shape}"
             )
-        if rgb.shape[:2] != (self.camera.height, self.camera.width):
+        if rgb.shape[:2] != (camera.height, camera.width):
             raise ValueError(
-                f"image is {rgb.shape[1]}x{rgb.shape[0]} but the camera is "
-                f"{self.camera.width}x{self.camera.height}"
+                f"image is {rgb.shape[1]}x{rgb.shape[0]} but tracker {tracker}'s camera is "
+                f"{camera.width}x{camera.height}"
             )
         if depth is not None:
             depth = np.asarray(depth)
@@ -160,12 +189,11 @@ class Slam:
                 raise ValueError(
                     f"depth must be float32 {rgb.shape[:2]}, got {depth.dtype} {depth.shape}"
                 )
-        if self._undistort is not None:
-            rgb = np.asarray(cv2.remap(rgb, *self._undistort, cv2.INTER_LINEAR), np.uint8)
+        undistort = self._undistort[tracker]
+        if undistort is not None:
+            rgb = np.asarray(cv2.remap(rgb, *undistort, cv2.INTER_LINEAR), np.uint8)
             if depth is not None:
-                depth = np.asarray(
-                    cv2.remap(depth, *self._undistort, cv2.INTER_NEAREST), np.float32
-                )
+                depth = np.asarray(cv2.remap(depth, *undistort, cv2.INTER_NEAREST), np.float32)
         est = SlamEstimate.from_core(self._system.track(rgb, depth, float(t), tracker))
         if est.state == "not_initialized" and depth is not None and not self._depth_reported:
             self._report_depth(depth)
@@ -184,13 +212,17 @@ class Slam:
         warnings.warn(diagnosis.message, SlamWarning, stacklevel=3)
 
     def add_tracker(self, camera: PinholeCamera | None = None) -> int:
-        """Add a tracker (another camera or vehicle) that tracks against and extends
-        the same map (thesis 3.1.3). It needs a pose first: :meth:`set_tracker_pose`
-        (e.g. from the relocalizer). Returns its id."""
+        """Add a tracker (another camera or vehicle, of any image size; default: the
+        primary camera) that tracks against and extends the same map (thesis 3.1.3).
+        It never starts a map of its own: until it has a pose, each of its frames is
+        relocalized in the shared map (small images, then descriptors + PnP), and the
+        first that is found registers it (``recovered_by`` says how); frames before
+        that are ``lost`` with reason ``not_registered``. A known pose can be given
+        instead with :meth:`set_tracker_pose`. Returns its id."""
         camera = camera or self.camera
-        if (camera.width, camera.height) != (self.camera.width, self.camera.height):
-            raise ValueError("extra trackers must have the primary camera's image size")
-        return self._system.add_tracker(_intrinsics(camera))
+        tracker = self._system.add_tracker(_intrinsics(camera))
+        self._add_camera(camera)
+        return tracker
 
     def set_tracker_pose(self, tracker: int, T_world_cam: NDArray[np.float64]) -> None:
         """Register tracker ``tracker`` in the map at ``T_world_cam`` (4x4)."""
@@ -222,17 +254,8 @@ class Slam:
         path.parent.mkdir(parents=True, exist_ok=True)
         metadata = yaml.safe_dump(
             {
-                "camera": {
-                    "fx": self.camera.fx,
-                    "fy": self.camera.fy,
-                    "cx": self.camera.cx,
-                    "cy": self.camera.cy,
-                    "width": self.camera.width,
-                    "height": self.camera.height,
-                    "distortion": list(self.camera.distortion),
-                    "depth_factor": self.camera.depth_factor,
-                    "name": self.camera.name,
-                },
+                "camera": _camera_dict(self.camera),
+                "tracker_cameras": [_camera_dict(c) for c in self._cameras[1:]],
                 "config": self.config.model_dump(mode="json"),
             },
             sort_keys=False,
@@ -253,24 +276,49 @@ class Slam:
         try:
             meta = yaml.safe_load(_core.SlamSystem.read_metadata(str(path)))
             config = SlamConfig.model_validate(meta["config"])
-            cam = meta["camera"]
-            camera = PinholeCamera(
-                cam["fx"],
-                cam["fy"],
-                cam["cx"],
-                cam["cy"],
-                cam["width"],
-                cam["height"],
-                tuple(cam["distortion"]),
-                cam["depth_factor"],
-                cam["name"],
-            )
+            camera = _camera_of(meta["camera"])
             system = _core.SlamSystem.load(str(path), config.to_core())
+            # Maps saved before the extra trackers' cameras were recorded had extra
+            # trackers of the primary camera only.
+            saved = meta.get("tracker_cameras", [meta["camera"]] * (system.num_trackers - 1))
+            extra = tuple(_camera_of(c) for c in saved)
         except RuntimeError as exc:
             raise DataFormatError(path, str(exc).removeprefix(f"{path}: ")) from None
         except (KeyError, TypeError, yaml.YAMLError, ValueError) as exc:
             raise DataFormatError(path, f"map file metadata is invalid: {exc}") from None
-        return cls(camera, config, _system=system)
+        if system.num_trackers != 1 + len(extra):
+            raise DataFormatError(
+                path, f"{system.num_trackers} trackers but {1 + len(extra)} cameras in the metadata"
+            )
+        return cls(camera, config, tracker_cameras=extra, _system=system)
+
+
+def _camera_dict(camera: PinholeCamera) -> dict[str, object]:
+    return {
+        "fx": camera.fx,
+        "fy": camera.fy,
+        "cx": camera.cx,
+        "cy": camera.cy,
+        "width": camera.width,
+        "height": camera.height,
+        "distortion": list(camera.distortion),
+        "depth_factor": camera.depth_factor,
+        "name": camera.name,
+    }
+
+
+def _camera_of(cam: dict) -> PinholeCamera:
+    return PinholeCamera(
+        cam["fx"],
+        cam["fy"],
+        cam["cx"],
+        cam["cy"],
+        cam["width"],
+        cam["height"],
+        tuple(cam["distortion"]),
+        cam["depth_factor"],
+        cam["name"],
+    )
 
 
 def _intrinsics(camera: PinholeCamera) -> _core.Intrinsics:

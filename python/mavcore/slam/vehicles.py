@@ -1,0 +1,54 @@
+"""``mavcore slam SEQ1 SEQ2 ...``: several vehicles tracked in one map (thesis 3.1.3)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from mavcore.slam.config import SlamConfig
+
+#: The per-vehicle metrics of the table printed (and written as vehicles.md/csv).
+VEHICLE_COLUMNS = (
+    "frames",
+    "tracked",
+    "first_pose_frame",
+    "first_pose_s",
+    "keyframes_of_vehicle",
+    "ate_rmse_m",
+    "ate_shared_frame_m",
+)
+
+
+def run_vehicles_cli(
+    paths: list[Path],
+    config: SlamConfig,
+    out: Path | None,
+    frames: int | None,
+    save_map: Path | None,
+    progress: bool,
+) -> dict[str, Any]:
+    """Open every sequence, track them in one map, write the outputs (plus
+    ``vehicles.md``/``.csv``) and print one table row per vehicle. Returns the metrics."""
+    from rich.console import Console
+
+    from mavcore.io.sequence import open_sequence
+    from mavcore.report import TableData
+    from mavcore.slam.report import write_vehicle_outputs
+    from mavcore.slam.run import run_slam_vehicles
+
+    seqs = [open_sequence(p, max_frames=frames) for p in paths]
+    out = out or Path(f"slam-{'+'.join(s.name for s in seqs)}-{config.mode}")
+    run = run_slam_vehicles(seqs, config, progress=progress)
+    metrics = write_vehicle_outputs(run, seqs, out)
+    if save_map is not None:
+        run.slam.save(save_map)
+    rows = [
+        {"vehicle": name, "sequence": m["sequence"], **{c: m.get(c) for c in VEHICLE_COLUMNS}}
+        for name, m in metrics["vehicles"].items()
+    ]
+    title = f"mavcore slam, {len(seqs)} vehicles in one map [{config.mode}]"
+    table = TableData.from_dicts("vehicles", title, rows, float_format=".4g")
+    table.write(out)
+    Console().print(table.rich())
+    print(f"outputs in {out}")
+    return metrics
