@@ -33,6 +33,7 @@ def _register() -> None:
     from mavcore.mapping import cli as mapping_cli
     from mavcore.servo import cli as servo_cli
     from mavcore.slam import cli as slam_cli
+    from mavcore.slam import vehicles as vehicles_cli
     from mavcore.supervisor import cli as supervisor_cli
     from mavcore.synth import cli as synth_cli
 
@@ -40,6 +41,7 @@ def _register() -> None:
         data_commands,
         synth_cli,
         slam_cli,
+        vehicles_cli,
         mapping_cli,
         flow_cli,
         servo_cli,

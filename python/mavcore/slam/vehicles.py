@@ -5,6 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import typer
+
+from mavcore.cli.options import no_progress_option
 from mavcore.slam.config import SlamConfig
 
 #: The per-vehicle metrics of the table printed (and written as vehicles.md/csv).
@@ -52,3 +55,25 @@ def run_vehicles_cli(
     Console().print(table.rich())
     print(f"outputs in {out}")
     return metrics
+
+
+def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
+    """Add ``mavcore scenario cooperative``."""
+
+    @scenario_app.command("cooperative")
+    def cooperative(
+        out: Path = typer.Option(Path("scenario-cooperative"), "--out", "-o", help="output folder"),
+        seeds: int = typer.Option(1, "--seeds", min=1, help="seeds 0..N-1 of every experiment"),
+        no_progress: bool = no_progress_option(),
+    ) -> None:
+        """Thesis Table 3.3 / Fig 3.10: four generated two-vehicle flights (vehicle 2
+        joins vehicle 1's map by relocalization), depth at the first frame and
+        continuously, each vehicle also alone. Renders 8 sequences per seed (about 8 min
+        on two cores; kept in OUT/data for the next run)."""
+        from rich.console import Console
+
+        from mavcore.slam.cooperative import run_cooperative, table_3_3
+
+        rows = run_cooperative(out, list(range(seeds)), progress=not no_progress)
+        Console().print(table_3_3(rows).rich())
+        print(f"outputs in {out}")

@@ -19,6 +19,12 @@ to insert ten keyframes or more:
   Table 3.3, cooperative mapping); one sequence folder per vehicle.
 - ``handheld``: starts on the weakly textured whiteboard, then turns fast (yaw rate up
   to 60 deg/s) to the textured walls and back, with hand tremor.
+- ``coop_a`` ... ``coop_d``: the four two-vehicle flights of thesis Fig 3.10 (Table 3.3):
+  (a) vehicle 2 takes off 3 s after vehicle 1 from another pad, follows part of its
+  path and lands elsewhere; (b) both take off from the same pad and map opposite
+  halves; (c) as (b), vehicle 2 dropping 0.8 m and climbing back quickly; (d) vehicle 2
+  takes off as vehicle 1 lands, from a pad inside the mapped area. The second vehicle's
+  first frame is ``Preset.vehicle_start_s`` later.
 - ``kidnap``: maps the desk side of the room in a sweep, then the lens is covered
   (:data:`KIDNAP_BLACKOUT_S`) while the camera is carried to a view of the mapped part
   chosen by the seed (another position and orientation), where it goes on moving.
@@ -26,7 +32,7 @@ to insert ten keyframes or more:
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -320,6 +326,100 @@ def _two_vehicles(seed: int = 0) -> list[RigidTrajectory]:
     ]
 
 
+# Pad altitude of the sensor (landed) and cruise altitude of the Fig 3.10 flights.
+_PAD_Z, _CRUISE_Z = 0.55, 1.2
+
+
+def _leg_duration(distance: float) -> float:
+    """Rest-to-rest minimum-jerk leg within thesis 3.4's limits: peak speed
+    1.875 d / T <= 0.6 m/s and peak acceleration 5.77 d / T^2 <= 0.8 m/s^2."""
+    return max(1.0, 3.2 * distance, 2.7 * np.sqrt(distance))
+
+
+def _flight(
+    pad: tuple[float, float],
+    take_off_s: float,
+    waypoints: Sequence[tuple[float, ...]],
+    yaw: float,
+    wobble: float,
+) -> RigidTrajectory:
+    """A waypoint flight of a quadrotor with a downward sensor: at rest on ``pad``
+    (x, y at the landed altitude) until ``take_off_s``, then rest-to-rest legs to each
+    waypoint ``(x, y, z)`` (or ``(x, y, z, seconds)`` for a leg of that duration,
+    faster than the limits), along minimum-jerk profiles; a small tilt wobble and yaw
+    sway on top (phase ``wobble``)."""
+    x: Signal = Const(pad[0])
+    y: Signal = Const(pad[1])
+    z: Signal = Const(_PAD_Z)
+    prev = np.array([pad[0], pad[1], _PAD_Z])
+    t = take_off_s
+    for w in waypoints:
+        point = np.array(w[:3])
+        duration = w[3] if len(w) > 3 else _leg_duration(float(np.linalg.norm(point - prev)))
+        for axis, d in zip("xyz", point - prev):
+            if abs(d) > 0:
+                step = MinJerkStep(0.0, float(d), t, t + duration)
+                x, y, z = (
+                    (x + step, y, z)
+                    if axis == "x"
+                    else (x, y + step, z)
+                    if axis == "y"
+                    else (x, y, z + step)
+                )
+        prev, t = point, t + duration
+    env = _ramp(take_off_s, take_off_s + 2.0)
+    return RigidTrajectory(
+        x=x,
+        y=y,
+        z=z,
+        roll=env * Sine(np.deg2rad(3.0), 0.31, wobble),
+        pitch=env * Sine(np.deg2rad(3.0), 0.23, wobble + 1.0),
+        yaw=Const(yaw) + env * Sine(0.04, 0.2, wobble),
+        T_body_cam=T_BODY_CAM_MAV,
+        duration=max(20.0, t + 1.0),
+    )
+
+
+def _coop_vehicle1() -> RigidTrajectory:
+    # Vehicle 1 of (a) and (d): take-off at 0.5 s, a loop round the centre of the area
+    # (0.7 x 0.9 m), back down to 0.7 m at about 12 s.
+    c = _CRUISE_Z
+    loop = [(-0.4, -0.5, c), (0.3, -0.5, c), (0.3, 0.4, c), (-0.4, 0.4, c), (-0.4, 0.4, 0.7)]
+    return _flight((-0.4, -0.5), 0.5, loop, 0.0, 0.0)
+
+
+def _coop_a(seed: int = 0) -> list[RigidTrajectory]:
+    # Vehicle 2 (first frame at 3 s) takes off from its own pad right of vehicle 1's
+    # loop, joins the loop's right side and follows it, then lands elsewhere.
+    c = _CRUISE_Z
+    path = [(0.7, 0.0, c), (0.3, -0.2, c), (0.3, 0.4, c), (-0.2, 0.4, c), (0.7, 0.7, c)]
+    return [_coop_vehicle1(), _flight((0.7, 0.0), 3.2, [*path, (0.7, 0.7, 0.7)], 0.05, 2.0)]
+
+
+def _coop_opposite(drop: bool) -> list[RigidTrajectory]:
+    # Both take off from the pad at (0, -0.6); vehicle 1 maps the left half, vehicle 2
+    # (first frame at 2.7 s, when vehicle 1 has left the pad) the right half.
+    c = _CRUISE_Z
+    left = [(0.0, -0.6, c), (-0.8, -0.6, c), (-0.8, 0.5, c), (0.0, 0.5, c), (0.0, 0.5, 0.7)]
+    # Thesis Fig 3.10c: vehicle 2 cruises at 1.6 m, drops 0.8 m and climbs back, 1.3 s
+    # each way (the Kinect reads from 0.5 m).
+    h = c + 0.4 if drop else c
+    right: list[tuple[float, ...]] = [(0.0, -0.6, h), (0.8, -0.6, h)]
+    if drop:
+        right += [(0.8, -0.6, h - 0.8, 1.3), (0.8, -0.6, h, 1.3)]
+    right += [(0.8, 0.5, h)]
+    right += [(0.1, 0.5, h), (0.1, 0.5, 0.7)]
+    return [_flight((0.0, -0.6), 0.5, left, 0.0, 0.0), _flight((0.0, -0.6), 3.0, right, 0.05, 2.0)]
+
+
+def _coop_d(seed: int = 0) -> list[RigidTrajectory]:
+    # Vehicle 2 (first frame at 10 s, vehicle 1 descending to land) takes off from a
+    # pad inside vehicle 1's loop.
+    c = _CRUISE_Z
+    path = [(0.0, 0.0, c), (0.3, 0.4, c), (-0.3, 0.4, c), (0.8, 0.7, c), (0.8, 0.7, 0.7)]
+    return [_coop_vehicle1(), _flight((0.0, 0.0), 10.2, path, 0.05, 2.0)]
+
+
 @dataclass(frozen=True)
 class Preset:
     """A named scene + one trajectory per vehicle (a function of the recipe's seed, which
@@ -335,6 +435,7 @@ class Preset:
     max_speed_m_s: float = 0.6
     max_acceleration_m_s2: float = 0.8
     blackout_s: tuple[float, float] | None = None  # lens covered (trajectory time, s)
+    vehicle_start_s: tuple[float, ...] = ()  # per vehicle, its first frame's delay (s)
 
     @property
     def vehicle_count(self) -> int:
@@ -382,6 +483,40 @@ PRESETS: dict[str, Preset] = {
         lab_scene,
         _handheld,
         **_HAND,
+    ),
+    "coop_a": Preset(
+        "coop_a",
+        "Fig 3.10a: vehicle 2 takes off later elsewhere, follows part of vehicle 1's path",
+        420,
+        lab_scene,
+        _coop_a,
+        vehicle_start_s=(0.0, 3.0),
+    ),
+    "coop_b": Preset(
+        "coop_b",
+        "Fig 3.10b: both take off from one pad and map opposite halves",
+        420,
+        lab_scene,
+        lambda seed=0: _coop_opposite(drop=False),
+        vehicle_start_s=(0.0, 2.7),
+    ),
+    "coop_c": Preset(
+        "coop_c",
+        "Fig 3.10c: as coop_b, vehicle 2 drops 0.8 m and climbs back quickly",
+        420,
+        lab_scene,
+        lambda seed=0: _coop_opposite(drop=True),
+        max_speed_m_s=1.2,
+        max_acceleration_m_s2=2.8,
+        vehicle_start_s=(0.0, 2.7),
+    ),
+    "coop_d": Preset(
+        "coop_d",
+        "Fig 3.10d: vehicle 2 takes off as vehicle 1 lands, inside the mapped area",
+        420,
+        lab_scene,
+        _coop_d,
+        vehicle_start_s=(0.0, 10.0),
     ),
     "kidnap": Preset(
         "kidnap",

@@ -309,7 +309,9 @@ def frame_times(config: SynthConfig, vehicle: int) -> tuple[np.ndarray, np.ndarr
     """Trajectory times (s from trajectory start) of the RGB and depth frames."""
     n = config.frame_count()
     rng = np.random.default_rng([config.seed, vehicle, 1_000_003])
-    nominal = config.first_frame_s + np.arange(n) / config.fps
+    delays = get_preset(config.preset).vehicle_start_s
+    start = config.first_frame_s + (delays[vehicle] if vehicle < len(delays) else 0.0)
+    nominal = start + np.arange(n) / config.fps
     jitter = config.timestamp_jitter_s
     t_rgb = nominal + rng.uniform(-jitter, jitter, n)
     t_depth = nominal + config.depth_offset_s + rng.uniform(-jitter, jitter, n)

@@ -1,0 +1,37 @@
+"""The cooperative-mapping scenario (thesis Fig 3.10 / Table 3.3) on a short render of
+experiment (b): vehicle 2 takes off from vehicle 1's pad and joins its map."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from mavcore.slam.cooperative import (
+    THESIS_TABLE_3_3,
+    CooperativeSetup,
+    generate_experiment,
+    run_experiment,
+    table_3_3,
+)
+
+
+def test_vehicle_2_joins_on_its_first_view_of_the_map(tmp_path: Path) -> None:
+    folder = generate_experiment("coop_b", 0, tmp_path / "data", CooperativeSetup(frames=20))
+    # Rendered once: the same recipe is not rendered again.
+    assert (
+        generate_experiment("coop_b", 0, tmp_path / "data", CooperativeSetup(frames=20)) == folder
+    )
+    rows = run_experiment("coop_b", folder, tmp_path / "runs", seed=0, alone=False)
+    v1, v2 = rows
+    # On the pad vehicle 1 left 2 s earlier: an overlapping view from its first frame.
+    assert v2["first_overlap_frame"] == 0 and v2["join_frames"] == 0
+    assert v2["recovered_by"] in ("small_image", "descriptors")
+    # The join is right (measured 1 mm / 0.3 deg at 60 frames) and both are tracked.
+    assert v2["join_error_m"] < 0.01 and v2["join_error_deg"] < 1.0
+    for row in rows:
+        assert row["tracked_continuous"] == 1.0 and row["tracked_first_frame"] == 1.0
+        assert row["ate_continuous_m"] < 0.01 and row["ate_shared_continuous_m"] < 0.01
+    table = table_3_3(rows)
+    assert [r[:2] for r in table.rows] == [["2", "1"], ["2", "2"]]
+    assert float(table.rows[1][4]) == pytest.approx(THESIS_TABLE_3_3[(2, 2)][1], abs=1e-4)
+    assert (tmp_path / "runs" / "coop_b-continuous" / "trajectories.png").is_file()
