@@ -41,3 +41,12 @@ def tum_fr1_xyz_excerpt(shared_data: Path) -> Path:
     if not path.is_dir():
         _missing(f"TUM freiburg1_xyz excerpt not found under {shared_data}")
     return path
+
+
+@pytest.fixture(scope="session")
+def seven_scenes_redkitchen(shared_data: Path) -> Path:
+    """The moving hand-held Kinect sequence (500 frames of 7-Scenes redkitchen)."""
+    path = shared_data / "7scenes" / "redkitchen_frames_000-499"
+    if not path.is_dir():
+        _missing(f"7-Scenes redkitchen_frames_000-499 not found under {shared_data}")
+    return path

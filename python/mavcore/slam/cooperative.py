@@ -190,7 +190,10 @@ def run_cooperative(
                 folder = generate_experiment(name, seed, out / "data", setup)
                 rows += run_experiment(name, folder, out / f"seed-{seed:03d}", seed)
                 bar.advance(task)
-    TableData.from_dicts("runs", "every run, one row per vehicle", rows, ".4g").write(out)
+    # Vehicle 2's rows have the joining columns too: one header for all.
+    keys = list(dict.fromkeys(k for r in rows for k in r))
+    full = [{k: r.get(k) for k in keys} for r in rows]
+    TableData.from_dicts("runs", "every run, one row per vehicle", full, ".4g").write(out)
     table_3_3(rows).write(out)
     plot_fig_3_10(out / f"seed-{seeds[0]:03d}", out / "fig_3_10.png")
     return rows
