@@ -169,7 +169,9 @@ def run_experiment(
             rows[1]["join_error_m"], rows[1]["join_error_deg"] = join_errors(run, seqs)
     if alone:
         for v, seq in enumerate(seqs):
-            rows[v]["ate_alone_m"] = _ate_alone(seq, SlamConfig(mode="rgbd"))
+            alone_config = SlamConfig(mode="rgbd")
+            alone_config.mapper.synchronous = True  # type: ignore[attr-defined]
+            rows[v]["ate_alone_m"] = _ate_alone(seq, alone_config)
     return rows
 
 
