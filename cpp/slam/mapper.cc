@@ -8,7 +8,7 @@
 
 #include "common/check.h"
 #include "slam/bundle_adjustment.h"
-#include "slam/patch.h"
+#include "slam/epipolar.h"
 #include "slam/scale.h"
 
 namespace mavcore::slam {
@@ -44,24 +44,6 @@ class Occupancy {
   int cols_, rows_;
   std::vector<char> taken_;
 };
-
-// Midpoint triangulation of two rays (camera centres and world directions). Returns
-// false for near-parallel rays.
-bool Triangulate(const Eigen::Vector3d& ca, const Eigen::Vector3d& da, const Eigen::Vector3d& cb,
-                 const Eigen::Vector3d& db, Eigen::Vector3d* point) {
-  const Eigen::Vector3d w = ca - cb;
-  const double a = da.dot(da), b = da.dot(db), c = db.dot(db), d = da.dot(w), e = db.dot(w);
-  const double denom = a * c - b * b;
-  if (denom < 1e-9) return false;
-  const double sa = (b * e - c * d) / denom;
-  const double sb = (a * e - b * d) / denom;
-  if (sa <= 0 || sb <= 0) return false;
-  *point = 0.5 * ((ca + sa * da) + (cb + sb * db));
-  return true;
-}
-
-// Parallax below which a point's depth is not observable (the triangulation gate).
-const double kMinParallaxRad = 1.0 * M_PI / 180.0;
 
 // Largest angle at the point between the rays from the keyframes observing it.
 double MaxParallax(const Map& map, const MapPoint& point) {
@@ -358,6 +340,8 @@ void Mapper::AddPoints(int keyframe_id, bool use_depth) {
       can_triangulate ? neighbour.T_world_cam.inverse() * self.T_world_cam : Pose::Identity();
   const double baseline = T_nb_self.translation().norm();
   const bool enough_baseline = can_triangulate && baseline > 0.02 * self.mean_depth;
+  EpipolarOptions epipolar;
+  epipolar.max_zmssd_per_pixel = options_.tracker.max_zmssd_per_pixel;
 
   std::vector<MapPoint> created;
   int from_depth = 0, triangulated = 0;
@@ -367,7 +351,6 @@ void Mapper::AddPoints(int keyframe_id, bool use_depth) {
   // Coarse levels first: their corners are the most repeatable (thesis 3.1.2).
   for (int level = num_levels - 1; level >= mo.map_min_level; --level) {
     const Level& lv = frame.levels[level];
-    const Intrinsics K_level = self.K.AtLevel(level);
     for (const cv::Point2f& c : lv.corners) {
       if (static_cast<int>(created.size()) >= max_points) break;
       const Eigen::Vector2d uv0 = LevelToZero(Eigen::Vector2d(c.x, c.y), level);
@@ -384,64 +367,16 @@ void Mapper::AddPoints(int keyframe_id, bool use_depth) {
         p.from_depth = true;
         ++from_depth;
       } else if (enough_baseline) {
-        // Epipolar search in the neighbour keyframe, same level, unwarped patch.
-        const PatchTemplate t =
-            WarpTemplate(lv.image, Eigen::Vector2d(c.x, c.y), Eigen::Matrix2d::Identity());
-        if (!t.valid) continue;
-        const Eigen::Vector3d ray = self.K.Backproject(uv0, 1.0);
-        const double zmin = std::max(0.25 * self.mean_depth, 1e-3);
-        const double zmax = 4.0 * self.mean_depth;
-        const Eigen::Vector3d a = T_nb_self * (ray * zmin);
-        const Eigen::Vector3d b = T_nb_self * (ray * zmax);
-        if (a.z() <= 0 || b.z() <= 0) continue;
-        const Intrinsics Kn = neighbour.K.AtLevel(level);
-        const Eigen::Vector2d ea = Kn.Project(a), eb = Kn.Project(b);
-        const Eigen::Vector2d dir = (eb - ea);
-        const double len = dir.norm();
-        if (len < 1e-6) continue;
-        const Eigen::Vector2d unit = dir / len;
-        const Level& nl = neighbour.frame->levels[level];
-        const auto [begin, end] =
-            nl.CornerRows(static_cast<int>(std::floor(std::min(ea.y(), eb.y()) - 2)),
-                          static_cast<int>(std::ceil(std::max(ea.y(), eb.y()) + 2)));
-        float best_score = static_cast<float>(options_.tracker.max_zmssd_per_pixel * kPatchPixels);
-        int best = -1;
-        for (int i = begin; i < end; ++i) {
-          const Eigen::Vector2d q(nl.corners[i].x, nl.corners[i].y);
-          const Eigen::Vector2d rel = q - ea;
-          const double along = rel.dot(unit);
-          if (along < -2 || along > len + 2) continue;
-          if (std::abs(rel.x() * unit.y() - rel.y() * unit.x()) > 2.0) continue;
-          const float score = Zmssd(t, nl.image, static_cast<int>(q.x()), static_cast<int>(q.y()));
-          if (score < best_score) {
-            best_score = score;
-            best = i;
-          }
-        }
-        if (best < 0) continue;
-        Eigen::Vector2d match(nl.corners[best].x, nl.corners[best].y);
-        if (!RefineSubPixel(t, nl.image, &match)) continue;
-        const Eigen::Vector2d match0 = LevelToZero(match, level);
-        const Eigen::Vector3d ca = self.T_world_cam.translation();
-        const Eigen::Vector3d cb = neighbour.T_world_cam.translation();
-        const Eigen::Vector3d da = self.T_world_cam.linear() * ray;
-        const Eigen::Vector3d db =
-            neighbour.T_world_cam.linear() * neighbour.K.Backproject(match0, 1.0);
-        // Parallax of at least ~1 degree, else the depth is too uncertain.
-        if (da.normalized().dot(db.normalized()) > std::cos(kMinParallaxRad)) continue;
-        Eigen::Vector3d X;
-        if (!Triangulate(ca, da, cb, db, &X)) continue;
-        const Eigen::Vector3d pa = self.T_world_cam.inverse() * X;
-        const Eigen::Vector3d pb = neighbour.T_world_cam.inverse() * X;
-        if (pa.z() <= 0 || pb.z() <= 0) continue;
-        const double sigma = LevelSigma(level);
-        if ((self.K.Project(pa) - uv0).norm() > 2 * sigma ||
-            (neighbour.K.Project(pb) - match0).norm() > 2 * sigma) {
-          continue;
-        }
-        p.position = X;
-        p.observations.push_back(Observation{neighbour.id, level, match0,
-                                             neighbour.frame->DepthAt(match0.x(), match0.y())});
+        // Epipolar search in the neighbour keyframe.
+        const EpipolarMatchResult m =
+            EpipolarMatch(EpipolarView{self.frame.get(), self.K, self.T_world_cam},
+                          EpipolarView{neighbour.frame.get(), neighbour.K, neighbour.T_world_cam},
+                          level, Eigen::Vector2d(c.x, c.y), self.mean_depth, epipolar);
+        if (!m.found) continue;
+        p.position = m.position;
+        p.observations.push_back(
+            Observation{neighbour.id, level, m.target_uv,
+                        neighbour.frame->DepthAt(m.target_uv.x(), m.target_uv.y())});
         ++triangulated;
       } else {
         continue;
