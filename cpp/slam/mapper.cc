@@ -9,6 +9,7 @@
 #include "common/check.h"
 #include "slam/bundle_adjustment.h"
 #include "slam/epipolar.h"
+#include "slam/point_culling.h"
 #include "slam/scale.h"
 
 namespace mavcore::slam {
@@ -579,6 +580,8 @@ void Mapper::BundleAdjust(const std::vector<int>& keyframes, int iterations, boo
   const BaSummary summary = SolveBundleAdjustment(&problem, ba);
   if (!summary.usable) return;
 
+  std::set<int> adjusted;  // the points this BA saw (built outside the exclusive lock)
+  for (const auto& [pid, bp] : problem.points) adjusted.insert(adjusted.end(), pid);
   int culled = 0;
   {
     auto lock = map_->WriteLock();
@@ -591,7 +594,7 @@ void Mapper::BundleAdjust(const std::vector<int>& keyframes, int iterations, boo
       auto it = map_->points.find(pid);
       if (it != map_->points.end()) it->second.position = bp.position;
     }
-    // Drop outlier observations; a point left without support is removed.
+    // Drop outlier observations, then the points left without support or unreliable.
     for (size_t i = 0; i < summary.outlier.size(); ++i) {
       if (!summary.outlier[i]) continue;
       auto it = map_->points.find(observation_point[i]);
@@ -602,26 +605,7 @@ void Mapper::BundleAdjust(const std::vector<int>& keyframes, int iterations, boo
                                [kid](const Observation& o) { return o.keyframe == kid; }),
                 obs.end());
     }
-    for (auto it = map_->points.begin(); it != map_->points.end();) {
-      MapPoint& p = it->second;
-      const bool unsupported =
-          p.observations.empty() ||
-          (!p.from_depth && p.observations.size() < 2 && problem.points.count(p.id));
-      const bool unreliable = p.times_searched >= 20 && p.times_found * 4 < p.times_searched;
-      if (unsupported || unreliable) {
-        it = map_->points.erase(it);
-        ++culled;
-        continue;
-      }
-      if (std::none_of(p.observations.begin(), p.observations.end(),
-                       [&p](const Observation& o) { return o.keyframe == p.source_keyframe; })) {
-        const Observation& o = p.observations.front();
-        p.source_keyframe = o.keyframe;
-        p.source_level = o.level;
-        p.source_uv = o.uv;
-      }
-      ++it;
-    }
+    culled = static_cast<int>(CullPoints(&map_->points, adjusted).size());
     ++map_->version;
   }
   std::lock_guard<std::mutex> lock(stats_mutex_);
