@@ -4,8 +4,6 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
-#include <opencv2/imgproc.hpp>
-
 #include "bindings/bindings.h"
 #include "bindings/numpy_cv.h"
 #include "slam/scale.h"
@@ -243,17 +241,10 @@ void BindSlam(py::module_& m) {
           "track",
           [](SlamSystem& self, const py::array& image, const py::object& depth, double timestamp,
              int tracker) {
-            cv::Mat gray;
             // The Python facade checks dtypes; here only C-contiguity is ensured.
             auto img = py::array_t<uint8_t, py::array::c_style>::ensure(image);
             if (!img) throw py::value_error("image must be a uint8 array");
-            if (img.ndim() == 3) {
-              const cv::Mat rgb = ColorView(img, "rgb");
-              py::gil_scoped_release release;
-              cv::cvtColor(rgb, gray, cv::COLOR_RGB2GRAY);
-            } else {
-              gray = GrayView(img, "image");
-            }
+            const cv::Mat view = img.ndim() == 3 ? ColorView(img, "rgb") : GrayView(img, "image");
             cv::Mat depth_mat;
             py::array_t<float, py::array::c_style> depth_arr;
             if (!depth.is_none()) {
@@ -262,7 +253,7 @@ void BindSlam(py::module_& m) {
               depth_mat = DepthView(depth_arr, CV_32FC1, "depth");
             }
             py::gil_scoped_release release;
-            return self.Track(gray, depth_mat, timestamp, tracker);
+            return self.Track(ToGray(view), depth_mat, timestamp, tracker);
           },
           py::arg("image"), py::arg("depth"), py::arg("timestamp"), py::arg("tracker") = 0,
           "Tracks one frame: uint8 RGB (H, W, 3) or grey (H, W), float32 depth in metres or None.")

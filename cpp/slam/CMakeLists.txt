@@ -13,9 +13,9 @@ if(MAVCORE_BUILD_TESTS OR MAVCORE_BUILD_BENCHMARKS)
   target_compile_options(mavcore_slam_testing PRIVATE -fno-sanitize=all -Wall -Wextra)
 endif()
 mavcore_add_gtest(slam_test
-  SOURCES pose_optimizer_test.cc scale_test.cc patch_test.cc epipolar_test.cc point_culling_test.cc
-          bundle_adjustment_test.cc system_test.cc map_motion_test.cc failure_test.cc
-          relocalizer_test.cc
+  SOURCES frame_test.cc pose_optimizer_test.cc scale_test.cc patch_test.cc epipolar_test.cc
+          point_culling_test.cc bundle_adjustment_test.cc system_test.cc map_motion_test.cc
+          failure_test.cc relocalizer_test.cc
   DEPS mavcore::slam mavcore_slam_testing Ceres::ceres)
 # Concurrent tracking and mapping (two trackers, threaded mapper, saves, the maps
 # fed and read concurrently): meant for a

@@ -2,10 +2,22 @@
 
 #include <algorithm>
 #include <cmath>
+#include <opencv2/imgproc.hpp>
 
 #include "common/check.h"
 
 namespace mavcore::slam {
+
+cv::Mat ToGray(const cv::Mat& image) {
+  MAVCORE_CHECK(!image.empty(), "frame image is empty");
+  MAVCORE_CHECK(image.type() == CV_8UC1 || image.type() == CV_8UC3,
+                "frame image must be 8-bit grey or 8-bit RGB, got OpenCV type "
+                    << image.type() << " with " << image.channels() << " channels");
+  if (image.type() == CV_8UC1) return image;
+  cv::Mat gray;
+  cv::cvtColor(image, gray, cv::COLOR_RGB2GRAY);
+  return gray;
+}
 
 std::pair<int, int> Level::CornerRows(int y0, int y1) const {
   const int rows = static_cast<int>(row_start.size()) - 1;

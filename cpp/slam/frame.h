@@ -9,6 +9,12 @@
 
 namespace mavcore::slam {
 
+// The frame image the tracker wants from what a camera gives: an 8-bit grey image is
+// returned as is (a header sharing its pixels), an 8-bit 3-channel one is taken as
+// RGB order and converted (OpenCV's RGB2GRAY weights). Anything else, or an empty
+// image, throws std::invalid_argument.
+cv::Mat ToGray(const cv::Mat& image);
+
 struct Level {
   cv::Mat image;                     // CV_8UC1
   std::vector<cv::Point2f> corners;  // level pixels, sorted by row then column
