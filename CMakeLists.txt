@@ -17,14 +17,14 @@ option(MAVCORE_INPLACE "Copy the built extension into python/mavcore (developer 
 option(MAVCORE_TSAN "Build with ThreadSanitizer (race-detector test target)" OFF)
 
 if(MAVCORE_TSAN)
-  add_compile_options(-fsanitize=thread -g -O1)
+  add_compile_options(-fsanitize=thread -O1)
   add_link_options(-fsanitize=thread)
 endif()
 option(MAVCORE_ASAN "Build with AddressSanitizer + UndefinedBehaviorSanitizer (test trees)" OFF)
 if(MAVCORE_ASAN)
   # Any UB report ends the test (no recovery), so a clean ctest run means clean.
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
-                      -fno-omit-frame-pointer -g)
+                      -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
   # Eigen stops trusting malloc's 16-byte alignment under ASan and frees through its
   # own aligned header, while Debian's libceres (built without ASan) allocates with

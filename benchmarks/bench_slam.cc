@@ -138,11 +138,12 @@ void BM_SmallImageDistance(benchmark::State& state) {
 }
 BENCHMARK(BM_SmallImageDistance)->Unit(benchmark::kMicrosecond);
 
-// The relocalizer's candidates for a lost frame in a map of `range(0)` keyframes: the
+// The relocalizer's candidates for a lost frame in a map of `range(0)` keyframes (0:
+// as tracked), from the small images alone or (`range(1)`) with the second stage: the
 // keyframes of the tracked sway, copied under new ids (same signatures) up to that
 // count. Per query: its small image, SSD against every keyframe, ESM on the
-// shortlist, then descriptors + PnP RANSAC against the closest keyframes (both stages
-// run, as when the small images fail). The tracker's verification of each candidate
+// shortlist, then descriptors + PnP RANSAC against the closest keyframes (the second
+// stage runs when the small images' candidates fail). The tracker's verification of each candidate
 // (a normal tracking search) comes on top.
 void BM_RelocalizationCandidates(benchmark::State& state) {
   const Frames& f = RoomFrames();
@@ -181,14 +182,21 @@ void BM_RelocalizationCandidates(benchmark::State& state) {
     const SmallImage query(frame.levels[0].image, testing::TestCamera(),
                            options.relocalizer.small_image);
     candidates = relocalizer.SmallImageCandidates(map, query, &ranked).size();
-    candidates +=
-        relocalizer.DescriptorCandidate(map, frame, testing::TestCamera(), ranked) ? 1 : 0;
+    if (state.range(1))
+      candidates +=
+          relocalizer.DescriptorCandidate(map, frame, testing::TestCamera(), ranked) ? 1 : 0;
   }
+  state.SetLabel(state.range(1) ? "small images + descriptors/PnP" : "small images only");
   state.counters["keyframes"] = static_cast<double>(map.keyframes.size());
   state.counters["distinct"] = tracked_keyframes;
   state.counters["candidates"] = static_cast<double>(candidates);
 }
-BENCHMARK(BM_RelocalizationCandidates)->Arg(0)->Arg(1000)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_RelocalizationCandidates)
+    ->Args({0, 0})
+    ->Args({1000, 0})
+    ->Args({0, 1})
+    ->Args({1000, 1})
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

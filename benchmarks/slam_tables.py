@@ -191,6 +191,9 @@ def main() -> None:
     parser.add_argument(
         "--real-runs", type=int, default=5, help="runs of the default mode on real 7-Scenes"
     )
+    parser.add_argument(
+        "--real-only", action="store_true", help="only the 7-Scenes runs (no Tables 3.1-3.2)"
+    )
     parser.add_argument("--out", type=Path, help="also write the tables (markdown) here")
     parser.add_argument("--worker", nargs="+", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -206,11 +209,15 @@ def main() -> None:
     from mavcore.report import TableData, progress_bar
 
     sequences: list[tuple[str, Path, bool]] = []
-    for preset, noise in PRESETS:
+    for preset, noise in () if args.real_only else PRESETS:
         name = f"{preset} ({'Kinect noise' if noise else 'exact'})"
         sequences.append((name, generated(preset, noise, args.frames), True))
     data = shared_data_dir()
-    if not args.no_euroc and data is not None and (data / "euroc" / "V1_01_easy").is_dir():
+    if (
+        not (args.no_euroc or args.real_only)
+        and data is not None
+        and (data / "euroc" / "V1_01_easy").is_dir()
+    ):
         sequences.append(("EuRoC V1_01 (real, SGBM depth)", data / "euroc" / "V1_01_easy", False))
 
     results: dict[tuple[str, str], dict] = {}

@@ -14,11 +14,14 @@ echo "== quality gates (scripts/lint.sh) =="
 MAVCORE_VENV="$venv" bash scripts/lint.sh || status=1
 echo "== C++ tests (ctest) =="
 ctest --test-dir build/release --output-on-failure -j2 || status=1
+# The sanitizer trees: optimized, with line tables only (-g1: function names and lines
+# in the reports, without the full debug information that slows the compile).
+sanitizer_build=(-DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O2 -g1 -DNDEBUG")
 echo "== race detector: SLAM threads, saves and the maps under ThreadSanitizer =="
 # A separate tree with only the race test, built with -fsanitize=thread.
 start=$SECONDS
 cmake -S . -B build/tsan -G Ninja -DMAVCORE_TSAN=ON -DMAVCORE_BUILD_TESTS=ON \
-  -DMAVCORE_BUILD_PYTHON=OFF -DMAVCORE_BUILD_BENCHMARKS=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+  -DMAVCORE_BUILD_PYTHON=OFF -DMAVCORE_BUILD_BENCHMARKS=OFF "${sanitizer_build[@]}" >/dev/null
 if cmake --build build/tsan -j2 --target slam_race_test >/dev/null; then
   TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" build/tsan/cpp/slam/slam_race_test || status=1
 else
@@ -29,7 +32,7 @@ echo "== C++ tests under AddressSanitizer + UndefinedBehaviorSanitizer =="
 # Its own tree with the gtest targets only; any report fails the test (no recovery).
 start=$SECONDS
 cmake -S . -B build/asan -G Ninja -DMAVCORE_ASAN=ON -DMAVCORE_BUILD_TESTS=ON \
-  -DMAVCORE_BUILD_PYTHON=OFF -DMAVCORE_BUILD_BENCHMARKS=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+  -DMAVCORE_BUILD_PYTHON=OFF -DMAVCORE_BUILD_BENCHMARKS=OFF "${sanitizer_build[@]}" >/dev/null
 asan_tests=(features/features_test mapping/mapping_test servo/servo_test slam/slam_race_test
   slam/slam_test)
 if cmake --build build/asan -j2 --target "${asan_tests[@]##*/}" >/dev/null; then

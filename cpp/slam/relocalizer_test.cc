@@ -187,10 +187,6 @@ TEST(Relocalizer, SmallImageFindsTheClosestKeyFrameAmongDistractors) {
         if (angle < best_angle) best_angle = angle, closest = id;
       }
     }
-    for (const auto& c : candidates)
-      std::cerr << "frame " << frame << " cand kf " << c.keyframe << " score " << c.score << " err "
-                << AngleDeg(c.T_world_cam.linear(), ToMap(truth).linear()) << " closest " << closest
-                << " " << best_angle << "\n";
     EXPECT_EQ(candidates.front().keyframe, closest) << "frame " << frame;
     EXPECT_EQ(candidates.front().method, RelocalizationMethod::kSmallImage);
     // ESM turned the keyframe's orientation onto the query's.

@@ -17,8 +17,10 @@ def test_kidnapped_camera_is_relocalized_on_the_first_frame_after_the_blackout(
 ) -> None:
     monkeypatch.setenv("MAVCORE_CACHE", str(tmp_path / "cache"))
     out = tmp_path / "kidnap"
-    # 10 frames/s: the sweep turns about 1 degree per frame, the blackout is frames 59-69.
-    args = ["scenario", "kidnap", "--trials", "1", "--fps", "10", "--out", str(out)]
+    # 10 frames/s: the sweep turns about 1 degree per frame, the blackout is frames 59-69;
+    # 320x240 renders four times faster than the full camera.
+    args = ["scenario", "kidnap", "--trials", "1", "--fps", "10", "--scale", "0.5"]
+    args += ["--out", str(out)]
     result = CliRunner().invoke(app, [*args, "--no-progress"])
     assert result.exit_code == 0, result.output
     metrics = yaml.safe_load((out / "metrics.yaml").read_text())

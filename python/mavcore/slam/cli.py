@@ -82,6 +82,13 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
             help="seconds rendered after the blackout (recovery within 3 frames needs 0.1)",
         ),
         fps: float = typer.Option(30.0, "--fps", min=5.0, help="frame rate of the rendered trials"),
+        scale: float = typer.Option(
+            1.0,
+            "--scale",
+            min=0.25,
+            max=1.0,
+            help="image size of the rendered camera (0.5: 320x240)",
+        ),
         mode: str = typer.Option("rgbd", "--mode", "-m", help=f"use of depth: {', '.join(MODES)}"),
         config: Optional[Path] = typer.Option(None, "--config", "-c", help="SlamConfig YAML file"),
         realtime: bool = typer.Option(
@@ -102,12 +109,13 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         from rich.console import Console
 
         from mavcore.atomic import write_text_atomic
+        from mavcore.camera import PinholeCamera
         from mavcore.paths import cache_dir
         from mavcore.report import TableData, format_value, metrics_table, progress_bar
         from mavcore.slam.config import SlamConfig
         from mavcore.slam.kidnap import kidnap_metrics, kidnap_trial_rows, run_kidnap_trials
         from mavcore.synth.presets import KIDNAP_BLACKOUT_S
-        from mavcore.synth.sequence import SynthConfig, generate_trials
+        from mavcore.synth.sequence import CameraSpec, SynthConfig, generate_trials
 
         if mode not in MODES:
             raise typer.BadParameter(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
@@ -117,6 +125,9 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         # Only the frames up to `after` past the blackout are rendered and tracked: the
         # mapping sweep, the blackout and the recovery (rendering dominates the run).
         probe = SynthConfig(preset="kidnap", seed=seed, fps=fps)
+        if scale != 1.0:
+            camera = PinholeCamera.preset("ros_default").scaled(scale)
+            probe = probe.model_copy(update={"camera": CameraSpec.of(camera)})
         n_frames = math.ceil((KIDNAP_BLACKOUT_S[1] + after - probe.first_frame_s) * probe.fps)
         recipe = probe.model_copy(update={"n_frames": n_frames})
         folder = cache_dir() / "kidnap" / f"{recipe.digest()}-{trials}"
