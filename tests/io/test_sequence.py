@@ -89,11 +89,8 @@ def test_euroc_sequence_is_the_rectified_left_camera(euroc_v101: Path) -> None:
 
 
 @pytest.mark.realdata
-def test_seven_scenes_folder_is_a_tum_sequence(shared_data: Path) -> None:
-    folder = shared_data / "7scenes" / "redkitchen_frames_000-499"
-    if not folder.is_dir():
-        pytest.skip(f"7-Scenes redkitchen not found under {shared_data}")
-    seq = open_sequence(folder, max_frames=2)
+def test_seven_scenes_folder_is_a_tum_sequence(seven_scenes_redkitchen: Path) -> None:
+    seq = open_sequence(seven_scenes_redkitchen, max_frames=2)
     assert seq.kind == "tum" and len(seq) == 2
     assert seq.camera.fx == pytest.approx(525.7)  # camera.yaml, not a freiburg preset
     _, rgb, depth = seq.load(0)

@@ -85,8 +85,8 @@ def test_grid_planner_is_optimal_against_brute_force_and_collision_free(seed):
     grid = PlanningGrid.from_mask(obstacles, [0, 0, 0], 1.0, VehicleShape(length=0.1, width=0.1))
     assert inflation_cells(VehicleShape(length=0.1, width=0.1), 1.0) == (1, 1, 1)
     start, goal = np.array([0.5, 0.5, 0.5]), np.array([8.5, 8.5, 0.5])
-    if not grid.is_free(np.stack([start, goal])).all():
-        pytest.skip("endpoints grown over")  # pragma: no cover
+    # The cleared 2x2 corners outlast the one-cell growth: both endpoints stay free.
+    assert grid.is_free(np.stack([start, goal])).all()
     brute = _brute_force_cost(grid.blocked, (0, 0, 0), (8, 8, 0))
     planner = GridPlanner()
     if np.isinf(brute):

@@ -9,6 +9,7 @@ are world points (m), yaws in radians (our world frame: z up, yaw about z from +
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Union
@@ -41,11 +42,12 @@ def _v(p: ArrayLike) -> np.ndarray:
     return np.asarray(p, float).reshape(3)
 
 
-class MacroAction:
+class MacroAction(ABC):
     """Base: ``micro(ctx)`` is the micro-action sequence."""
 
-    def micro(self, ctx: FlightContext) -> list[MicroAction]:  # pragma: no cover
-        raise NotImplementedError
+    @abstractmethod
+    def micro(self, ctx: FlightContext) -> list[MicroAction]:
+        """The micro-actions that carry this macro-action out."""
 
     @property
     def name(self) -> str:
