@@ -8,12 +8,14 @@ from pathlib import Path
 
 import typer
 
+from mavcore.cli.options import no_progress_option, out_option
 
-def _run_all(label: str, jobs: list, fn):
+
+def _run_all(label: str, jobs: list, fn, progress: bool = True):
     from mavcore.report import progress_bar
 
     results = []
-    with progress_bar() as bar:
+    with progress_bar(progress) as bar:
         task = bar.add_task(label, total=len(jobs))
         for job in jobs:
             results.append(fn(*job))
@@ -24,7 +26,8 @@ def _run_all(label: str, jobs: list, fn):
 def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
     @scenario_app.command("replan")
     def replan(
-        out: Path = typer.Option(Path("out/replan"), "--out", help="output folder"),
+        out: Path = out_option(Path("out/replan")),
+        no_progress: bool = no_progress_option(),
         runs: int = typer.Option(10, "--runs", min=1, help="runs per test"),
         seed: int = typer.Option(0, "--seed", help="seed of the first run"),
         planner: str = typer.Option("dstar_lite", "--planner", help="dstar_lite | rrt_connect"),
@@ -45,7 +48,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         rows, all_metrics = [], {}
         for test in (1, 2):
             jobs = [(test, seed + k, planner) for k in range(runs)]
-            res = _run_all(f"Test {test}", jobs, run_replan)
+            res = _run_all(f"Test {test}", jobs, run_replan, not no_progress)
             per = [run_row(r) for r in res]
             for q in ("T_p", "T_r", "T_e", "L_p", "N_r"):
                 ours = stats([p[q] for p in per])
@@ -91,7 +94,8 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
 
     @scenario_app.command("wide-area")
     def wide_area(
-        out: Path = typer.Option(Path("out/wide-area"), "--out", help="output folder"),
+        out: Path = out_option(Path("out/wide-area")),
+        no_progress: bool = no_progress_option(),
         runs: int = typer.Option(10, "--runs", min=1, help="runs per case"),
         seed: int = typer.Option(0, "--seed", help="seed of the first run"),
         cases: str = typer.Option("LL,LH,HL,HH", "--cases", help="comma-separated cases"),
@@ -114,7 +118,12 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         for case in [c.strip() for c in cases.split(",") if c.strip()]:
             if case not in THESIS_TABLE_3_6:
                 raise typer.BadParameter(f"unknown case {case!r} (LL, LH, HL, HH)")
-            res = _run_all(case, [(case, seed + k, planner) for k in range(runs)], run_wide_area)
+            res = _run_all(
+                case,
+                [(case, seed + k, planner) for k in range(runs)],
+                run_wide_area,
+                not no_progress,
+            )
             per = [run_row(r) for r in res]
             for q in ("T_p", "T_r", "T_e", "L_p", "N_r"):
                 m, s, _, _ = stats([p[q] for p in per])
@@ -144,7 +153,8 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
 
     @scenario_app.command("inspection")
     def inspection(
-        out: Path = typer.Option(Path("out/inspection"), "--out", help="output folder"),
+        out: Path = out_option(Path("out/inspection")),
+        no_progress: bool = no_progress_option(),
         runs: int = typer.Option(4, "--runs", min=1, help="runs (speeds 0.1-0.4 m/s cycled)"),
         seed: int = typer.Option(0, "--seed", help="seed of the first run"),
     ) -> None:
@@ -155,7 +165,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         out.mkdir(parents=True, exist_ok=True)
         speeds = [0.4, 0.3, 0.2, 0.1]
         jobs = [(seed + k, speeds[k % 4]) for k in range(runs)]
-        res = _run_all("inspection", jobs, run_inspection)
+        res = _run_all("inspection", jobs, run_inspection, not no_progress)
         write_runs_csv(out, res, [f"seed{s}_v{v}" for s, v in jobs])
         cov = [r.extra["coverage"] for r in res]
         data = metrics(
@@ -182,7 +192,8 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
 
     @scenario_app.command("docking")
     def docking(
-        out: Path = typer.Option(Path("out/docking"), "--out", help="output folder"),
+        out: Path = out_option(Path("out/docking")),
+        no_progress: bool = no_progress_option(),
         runs: int = typer.Option(3, "--runs", min=1, help="runs"),
         seed: int = typer.Option(0, "--seed", help="seed of the first run"),
     ) -> None:
@@ -191,7 +202,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         from mavcore.supervisor.scenarios import run_docking
 
         out.mkdir(parents=True, exist_ok=True)
-        res = _run_all("docking", [(seed + k,) for k in range(runs)], run_docking)
+        res = _run_all("docking", [(seed + k,) for k in range(runs)], run_docking, not no_progress)
         write_runs_csv(out, res, [f"seed{seed + k}" for k in range(runs)])
         approach_s = [r.extra["macro_starts"]["MakeContact"][0] for r in res]
         data = metrics(
