@@ -5,12 +5,19 @@
 - sparse map of SLAM points: :func:`write_ply` takes any (N, 3) / (N, 6) array;
 - OctoMap occupancy with ray casting: :class:`OccupancyMap` (``.bt`` / ``.ot``);
 - the thesis' cube map with states and vanishing: :class:`CubeMap`;
-- everything at once from a sequence: :func:`build_from_sequence`, :class:`MapBuilder`.
+- everything at once from a sequence: :func:`build_from_sequence`, :class:`MapBuilder`;
+  from several vehicles in one world: :func:`build_from_sequences`.
 """
 
 from __future__ import annotations
 
-from mavcore.mapping.builder import MapBuilder, MapStats, build_from_sequence, frame_poses
+from mavcore.mapping.builder import (
+    MapBuilder,
+    MapStats,
+    build_from_sequence,
+    build_from_sequences,
+    frame_poses,
+)
 from mavcore.mapping.cloud import DenseMap, PointCloud, depth_to_cloud, sampling_steps
 from mavcore.mapping.config import (
     CubeConfig,
@@ -40,6 +47,7 @@ __all__ = [
     "RateConfig",
     "SubsamplingConfig",
     "build_from_sequence",
+    "build_from_sequences",
     "depth_to_cloud",
     "frame_poses",
     "mean_speeds",

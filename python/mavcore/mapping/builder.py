@@ -4,6 +4,7 @@ occupancy and the cube map (thesis 3.3, 3.5.3)."""
 from __future__ import annotations
 
 import time as _time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -53,17 +54,28 @@ class MapBuilder:
         self.cubes = CubeMap(self.config.cubes)
         self.stats = MapStats()
         self.camera_positions: list[NDArray[np.float64]] = []
+        #: The vehicle of each entry of ``camera_positions`` (0 for a single camera).
+        self.camera_vehicles: list[int] = []
 
     def add_frame(
-        self, depth: ArrayLike, T_world_cam: ArrayLike, time: float, rgb: ArrayLike | None = None
+        self,
+        depth: ArrayLike,
+        T_world_cam: ArrayLike,
+        time: float,
+        rgb: ArrayLike | None = None,
+        camera: PinholeCamera | None = None,
+        vehicle: int = 0,
     ) -> PointCloud:
-        """Sample one frame (3.12) and add it to all maps; returns the sampled cloud."""
+        """Sample one frame (3.12) and add it to all maps; returns the sampled cloud.
+        ``camera`` is the frame's own camera (default: the builder's), so that vehicles
+        with different cameras feed one map; ``vehicle`` labels its camera path."""
+        camera = camera or self.camera
         t0 = _time.perf_counter()
-        cloud = depth_to_cloud(depth, self.camera, T_world_cam, rgb, self.config.subsampling)
+        cloud = depth_to_cloud(depth, camera, T_world_cam, rgb, self.config.subsampling)
         t1 = _time.perf_counter()
         if self.config.occupancy.source == "full":
             full = SubsamplingConfig(enabled=False)
-            self.occupancy.insert(depth_to_cloud(depth, self.camera, T_world_cam, None, full))
+            self.occupancy.insert(depth_to_cloud(depth, camera, T_world_cam, None, full))
         else:
             self.occupancy.insert(cloud)
         t2 = _time.perf_counter()
@@ -71,6 +83,7 @@ class MapBuilder:
         t3 = _time.perf_counter()
         self.dense.add(cloud)
         self.camera_positions.append(cloud.origin)
+        self.camera_vehicles.append(vehicle)
         s = self.stats
         s.frames_taken += 1
         s.points += len(cloud)
@@ -100,9 +113,17 @@ class MapBuilder:
         }
         if sparse_points is not None:
             paths["sparse"] = write_ply(out / "sparse.ply", sparse_points)
-        track = np.array(self.camera_positions).reshape(-1, 3)  # cameras of the taken frames
+        # The cameras of the taken frames, one path per vehicle.
+        positions = np.array(self.camera_positions).reshape(-1, 3)
+        vehicles = np.array(self.camera_vehicles, dtype=int)
+        tracks = [positions[vehicles == v] for v in sorted(set(self.camera_vehicles))]
         paths["picture"] = plot_map(
-            out / "map.png", self.dense.points, self.dense.colors, track, self.cubes.cubes(), up=up
+            out / "map.png",
+            self.dense.points,
+            self.dense.colors,
+            tracks or [positions],
+            self.cubes.cubes(),
+            up=up,
         )
         paths["config"] = out / "config.yaml"
         self.config.to_yaml(paths["config"])
@@ -139,29 +160,55 @@ def build_from_sequence(
     :class:`~mavcore.io.sequence.RgbdSequence`) with the camera poses of ``trajectory``
     (default: the sequence's ground truth of the camera). Frames outside the
     trajectory's time span have no pose and are counted in ``stats.frames_without_pose``."""
+    return build_from_sequences([sequence], [trajectory], config, progress, max_frames)
+
+
+def build_from_sequences(
+    sequences: Sequence[str | Path | Dataset | RgbdSequence],
+    trajectories: Sequence[Trajectory | None] | None = None,
+    config: MappingConfig | None = None,
+    progress: bool = True,
+    max_frames: int | None = None,
+) -> MapBuilder:
+    """One map from several vehicles (thesis 3.3: the dense map is assembled from each
+    vehicle's poses and depths): every sequence's frames, placed by its own trajectory
+    (default: its ground truth) in the common world and seen through its own camera, go
+    into the same dense, occupancy and cube maps in timestamp order (the cube map's
+    vanishing (3.5.3) follows time). The time sampling (3.13) runs per vehicle.
+    ``max_frames`` bounds the frames taken in all. The trajectories must share one
+    world: those of one cooperative SLAM run, or the ground truths of one setup."""
     if max_frames is not None and max_frames < 1:
         # taken[:0] or taken[:-n] would silently map nothing or drop the last frames.
         raise ValueError(f"max_frames must be >= 1, got {max_frames}")
-    sequence = open_sequence(sequence)
-    trajectory = trajectory if trajectory is not None else sequence.groundtruth
-    if trajectory is None:
-        raise ValueError(
-            f"{sequence.path}: no trajectory given and no ground truth in the sequence"
-        )
-    builder = MapBuilder(sequence.camera, config or MappingConfig())
-    # The depth image is the geometry: pose it at the depth stamp (RGB may lag a few ms).
-    times = sequence.depth_timestamps
-    posed, poses = frame_poses(times, trajectory)
-    builder.stats.frames_in = len(times)
-    builder.stats.frames_without_pose = len(times) - len(posed)
-    taken = select_frames(times[posed], poses, builder.config.rate)  # (3.13) time sampling
-    if max_frames is not None:
-        taken = taken[:max_frames]
-    with progress_bar(progress, transient=True) as bar:
-        task = bar.add_task("mapping", total=len(taken))
-        for j in taken:
+    if not sequences:
+        raise ValueError("no sequences to map")
+    seqs = [open_sequence(s) for s in sequences]
+    trajectories = list(trajectories) if trajectories is not None else [None] * len(seqs)
+    if len(trajectories) != len(seqs):
+        raise ValueError(f"{len(trajectories)} trajectories for {len(seqs)} sequences")
+    builder = MapBuilder(seqs[0].camera, config or MappingConfig())
+    # (time, vehicle, frame index, pose) of every frame taken, all vehicles together.
+    frames: list[tuple[float, int, int, NDArray[np.float64]]] = []
+    for vehicle, (seq, trajectory) in enumerate(zip(seqs, trajectories)):
+        trajectory = trajectory if trajectory is not None else seq.groundtruth
+        if trajectory is None:
+            raise ValueError(f"{seq.path}: no trajectory given and no ground truth in the sequence")
+        # The depth image is the geometry: pose it at the depth stamp (RGB may lag a few ms).
+        times = seq.depth_timestamps
+        posed, poses = frame_poses(times, trajectory)
+        builder.stats.frames_in += len(times)
+        builder.stats.frames_without_pose += len(times) - len(posed)
+        for j in select_frames(times[posed], poses, builder.config.rate):  # (3.13)
             i = int(posed[j])
-            rgb, depth = sequence.load_rgbd(i)
-            builder.add_frame(depth, poses[j], times[i], rgb)
+            frames.append((float(times[i]), vehicle, i, poses[j]))
+    frames.sort(key=lambda f: (f[0], f[1]))
+    if max_frames is not None:
+        frames = frames[:max_frames]
+    with progress_bar(progress, transient=True) as bar:
+        task = bar.add_task("mapping", total=len(frames))
+        for t, vehicle, i, T_world_cam in frames:
+            seq = seqs[vehicle]
+            rgb, depth = seq.load_rgbd(i)
+            builder.add_frame(depth, T_world_cam, t, rgb, camera=seq.camera, vehicle=vehicle)
             bar.advance(task)
     return builder

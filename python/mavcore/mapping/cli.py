@@ -47,31 +47,20 @@ def read_points(path: Path) -> np.ndarray:
     return points
 
 
-def slam_to_trajectory(slam_trajectory: Trajectory, trajectory: Trajectory) -> np.ndarray:
-    """T_traj_slam (4, 4): the rigid transform from the SLAM's world to the trajectory's
-    world that best aligns the SLAM poses onto it (SE(3) Umeyama over the common stamps)."""
-    from mavcore.eval import ate
-    from mavcore.geometry import invert_pose
-
-    aligned = ate(trajectory, slam_trajectory, align="se3").aligned
-    assert aligned is not None  # ate always returns the aligned estimate
-    # aligned = T_traj_slam @ (SLAM pose) at every matched stamp: read it off the first.
-    i = int(np.argmin(np.abs(slam_trajectory.timestamps - aligned.timestamps[0])))
-    return aligned.poses[0] @ invert_pose(slam_trajectory.poses[i])
-
-
 def map_command(
-    sequence: Path = typer.Argument(
+    sequences: list[Path] = typer.Argument(
         ...,
         help="TUM-format RGB-D folder (e.g. made by `mavcore synth`) or EuRoC/ASL folder "
-        "(depth from the rectified stereo pair).",
+        "(depth from the rectified stereo pair); several: one map from all vehicles.",
     ),
-    trajectory: Optional[Path] = typer.Option(
+    trajectories: Optional[list[Path]] = typer.Option(
         None,
         "--trajectory",
         "-t",
         help="TUM trajectory of the camera (T_world_cam); default: the sequence's ground truth "
-        "(EuRoC: of the rectified left camera).",
+        "(EuRoC: of the rectified left camera). Several sequences: one per sequence, in "
+        "their order, all in one world (e.g. the vehicle<N>/ trajectories of "
+        "`mavcore slam SEQ1 SEQ2`).",
     ),
     out: Path = out_option(Path("map_out")),
     config: Optional[Path] = typer.Option(
@@ -85,9 +74,10 @@ def map_command(
     slam: bool = typer.Option(
         False,
         "--slam",
-        help="Run the RGB-D SLAM over the sequence: its poses place the frames (unless "
-        "--trajectory is given) and its map points become sparse.ply (moved into the "
-        "trajectory's world by an SE(3) alignment of the SLAM poses when it is given).",
+        help="Run the RGB-D SLAM over the sequence (several: all vehicles in one SLAM map): "
+        "its poses place the frames (unless --trajectory is given) and its map points "
+        "become sparse.ply (moved into the trajectories' world by one SE(3) alignment of "
+        "the SLAM poses when they are given).",
     ),
     full: bool = typer.Option(
         False, "--full", help="No subsampling: every valid pixel (thesis: ~300k points a frame)."
@@ -100,10 +90,11 @@ def map_command(
     ),
     no_progress: bool = no_progress_option(),
 ) -> None:
-    """Build dense.ply, sparse.ply, occupancy.bt, cubes.txt and map.png from posed RGB-D frames."""
+    """Build dense.ply, sparse.ply, occupancy.bt, cubes.txt and map.png from posed RGB-D frames
+    (of one vehicle, or of several in one world)."""
     from mavcore.io.sequence import open_sequence
-    from mavcore.io.trajectory import read_tum_trajectory
-    from mavcore.mapping.builder import build_from_sequence
+    from mavcore.io.trajectory import read_tum_trajectory, write_tum_trajectory
+    from mavcore.mapping.builder import build_from_sequences
     from mavcore.mapping.config import MappingConfig
     from mavcore.mapping.cubes import CubeState
 
@@ -112,38 +103,47 @@ def map_command(
         cfg.subsampling.enabled = False
     if every_frame:
         cfg.rate.enabled = False
-    seq = open_sequence(sequence)
-    traj = read_tum_trajectory(trajectory) if trajectory else None
+    if trajectories and len(trajectories) != len(sequences):
+        raise typer.BadParameter(
+            f"{len(trajectories)} --trajectory for {len(sequences)} sequences: give one per "
+            "sequence, in the same order",
+            param_hint="--trajectory",
+        )
+    seqs = [open_sequence(p) for p in sequences]
+    trajs: list[Trajectory | None] = (
+        [read_tum_trajectory(t) for t in trajectories] if trajectories else [None] * len(seqs)
+    )
     sparse_points = read_points(sparse) if sparse else None
     up = Z_UP.up  # ground truth worlds (TUM, EuRoC, mavcore synth) are z up
     if slam:
-        from mavcore.slam import SlamConfig
-        from mavcore.slam.run import run_slam
-
         if sparse_points is not None:
             raise ValueError("give either --sparse or --slam, not both")
-        run = run_slam(seq, SlamConfig(mode="rgbd"), progress=not no_progress)
-        tracked = run.count("ok")
-        console.print(f"slam: {tracked} of {len(run.estimates)} frames tracked")
-        if tracked < 2:
-            raise ValueError(f"{sequence}: the SLAM tracked {tracked} frames, too few to map")
-        sparse_points = run.slam.points()
-        if traj is None:
-            traj = run.trajectory
+        slam_trajs, sparse_points = _run_slam(seqs, progress=not no_progress)
+        out.mkdir(parents=True, exist_ok=True)
+        for v, slam_traj in enumerate(slam_trajs, start=1):  # what placed the frames
+            write_tum_trajectory(out / f"slam_vehicle{v}.txt", slam_traj)
+        if not trajectories:
+            trajs = list(slam_trajs)
             up = FIRST_CAMERA.up  # the SLAM's world is its first camera (y down)
         else:
+            from mavcore.slam.report import shared_frame_ate
+
             # The SLAM's points are in its own world (its first camera); the dense map is
-            # in the trajectory's: move the points there with the rigid (Umeyama)
-            # alignment of the SLAM poses to the given trajectory.
-            T_traj_slam = slam_to_trajectory(run.trajectory, traj)
-            sparse_points = sparse_points @ T_traj_slam[:3, :3].T + T_traj_slam[:3, 3]
-    builder = build_from_sequence(seq, traj, cfg, progress=not no_progress, max_frames=max_frames)
+            # in the trajectories' world: move the points there with one rigid (Umeyama)
+            # alignment of all vehicles' SLAM poses to the given trajectories.
+            given = [t for t in trajs if t is not None]
+            fit = shared_frame_ate(given, slam_trajs)
+            sparse_points = sparse_points @ fit.R.T + fit.t
+    builder = build_from_sequences(
+        seqs, trajs, cfg, progress=not no_progress, max_frames=max_frames
+    )
     s = builder.stats
+    names = " + ".join(p.name for p in sequences)
     if s.frames_taken == 0:
-        raise ValueError(f"{sequence}: no frame has a pose in the trajectory's time span")
+        raise ValueError(f"{names}: no frame has a pose in the trajectory's time span")
     paths = builder.write(out, sparse_points, up=up)
 
-    table = Table(title=f"map of {sequence.name}", show_header=False)
+    table = Table(title=f"map of {names}", show_header=False)
     occ = builder.occupancy
     cubes = builder.cubes.cubes()
     ms = 1e3 / s.frames_taken
@@ -158,11 +158,29 @@ def map_command(
         "time a frame": f"sampling {s.seconds_sampling * ms:.2f} ms, octomap "
         f"{s.seconds_occupancy * ms:.2f} ms, cubes {s.seconds_cubes * ms:.2f} ms",
     }
+    if len(seqs) > 1:
+        taken = np.bincount(builder.camera_vehicles, minlength=len(seqs))
+        rows["vehicles"] = ", ".join(f"{seq.name}: {n} frames taken" for seq, n in zip(seqs, taken))
     for name, text in rows.items():
         table.add_row(name, text)
     for name, path in paths.items():
         table.add_row(name, str(path))
     console.print(table)
+
+
+def _run_slam(seqs: list, progress: bool) -> tuple[list[Trajectory], np.ndarray]:
+    """The RGB-D SLAM over the sequences (several: one map, thesis 3.1.3): each
+    vehicle's trajectory and the map points, all in the SLAM's world."""
+    from mavcore.slam import SlamConfig
+    from mavcore.slam.run import run_slam_vehicles
+
+    run = run_slam_vehicles(seqs, SlamConfig(mode="rgbd"), progress=progress)
+    for seq, vehicle in zip(seqs, run.runs):
+        tracked = vehicle.count("ok")
+        console.print(f"slam {seq.name}: {tracked} of {len(vehicle.estimates)} frames tracked")
+        if tracked < 2:
+            raise ValueError(f"{seq.path}: the SLAM tracked {tracked} frames, too few to map")
+    return [vehicle.trajectory for vehicle in run.runs], run.slam.points()
 
 
 def register(app: typer.Typer, scenario_app: typer.Typer) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -45,7 +46,7 @@ def plot_map(
     path: str | Path,
     points: NDArray,
     colors: NDArray | None,
-    camera_path: NDArray,
+    camera_path: NDArray | Sequence[NDArray],
     cubes: Cubes | None = None,
     title: str = "mavcore map",
     up: ArrayLike = (0.0, 0.0, 1.0),
@@ -53,7 +54,8 @@ def plot_map(
     """Write a PNG: left the top view of the dense map (looking down ``up``, the world's
     vertical: z for ground-truth worlds, -y of the first camera for a SLAM world whose
     origin is that camera) with the camera path and the obstacle cubes, right a 3D view
-    of the same with ``up`` upward."""
+    of the same with ``up`` upward. ``camera_path`` is one (N, 3) path, or a list of
+    them (one per vehicle)."""
     from mavcore.report import pyplot
 
     plt = pyplot()
@@ -68,7 +70,9 @@ def plot_map(
     basis, labels = view_basis(up)
     pts = pts[keep] @ basis.T  # plot coordinates (h1, h2, up)
     col = None if colors is None else np.asarray(colors)[keep] / 255.0
-    track = np.asarray(camera_path, dtype=float).reshape(-1, 3) @ basis.T
+    given = [camera_path] if isinstance(camera_path, np.ndarray) else list(camera_path)
+    tracks = [np.asarray(g, dtype=float).reshape(-1, 3) @ basis.T for g in given]
+    track = np.vstack(tracks) if tracks else np.zeros((0, 3))
 
     fig = plt.figure(figsize=(13, 6))
     top = fig.add_subplot(1, 2, 1)
@@ -92,9 +96,13 @@ def plot_map(
             linewidths=0.3,
             label=f"obstacle cubes ({len(obstacle)})",
         )
-    top.plot(track[:, 0], track[:, 1], "b-", lw=1.5, label="camera path")
-    if len(track):
-        top.plot(track[:1, 0], track[:1, 1], "bo", ms=5, label="first camera")
+    for v, vehicle_track in enumerate(tracks):
+        colour = f"C{v}" if len(tracks) > 1 else "b"
+        name = f"vehicle {v + 1} " if len(tracks) > 1 else ""
+        xy = vehicle_track[:, :2]
+        top.plot(xy[:, 0], xy[:, 1], "-", color=colour, lw=1.5, label=f"{name}camera path")
+        if len(xy):
+            top.plot(xy[:1, 0], xy[:1, 1], "o", color=colour, ms=5, label=f"{name}first camera")
     top.set_xlabel(labels[0])
     top.set_ylabel(labels[1])
     top.set_aspect("equal", adjustable="datalim")
@@ -111,7 +119,10 @@ def plot_map(
         c=col if col is not None else pts[:, 2],
         linewidths=0,
     )
-    view.plot(track[:, 0], track[:, 1], track[:, 2], "b-", lw=1.5)
+    for v, vehicle_track in enumerate(tracks):
+        colour = f"C{v}" if len(tracks) > 1 else "b"
+        xyz = vehicle_track.T
+        view.plot(xyz[0], xyz[1], xyz[2], "-", color=colour, lw=1.5)
     view.set_xlabel(labels[0])
     view.set_ylabel(labels[1])
     view.set_zlabel(labels[2])
