@@ -16,9 +16,18 @@ target_compile_definitions(_core PRIVATE MAVCORE_VERSION="${PROJECT_VERSION}"
 install(TARGETS _core LIBRARY DESTINATION mavcore)
 
 # Type stubs (_core.pyi) from the built module, when pybind11-stubgen is available.
+# numpy must be importable too: without it the stub generator (with
+# --ignore-all-errors) silently leaves out `import numpy` and every array annotation
+# names an undefined module (a fresh venv that gets numpy only after the build).
 execute_process(COMMAND ${Python_EXECUTABLE} -c "import pybind11_stubgen"
                 RESULT_VARIABLE MAVCORE_NO_STUBGEN OUTPUT_QUIET ERROR_QUIET)
-if(MAVCORE_NO_STUBGEN EQUAL 0)
+execute_process(COMMAND ${Python_EXECUTABLE} -c "import numpy"
+                RESULT_VARIABLE MAVCORE_NO_NUMPY OUTPUT_QUIET ERROR_QUIET)
+if(MAVCORE_NO_STUBGEN EQUAL 0 AND NOT MAVCORE_NO_NUMPY EQUAL 0)
+  message(WARNING "numpy is not importable by ${Python_EXECUTABLE}: _core.pyi is not "
+                  "generated (install numpy before building)")
+endif()
+if(MAVCORE_NO_STUBGEN EQUAL 0 AND MAVCORE_NO_NUMPY EQUAL 0)
   set(MAVCORE_STUB_DIR ${CMAKE_CURRENT_BINARY_DIR}/stubs)
   add_custom_command(TARGET _core POST_BUILD
     COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=$<TARGET_FILE_DIR:_core>
