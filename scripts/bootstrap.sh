@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs everything mavcore needs on a Debian machine: system packages, a virtual
 # environment in .venv, and mavcore itself (pip install ., built once in build/release
-# with the C++ tests and benchmarks, reused by later runs).
+# with the benchmarks, reused by later runs; the C++ tests are built by scripts/test.sh
+# in its sanitizer trees).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$root"
@@ -18,7 +19,7 @@ fi
   "pybind11-stubgen>=2.5" "numpy>=1.23" ninja
 "$venv/bin/python" -m pip install -q --no-build-isolation \
   -C build-dir=build/release \
-  -C cmake.define.MAVCORE_BUILD_TESTS=ON \
+  -C cmake.define.MAVCORE_BUILD_TESTS=OFF \
   -C cmake.define.MAVCORE_BUILD_BENCHMARKS=ON \
   "$root[test,lint]"
 echo "mavcore installed in $venv ($("$venv/bin/python" -c 'import mavcore; print(mavcore.__version__)'))"
