@@ -1,0 +1,237 @@
+"""The message transport of the distributed map: a thin layer over Eclipse Zenoh
+(PyPI ``eclipse-zenoh``, the ``net`` extra). Nothing else in mavcore imports zenoh.
+
+Endpoints are explicit (``tcp/127.0.0.1:7447``) and multicast scouting is off: a
+session reaches exactly the endpoints it is given. Optional user/password
+authentication uses Zenoh's ``usrpwd`` transport authentication.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+
+from mavcore.errors import DataFormatError
+
+try:  # the optional `net` extra
+    import zenoh
+    import zenoh.ext as zenoh_ext
+
+    HAVE_ZENOH = True
+except ImportError:  # pragma: no cover - reported when a transport is opened
+    HAVE_ZENOH = False
+
+
+class TransportError(RuntimeError):
+    """The session could not be opened (bad endpoint, refused authentication, ...)."""
+
+
+@dataclass
+class NetConfig:
+    """How a process joins the network. ``mode``: the server is a ``router`` that
+    listens; vehicles are ``client`` sessions that connect to it (and reconnect after
+    the server restarts). ``lease_ms``: a peer silent this long is dropped (its
+    liveliness tokens vanish), so a link that drops is noticed within it."""
+
+    mode: Literal["router", "peer", "client"] = "client"
+    listen: list[str] = field(default_factory=list)
+    connect: list[str] = field(default_factory=list)
+    user: str | None = None
+    password: str | None = None
+    # The router's accepted users, one "user:password" a line (Zenoh's usrpwd dictionary).
+    credentials_file: str | None = None
+    lease_ms: int = 1000
+
+    @classmethod
+    def load(cls, path: str | Path | None, **overrides: Any) -> NetConfig:
+        """The ``net:`` section of a YAML file (or the whole file), then ``overrides``
+        (the command-line options that are not None)."""
+        data: dict[str, Any] = {}
+        if path is not None:
+            path = Path(path)
+            try:
+                raw = yaml.safe_load(path.read_text()) or {}
+            except (OSError, yaml.YAMLError) as exc:
+                raise DataFormatError(path, f"cannot read network configuration: {exc}") from None
+            if not isinstance(raw, dict):
+                raise DataFormatError(path, "network configuration must be a mapping")
+            data = dict(raw.get("net", raw))
+            known = set(cls.__dataclass_fields__)
+            unknown = sorted(set(data) - known)
+            if unknown:
+                raise DataFormatError(path, f"unknown network options: {', '.join(unknown)}")
+            if data.get("credentials_file") and not Path(data["credentials_file"]).is_absolute():
+                data["credentials_file"] = str(path.parent / data["credentials_file"])
+        data.update({k: v for k, v in overrides.items() if v is not None})
+        return cls(**data)
+
+    def zenoh_json(self) -> dict[str, Any]:
+        conf: dict[str, Any] = {
+            "mode": self.mode,
+            "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
+            "listen": {"endpoints": list(self.listen)},
+            "connect": {"endpoints": list(self.connect)},
+            "transport": {"link": {"tx": {"lease": self.lease_ms, "keep_alive": 4}}},
+        }
+        if self.mode == "client":
+            # Keep trying while the server is down (first start, or a restart).
+            conf["connect"]["timeout_ms"] = -1
+            conf["connect"]["exit_on_failure"] = False
+        usrpwd: dict[str, Any] = {}
+        if self.user is not None:
+            usrpwd["user"] = self.user
+            usrpwd["password"] = self.password or ""
+        if self.credentials_file is not None:
+            usrpwd["dictionary_file"] = self.credentials_file
+        if usrpwd:
+            conf["transport"]["auth"] = {"usrpwd": usrpwd}
+        return conf
+
+
+class Transport:
+    """One Zenoh session: publish/subscribe on keys, queries, liveliness. Callbacks
+    run in Zenoh's threads; every entity is undeclared by :meth:`close`."""
+
+    def __init__(self, config: NetConfig):
+        if not HAVE_ZENOH:
+            raise TransportError(
+                "the distributed map needs eclipse-zenoh: pip install 'mavcore[net]'"
+            )
+        self.config = config
+        zconf = zenoh.Config.from_json5(json.dumps(config.zenoh_json()))
+        try:
+            self._session = zenoh.open(zconf)
+        except zenoh.ZError as exc:
+            raise TransportError(f"cannot open the network session: {exc}") from None
+        self._entities: list[Any] = []
+        self._lock = threading.Lock()
+        self._closed = False
+
+    def _keep(self, entity: Any) -> Any:
+        with self._lock:
+            self._entities.append(entity)
+        return entity
+
+    def publisher(self, key: str, cache: int = 0, heartbeat_s: float | None = None) -> Publisher:
+        """A publisher on ``key``; with ``cache`` > 0, an AdvancedPublisher keeping the
+        last ``cache`` samples for late joiners and for recovery of missed samples
+        (announced by a heartbeat every ``heartbeat_s``)."""
+        pub: Any
+        if cache > 0:
+            pub = zenoh_ext.declare_advanced_publisher(
+                self._session,
+                key,
+                cache=zenoh_ext.CacheConfig(cache),
+                sample_miss_detection=zenoh_ext.MissDetectionConfig(
+                    heartbeat=heartbeat_s or 0.5, sporadic_heartbeat=None
+                ),
+                publisher_detection=True,
+                congestion_control=zenoh.CongestionControl.BLOCK,
+                reliability=zenoh.Reliability.RELIABLE,
+            )
+        else:
+            pub = self._session.declare_publisher(
+                key,
+                congestion_control=zenoh.CongestionControl.BLOCK,
+                reliability=zenoh.Reliability.RELIABLE,
+            )
+        return Publisher(self._keep(pub))
+
+    def subscribe(
+        self, key: str, callback: Callable[[str, bytes], None], history: bool = False
+    ) -> None:
+        """Calls ``callback(key, payload)`` for each sample on ``key`` (a key expression).
+        ``history``: an AdvancedSubscriber that also gets the cached samples of
+        AdvancedPublishers (late join, publishers that appear later) and recovers
+        missed ones."""
+
+        def on_sample(sample: Any) -> None:
+            callback(str(sample.key_expr), sample.payload.to_bytes())
+
+        sub: Any
+        if history:
+            sub = zenoh_ext.declare_advanced_subscriber(
+                self._session,
+                key,
+                on_sample,
+                history=zenoh_ext.HistoryConfig(detect_late_publishers=True, max_samples=1),
+                recovery=zenoh_ext.RecoveryConfig(periodic_queries=None, heartbeat=True),
+                subscriber_detection=True,
+            )
+        else:
+            sub = self._session.declare_subscriber(key, on_sample)
+        self._keep(sub)
+
+    def queryable(self, key: str, handler: Callable[[str, bytes | None], bytes]) -> None:
+        """Answers queries on ``key`` with ``handler(key, query payload or None)``; an
+        exception in the handler is sent back as the query's error."""
+
+        def on_query(query: Any) -> None:
+            payload = query.payload.to_bytes() if query.payload is not None else None
+            try:
+                reply = handler(str(query.key_expr), payload)
+            except Exception as exc:  # the querier gets the reason
+                query.reply_err(f"{type(exc).__name__}: {exc}")
+                return
+            query.reply(query.key_expr, reply)
+
+        self._keep(self._session.declare_queryable(key, on_query))
+
+    def query(self, key: str, payload: bytes | None = None, timeout_s: float = 5.0) -> bytes:
+        """The first reply to a query on ``key``; :class:`TimeoutError` when none
+        arrives within ``timeout_s``, :class:`RuntimeError` with the remote reason
+        when the queryable failed."""
+        replies = self._session.get(key, payload=payload, timeout=timeout_s)
+        for reply in replies:
+            if reply.ok is not None:
+                return bytes(reply.ok.payload.to_bytes())
+            err = reply.err
+            raise RuntimeError(err.payload.to_string() if err is not None else "query failed")
+        raise TimeoutError(f"no reply on {key} within {timeout_s} s")
+
+    def token(self, key: str) -> None:
+        """Declares a liveliness token: present while this session lives."""
+        self._keep(self._session.liveliness().declare_token(key))
+
+    def watch(self, key: str, callback: Callable[[str, bool], None]) -> None:
+        """``callback(key, alive)`` when a liveliness token on ``key`` appears or vanishes
+        (tokens present already are reported at once)."""
+
+        def on_sample(sample: Any) -> None:
+            callback(str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT)
+
+        sub = self._session.liveliness().declare_subscriber(key, on_sample, history=True)
+        self._keep(sub)
+
+    def close(self) -> None:
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            entities, self._entities = self._entities, []
+        for e in reversed(entities):
+            try:
+                e.undeclare()
+            except Exception:  # noqa: BLE001 - closing anyway
+                pass
+        self._session.close()
+
+    def __enter__(self) -> Transport:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class Publisher:
+    def __init__(self, pub: Any):
+        self._pub = pub
+
+    def put(self, payload: bytes) -> None:
+        self._pub.put(payload)

@@ -1,0 +1,107 @@
+"""The wire format of mavcore.net: exact round trips, and every malformed,
+truncated or oversized message refused with a WireError (a bounded hypothesis run)."""
+
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from mavcore.net.wire import MAGIC, Message, MessageType, WireError, decode, encode
+
+
+def sample() -> Message:
+    rng = np.random.default_rng(0)
+    return Message(
+        MessageType.KEYFRAME,
+        {"vehicle": "uav1", "seq": 7, "note": "é"},
+        {
+            "image": rng.integers(0, 255, (12, 16), dtype=np.uint8),
+            "depth": rng.random((12, 16), dtype=np.float32),
+            "pose": np.eye(4),
+            "ids": np.arange(5, dtype=np.int32),
+            "empty": np.zeros((0, 2)),
+        },
+    )
+
+
+def test_round_trip_is_exact() -> None:
+    m = sample()
+    back = decode(encode(m))
+    assert back.type == m.type and back.meta == m.meta
+    assert list(back.arrays) == list(m.arrays)
+    for name, a in m.arrays.items():
+        assert back.arrays[name].dtype == a.dtype and back.arrays[name].shape == a.shape
+        np.testing.assert_array_equal(back.arrays[name], a)
+
+
+def test_big_endian_and_strided_arrays_are_sent_as_values() -> None:
+    a = np.arange(12, dtype=">f8").reshape(3, 4)[:, ::2]
+    back = decode(encode(Message(MessageType.POSE, {}, {"a": a}))).arrays["a"]
+    np.testing.assert_array_equal(back, a)
+
+
+def test_unsendable_dtype_is_refused_on_encode() -> None:
+    with pytest.raises(ValueError, match="not sendable"):
+        encode(Message(MessageType.POSE, {}, {"a": np.zeros(3, dtype=np.complex64)}))
+
+
+@pytest.mark.parametrize(
+    ("mutate", "reason"),
+    [
+        (lambda b: b"XXXX" + b[4:], "bad magic"),
+        (lambda b: b[:4] + struct.pack("<H", 9) + b[6:], "format version 9"),
+        (lambda b: b[:6] + struct.pack("<H", 77) + b[8:], "unknown message type 77"),
+        (lambda b: b[:-1], "truncated shape"),
+        (lambda b: b[:-60], "bytes of data"),
+        (lambda b: b + b"\0", "trailing bytes"),
+        (lambda b: b[:10], "shorter than the header"),
+        (lambda b: b[:8] + struct.pack("<I", 10**7) + b[12:], "meta of"),
+        (lambda b: b[:12] + struct.pack("<I", 10**6) + b[16:], "arrays exceed"),
+    ],
+)
+def test_malformed_messages_name_the_reason(mutate, reason: str) -> None:
+    with pytest.raises(WireError, match=reason):
+        decode(mutate(encode(sample())))
+
+
+def test_oversized_message_is_refused_before_parsing() -> None:
+    with pytest.raises(WireError, match="exceeds the limit"):
+        decode(encode(sample()), max_bytes=100)
+
+
+def test_meta_must_be_a_json_object() -> None:
+    meta = b"[1, 2]"
+    data = struct.pack("<4sHHII", MAGIC, 1, 1, len(meta), 0) + meta
+    with pytest.raises(WireError, match="not a JSON object"):
+        decode(data)
+
+
+VALID = encode(sample())
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.lists(st.tuples(st.integers(0, len(VALID) - 1), st.integers(0, 255)), max_size=8),
+    st.integers(0, len(VALID)),
+)
+def test_fuzzed_messages_decode_or_raise_wire_error(flips, cut) -> None:
+    data = bytearray(VALID[:cut] if cut else VALID)
+    for pos, value in flips:
+        if pos < len(data):
+            data[pos] = value
+    try:
+        decode(bytes(data))
+    except WireError:
+        pass
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.binary(max_size=256))
+def test_random_bytes_decode_or_raise_wire_error(data: bytes) -> None:
+    try:
+        decode(MAGIC + struct.pack("<HH", 1, 1) + data)
+    except WireError:
+        pass
