@@ -1,5 +1,6 @@
 """Shared fixtures: the real sensor data folder (skipped with a reason when absent;
-a failure instead with ``MAVCORE_REQUIRE_DATA=1``, as CI sets it)."""
+a failure instead with ``MAVCORE_REQUIRE_DATA=1``, as CI sets it), and the generated
+sequences of the SLAM and distributed-map tests (rendered once per session, in tmp)."""
 
 from __future__ import annotations
 
@@ -50,3 +51,24 @@ def seven_scenes_redkitchen(shared_data: Path) -> Path:
     if not path.is_dir():
         _missing(f"7-Scenes redkitchen_frames_000-499 not found under {shared_data}")
     return path
+
+
+def _generate(root: Path, name: str, noise: bool) -> Path:
+    from mavcore.synth import generate_sequence
+
+    # 60 frames at 15 Hz after the preset's 3 s start ramp: 4 s of real motion.
+    return generate_sequence(
+        "xyz", root / name, seed=1, n_frames=60, noise=noise, fps=15.0, first_frame_s=3.0
+    )
+
+
+@pytest.fixture(scope="session")
+def xyz_clean(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Exact images and depth."""
+    return _generate(tmp_path_factory.mktemp("slam"), "xyz_clean", noise=False)
+
+
+@pytest.fixture(scope="session")
+def xyz_noisy(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Kinect depth noise, image noise and optics blur."""
+    return _generate(tmp_path_factory.mktemp("slam"), "xyz_noisy", noise=True)

@@ -7,6 +7,7 @@ pybind11_add_module(_core
   planning.cc
   servo.cc
   slam.cc
+  remote.cc
 )
 target_link_libraries(_core PRIVATE mavcore::core)
 target_compile_definitions(_core PRIVATE MAVCORE_VERSION="${PROJECT_VERSION}"

@@ -10,5 +10,6 @@ void BindMapping(pybind11::module_& m);
 void BindPlanning(pybind11::module_& m);
 void BindServo(pybind11::module_& m);
 void BindSlam(pybind11::module_& m);
+void BindRemote(pybind11::module_& m);
 
 }  // namespace mavcore::bindings

@@ -22,4 +22,5 @@ PYBIND11_MODULE(_core, m) {
   mavcore::bindings::BindPlanning(m);
   mavcore::bindings::BindServo(m);
   mavcore::bindings::BindSlam(m);
+  mavcore::bindings::BindRemote(m);
 }

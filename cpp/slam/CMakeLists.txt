@@ -2,6 +2,7 @@ find_package(ZLIB REQUIRED)
 mavcore_add_library(slam
   SOURCES frame.cc map.cc patch.cc epipolar.cc point_culling.cc pose_optimizer.cc scale.cc bundle_adjustment.cc mapper.cc
           tracker.cc system.cc persistence.cc options.cc small_image.cc relocalizer.cc
+          remote.cc
   DEPS mavcore::features Ceres::ceres opencv_core opencv_imgproc opencv_calib3d opencv_video opencv_features2d
        ZLIB::ZLIB Threads::Threads)
 # The ray-cast test room (test_scene.h) for the tests and benchmarks. Never

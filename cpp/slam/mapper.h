@@ -79,6 +79,13 @@ class KeyFrameSink {
   virtual void Submit(KeyFrameCandidate keyframe) = 0;
   // Keyframes waiting or being processed (the tracker proposes at most one more).
   virtual int Pending() const = 0;
+  // The points a tracker searched for in a frame and those it found (inliers of an
+  // accepted pose). The tracker counts them in the map it tracks against (point
+  // culling uses the counts); a remote sink forwards them to the server's map.
+  virtual void RecordSearches(const std::vector<int>& searched, const std::vector<int>& found) {
+    (void)searched;
+    (void)found;
+  }
 };
 
 class Mapper : public KeyFrameSink {

@@ -33,6 +33,17 @@ class SlamSystem {
   void SetTrackerPose(int tracker, const Pose& T_world_cam);
   int NumTrackers() const { return static_cast<int>(trackers_.size()); }
 
+  // Map server (slam/remote.h): keyframes of remote trackers go straight to the
+  // mapper (the server tracks nothing itself).
+  int InitializeFromDepth(KeyFrameCandidate keyframe) {
+    mapper_->ThrowIfFailed();
+    return mapper_->InitializeFromDepth(std::move(keyframe));
+  }
+  void Submit(KeyFrameCandidate keyframe) {
+    mapper_->ThrowIfFailed();
+    mapper_->Submit(std::move(keyframe));
+  }
+
   // Blocks until the mapper has processed every queued keyframe.
   void WaitForMapper() { mapper_->WaitIdle(); }
   std::shared_ptr<Map> map() const { return map_; }

@@ -724,17 +724,26 @@ LostReason Tracker::Accept(const FrameWork& w, const FineResult& fine, bool reco
 }
 
 void Tracker::RecordSearchStatistics(const FrameWork& w, const FineResult& fine, bool accepted) {
-  auto lock = map_->WriteLock();
-  for (int index : fine.searched) {
-    auto it = map_->points.find(w.candidates[index].point);
-    if (it != map_->points.end()) ++it->second.times_searched;
+  std::vector<int> searched, found;
+  searched.reserve(fine.searched.size());
+  for (int index : fine.searched) searched.push_back(w.candidates[index].point);
+  if (accepted) {
+    for (size_t i = 0; i < fine.matches.size(); ++i) {
+      if (fine.est.inlier[i]) found.push_back(w.candidates[fine.matches[i].candidate].point);
+    }
   }
-  if (!accepted) return;
-  for (size_t i = 0; i < fine.matches.size(); ++i) {
-    if (!fine.est.inlier[i]) continue;
-    auto it = map_->points.find(w.candidates[fine.matches[i].candidate].point);
-    if (it != map_->points.end()) ++it->second.times_found;
+  {
+    auto lock = map_->WriteLock();
+    for (int point : searched) {
+      auto it = map_->points.find(point);
+      if (it != map_->points.end()) ++it->second.times_searched;
+    }
+    for (int point : found) {
+      auto it = map_->points.find(point);
+      if (it != map_->points.end()) ++it->second.times_found;
+    }
   }
+  mapper_->RecordSearches(searched, found);
 }
 
 void Tracker::MarkLost(double timestamp) {

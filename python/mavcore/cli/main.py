@@ -31,6 +31,7 @@ def _register() -> None:
     from mavcore.flow import cli as flow_cli
     from mavcore.fusion import cli as fusion_cli
     from mavcore.mapping import cli as mapping_cli
+    from mavcore.net import cli as net_cli
     from mavcore.servo import cli as servo_cli
     from mavcore.slam import cli as slam_cli
     from mavcore.slam import vehicles as vehicles_cli
@@ -42,6 +43,7 @@ def _register() -> None:
         synth_cli,
         slam_cli,
         vehicles_cli,
+        net_cli,
         mapping_cli,
         flow_cli,
         servo_cli,

@@ -15,8 +15,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
-
 from mavcore.errors import DataFormatError
 
 try:  # the optional `net` extra
@@ -47,29 +45,32 @@ class NetConfig:
     # The router's accepted users, one "user:password" a line (Zenoh's usrpwd dictionary).
     credentials_file: str | None = None
     lease_ms: int = 1000
+    # A client that reaches no server within this (down, or refusing the credentials)
+    # fails to open; once open, it reconnects by itself after losing the server.
+    connect_timeout_ms: int = 10000
 
     @classmethod
-    def load(cls, path: str | Path | None, **overrides: Any) -> NetConfig:
-        """The ``net:`` section of a YAML file (or the whole file), then ``overrides``
-        (the command-line options that are not None)."""
-        data: dict[str, Any] = {}
-        if path is not None:
-            path = Path(path)
-            try:
-                raw = yaml.safe_load(path.read_text()) or {}
-            except (OSError, yaml.YAMLError) as exc:
-                raise DataFormatError(path, f"cannot read network configuration: {exc}") from None
-            if not isinstance(raw, dict):
-                raise DataFormatError(path, "network configuration must be a mapping")
-            data = dict(raw.get("net", raw))
-            known = set(cls.__dataclass_fields__)
-            unknown = sorted(set(data) - known)
-            if unknown:
-                raise DataFormatError(path, f"unknown network options: {', '.join(unknown)}")
-            if data.get("credentials_file") and not Path(data["credentials_file"]).is_absolute():
-                data["credentials_file"] = str(path.parent / data["credentials_file"])
+    def from_mapping(
+        cls, data: dict[str, Any], source: Path | None = None, **overrides: Any
+    ) -> NetConfig:
+        """From the ``net:`` mapping of a configuration file ``source`` (a relative
+        ``credentials_file`` is next to it), then ``overrides`` (the command-line options
+        that are not None)."""
+        where = source if source is not None else Path("<net configuration>")
+        if not isinstance(data, dict):
+            raise DataFormatError(where, "the net section must be a mapping")
+        data = dict(data)
+        unknown = sorted(set(data) - set(cls.__dataclass_fields__))
+        if unknown:
+            raise DataFormatError(where, f"unknown network options: {', '.join(unknown)}")
+        cred = data.get("credentials_file")
+        if cred and source is not None and not Path(cred).is_absolute():
+            data["credentials_file"] = str(source.parent / cred)
         data.update({k: v for k, v in overrides.items() if v is not None})
-        return cls(**data)
+        try:
+            return cls(**data)
+        except TypeError as exc:
+            raise DataFormatError(where, f"invalid network options: {exc}") from None
 
     def zenoh_json(self) -> dict[str, Any]:
         conf: dict[str, Any] = {
@@ -80,9 +81,8 @@ class NetConfig:
             "transport": {"link": {"tx": {"lease": self.lease_ms, "keep_alive": 4}}},
         }
         if self.mode == "client":
-            # Keep trying while the server is down (first start, or a restart).
-            conf["connect"]["timeout_ms"] = -1
-            conf["connect"]["exit_on_failure"] = False
+            conf["connect"]["timeout_ms"] = self.connect_timeout_ms
+            conf["connect"]["exit_on_failure"] = True
         usrpwd: dict[str, Any] = {}
         if self.user is not None:
             usrpwd["user"] = self.user
@@ -108,7 +108,12 @@ class Transport:
         try:
             self._session = zenoh.open(zconf)
         except zenoh.ZError as exc:
-            raise TransportError(f"cannot open the network session: {exc}") from None
+            reason = str(exc).split(" at /")[0]  # without the Rust source location
+            where = ", ".join(config.connect or config.listen)
+            raise TransportError(
+                f"cannot open the network session ({where}): {reason} (server down, endpoint "
+                "in use, or the credentials refused)"
+            ) from None
         self._entities: list[Any] = []
         self._lock = threading.Lock()
         self._closed = False

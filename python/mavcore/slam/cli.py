@@ -32,13 +32,25 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         save_map: Optional[Path] = typer.Option(
             None, "--save-map", help="write the final map here"
         ),
+        connect: Optional[list[str]] = typer.Option(
+            None,
+            "--connect",
+            help="map server endpoint (e.g. tcp/127.0.0.1:7447): track as a vehicle of the "
+            "distributed map (mavcore serve) instead of mapping here",
+        ),
+        vehicle: Optional[str] = typer.Option(
+            None, "--vehicle", help="this vehicle's name on the map server (with --connect)"
+        ),
         no_progress: bool = no_progress_option(),
     ) -> None:
         """Track a sequence with the RGB-D keyframe SLAM (thesis 3.1-3.2); writes the
         trajectory, per-frame timings, ATE/RPE and a plot when ground truth exists.
         Several sequences are vehicles sharing one map (thesis 3.1.3), frames
         interleaved by timestamp: the first starts the map, the others join it by
-        relocalization; outputs per vehicle in OUT/vehicle<N>/ and the map in OUT."""
+        relocalization; outputs per vehicle in OUT/vehicle<N>/ and the map in OUT.
+        With --connect, one sequence is tracked as vehicle --vehicle of a map server
+        (--config may hold a net: section: user, password); metrics.yaml gains the
+        keyframes sent, acknowledged and resent."""
         from rich.console import Console
 
         from mavcore.io.sequence import open_sequence
@@ -47,11 +59,21 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         from mavcore.slam.report import write_outputs
         from mavcore.slam.run import run_slam
 
-        cfg = SlamConfig.load(config)
+        if connect:
+            from mavcore.net.config import load_configs
+
+            cfg, net = load_configs(config, mode="client", connect=connect)
+        else:
+            cfg = SlamConfig.load(config)
         if mode is not None:
             if mode not in MODES:
                 raise typer.BadParameter(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
             cfg.mode = mode  # type: ignore[assignment]
+        if connect:
+            if len(seqs or []) != 1 or not vehicle:
+                raise typer.BadParameter("--connect tracks one sequence and needs --vehicle NAME")
+            _run_connected((seqs or [])[0], cfg, net, vehicle, out, frames, not no_progress)
+            return
         if len(seqs or []) > 1:
             from mavcore.slam.vehicles import run_vehicles_cli
 
@@ -69,6 +91,28 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
             run.slam.save(save_map)
         shown = [key for key in metrics if key not in ("sequence", "mode")]
         Console().print(metrics_table(f"mavcore slam {data.name} [{cfg.mode}]", metrics, shown))
+        typer.echo(f"outputs in {out}")
+
+    def _run_connected(seq_path, cfg, net, vehicle, out, frames, progress) -> None:
+        from rich.console import Console
+
+        from mavcore.io.sequence import open_sequence
+        from mavcore.net.run import run_vehicle, write_link_metrics
+        from mavcore.net.transport import TransportError
+        from mavcore.report import metrics_table
+        from mavcore.slam.report import write_outputs
+
+        data = open_sequence(seq_path, max_frames=frames)
+        out = out or Path(f"slam-{data.name}-{vehicle}")
+        try:
+            run, link = run_vehicle(data, cfg, vehicle, net, progress=progress)
+        except TransportError as exc:
+            typer.secho(f"mavcore: error: {exc}", err=True, fg=typer.colors.RED)
+            raise typer.Exit(3) from None
+        write_outputs(run, data, out)
+        metrics = write_link_metrics(out, link)
+        shown = [key for key in metrics if key not in ("sequence", "mode")]
+        Console().print(metrics_table(f"mavcore slam {data.name} as {vehicle}", metrics, shown))
         typer.echo(f"outputs in {out}")
 
     @scenario_app.command("kidnap")

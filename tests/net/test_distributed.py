@@ -1,0 +1,205 @@
+"""The distributed map on loopback: a map server process and vehicle processes
+(`mavcore serve`, `mavcore slam --connect`) on a short generated sequence, compared
+with the in-process run; faults (server killed and restarted, a vehicle killed),
+late join, a wrong password. Every process is stopped at the end (fixtures)."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from distributed_harness import (
+    Processes,
+    read_yaml,
+    serve_args,
+    sub_sequence,
+    vehicle_args,
+    wait_until,
+)
+from mavcore.io.sequence import open_sequence
+from mavcore.io.trajectory import read_tum_trajectory
+from mavcore.slam.config import SlamConfig
+from mavcore.slam.run import run_slam, run_slam_vehicles
+
+RUN_TIMEOUT = 240
+
+
+def sync_config(path: Path, extra: str = "") -> Path:
+    """Deterministic mapping: the server maps each keyframe before acknowledging it
+    and the vehicle waits for that map, as the local synchronous mapper does."""
+    path.write_text("mapper:\n  synchronous: true\n" + extra)
+    return path
+
+
+def start_server(processes: Processes, endpoint: str, map_dir: Path, config: Path):
+    p = processes.start("server", *serve_args(endpoint, map_dir, config))
+    assert wait_until(lambda: (map_dir / "status.yaml").exists(), 30), processes.log(p)
+    return p
+
+
+def finish(processes: Processes, p: subprocess.Popen, timeout: float = RUN_TIMEOUT) -> None:
+    try:
+        p.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        pytest.fail(f"vehicle did not finish in {timeout} s:\n{processes.log(p)[-3000:]}")
+    assert p.returncode == 0, processes.log(p)[-3000:]
+
+
+def positions(path: Path) -> np.ndarray:
+    return read_tum_trajectory(path).positions
+
+
+def test_one_vehicle_tracks_as_in_process(
+    xyz_clean: Path, endpoint: str, tmp_path: Path, processes: Processes
+) -> None:
+    config = sync_config(tmp_path / "sync.yaml")
+    server = start_server(processes, endpoint, tmp_path / "map", config)
+    v = processes.start("uav1", *vehicle_args(xyz_clean, endpoint, "uav1", tmp_path / "v1", config))
+    finish(processes, v)
+    metrics = read_yaml(tmp_path / "v1" / "metrics.yaml")
+    assert metrics["keyframes_sent"] == metrics["keyframes_acknowledged"] >= 3
+    assert metrics["keyframes_resent"] == 0 and metrics["keyframes_unacknowledged"] == 0
+    server.send_signal(signal.SIGTERM)
+    assert server.wait(timeout=30) == 0, processes.log(server)
+    status = read_yaml(tmp_path / "map" / "status.yaml")
+    assert status["vehicles"]["uav1"]["keyframes_received"] == metrics["keyframes_sent"]
+    assert status["vehicles"]["uav1"]["duplicates"] == 0
+
+    local = run_slam(open_sequence(xyz_clean), SlamConfig.load(config), progress=False)
+    remote = read_tum_trajectory(tmp_path / "v1" / "trajectory.txt")
+    np.testing.assert_array_equal(remote.timestamps, local.trajectory.timestamps)
+    # The replica is the server's map bit for bit and the keyframes are mapped in the
+    # same order with the same search counts: the same poses.
+    # (trajectory.txt has 9 decimals.)
+    np.testing.assert_allclose(remote.positions, local.trajectory.positions, rtol=0, atol=1e-9)
+    assert metrics["keyframes"] == len(local.slam.keyframes())
+
+
+def ate(metrics_path: Path) -> float:
+    return float(read_yaml(metrics_path)["ate_rmse_m"])
+
+
+def test_two_vehicles_and_a_late_join(
+    xyz_clean: Path, endpoint: str, tmp_path: Path, processes: Processes
+) -> None:
+    """Vehicle 2 flies vehicle 1's path from frame 20 on, started when vehicle 1 has
+    mapped a few keyframes (it joins by relocalization in the server's map), then a
+    third vehicle joins after both have finished and gets the whole map."""
+    config = sync_config(tmp_path / "sync.yaml")
+    second = sub_sequence(xyz_clean, tmp_path / "second", 20)
+    start_server(processes, endpoint, tmp_path / "map", config)
+    status = tmp_path / "map" / "status.yaml"
+    v1 = processes.start(
+        "uav1", *vehicle_args(xyz_clean, endpoint, "uav1", tmp_path / "v1", config)
+    )
+    assert wait_until(lambda: read_yaml(status).get("map", {}).get("keyframes", 0) >= 1, 120)
+    v2 = processes.start("uav2", *vehicle_args(second, endpoint, "uav2", tmp_path / "v2", config))
+    finish(processes, v1)
+    finish(processes, v2)
+    m1, m2 = (read_yaml(tmp_path / v / "metrics.yaml") for v in ("v1", "v2"))
+    for m in (m1, m2):
+        assert m["keyframes_sent"] == m["keyframes_acknowledged"]
+        assert m["tracked_fraction"] == 1.0
+    assert m2["first_pose_frame"] <= 1  # relocalized in vehicle 1's map at once
+    map_status = read_yaml(status)
+    assert map_status["vehicles"]["uav2"]["tracker"] == 1
+
+    # In-process, the same two sequences interleaved by timestamp in one map.
+    cfg = SlamConfig.load(config)
+    both = run_slam_vehicles([open_sequence(xyz_clean), open_sequence(second)], cfg, progress=False)
+    from mavcore.slam.report import write_outputs
+
+    local_ate = []
+    for i, (run, seq) in enumerate(zip(both.runs, (xyz_clean, second))):
+        local_ate.append(
+            write_outputs(run, open_sequence(seq), tmp_path / f"local{i}")["ate_rmse_m"]
+        )
+    # The vehicles' frames interleave differently across processes than in one, so the
+    # maps differ a little; measured here: within 0.3 mm of the in-process ATE.
+    for remote, local in zip((m1["ate_rmse_m"], m2["ate_rmse_m"]), local_ate):
+        assert remote <= local + 0.0005, (remote, local)
+
+    v3 = processes.start("uav3", *vehicle_args(second, endpoint, "uav3", tmp_path / "v3", config))
+    finish(processes, v3)
+    m3 = read_yaml(tmp_path / "v3" / "metrics.yaml")
+    assert m3["map_snapshots"] >= 1 and m3["first_pose_frame"] == 0
+    assert m3["tracked_fraction"] == 1.0
+
+
+def test_server_killed_and_restarted_loses_and_duplicates_nothing(
+    xyz_clean: Path, endpoint: str, tmp_path: Path, processes: Processes
+) -> None:
+    config = tmp_path / "async.yaml"
+    config.write_text("mapper:\n  synchronous: false\n")
+    map_dir = tmp_path / "map"
+    server = start_server(processes, endpoint, map_dir, config)
+    v = processes.start("uav1", *vehicle_args(xyz_clean, endpoint, "uav1", tmp_path / "v1", config))
+    status = map_dir / "status.yaml"
+    assert wait_until(lambda: read_yaml(status).get("map", {}).get("keyframes", 0) >= 2, 120)
+    server.kill()  # SIGKILL: no chance to save or say goodbye
+    server.wait(timeout=10)
+    server = start_server(processes, endpoint, map_dir, config)
+    finish(processes, v)
+    metrics = read_yaml(tmp_path / "v1" / "metrics.yaml")
+    assert metrics["keyframes_unacknowledged"] == 0
+    assert metrics["keyframes_sent"] == metrics["keyframes_acknowledged"]
+    server.send_signal(signal.SIGTERM)
+    assert server.wait(timeout=30) == 0
+    s = read_yaml(status)
+    assert s["restarts"] == 1
+    # Each keyframe inserted exactly once: what the server counts (saved with the map)
+    # is what the vehicle sent; resent ones already in the map were dropped.
+    assert s["vehicles"]["uav1"]["keyframes_received"] == metrics["keyframes_sent"]
+    assert metrics["tracked_fraction"] == 1.0
+
+
+def test_killed_vehicle_is_stale_within_a_second(
+    xyz_clean: Path, endpoint: str, tmp_path: Path, processes: Processes
+) -> None:
+    import time
+
+    config = tmp_path / "async.yaml"
+    config.write_text("mapper:\n  synchronous: false\n")
+    status = tmp_path / "map" / "status.yaml"
+    start_server(processes, endpoint, tmp_path / "map", config)
+    v = processes.start("uav1", *vehicle_args(xyz_clean, endpoint, "uav1", tmp_path / "v1", config))
+
+    def alive() -> bool:
+        return bool(read_yaml(status).get("vehicles", {}).get("uav1", {}).get("alive"))
+
+    assert wait_until(alive, 60)
+    killed = time.time()
+    v.kill()
+    assert wait_until(lambda: not alive(), 5, poll=0.01)
+    stale_since = read_yaml(status)["vehicles"]["uav1"]["stale_since"]
+    assert stale_since - killed < 1.0
+
+
+def test_wrong_password_is_refused(
+    xyz_clean: Path, endpoint: str, tmp_path: Path, processes: Processes
+) -> None:
+    (tmp_path / "users.txt").write_text("uav1:secret\n")
+    server_config = tmp_path / "server.yaml"
+    server_config.write_text("net:\n  credentials_file: users.txt\n")
+    good = tmp_path / "good.yaml"
+    good.write_text("net:\n  user: uav1\n  password: secret\n")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("net:\n  user: uav1\n  password: guess\n  connect_timeout_ms: 3000\n")
+    start_server(processes, endpoint, tmp_path / "map", server_config)
+    intruder = processes.start(
+        "intruder", *vehicle_args(xyz_clean, endpoint, "uav1", tmp_path / "bad", bad), "-n", "5"
+    )
+    intruder.wait(timeout=60)
+    assert intruder.returncode == 3
+    assert "cannot open the network session" in processes.log(intruder)
+    status = read_yaml(tmp_path / "map" / "status.yaml")
+    assert "uav1" not in status.get("vehicles", {})
+    v = processes.start(
+        "uav1", *vehicle_args(xyz_clean, endpoint, "uav1", tmp_path / "v1", good), "-n", "5"
+    )
+    finish(processes, v)
+    assert read_yaml(tmp_path / "v1" / "metrics.yaml")["keyframes_acknowledged"] >= 1
