@@ -332,18 +332,9 @@ void BindRemote(py::module_& m) {
           "track",
           [](VehicleTracker& self, const py::array& image, const py::object& depth,
              double timestamp) {
-            auto img = py::array_t<uint8_t, py::array::c_style>::ensure(image);
-            if (!img) throw py::value_error("image must be a uint8 array");
-            const cv::Mat view = img.ndim() == 3 ? ColorView(img, "rgb") : GrayView(img, "image");
-            cv::Mat depth_mat;
-            py::array_t<float, py::array::c_style> depth_arr;
-            if (!depth.is_none()) {
-              depth_arr = py::array_t<float, py::array::c_style>::ensure(depth);
-              if (!depth_arr) throw py::value_error("depth must be a float32 array");
-              depth_mat = DepthView(depth_arr, CV_32FC1, "depth");
-            }
+            const FrameViews frame = ViewFrame(image, depth);
             py::gil_scoped_release release;
-            return self.Track(ToGray(view), depth_mat, timestamp);
+            return self.Track(ToGray(frame.image), frame.depth, timestamp);
           },
           py::arg("image"), py::arg("depth"), py::arg("timestamp"))
       .def(

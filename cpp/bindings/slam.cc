@@ -241,19 +241,9 @@ void BindSlam(py::module_& m) {
           "track",
           [](SlamSystem& self, const py::array& image, const py::object& depth, double timestamp,
              int tracker) {
-            // The Python facade checks dtypes; here only C-contiguity is ensured.
-            auto img = py::array_t<uint8_t, py::array::c_style>::ensure(image);
-            if (!img) throw py::value_error("image must be a uint8 array");
-            const cv::Mat view = img.ndim() == 3 ? ColorView(img, "rgb") : GrayView(img, "image");
-            cv::Mat depth_mat;
-            py::array_t<float, py::array::c_style> depth_arr;
-            if (!depth.is_none()) {
-              depth_arr = py::array_t<float, py::array::c_style>::ensure(depth);
-              if (!depth_arr) throw py::value_error("depth must be a float32 array");
-              depth_mat = DepthView(depth_arr, CV_32FC1, "depth");
-            }
+            const FrameViews frame = ViewFrame(image, depth);
             py::gil_scoped_release release;
-            return self.Track(ToGray(view), depth_mat, timestamp, tracker);
+            return self.Track(ToGray(frame.image), frame.depth, timestamp, tracker);
           },
           py::arg("image"), py::arg("depth"), py::arg("timestamp"), py::arg("tracker") = 0,
           "Tracks one frame: uint8 RGB (H, W, 3) or grey (H, W), float32 depth in metres or None.")
