@@ -82,6 +82,7 @@ def in_process(seqs: list[Path]) -> list[dict[str, Any]]:
 
 def distributed(seqs: list[Path], work: Path, config: Path) -> dict[str, Any]:
     endpoint = f"tcp/127.0.0.1:{free_port()}"
+    work.mkdir(parents=True, exist_ok=True)
     procs = Processes(work)
     map_dir = work / "map"
     try:
@@ -111,9 +112,11 @@ def distributed(seqs: list[Path], work: Path, config: Path) -> dict[str, Any]:
     for k, seq in enumerate(seqs):
         m = read_yaml(work / f"v{k + 1}" / "metrics.yaml")
         duration = float(np.ptp(open_sequence(seq).timestamps))
+        timings = np.genfromtxt(work / f"v{k + 1}" / "timings.csv", delimiter=",", names=True)
         rows.append(
             {
                 **m,
+                "fps_tracking": len(timings) / (timings["total_ms"].sum() / 1000.0),
                 "uplink_Bps": m["uplink_bytes"] / duration,
                 "downlink_Bps": m["downlink_bytes"] / duration,
             }
@@ -123,6 +126,7 @@ def distributed(seqs: list[Path], work: Path, config: Path) -> dict[str, Any]:
 
 def throughput(frames: int, counts: list[int], work: Path) -> list[dict[str, Any]]:
     seq = sequence(frames)
+    work.mkdir(parents=True, exist_ok=True)
     config = work / "config.yaml"
     config.write_text("mapper:\n  synchronous: false\n")
     table = []
@@ -144,8 +148,9 @@ def throughput(frames: int, counts: list[int], work: Path) -> list[dict[str, Any
                     "delivery_p99_ms": timing.get("delivery", {}).get("p99"),
                     "ack_p50_ms": remote["keyframe_ack_ms_p50"],
                     "ack_p99_ms": remote["keyframe_ack_ms_p99"],
-                    "fps": remote["frames_per_second"],
-                    "fps_in_process": ref["fps"],
+                    "fps_wall": remote["frames_per_second"],
+                    "fps_tracking": remote["fps_tracking"],
+                    "fps_tracking_in_process": ref["fps"],
                     "ate_m": remote["ate_rmse_m"],
                     "ate_in_process_m": ref["ate_rmse_m"],
                 }
@@ -156,9 +161,10 @@ def throughput(frames: int, counts: list[int], work: Path) -> list[dict[str, Any
     return table
 
 
-def fault_run(frames: int, restarts: int, work: Path) -> dict[str, Any]:
+def fault_run(frames: int, restarts: int, work: Path, fault_fps: float) -> dict[str, Any]:
     """One vehicle; the server is SIGKILLed every ~2 s and restarted at once."""
     seq = sequence(frames)
+    work.mkdir(parents=True, exist_ok=True)
     config = work / "config.yaml"
     config.write_text("mapper:\n  synchronous: false\n")
     endpoint = f"tcp/127.0.0.1:{free_port()}"
@@ -169,7 +175,9 @@ def fault_run(frames: int, restarts: int, work: Path) -> dict[str, Any]:
     try:
         server = procs.start("server", *serve_args(endpoint, map_dir, config))
         assert wait_until(status.exists, 30)
-        vehicle = procs.start("uav1", *vehicle_args(seq, endpoint, "uav1", work / "v1", config))
+        # Fed slowly (fault_fps) so that the run outlasts the kills and restarts.
+        args = [*vehicle_args(seq, endpoint, "uav1", work / "v1", config), "--fps", str(fault_fps)]
+        vehicle = procs.start("uav1", *args)
         assert wait_until(lambda: read_yaml(status).get("map", {}).get("keyframes"), 60)
         kills = 0
         while kills < restarts and vehicle.poll() is None:
@@ -295,9 +303,10 @@ def markdown(title: str, rows: list[dict[str, Any]]) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--frames", type=int, default=150)
-    ap.add_argument("--vehicles", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--vehicles", type=int, nargs="*", default=[1, 2])
     ap.add_argument("--restarts", type=int, default=10)
-    ap.add_argument("--fault-frames", type=int, default=300)
+    ap.add_argument("--fault-frames", type=int, default=150)
+    ap.add_argument("--fault-fps", type=float, default=1.0, help="frame rate of the fault run")
     ap.add_argument("--fuzz", type=int, default=10000)
     ap.add_argument("--out", type=Path, default=None, help="also write the tables here (md)")
     args = ap.parse_args()
@@ -316,7 +325,7 @@ def main() -> None:
             parts.append(
                 markdown(
                     f"Fault run ({args.restarts} server kills)",
-                    [fault_run(args.fault_frames, args.restarts, work / "faults")],
+                    [fault_run(args.fault_frames, args.restarts, work / "faults", args.fault_fps)],
                 )
             )
             print(parts[-1])

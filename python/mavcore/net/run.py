@@ -28,11 +28,13 @@ def run_vehicle(
     net: NetConfig,
     progress: bool = True,
     flush_s: float = 30.0,
+    fps: float | None = None,
 ) -> tuple[SlamRun, dict[str, Any]]:
     """Track ``seq`` as vehicle ``name`` of the map server at ``net.connect``; at the
     end wait up to ``flush_s`` for the server to acknowledge every keyframe. Returns
     the run (its ``slam`` is the :class:`Vehicle`: its replica map) and the link's
-    metrics."""
+    metrics. ``fps``: frames are fed at this rate, as a camera delivers them (a frame
+    tracked late is not waited for); None: as fast as they are tracked."""
     depth_needed = config.mode != "mono"
     estimates: list[SlamEstimate] = []
     with Vehicle(name, seq.camera, config, net) as vehicle:
@@ -41,6 +43,10 @@ def run_vehicle(
         with progress_bar(progress) as bar:
             task = bar.add_task(label, total=len(seq))
             for i, (t, image, depth) in enumerate(prefetch(seq)):
+                if fps is not None:
+                    wait = start + i / fps - time.perf_counter()
+                    if wait > 0:
+                        time.sleep(wait)
                 estimates.append(vehicle.track(image, depth if depth_needed else None, t))
                 if i % 10 == 0 or i == len(seq) - 1:
                     bar.update(task, completed=i + 1, description=f"{label} {estimates[-1].state}")

@@ -90,7 +90,9 @@ class MapServer:
             for name, v in meta["vehicles"].items()
         }
         self.update_seq = int(meta["update_seq"])
-        self.restarts = int(meta.get("restarts", 0)) + 1
+        # A server killed before its first save left its count in status.yaml only.
+        seen = read_status(self.dir).get("restarts", 0)
+        self.restarts = max(int(meta.get("restarts", 0)), int(seen)) + 1
         log.info("continuing from %s: %d keyframes", path, len(self.system.keyframes()))
 
     def _save(self) -> None:
@@ -299,6 +301,15 @@ class MapServer:
                 if self.system is not None:
                     self.system.wait_for_mapper()
             self.write_status()
+
+
+def read_status(map_dir: Path) -> dict[str, Any]:
+    """The server's ``status.yaml`` in ``map_dir`` (empty when missing or unreadable)."""
+    try:
+        status = yaml.safe_load((map_dir / STATUS_FILE).read_text())
+    except (OSError, yaml.YAMLError):
+        return {}
+    return status if isinstance(status, dict) else {}
 
 
 def _percentiles(values: list[float]) -> dict[str, float | None]:

@@ -41,6 +41,13 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         vehicle: Optional[str] = typer.Option(
             None, "--vehicle", help="this vehicle's name on the map server (with --connect)"
         ),
+        fps: Optional[float] = typer.Option(
+            None,
+            "--fps",
+            min=0.1,
+            help="with --connect: feed the frames at this rate, as a camera would "
+            "[default: as fast as they are tracked]",
+        ),
         no_progress: bool = no_progress_option(),
     ) -> None:
         """Track a sequence with the RGB-D keyframe SLAM (thesis 3.1-3.2); writes the
@@ -72,7 +79,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         if connect:
             if len(seqs or []) != 1 or not vehicle:
                 raise typer.BadParameter("--connect tracks one sequence and needs --vehicle NAME")
-            _run_connected((seqs or [])[0], cfg, net, vehicle, out, frames, not no_progress)
+            _run_connected((seqs or [])[0], cfg, net, vehicle, out, frames, not no_progress, fps)
             return
         if len(seqs or []) > 1:
             from mavcore.slam.vehicles import run_vehicles_cli
@@ -93,7 +100,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         Console().print(metrics_table(f"mavcore slam {data.name} [{cfg.mode}]", metrics, shown))
         typer.echo(f"outputs in {out}")
 
-    def _run_connected(seq_path, cfg, net, vehicle, out, frames, progress) -> None:
+    def _run_connected(seq_path, cfg, net, vehicle, out, frames, progress, fps) -> None:
         from rich.console import Console
 
         from mavcore.io.sequence import open_sequence
@@ -105,7 +112,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         data = open_sequence(seq_path, max_frames=frames)
         out = out or Path(f"slam-{data.name}-{vehicle}")
         try:
-            run, link = run_vehicle(data, cfg, vehicle, net, progress=progress)
+            run, link = run_vehicle(data, cfg, vehicle, net, progress=progress, fps=fps)
         except TransportError as exc:
             typer.secho(f"mavcore: error: {exc}", err=True, fg=typer.colors.RED)
             raise typer.Exit(3) from None
