@@ -77,27 +77,59 @@ def _brute_force_cost(blocked: np.ndarray, start, goal) -> float:
     return float(dijkstra(graph, indices=index[tuple(start)])[index[tuple(goal)]])
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_grid_planner_is_optimal_against_brute_force_and_collision_free(seed):
-    rng = np.random.default_rng(seed)
-    obstacles = rng.random((9, 9, 4)) < 0.12
-    obstacles[:2, :2], obstacles[-2:, -2:] = False, False
-    grid = PlanningGrid.from_mask(obstacles, [0, 0, 0], 1.0, VehicleShape(length=0.1, width=0.1))
-    assert inflation_cells(VehicleShape(length=0.1, width=0.1), 1.0) == (1, 1, 1)
-    start, goal = np.array([0.5, 0.5, 0.5]), np.array([8.5, 8.5, 0.5])
-    # The cleared 2x2 corners outlast the one-cell growth: both endpoints stay free.
-    assert grid.is_free(np.stack([start, goal])).all()
-    brute = _brute_force_cost(grid.blocked, (0, 0, 0), (8, 8, 0))
-    planner = GridPlanner()
-    if np.isinf(brute):
-        with pytest.raises(PlanningError):
-            planner.plan(grid, start, goal)
-        return
+def _assert_optimal_and_free(grid, planner, start, goal, brute):
     path = planner.plan(grid, start, goal)
     assert path.grid_cost_m == pytest.approx(brute, abs=1e-9)
     assert path.length <= path.grid_cost_m + 1e-9  # shortcuts only shorten
     for a, b in zip(path.waypoints[:-1], path.waypoints[1:]):
         assert grid.segment_free(a, b, step=0.01)
+    return path
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_grid_planner_is_optimal_against_brute_force_and_collision_free(seed):
+    # Raw masks (no growth) dense enough that the obstacles lengthen every path: the
+    # planner must match Dijkstra, first from scratch, then repairing its search after
+    # cells changed and the start moved.
+    rng = np.random.default_rng(seed)
+    obstacles = rng.random((12, 12, 4)) < 0.3
+    obstacles[0, 0, 0] = obstacles[-1, -1, 0] = obstacles[1, 1, 0] = False
+    grid = PlanningGrid(np.zeros(3), 1.0, obstacles, obstacles.copy())
+    start, goal = np.array([0.5, 0.5, 0.5]), np.array([11.5, 11.5, 0.5])
+    brute = _brute_force_cost(grid.blocked, (0, 0, 0), (11, 11, 0))
+    assert 11 * np.sqrt(2) + 1.0 < brute < np.inf  # a path exists and it detours
+    planner = GridPlanner()
+    _assert_optimal_and_free(grid, planner, start, goal, brute)
+    changed = obstacles ^ (rng.random(obstacles.shape) < 0.1)
+    changed[0, 0, 0] = changed[-1, -1, 0] = changed[1, 1, 0] = False
+    grid = PlanningGrid(np.zeros(3), 1.0, changed, changed.copy())
+    brute = _brute_force_cost(grid.blocked, (1, 1, 0), (11, 11, 0))
+    assert brute < np.inf
+    repaired = _assert_optimal_and_free(grid, planner, [1.5, 1.5, 0.5], goal, brute)
+    assert repaired.incremental
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_grid_planner_is_optimal_on_the_grown_grid(seed):
+    rng = np.random.default_rng(seed)
+    obstacles = rng.random((14, 14, 5)) < 0.03
+    obstacles[:2, :2], obstacles[-2:, -2:] = False, False
+    grid = PlanningGrid.from_mask(obstacles, [0, 0, 0], 1.0, VehicleShape(length=0.1, width=0.1))
+    assert inflation_cells(VehicleShape(length=0.1, width=0.1), 1.0) == (1, 1, 1)
+    start, goal = np.array([0.5, 0.5, 0.5]), np.array([13.5, 13.5, 0.5])
+    # The cleared 2x2 corners outlast the one-cell growth: both endpoints stay free.
+    assert grid.is_free(np.stack([start, goal])).all()
+    brute = _brute_force_cost(grid.blocked, (0, 0, 0), (13, 13, 0))
+    assert 13 * np.sqrt(2) < brute < np.inf
+    _assert_optimal_and_free(grid, GridPlanner(), start, goal, brute)
+
+
+def test_grid_planner_reports_a_disconnected_grid():
+    obstacles = np.zeros((6, 6, 3), bool)
+    obstacles[3] = True  # a wall across the whole grid
+    grid = PlanningGrid(np.zeros(3), 1.0, obstacles, obstacles.copy())
+    with pytest.raises(PlanningError, match="no collision-free path"):
+        GridPlanner().plan(grid, [0.5, 0.5, 0.5], [5.5, 5.5, 0.5])
 
 
 def test_grid_planner_repairs_its_search_when_an_obstacle_appears():
