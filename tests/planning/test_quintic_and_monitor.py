@@ -42,6 +42,10 @@ def test_quintic_respects_v_max_and_v_min():
     assert speed.max() <= 0.5
     assert speed.max() > 0.45  # the limit is used, not just respected
     assert traj.min_cruise >= 0.1
+    # sharp turns slow inner segments to about half of v_max: a v_min above that is refused
+    assert traj.min_cruise < 0.3
+    with pytest.raises(ValueError, match="within v_min"):
+        QuinticTrajectory.through(P, v_max=0.5, v_min=0.3)
     straight = QuinticTrajectory.through([[0, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0]], 0.3)
     # on a straight line the inner segment cruises at 0.95 v_max exactly
     v_mid = straight.sample(0.5 * (straight.knots[1] + straight.knots[2]), 1)

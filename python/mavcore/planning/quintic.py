@@ -21,7 +21,9 @@ sampled peak speed is below ``v_max`` (``peak`` falls with the duration).
 Timing: each segment first gets ``length / v_cruise`` (``v_cruise = 0.95 v_max``), which
 is its mean speed unless the stretch slows it. ``v_min`` (the thesis' minimum velocity)
 bounds the inner segments' mean speed from below: :attr:`QuinticTrajectory.min_cruise`
-reports it and :meth:`QuinticTrajectory.through` refuses a ``v_min`` above ``v_cruise``.
+reports it, and :meth:`QuinticTrajectory.through` refuses a ``v_min`` above ``v_cruise``
+and raises when the stretch for ``v_max`` slowed an inner segment below ``v_min`` (a
+segment ending near rest at sharp turns keeps about half of ``v_max`` as mean speed).
 """
 
 from __future__ import annotations
@@ -140,7 +142,15 @@ class QuinticTrajectory:
                 return out
             raise ValueError("could not time the trajectory within v_max")
         knots = t0 + np.concatenate([[0.0], np.cumsum(T)])
-        return cls(coeffs, knots, P, float(v_max), float(v_min))
+        out = cls(coeffs, knots, P, float(v_max), float(v_min))
+        if out.min_cruise < v_min - 1e-9:
+            # Stretching for v_max slowed an inner segment below v_min: the two limits
+            # cannot both hold on these waypoints (sharp turns end a segment near rest).
+            raise ValueError(
+                f"could not time the trajectory within v_min = {v_min:g} m/s: an inner "
+                f"segment's mean speed is {out.min_cruise:.3f} m/s under v_max = {v_max:g}"
+            )
+        return out
 
     # ------------------------------------------------------------------ evaluation
     @property
