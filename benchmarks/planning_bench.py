@@ -84,6 +84,7 @@ def planning_times(trials: int, rng) -> list[list]:
                 "rep",
                 "fresh_rep",
                 "len_ratio",
+                "traj_ratio",
                 "rrt_ratio",
             )
         }
@@ -107,8 +108,9 @@ def planning_times(trials: int, rng) -> list[list]:
             except Exception:
                 pass
             pipe = PathPlanner(PlannerConfig(v_max=0.5))
-            _, cpu_p, _ = _timed(pipe.plan, grid, start, goal)
+            plan, cpu_p, _ = _timed(pipe.plan, grid, start, goal)
             stats["pipe"].append(cpu_p)
+            stats["traj_ratio"].append(plan.trajectory.length() / path.grid_cost_m)
             # replanning: an obstacle appears on the path one third along it, the start
             # has moved along it; incremental repair vs a fresh search
             wp = path.waypoints
@@ -168,6 +170,13 @@ def planning_times(trials: int, rng) -> list[list]:
             ],
             [
                 world,
+                "quintic trajectory length / grid optimum",
+                p(stats["traj_ratio"], 50),
+                p(stats["traj_ratio"], 95),
+                None,
+            ],
+            [
+                world,
                 "RRT-Connect length / grid optimum",
                 p(stats["rrt_ratio"], 50),
                 p(stats["rrt_ratio"], 95),
@@ -202,9 +211,11 @@ def random_obstacle_runs(runs: int, rng) -> tuple[list[list], dict]:
         "replan_ms": [],
         "plan_ms": [],
         "preempt_ms": [],
+        "length_ratio": [],
+        "shortcut_ratio": [],
     }
     for i in track(range(runs), description="random runs"):
-        _, rects = room_world(rng, n_pillars=int(rng.integers(3, 7)))
+        mask, rects = room_world(rng, n_pillars=int(rng.integers(3, 7)))
         boxes = np.array([[r[0], r[1], 0.0, r[2], r[3], 2.0] for r in rects])
         config = LoopConfig(
             workspace_hi=(4.0, 4.0, 2.0),
@@ -227,6 +238,10 @@ def random_obstacle_runs(runs: int, rng) -> tuple[list[list], dict]:
         res["replans"].append(len(loop.ctx.replanning_ms))
         res["replan_ms"] += loop.ctx.replanning_ms
         res["plan_ms"] += loop.ctx.planning_ms
+        if ok:  # executed length against the shortest path on the whole map, known at once
+            best = GridPlanner().plan(PlanningGrid.from_mask(mask, (0, 0, 0), 0.1), start, goal)
+            res["length_ratio"].append(loop.path_length() / best.grid_cost_m)
+            res["shortcut_ratio"].append(loop.path_length() / best.length)
         if i < 20:  # preemption latency: a new task half way
             loop2 = ClosedLoop(config, start, np.pi / 4, None, Mode.HOVER)
             loop2.ps.submit(MoveTo(goal))
@@ -248,6 +263,20 @@ def random_obstacle_runs(runs: int, rng) -> tuple[list[list], dict]:
             float(np.mean(res["replans"])),
             float(np.max(res["replans"])),
             None,
+        ],
+        [
+            "random room runs",
+            "executed length / grid optimum on the known map (p50 / p95)",
+            p(res["length_ratio"], 50),
+            p(res["length_ratio"], 95),
+            max(res["length_ratio"], default=None),
+        ],
+        [
+            "random room runs",
+            "executed length / shortcut grid optimum (p50 / p95)",
+            p(res["shortcut_ratio"], 50),
+            p(res["shortcut_ratio"], 95),
+            max(res["shortcut_ratio"], default=None),
         ],
         [
             "random room runs",
@@ -295,7 +324,7 @@ def main() -> None:
         f"planning benchmark, {os.cpu_count()} cores, load average "
         f"{os.getloadavg()[0]:.1f} at the end (CPU ms of the calling thread)",
         "",
-        "| world | quantity | p50 / value | p95 / of | wall p95 |",
+        "| world | quantity | p50 / value | p95 / of | wall p95 / max |",
         "|---|---|---|---|---|",
     ] + [f"| {' | '.join(fmt(v) for v in r)} |" for r in rows]
     text = "\n".join(lines)
