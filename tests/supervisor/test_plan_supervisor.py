@@ -24,7 +24,12 @@ from mavcore.supervisor import (
     TakeOff,
     UnDock,
 )
-from mavcore.supervisor.scenarios import box_surface_cubes, run_replan
+from mavcore.supervisor.scenarios import (
+    body_collisions,
+    box_distance,
+    box_surface_cubes,
+    run_replan,
+)
 from py_trees.common import Status
 
 
@@ -77,6 +82,35 @@ def test_a_newly_seen_obstacle_triggers_replanning_without_stopping():
     # the reference stayed continuous through the splices (no jump at a replan)
     ref = np.array(loop.reference_track)
     assert np.linalg.norm(np.diff(ref[:, 1:4], axis=0), axis=1).max() < 0.3 * 0.02 * 1.5
+
+
+@pytest.mark.parametrize(
+    ("horizon", "verdict", "brakes", "escapes"),
+    [(1.3, "brake", 1, 0), (1.0, "escape", 1, 1)],
+)
+def test_an_obstacle_seen_too_late_to_replan_makes_the_vehicle_brake_or_escape(
+    horizon, verdict, brakes, escapes
+):
+    # Cruising at 0.95 m/s the monitor needs 0.74 m to stop (0.3 s reaction + v^2 / 2a,
+    # a = 1 m/s^2) and 1.02 m to replan in flight. A pillar revealed within 1.3 m of its
+    # surface cubes is first seen 0.74 m (along the path) before its grown volume:
+    # room to stop, not to replan; revealed within 1.0 m, at 0.39 m: too late to stop.
+    pillar = np.array([[2.4, 1.6, 0.0, 2.6, 2.4, 3.0]])
+    loop = _loop(HorizonSensor(box_surface_cubes(pillar, 0.1), horizon), (0.3, 2, 1), 1.0)
+    loop.ctx.monitor.config.horizon = 3.0
+    loop.ps.submit(MoveTo((3.5, 2.0, 1.0)))
+    loop.run(60.0)
+    ctx = loop.ctx
+    assert loop.ps.done and np.linalg.norm(loop.vehicle.position - [3.5, 2.0, 1.0]) < 0.1
+    assert (ctx.brakes, ctx.escapes) == (brakes, escapes)
+    recover = [e for e in ctx.events if e[1] == "PlanSupervisor"]
+    assert [e[2] for e in recover] == [f"recover from {verdict} in MoveTo"]
+    # after the recovery the path was planned again from where the vehicle stopped
+    t_recover = recover[0][0]
+    assert [t for t, a, e in ctx.events if a == "PlanPath" and e == "start"][-1] > t_recover
+    stopped = loop.states[loop.states[:, 0] > t_recover]
+    assert np.linalg.norm(stopped[:, 4:7], axis=1).min() < 0.05
+    assert not body_collisions(box_distance(pillar), loop.states).any()
 
 
 def test_teleoperation_takes_over_and_autonomy_replans_the_task():
