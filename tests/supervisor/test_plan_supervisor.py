@@ -25,6 +25,7 @@ from mavcore.supervisor import (
     UnDock,
 )
 from mavcore.supervisor.scenarios import (
+    ROOM_TESTS,
     body_collisions,
     box_distance,
     box_surface_cubes,
@@ -158,12 +159,17 @@ def test_control_manager_refuses_unguarded_switches():
     ]
 
 
-def test_room_test_1_replans_around_the_hidden_obstacle_without_collision():
-    r = run_replan(1, seed=0)
+@pytest.mark.parametrize("test", [1, 2])
+def test_room_tests_replan_around_the_hidden_obstacle_without_collision(test):
+    r = run_replan(test, seed=0)
     assert r.success and r.collisions == 0
     assert r.replans >= 1 and r.brakes == 0 and r.escapes == 0
     assert len(r.planning_ms) == 1
-    # the obstacle was hidden at the start: the first plan goes straight through it
+    # the obstacle was hidden at the start: the first plan is the straight segment
+    start, target = (np.array(ROOM_TESTS[test][k]) for k in ("start", "target"))
     first = r.planned[0]
-    assert np.abs(first[:, 1] - 1.0).max() < 0.02
-    assert r.min_clearance_m > 0.1
+    along = (target - start) / np.linalg.norm(target - start)
+    off = (first - start) - np.outer((first - start) @ along, along)
+    assert np.linalg.norm(off, axis=1).max() < 0.02
+    # seed 0: 0.447 m (Test 1), 0.500 m (Test 2: the floor), centre to the nearest surface
+    assert r.min_clearance_m > 0.4
