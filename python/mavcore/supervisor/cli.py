@@ -45,7 +45,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         from mavcore.supervisor.scenarios import ROOM_TESTS, THESIS_TABLE_3_5, run_replan
 
         out.mkdir(parents=True, exist_ok=True)
-        rows, all_metrics = [], {}
+        rows, all_metrics, every = [], {}, []
         for test in (1, 2):
             jobs = [(test, seed + k, planner) for k in range(runs)]
             res = _run_all(f"Test {test}", jobs, run_replan, not no_progress)
@@ -57,6 +57,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
             write_runs_csv(out, res, [f"test{test}_seed{seed + k}" for k in range(runs)])
             (out / "runs.csv").rename(out / f"runs_test{test}.csv")
             all_metrics[f"test{test}"] = metrics(res)
+            every += res
             (ox, oy), (sx, sy, _) = ROOM_TESTS[test]["obstacle"]
             sh = res[0].extra["obstacle_shift_m"]
             rect = [
@@ -88,7 +89,8 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
             rows,
             "Table 3.5 (times in s, lengths in m; N_r replanning episodes)",
         )
-        write_yaml(out / "metrics.yaml", all_metrics)
+        # the required keys over all runs at the top, then per test
+        write_yaml(out / "metrics.yaml", {**metrics(every), **all_metrics})
         typer.echo(md)
         typer.echo(f"wrote {out}")
 
@@ -114,7 +116,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         from mavcore.supervisor.scenarios import THESIS_TABLE_3_6, run_wide_area
 
         out.mkdir(parents=True, exist_ok=True)
-        rows, all_metrics = [], {}
+        rows, all_metrics, every = [], {}, []
         for case in [c.strip() for c in cases.split(",") if c.strip()]:
             if case not in THESIS_TABLE_3_6:
                 raise typer.BadParameter(f"unknown case {case!r} (LL, LH, HL, HH)")
@@ -131,6 +133,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
             write_runs_csv(out, res, [f"{case}_seed{seed + k}" for k in range(runs)])
             (out / "runs.csv").rename(out / f"runs_{case}.csv")
             all_metrics[case] = metrics(res)
+            every += res
             boxes = res[0].extra["boxes"]
             plot_paths(
                 out / f"paths_{case}.png",
@@ -147,7 +150,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
             rows,
             "Table 3.6 (times in s, lengths in m; N_r replanning episodes)",
         )
-        write_yaml(out / "metrics.yaml", all_metrics)
+        write_yaml(out / "metrics.yaml", {**metrics(every), **all_metrics})
         typer.echo(md)
         typer.echo(f"wrote {out}")
 
@@ -159,7 +162,13 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         seed: int = typer.Option(0, "--seed", help="seed of the first run"),
     ) -> None:
         """3.6.3: coarse scan, wall fitted from the cube map, fine serpentine, coverage."""
-        from mavcore.supervisor.report import metrics, plot_paths, write_runs_csv, write_yaml
+        from mavcore.supervisor.report import (
+            metrics,
+            plot_paths,
+            write_runs_csv,
+            write_table,
+            write_yaml,
+        )
         from mavcore.supervisor.scenarios import WALL_CENTRE, WALL_SIZE, run_inspection
 
         out.mkdir(parents=True, exist_ok=True)
@@ -175,7 +184,21 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
             speeds=[v for _, v in jobs],
             wall_estimates=[r.extra["wall_estimate"] for r in res],
         )
+        data["success_ratio"] = data["successes"] / data["runs"]
+        data["success_ratio_thesis"] = 1.0
         write_yaml(out / "metrics.yaml", data)
+        write_table(
+            out,
+            "inspection",
+            ["quantity", "thesis", "ours", "target"],
+            [
+                ["success ratio", 1.0, data["success_ratio"], 1.0],
+                ["coverage at standoff +- 5 cm, min", None, data["coverage"], 0.95],
+                ["coverage at standoff +- 5 cm, mean", None, data["coverage_mean"], 0.95],
+                ["speeds (m/s)", "0.1-0.4", " ".join(f"{v:g}" for _, v in jobs), None],
+            ],
+            "Wall inspection (thesis 3.6.3)",
+        )
         wall = [
             (
                 WALL_CENTRE[0],
@@ -198,7 +221,15 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         seed: int = typer.Option(0, "--seed", help="seed of the first run"),
     ) -> None:
         """3.6.2: MoveTo(approach), Approach, Dock, Manipulate (write "Hi"), UnDock."""
-        from mavcore.supervisor.report import metrics, plot_paths, write_runs_csv, write_yaml
+        import numpy as np
+
+        from mavcore.supervisor.report import (
+            metrics,
+            plot_paths,
+            write_runs_csv,
+            write_table,
+            write_yaml,
+        )
         from mavcore.supervisor.scenarios import run_docking
 
         out.mkdir(parents=True, exist_ok=True)
@@ -209,11 +240,26 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
             res,
             approach_time_s_mean=float(sum(approach_s) / len(res)),
             approach_time_s_thesis=25.0,
+            first_planning_s_mean=float(
+                np.mean([r.planning_ms[:1] or [np.nan] for r in res]) / 1e3
+            ),
             first_planning_s_thesis=0.05,
             modes=res[0].extra["modes"],
             max_contact_force_n=[r.extra["max_contact_force_n"] for r in res],
         )
         write_yaml(out / "metrics.yaml", data)
+        write_table(
+            out,
+            "docking",
+            ["quantity", "thesis", "ours"],
+            [
+                ["successes / runs", None, f"{data['successes']}/{data['runs']}"],
+                ["first planning (s)", 0.05, data["first_planning_s_mean"]],
+                ["replanning episodes per run", ">= 1", data["replans_mean"]],
+                ["approach until docking starts (s)", 25.0, data["approach_time_s_mean"]],
+            ],
+            "Physical inspection (thesis 3.6.2): approach, dock, write, undock",
+        )
         rects = [(1.0, 1.8, 2.0, 1.9), (0.65, 0.85, 0.95, 1.15)]
         plot_paths(out / "paths.png", res[0], "docking (top view)", rects, (0, 4, 0, 4))
         typer.echo(
