@@ -181,6 +181,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
             res,
             coverage=float(min(cov)),
             coverage_mean=float(sum(cov) / len(cov)),
+            coverage_per_run=cov,
             speeds=[v for _, v in jobs],
             wall_estimates=[r.extra["wall_estimate"] for r in res],
         )
