@@ -459,13 +459,14 @@ def estimate_wall(ctx, lo=(2.6, 0.3, 0.3), hi=(4.0, 3.7, 2.4), tol: float = 0.12
 
 
 def run_inspection(
-    seed: int = 0, speed: float = 0.2, standoff: float = 0.8, max_time: float = 400.0
+    seed: int = 0, speed: float = 0.2, standoff: float = 0.8, max_time: float = 1200.0
 ) -> RunResult:
     """Visual inspection (3.6.3) of a 2.5 x 1.5 m wall with a box standing out of it:
     coarse serpentine (rows 0.5 m apart) from twice the standoff, wall fitted from the
     cube map, fine serpentine (rows 0.25 m apart) at ``standoff`` around the box.
     Coverage: share of the wall's 5 cm cells (those not behind the box) seen by the
-    camera while in the fine scan at ``standoff`` +- 5 cm."""
+    camera while in the fine scan at ``standoff`` +- 5 cm. ``max_time`` admits the slowest
+    speed: at 0.1 m/s the inspection takes 778 s (a 400 s limit cut it off mid-scan)."""
     from mavcore.supervisor.macro import Surface
     from mavcore.supervisor.tasks import WallInspectionGoal
     from mavcore.synth.scene import Box, Scene, TexturedPlane
