@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from mavcore.errors import DataFormatError
-from mavcore.io.euroc import EurocSequence, StereoRectifier
+from mavcore.io.euroc import EurocSequence, StereoRectifier, read_asl_groundtruth
 
 
 def test_real_euroc_streams(euroc_v101: Path) -> None:
@@ -94,3 +94,26 @@ def test_euroc_missing_image(euroc_v101: Path, tmp_path: Path) -> None:
 def test_not_an_asl_folder(tmp_path: Path) -> None:
     with pytest.raises(DataFormatError, match="no mav0/cam0"):
         EurocSequence(tmp_path)
+
+
+def test_asl_groundtruth_quaternions_are_checked(tmp_path: Path) -> None:
+    csv = tmp_path / "data.csv"
+    header = "#timestamp,p_x,p_y,p_z,q_w,q_x,q_y,q_z,v_x,v_y,v_z\n"
+    good = "1403636579763555584,1,2,3,0.7071068,0,0.7071068,0,0,0,0\n"
+    csv.write_text(header + good + "1403636579813555584,1,2,3,2,0,0,0,0,0,0\n")
+    with pytest.raises(DataFormatError, match="quaternion norm 2.0000 is not 1") as info:
+        read_asl_groundtruth(csv)
+    assert info.value.line == 3
+    csv.write_text(header + good + "1403636579813555584,1,2,3,0,0,0,0,0,0,0\n")  # a zero quaternion
+    with pytest.raises(DataFormatError, match="quaternion norm 0.0000") as info:
+        read_asl_groundtruth(csv)
+    assert info.value.line == 3
+    csv.write_text(header + good + "1403636579813555584,1,nan,3,1,0,0,0,0,0,0\n")
+    with pytest.raises(DataFormatError, match="non-finite") as info:
+        read_asl_groundtruth(csv)
+    assert info.value.line == 3
+    csv.write_text(header + good)
+    trajectory, velocity = read_asl_groundtruth(csv)
+    # q_wxyz (0.707, 0, 0.707, 0): 90 deg about y, x goes to -z.
+    assert np.allclose(trajectory.poses[0][:3, 0], [0, 0, -1], atol=1e-6)
+    assert np.allclose(trajectory.poses[0][:3, 3], [1, 2, 3]) and velocity.shape == (1, 3)

@@ -21,7 +21,7 @@ from mavcore.geometry import quat_to_rotation
 from mavcore.io.association import associate
 from mavcore.io.images import read_gray
 from mavcore.io.textfiles import check_timestamps, iter_rows, read_numeric_table
-from mavcore.io.trajectory import Trajectory, read_tum_trajectory
+from mavcore.io.trajectory import Trajectory, read_tum_trajectory, unit_quaternions
 
 NS = 1e-9
 
@@ -165,15 +165,18 @@ def read_asl_groundtruth(csv: Path) -> tuple[Trajectory, np.ndarray]:
                 csv, f"expected >= 11 columns (t, p, q_wxyz, v), found {len(fields)}", number
             )
         try:
-            rows.append([float(f) for f in fields[:11]])
+            row = [float(f) for f in fields[:11]]
         except ValueError:
             raise DataFormatError(csv, "non-numeric value", number) from None
+        if not np.all(np.isfinite(row)):
+            raise DataFormatError(csv, "non-finite value (nan or inf)", number)
+        rows.append(row)
         lines.append(number)
     table = np.array(rows).reshape(-1, 11)
     check_timestamps(csv, table[:, 0], np.array(lines), unit="ns")
     poses = np.tile(np.eye(4), (len(table), 1, 1))
-    q_wxyz = table[:, 4:8]
-    poses[:, :3, :3] = quat_to_rotation(q_wxyz[:, [1, 2, 3, 0]])
+    q_xyzw = table[:, [5, 6, 7, 4]]  # the file's q is (w, x, y, z)
+    poses[:, :3, :3] = quat_to_rotation(unit_quaternions(csv, q_xyzw, lines))
     poses[:, :3, 3] = table[:, 1:4]
     return Trajectory(table[:, 0] * NS, poses), table[:, 8:11]
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation, Slerp
 
 from mavcore.atomic import atomic_write
@@ -86,6 +86,18 @@ class Trajectory:
         return Trajectory(self.timestamps.copy(), self.poses @ np.asarray(T_body_sensor))
 
 
+def unit_quaternions(path: Path, q: np.ndarray, lines: ArrayLike) -> np.ndarray:
+    """The (N, 4) quaternions of file ``path`` normalized; a norm off 1 by more than
+    1 % (a zero, a garbled or a truncated value) is an error naming its line."""
+    norms = np.linalg.norm(q, axis=1)
+    bad = ~(np.abs(norms - 1.0) <= 1e-2)  # NaN norms are bad too
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        line = int(np.asarray(lines)[i])
+        raise DataFormatError(path, f"quaternion norm {norms[i]:.4f} is not 1", line)
+    return q / norms[:, None]
+
+
 def read_tum_trajectory(path: str | Path) -> Trajectory:
     """Read a TUM trajectory file; errors name the file and line."""
     path = Path(path)
@@ -93,13 +105,8 @@ def read_tum_trajectory(path: str | Path) -> Trajectory:
     if len(table) == 0:
         raise DataFormatError(path, "no poses in trajectory file")
     check_timestamps(path, table[:, 0], lines)
-    q = table[:, 4:8]
-    norms = np.linalg.norm(q, axis=1)
-    if np.any(np.abs(norms - 1.0) > 1e-2):
-        i = int(np.argmax(np.abs(norms - 1.0) > 1e-2))
-        raise DataFormatError(path, f"quaternion norm {norms[i]:.4f} is not 1", int(lines[i]))
     poses = np.tile(np.eye(4), (len(table), 1, 1))
-    poses[:, :3, :3] = quat_to_rotation(q / norms[:, None])
+    poses[:, :3, :3] = quat_to_rotation(unit_quaternions(path, table[:, 4:8], lines))
     poses[:, :3, 3] = table[:, 1:4]
     return Trajectory(table[:, 0], poses)
 
