@@ -107,6 +107,43 @@ std::vector<ObservedPoint> Relocalizer::ObservedPoints(const Map& map, int id) {
   return points;
 }
 
+MapPointDescriptors DescriptorsOfKeyFrames(const Map& map, const std::vector<int>& keyframes,
+                                           int count) {
+  MapPointDescriptors out;
+  const int n = std::min<int>(count, static_cast<int>(keyframes.size()));
+  for (int k = 0; k < n; ++k) {
+    auto it = map.keyframes.find(keyframes[k]);
+    if (it == map.keyframes.end() || !it->second.signature) continue;
+    const KeyFrameSignature& s = *it->second.signature;
+    for (size_t r = 0; r < s.point_ids.size(); ++r) {
+      auto p = map.points.find(s.point_ids[r]);
+      if (p == map.points.end()) continue;  // culled since
+      out.point_ids.push_back(p->first);
+      out.positions.push_back(p->second.position);
+      out.descriptors.push_back(s.descriptors.row(static_cast<int>(r)));
+    }
+  }
+  return out;
+}
+
+std::vector<cv::DMatch> MatchDescriptors(const cv::Mat& query, const cv::Mat& train,
+                                         const RelocalizerOptions& options) {
+  std::vector<cv::DMatch> out;
+  if (query.empty() || train.empty()) return out;
+  cv::BFMatcher matcher(cv::NORM_HAMMING);
+  std::vector<std::vector<cv::DMatch>> knn;
+  matcher.knnMatch(query, train, knn, 2);
+  std::vector<char> used(train.rows, 0);
+  for (const auto& m : knn) {
+    if (m.empty() || m[0].distance > options.max_descriptor_distance) continue;
+    if (m.size() > 1 && m[0].distance > options.descriptor_ratio * m[1].distance) continue;
+    if (used[m[0].trainIdx]) continue;  // one query row per train row
+    used[m[0].trainIdx] = 1;
+    out.push_back(m[0]);
+  }
+  return out;
+}
+
 std::shared_ptr<const KeyFrameSignature> Relocalizer::Describe(
     const Frame& frame, const Intrinsics& camera, const std::vector<ObservedPoint>& points) const {
   auto signature = std::make_shared<KeyFrameSignature>();
@@ -216,25 +253,13 @@ std::optional<RelocalizationCandidate> Relocalizer::DescriptorCandidate(
     const std::vector<int>& keyframes) const {
   if (!options_.use_descriptors || keyframes.empty()) return std::nullopt;
   // The map side: descriptors and current positions of the points of the best keyframes.
-  std::vector<Eigen::Vector3d> positions;
-  cv::Mat map_descriptors;
-  int best_keyframe = keyframes.front();
+  MapPointDescriptors map_side;
+  const int best_keyframe = keyframes.front();
   {
     auto lock = map.ReadLock();
-    std::vector<int> seen;
-    const int n = std::min<int>(options_.descriptor_keyframes, static_cast<int>(keyframes.size()));
-    for (int k = 0; k < n; ++k) {
-      auto it = map.keyframes.find(keyframes[k]);
-      if (it == map.keyframes.end() || !it->second.signature) continue;
-      const KeyFrameSignature& s = *it->second.signature;
-      for (size_t r = 0; r < s.point_ids.size(); ++r) {
-        auto p = map.points.find(s.point_ids[r]);
-        if (p == map.points.end()) continue;  // culled since
-        positions.push_back(p->second.position);
-        map_descriptors.push_back(s.descriptors.row(static_cast<int>(r)));
-      }
-    }
+    map_side = DescriptorsOfKeyFrames(map, keyframes, options_.descriptor_keyframes);
   }
+  const std::vector<Eigen::Vector3d>& positions = map_side.positions;
   if (static_cast<int>(positions.size()) < options_.pnp_min_inliers) return std::nullopt;
 
   // The query side: its corners, spread over the levels (coarse first: more
@@ -263,19 +288,11 @@ std::optional<RelocalizationCandidate> Relocalizer::DescriptorCandidate(
     if (kept[i]) query_uv.push_back(uv0[i]);
   }
 
-  cv::BFMatcher matcher(cv::NORM_HAMMING);
-  std::vector<std::vector<cv::DMatch>> knn;
-  matcher.knnMatch(query_descriptors, map_descriptors, knn, 2);
   std::vector<cv::Point3f> object;
   std::vector<cv::Point2f> image;
-  std::vector<char> used(positions.size(), 0);
-  for (const auto& m : knn) {
-    if (m.empty() || m[0].distance > options_.max_descriptor_distance) continue;
-    if (m.size() > 1 && m[0].distance > options_.descriptor_ratio * m[1].distance) continue;
-    if (used[m[0].trainIdx]) continue;  // one query corner per map point
-    used[m[0].trainIdx] = 1;
-    const Eigen::Vector3d& X = positions[m[0].trainIdx];
-    const Eigen::Vector2d& uv = query_uv[m[0].queryIdx];
+  for (const cv::DMatch& m : MatchDescriptors(query_descriptors, map_side.descriptors, options_)) {
+    const Eigen::Vector3d& X = positions[m.trainIdx];
+    const Eigen::Vector2d& uv = query_uv[m.queryIdx];
     object.emplace_back(static_cast<float>(X.x()), static_cast<float>(X.y()),
                         static_cast<float>(X.z()));
     image.emplace_back(static_cast<float>(uv.x()), static_cast<float>(uv.y()));

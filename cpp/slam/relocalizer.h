@@ -15,6 +15,7 @@
 #include <Eigen/Core>
 #include <memory>
 #include <opencv2/core.hpp>
+#include <opencv2/core/types.hpp>
 #include <optional>
 #include <vector>
 
@@ -56,6 +57,21 @@ struct RelocalizationCandidate {
 // one (too close to the border: none); rows of the result follow the kept corners.
 cv::Mat DescribeCorners(const Frame& frame, const std::vector<int>& levels,
                         const std::vector<Eigen::Vector2d>& uv0, std::vector<char>* kept);
+
+// The descriptors of the map points observed by the first `count` of `keyframes`,
+// with the points' ids and current positions (points culled since are skipped). The
+// map read lock is held by the caller.
+struct MapPointDescriptors {
+  std::vector<int> point_ids;
+  std::vector<Eigen::Vector3d> positions;
+  cv::Mat descriptors;  // one row per point
+};
+MapPointDescriptors DescriptorsOfKeyFrames(const Map& map, const std::vector<int>& keyframes,
+                                           int count);
+// Matches of `query` rows with `train` rows (Hamming) that pass the distance and
+// ratio tests of `options`, the first match of each train row only.
+std::vector<cv::DMatch> MatchDescriptors(const cv::Mat& query, const cv::Mat& train,
+                                         const RelocalizerOptions& options);
 
 class Relocalizer {
  public:
