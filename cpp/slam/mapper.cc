@@ -498,6 +498,11 @@ void Mapper::CorrectScale(int keyframe_id, const KeyFrameCandidate& keyframe) {
   ++stats_.scale_corrections;
 }
 
+void Mapper::AdjustKeyFrames(const std::vector<int>& keyframes, int iterations) {
+  std::lock_guard<std::mutex> process(process_mutex_);
+  BundleAdjust(keyframes, iterations, false);
+}
+
 std::vector<int> Mapper::NewestKeyFrames(int count) const {
   std::vector<int> ids;
   auto lock = map_->ReadLock();

@@ -119,6 +119,9 @@ class Mapper : public KeyFrameSink {
   // Keyframes waiting or being processed.
   int Pending() const override;
   MapperStats Stats() const;
+  // A bundle adjustment with `keyframes` free and every other keyframe observing their
+  // points fixed (the seam of a map merge), between the mapper's keyframes.
+  void AdjustKeyFrames(const std::vector<int>& keyframes, int iterations);
   // Keyframes since the last global BA (saved with the map for identical continuation).
   int KeyFramesSinceGlobalBa() const { return keyframes_since_global_ba_; }
   void RestoreKeyFramesSinceGlobalBa(int n) { keyframes_since_global_ba_ = n; }

@@ -144,6 +144,32 @@ std::vector<cv::DMatch> MatchDescriptors(const cv::Mat& query, const cv::Mat& tr
   return out;
 }
 
+std::optional<Pose> SolvePnpRansac(const std::vector<cv::Point3f>& object,
+                                   const std::vector<cv::Point2f>& image, const Intrinsics& camera,
+                                   const RelocalizerOptions& options, std::vector<int>* inliers) {
+  inliers->clear();
+  if (static_cast<int>(object.size()) < options.pnp_min_inliers) return std::nullopt;
+  const cv::Mat K =
+      (cv::Mat_<double>(3, 3) << camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1);
+  cv::Mat rvec, tvec;
+  const bool solved =
+      cv::solvePnPRansac(object, image, K, cv::noArray(), rvec, tvec, false, options.pnp_iterations,
+                         options.pnp_reprojection_px, 0.999, *inliers, cv::SOLVEPNP_EPNP);
+  if (!solved || static_cast<int>(inliers->size()) < options.pnp_min_inliers) return std::nullopt;
+  cv::Mat R_cv;
+  cv::Rodrigues(rvec, R_cv);
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+  cv::cv2eigen(R_cv, R);
+  cv::cv2eigen(tvec, t);
+  Pose T_cam_world = Pose::Identity();
+  T_cam_world.linear() = R;
+  T_cam_world.translation() = t;
+  Pose T_world_cam = T_cam_world.inverse();
+  Normalize(T_world_cam);
+  return T_world_cam;
+}
+
 std::shared_ptr<const KeyFrameSignature> Relocalizer::Describe(
     const Frame& frame, const Intrinsics& camera, const std::vector<ObservedPoint>& points) const {
   auto signature = std::make_shared<KeyFrameSignature>();
@@ -297,30 +323,14 @@ std::optional<RelocalizationCandidate> Relocalizer::DescriptorCandidate(
                         static_cast<float>(X.z()));
     image.emplace_back(static_cast<float>(uv.x()), static_cast<float>(uv.y()));
   }
-  if (static_cast<int>(object.size()) < options_.pnp_min_inliers) return std::nullopt;
-  const cv::Mat K =
-      (cv::Mat_<double>(3, 3) << camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1);
-  cv::Mat rvec, tvec;
   std::vector<int> inliers;
-  const bool solved = cv::solvePnPRansac(object, image, K, cv::noArray(), rvec, tvec, false,
-                                         options_.pnp_iterations, options_.pnp_reprojection_px,
-                                         0.999, inliers, cv::SOLVEPNP_EPNP);
-  if (!solved || static_cast<int>(inliers.size()) < options_.pnp_min_inliers) return std::nullopt;
-  cv::Mat R_cv;
-  cv::Rodrigues(rvec, R_cv);
-  Eigen::Matrix3d R;
-  Eigen::Vector3d t;
-  cv::cv2eigen(R_cv, R);
-  cv::cv2eigen(tvec, t);
-  Pose T_cam_world = Pose::Identity();
-  T_cam_world.linear() = R;
-  T_cam_world.translation() = t;
+  const auto T_world_cam = SolvePnpRansac(object, image, camera, options_, &inliers);
+  if (!T_world_cam) return std::nullopt;
   RelocalizationCandidate c;
   c.keyframe = best_keyframe;
   c.method = RelocalizationMethod::kDescriptors;
   c.score = static_cast<double>(inliers.size());
-  c.T_world_cam = T_cam_world.inverse();
-  Normalize(c.T_world_cam);
+  c.T_world_cam = *T_world_cam;
   return c;
 }
 

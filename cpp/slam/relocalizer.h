@@ -73,6 +73,13 @@ MapPointDescriptors DescriptorsOfKeyFrames(const Map& map, const std::vector<int
 std::vector<cv::DMatch> MatchDescriptors(const cv::Mat& query, const cv::Mat& train,
                                          const RelocalizerOptions& options);
 
+// The camera pose from 3D points (world) and their images (level-0 pixels) by EPnP
+// RANSAC (options' iterations, inlier threshold and minimum inliers); `inliers`
+// receives the indices of the inlier pairs. Nothing when too few inliers.
+std::optional<Pose> SolvePnpRansac(const std::vector<cv::Point3f>& object,
+                                   const std::vector<cv::Point2f>& image, const Intrinsics& camera,
+                                   const RelocalizerOptions& options, std::vector<int>* inliers);
+
 class Relocalizer {
  public:
   explicit Relocalizer(const RelocalizerOptions& options) : options_(options) {}

@@ -1,5 +1,7 @@
 #include "slam/system.h"
 
+#include <chrono>
+
 #include "common/check.h"
 
 namespace mavcore::slam {
@@ -41,6 +43,24 @@ void SlamSystem::SetTrackerPose(int tracker, const Pose& T_world_cam) {
   MAVCORE_CHECK(tracker >= 0 && tracker < NumTrackers(), "no tracker " << tracker);
   std::lock_guard<std::mutex> lock(tracker_mutexes_[tracker]);
   trackers_[tracker]->SetPose(T_world_cam);
+}
+
+MergeReport SlamSystem::MergeFrom(const SlamSystem& other, const MergeOptions& options) {
+  MAVCORE_CHECK(&other != this, "a map cannot be merged with itself");
+  const auto start = std::chrono::steady_clock::now();
+  other.mapper_->WaitIdle();
+  mapper_->WaitIdle();
+  MergeReport report = MergeMapsInto(map_.get(), *other.map_, options_, options);
+  if (options.seam_ba_iterations > 0 && !report.seam_keyframes.empty()) {
+    const auto ba_start = std::chrono::steady_clock::now();
+    mapper_->AdjustKeyFrames(report.seam_keyframes, options.seam_ba_iterations);
+    report.seam_ba_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - ba_start)
+            .count();
+  }
+  report.total_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  return report;
 }
 
 const Tracker& SlamSystem::tracker(int id) const {

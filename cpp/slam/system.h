@@ -11,6 +11,7 @@
 
 #include "slam/map.h"
 #include "slam/mapper.h"
+#include "slam/merge.h"
 #include "slam/options.h"
 #include "slam/tracker.h"
 
@@ -50,6 +51,12 @@ class SlamSystem {
   MapperStats mapper_stats() const { return mapper_->Stats(); }
   const SlamOptions& options() const { return options_; }
   const Tracker& tracker(int id) const;
+
+  // Merges `other`'s map into this one (this map's frame and ids kept; see merge.h),
+  // then one bundle adjustment over the seam. Both mappers are drained first; the
+  // other system is only read. Throws std::runtime_error without a verified overlap
+  // (this map is then unchanged).
+  MergeReport MergeFrom(const SlamSystem& other, const MergeOptions& options);
 
   // Writes the map, the trackers' states and `metadata` (free text, e.g. the
   // Python configuration) to `path`: versioned, checksummed binary written to a

@@ -4,6 +4,7 @@
 // behave as on real images; images and depth are exact unless noise is asked for.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 #include <vector>
@@ -67,6 +68,12 @@ class Room {
   static double Sample(const cv::Mat& t, double u, double v);
   std::vector<TexturedPlane> planes_;
 };
+
+// Distance of a room-frame point to the nearest surface of Room (its five planes).
+inline double RoomSurfaceDistance(const Eigen::Vector3d& x) {
+  return std::min({std::abs(x.z() - 3.0), std::abs(x.y() - 1.2), std::abs(x.x() + 2.2),
+                   std::abs(x.x() - 2.2), std::abs(x.y() + 1.5)});
+}
 
 // Smooth trajectory: a figure-of-eight-ish sway of ~0.3 m with a few degrees of
 // yaw and pitch, `frames` poses at 30 Hz.
