@@ -206,6 +206,33 @@ void BindSlam(py::module_& m) {
       .def_readwrite("mapper", &SlamOptions::mapper, "mapper options")
       .def_readwrite("relocalizer", &SlamOptions::relocalizer, "relocalizer options");
 
+  py::class_<MergeOptions>(m, "MergeOptions")
+      .def(py::init<>())
+      .def_readwrite("max_query_keyframes", &MergeOptions::max_query_keyframes,
+                     "keyframes of the other map relocalized at most (closest small images first)")
+      .def_readwrite("enough_keyframes", &MergeOptions::enough_keyframes,
+                     "verified keyframes that end the overlap search")
+      .def_readwrite("min_keyframes", &MergeOptions::min_keyframes,
+                     "consistent verified keyframes a merge needs")
+      .def_readwrite("min_correspondences", &MergeOptions::min_correspondences,
+                     "3D point correspondences a keyframe needs to count as verified")
+      .def_readwrite("inlier_distance", &MergeOptions::inlier_distance,
+                     "3D distance (m) of a correspondence consistent with the transform")
+      .def_readwrite("max_pose_disagreement_m", &MergeOptions::max_pose_disagreement_m,
+                     "PnP pose vs transformed keyframe pose, position (m)")
+      .def_readwrite("max_pose_disagreement_deg", &MergeOptions::max_pose_disagreement_deg,
+                     "PnP pose vs transformed keyframe pose, rotation (degrees)")
+      .def_readwrite("estimate_scale", &MergeOptions::estimate_scale,
+                     "Sim(3) instead of SE(3) (a map that is not metric)")
+      .def_readwrite("fuse_radius", &MergeOptions::fuse_radius,
+                     "duplicate points: 3D distance (m) after alignment")
+      .def_readwrite("max_patch_zmssd_per_pixel", &MergeOptions::max_patch_zmssd_per_pixel,
+                     "duplicate points: patch zero-mean SSD per pixel")
+      .def_readwrite("max_seam_keyframes", &MergeOptions::max_seam_keyframes,
+                     "keyframes free in the seam bundle adjustment at most")
+      .def_readwrite("seam_ba_iterations", &MergeOptions::seam_ba_iterations,
+                     "seam bundle adjustment iterations (0 = none)");
+
   py::class_<TrackingResult>(m, "TrackingResult")
       .def_readonly("state", &TrackingResult::state)
       .def_readonly("timestamp", &TrackingResult::timestamp)
@@ -308,6 +335,39 @@ void BindSlam(py::module_& m) {
              d["last_global_ba_ms"] = s.last_global_ba_ms;
              return d;
            })
+      .def(
+          "merge_from",
+          [](SlamSystem& self, const SlamSystem& other, const MergeOptions& options) {
+            MergeReport r;
+            {
+              py::gil_scoped_release release;
+              r = self.MergeFrom(other, options);
+            }
+            py::dict d;
+            d["keyframes_tried"] = r.keyframes_tried;
+            d["keyframes_verified"] = r.keyframes_verified;
+            d["keyframes_rejected"] = r.keyframes_rejected;
+            d["keyframes_matched"] = r.keyframes_matched;
+            d["T_a_b"] = r.T_a_b;
+            d["scale"] = r.scale;
+            d["correspondences"] = r.correspondences;
+            d["inliers"] = r.inliers;
+            d["inlier_rms_m"] = r.inlier_rms_m;
+            d["keyframes_added"] = r.keyframes_added;
+            d["points_added"] = r.points_added;
+            d["points_fused"] = r.points_fused;
+            d["fused_distances"] = r.fused_distances;
+            d["seam_keyframes"] = r.seam_keyframes;
+            d["overlap_ms"] = r.overlap_ms;
+            d["fuse_ms"] = r.fuse_ms;
+            d["seam_ba_ms"] = r.seam_ba_ms;
+            d["total_ms"] = r.total_ms;
+            return d;
+          },
+          py::arg("other"), py::arg("options"),
+          "Merges the other system's map into this one (this frame and ids kept), then a "
+          "bundle adjustment over the seam; returns the report as a dict. Raises RuntimeError "
+          "without a verified overlap (this map is then unchanged).")
       .def("save", &SlamSystem::Save, py::arg("path"), py::arg("metadata") = "",
            py::call_guard<py::gil_scoped_release>())
       .def_static("load", &SlamSystem::Load, py::arg("path"), py::arg("options"),

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 import typer
 from rich.console import Console
 from rich.table import Table
+from typer.core import TyperGroup
 
 from mavcore.cli.options import no_progress_option, out_option
 from mavcore.errors import DataFormatError
@@ -183,6 +184,76 @@ def _run_slam(seqs: list, progress: bool) -> tuple[list[Trajectory], np.ndarray]
     return [vehicle.trajectory for vehicle in run.runs], run.slam.points()
 
 
+def merge_command(
+    a: Path = typer.Argument(..., help="Map file (.mavmap) whose frame the merged map keeps."),
+    b: Path = typer.Argument(..., help="Map file (.mavmap) merged into it."),
+    out: Path = typer.Option(..., "--out", "-o", help="Merged map file to write (.mavmap)."),
+    scale: Optional[bool] = typer.Option(
+        None,
+        "--sim3/--se3",
+        help="Estimate the scale too (Sim(3)); default: only when either map is not metric.",
+    ),
+    config: Optional[Path] = typer.Option(
+        None, "--config", "-c", help="MergeConfig YAML (see `mavcore config`)."
+    ),
+) -> None:
+    """Merge map B into map A (whose frame is kept) where views of B relocalize in A.
+
+    One SE(3) (Sim(3) for maps without metric scale) alignment, duplicate points
+    fused, one bundle adjustment over the seam; prints the report."""
+    from mavcore.slam.merge import MergeConfig, NoOverlapError, merge_maps
+
+    cfg = MergeConfig.load(config)
+    try:
+        r = merge_maps(a, b, out, cfg, estimate_scale=scale)
+    except NoOverlapError as exc:
+        typer.secho(f"mavcore: error: {exc}", err=True, fg=typer.colors.RED)
+        raise typer.Exit(1) from None
+    t = r.T_a_b[:3, 3]
+    rotation = np.degrees(np.arccos(np.clip((np.trace(r.T_a_b[:3, :3] / r.scale) - 1) / 2, -1, 1)))
+    fused = r.fused_distances
+    table = Table(title=f"{b.name} merged into {a.name}", show_header=False)
+    rows = {
+        "keyframes": f"{r.keyframes_matched} matched of {r.keyframes_tried} tried "
+        f"({r.keyframes_verified} verified, {r.keyframes_rejected} rejected as inconsistent)",
+        "transform": f"t = [{t[0]:.4f}, {t[1]:.4f}, {t[2]:.4f}] m, rotation {rotation:.3f} deg, "
+        f"scale {r.scale:.5f}",
+        "correspondences": f"{r.inliers} inliers of {r.correspondences}, "
+        f"rms {1e3 * r.inlier_rms_m:.2f} mm",
+        "points": f"{r.points_added} added, {r.points_fused} fused"
+        + (
+            f" (distance median {1e3 * np.median(fused):.2f} mm, max {1e3 * fused.max():.2f} mm)"
+            if fused.size
+            else ""
+        ),
+        "keyframes added": str(r.keyframes_added),
+        "seam BA": f"{len(r.seam_keyframes)} keyframes free, {r.seam_ba_ms:.1f} ms",
+        "time": f"{r.total_ms:.1f} ms (overlap {r.overlap_ms:.1f}, fusion {r.fuse_ms:.1f})",
+        "merged map": str(out),
+    }
+    for name, text in rows.items():
+        table.add_row(name, text)
+    console.print(table)
+
+
+class _MapGroup(TyperGroup):
+    """``mavcore map SEQUENCE ...`` builds maps (the default subcommand, ``build``);
+    ``mavcore map merge A B --out C`` merges two SLAM map files."""
+
+    def parse_args(self, ctx: Any, args: list[str]) -> list[str]:  # click.Context (vendored)
+        if args and args[0] not in self.commands and args[0] not in ("--help", "-h"):
+            args = ["build", *args]
+        return super().parse_args(ctx, args)
+
+
 def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
-    """Add ``mavcore map`` to the CLI."""
-    app.command("map")(map_command)
+    """Add ``mavcore map`` (build) and ``mavcore map merge`` to the CLI."""
+    map_app = typer.Typer(
+        cls=_MapGroup,
+        no_args_is_help=True,
+        help="Maps: `mavcore map SEQUENCE` builds dense, sparse, occupancy and cube maps "
+        "(the `build` subcommand); `mavcore map merge A B --out C` merges SLAM map files.",
+    )
+    map_app.command("build")(map_command)
+    map_app.command("merge")(merge_command)
+    app.add_typer(map_app, name="map")

@@ -247,6 +247,17 @@ class Slam:
         """Block until every queued keyframe is mapped."""
         self._system.wait_for_mapper()
 
+    def merge(self, other: Slam, config: Any = None) -> Any:
+        """Merge ``other``'s map into this one: this map's frame and ids are kept, the
+        other is only read. Returns a :class:`~mavcore.slam.merge.MergeReport`; raises
+        :class:`~mavcore.slam.merge.NoOverlapError` when no verified overlap is found
+        (this map is then unchanged). ``config``: a
+        :class:`~mavcore.slam.merge.MergeConfig` (default: Sim(3) when either map is
+        not metric)."""
+        from mavcore.slam.merge import merge_into
+
+        return merge_into(self, other, config)
+
     def save(self, path: str | Path) -> Path:
         """Write the map, the tracker state, the camera and the configuration to one
         versioned, checksummed file (atomically: temporary file, then rename)."""

@@ -1,0 +1,241 @@
+"""Map merging (issue 12 part 4): two maps built apart become one when keyframes of one
+relocalize in the other. The C++ core (cpp/slam/merge.h) finds the verified overlap,
+estimates one SE(3) (metric maps) or Sim(3) alignment, fuses duplicate points and runs
+one bundle adjustment over the seam.
+
+>>> from mavcore.slam.merge import merge_maps
+>>> report = merge_maps("a.mavmap", "b.mavmap", "merged.mavmap")   # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mavcore import _core
+from mavcore.config import CoreConfig, core_field
+from mavcore.slam.system import Slam, SlamEstimate
+
+# Modes whose maps have no metric scale: a merge with them estimates Sim(3).
+NON_METRIC_MODES = ("mono", "depth-first-frame")
+
+
+class MergeConfig(CoreConfig):
+    """Map merging: overlap search, alignment, duplicate fusion and the seam BA."""
+
+    __core__ = _core.MergeOptions
+    env_area = "MERGE"
+
+    max_query_keyframes: int = core_field(ge=1)
+    enough_keyframes: int = core_field(ge=1)
+    min_keyframes: int = core_field(ge=1)
+    min_correspondences: int = core_field(ge=3)
+    inlier_distance: float = core_field(gt=0)
+    max_pose_disagreement_m: float = core_field(gt=0)
+    max_pose_disagreement_deg: float = core_field(gt=0)
+    estimate_scale: bool = core_field()
+    fuse_radius: float = core_field(gt=0)
+    max_patch_zmssd_per_pixel: float = core_field(gt=0)
+    max_seam_keyframes: int = core_field(ge=1)
+    seam_ba_iterations: int = core_field(ge=0)
+
+
+class NoOverlapError(RuntimeError):
+    """The maps share no verified view: they are not merged (never on a guess)."""
+
+
+@dataclass
+class MergeReport:
+    """What a merge did. ``T_a_b`` maps points of map B into map A's frame
+    (x_a = T_a_b x_b; with Sim(3) its rotation block carries ``scale``). Times in ms."""
+
+    keyframes_tried: int
+    keyframes_verified: int
+    keyframes_rejected: int
+    keyframes_matched: int
+    T_a_b: NDArray[np.float64]
+    scale: float
+    correspondences: int
+    inliers: int
+    inlier_rms_m: float
+    keyframes_added: int
+    points_added: int
+    points_fused: int
+    overlap_ms: float
+    fuse_ms: float
+    seam_ba_ms: float
+    total_ms: float
+    seam_keyframes: list[int] = field(default_factory=list)
+    fused_distances: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+
+    @classmethod
+    def from_core(cls, d: dict) -> MergeReport:
+        values = dict(d)
+        values["T_a_b"] = np.array(values["T_a_b"], dtype=float)
+        values["fused_distances"] = np.asarray(values["fused_distances"], dtype=float)
+        values["seam_keyframes"] = list(values["seam_keyframes"])
+        return cls(**values)
+
+
+def merge_into(
+    a: Slam, b: Slam, config: MergeConfig | None = None, estimate_scale: bool | None = None
+) -> MergeReport:
+    """Merge ``b``'s map into ``a`` (``a``'s frame and ids are kept; ``b`` is only read).
+    ``estimate_scale``: Sim(3) instead of SE(3); None = as ``config`` says, and always
+    when either map is not metric (mono, depth-first-frame). Raises
+    :class:`NoOverlapError` when no verified overlap is found (``a`` is then unchanged)."""
+    config = (config or MergeConfig()).model_copy()
+    if estimate_scale is None:
+        non_metric = a.config.mode in NON_METRIC_MODES or b.config.mode in NON_METRIC_MODES
+        estimate_scale = config.estimate_scale or non_metric
+    config.estimate_scale = estimate_scale
+    try:
+        report = a._system.merge_from(b._system, config.to_core())
+    except RuntimeError as exc:
+        if "no verified overlap" in str(exc):
+            raise NoOverlapError(str(exc)) from None
+        raise
+    return MergeReport.from_core(report)
+
+
+def merge_maps(
+    a_path: str | Path,
+    b_path: str | Path,
+    out_path: str | Path,
+    config: MergeConfig | None = None,
+    estimate_scale: bool | None = None,
+) -> MergeReport:
+    """Merge map file ``b_path`` into ``a_path`` (the reference frame) and save the result
+    to ``out_path`` (see :func:`merge_into`). Bad files raise
+    :class:`~mavcore.errors.DataFormatError` naming the file; maps without a verified
+    overlap raise :class:`NoOverlapError` naming both."""
+    a_path, b_path = Path(a_path), Path(b_path)
+    a = Slam.load(a_path)
+    b = Slam.load(b_path)
+    try:
+        report = merge_into(a, b, config, estimate_scale)
+    except NoOverlapError as exc:
+        raise NoOverlapError(f"{a_path} and {b_path}: {exc}") from None
+    a.save(out_path)
+    return report
+
+
+def apply_transform(T_a_b: NDArray[np.float64], T_b_cam: NDArray[np.float64]) -> NDArray:
+    """A camera pose of map B in map A's frame (``T_a_b`` SE(3) or Sim(3): the rotation
+    block carries the scale, which moves the camera centre but not its orientation)."""
+    scale = float(np.cbrt(np.linalg.det(T_a_b[:3, :3])))
+    T = np.eye(4)
+    T[:3, :3] = (T_a_b[:3, :3] / scale) @ T_b_cam[:3, :3]
+    T[:3, 3] = T_a_b[:3, :3] @ T_b_cam[:3, 3] + T_a_b[:3, 3]
+    return T
+
+
+@dataclass
+class SubMapEvent:
+    """What happened to a vehicle's sub-map, at the vehicle's frame ``frame``:
+    ``started``, ``merged`` (with the merge ``report``) or ``dropped`` (no verified
+    overlap when the vehicle relocalized: the sub-map is discarded, never merged on a
+    guess; ``detail`` says why)."""
+
+    frame: int
+    kind: str
+    detail: str = ""
+    report: MergeReport | None = None
+
+
+class SubMapVehicle:
+    """A vehicle of a shared map that maps on its own until it relocalizes (automatic
+    merging, issue 12 part 4: "two trackers that started apart").
+
+    Every frame is first tracked by tracker ``tracker`` of the shared map ``main``
+    (while the vehicle is not registered, that is a relocalization attempt). After
+    ``start_after`` frames without a pose the vehicle starts a sub-map of its own
+    (:class:`Slam` of its camera) and tracks each frame there too. The first frame that
+    relocalizes in the shared map merges the sub-map into it (:meth:`Slam.merge`), and
+    the vehicle's sub-map poses are moved into the shared frame (``estimates``). Runs
+    in the caller's thread: the merge (about a second) delays that frame.
+    """
+
+    def __init__(
+        self,
+        main: Slam,
+        tracker: int,
+        camera: Any,
+        config: Any = None,
+        start_after: int = 5,
+        merge_config: MergeConfig | None = None,
+    ):
+        self.main = main
+        self.tracker = tracker
+        self.camera = camera
+        self.config = config or main.config
+        self.start_after = start_after
+        self.merge_config = merge_config
+        self.submap: Slam | None = None
+        self.registered = False
+        self.events: list[SubMapEvent] = []
+        self.estimates: list[SlamEstimate] = []  # in the shared map's frame
+        self._unregistered = 0
+        self._sub_estimates: dict[int, SlamEstimate] = {}  # frame -> estimate in the sub-map
+
+    def track(self, image: NDArray, depth: NDArray | None, t: float) -> SlamEstimate:
+        """Track one frame; the estimate is in the shared map's frame (``lost`` while
+        the vehicle is known only to its sub-map; those frames get their poses when
+        the sub-map is merged)."""
+        frame = len(self.estimates)
+        est = self.main.track(image, depth, t, self.tracker)
+        self.estimates.append(est)
+        if self.registered:
+            return est
+        if est.ok:
+            self.registered = True
+            if self.submap is not None:
+                self._merge(frame)
+            return est
+        self._unregistered += 1
+        if self.submap is None and self._unregistered >= self.start_after:
+            self.submap = Slam(self.camera, self.config)
+            self.events.append(SubMapEvent(frame, "started"))
+        if self.submap is not None:
+            self._sub_estimates[frame] = self.submap.track(image, depth, t)
+        return est
+
+    def _merge(self, frame: int) -> None:
+        assert self.submap is not None
+        try:
+            report = merge_into(self.main, self.submap, self.merge_config)
+        except NoOverlapError as exc:
+            self.events.append(SubMapEvent(frame, "dropped", str(exc)))
+        else:
+            self.events.append(SubMapEvent(frame, "merged", report=report))
+            # Poses and their world-frame covariances (translation, rotation) moved.
+            scale = report.scale
+            R = report.T_a_b[:3, :3] / scale
+            J = np.zeros((6, 6))
+            J[:3, :3], J[3:, 3:] = scale * R, R
+            for k, sub in self._sub_estimates.items():
+                if sub.ok:
+                    self.estimates[k] = dataclasses.replace(
+                        sub,
+                        T_world_cam=apply_transform(report.T_a_b, sub.T_world_cam),
+                        covariance=J @ sub.covariance @ J.T,
+                    )
+        self.submap = None
+        self._sub_estimates = {}
+
+
+__all__ = [
+    "MergeConfig",
+    "MergeReport",
+    "NoOverlapError",
+    "SubMapEvent",
+    "SubMapVehicle",
+    "apply_transform",
+    "merge_into",
+    "merge_maps",
+]
