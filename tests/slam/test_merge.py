@@ -149,7 +149,9 @@ def test_a_vehicle_that_cannot_register_maps_alone_and_is_never_merged_on_a_gues
 ) -> None:
     main = Slam.load(maps["a"])
     keyframes = len(main.keyframes())
-    vehicle = SubMapVehicle(main, main.add_tracker(), main.camera, start_after=2)
+    vehicle = SubMapVehicle(
+        main, main.add_tracker(), main.camera, start_after=2, max_merge_attempts=1
+    )
     # Frames of another scene: no relocalization in the xyz map; a sub-map from frame 1.
     floor = open_sequence(maps["floor_sequence"])
     for i in range(len(floor)):

@@ -155,10 +155,14 @@ class SubMapVehicle:
     Every frame is first tracked by tracker ``tracker`` of the shared map ``main``
     (while the vehicle is not registered, that is a relocalization attempt). After
     ``start_after`` frames without a pose the vehicle starts a sub-map of its own
-    (:class:`Slam` of its camera) and tracks each frame there too. The first frame that
-    relocalizes in the shared map merges the sub-map into it (:meth:`Slam.merge`), and
-    the vehicle's sub-map poses are moved into the shared frame (``estimates``). Runs
-    in the caller's thread: the merge (about a second) delays that frame.
+    (:class:`Slam` of its camera) and tracks each frame there too. When a frame
+    relocalizes in the shared map, the sub-map is merged into it (:meth:`Slam.merge`)
+    and the vehicle's sub-map poses of the frames before are moved into the shared
+    frame (``estimates``). The sub-map's keyframes may all lie just outside the shared
+    map then, so the sub-map keeps tracking and the merge is retried every
+    ``retry_every`` frames, ``max_merge_attempts`` times in all, before the sub-map is
+    dropped (never merged on a guess). Runs in the caller's thread: a merge (about a
+    second) delays its frame.
     """
 
     def __init__(
@@ -169,6 +173,8 @@ class SubMapVehicle:
         config: Any = None,
         start_after: int = 5,
         merge_config: MergeConfig | None = None,
+        retry_every: int = 10,
+        max_merge_attempts: int = 5,
     ):
         self.main = main
         self.tracker = tracker
@@ -176,11 +182,15 @@ class SubMapVehicle:
         self.config = config or main.config
         self.start_after = start_after
         self.merge_config = merge_config
+        self.retry_every = retry_every
+        self.max_merge_attempts = max_merge_attempts
         self.submap: Slam | None = None
         self.registered = False
         self.events: list[SubMapEvent] = []
         self.estimates: list[SlamEstimate] = []  # in the shared map's frame
         self._unregistered = 0
+        self._attempts = 0
+        self._since_attempt = 0
         self._sub_estimates: dict[int, SlamEstimate] = {}  # frame -> estimate in the sub-map
 
     def track(self, image: NDArray, depth: NDArray | None, t: float) -> SlamEstimate:
@@ -190,41 +200,47 @@ class SubMapVehicle:
         frame = len(self.estimates)
         est = self.main.track(image, depth, t, self.tracker)
         self.estimates.append(est)
-        if self.registered:
-            return est
-        if est.ok:
+        if not self.registered and est.ok:
             self.registered = True
-            if self.submap is not None:
-                self._merge(frame)
-            return est
-        self._unregistered += 1
-        if self.submap is None and self._unregistered >= self.start_after:
-            self.submap = Slam(self.camera, self.config)
-            self.events.append(SubMapEvent(frame, "started"))
+        if not self.registered:
+            self._unregistered += 1
+            if self.submap is None and self._unregistered >= self.start_after:
+                self.submap = Slam(self.camera, self.config)
+                self.events.append(SubMapEvent(frame, "started"))
         if self.submap is not None:
             self._sub_estimates[frame] = self.submap.track(image, depth, t)
+            if self.registered:
+                self._since_attempt += 1
+                if self._attempts == 0 or self._since_attempt >= self.retry_every:
+                    self._try_merge(frame)
         return est
 
-    def _merge(self, frame: int) -> None:
+    def _try_merge(self, frame: int) -> None:
         assert self.submap is not None
+        self._attempts += 1
+        self._since_attempt = 0
         try:
             report = merge_into(self.main, self.submap, self.merge_config)
         except NoOverlapError as exc:
-            self.events.append(SubMapEvent(frame, "dropped", str(exc)))
-        else:
-            self.events.append(SubMapEvent(frame, "merged", report=report))
-            # Poses and their world-frame covariances (translation, rotation) moved.
-            scale = report.scale
-            R = report.T_a_b[:3, :3] / scale
-            J = np.zeros((6, 6))
-            J[:3, :3], J[3:, 3:] = scale * R, R
-            for k, sub in self._sub_estimates.items():
-                if sub.ok:
-                    self.estimates[k] = dataclasses.replace(
-                        sub,
-                        T_world_cam=apply_transform(report.T_a_b, sub.T_world_cam),
-                        covariance=J @ sub.covariance @ J.T,
-                    )
+            if self._attempts >= self.max_merge_attempts:
+                self.events.append(SubMapEvent(frame, "dropped", str(exc)))
+                self.submap = None
+                self._sub_estimates = {}
+            return
+        self.events.append(SubMapEvent(frame, "merged", report=report))
+        # The frames without a pose in the shared map get their sub-map poses, with
+        # their world-frame covariances (translation, rotation), moved into it.
+        scale = report.scale
+        R = report.T_a_b[:3, :3] / scale
+        J = np.zeros((6, 6))
+        J[:3, :3], J[3:, 3:] = scale * R, R
+        for k, sub in self._sub_estimates.items():
+            if sub.ok and not self.estimates[k].ok:
+                self.estimates[k] = dataclasses.replace(
+                    sub,
+                    T_world_cam=apply_transform(report.T_a_b, sub.T_world_cam),
+                    covariance=J @ sub.covariance @ J.T,
+                )
         self.submap = None
         self._sub_estimates = {}
 

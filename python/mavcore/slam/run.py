@@ -8,7 +8,7 @@ import heapq
 import time
 import warnings
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +19,7 @@ from mavcore.io.sequence import open_sequence as _open_sequence
 from mavcore.io.trajectory import Trajectory
 from mavcore.report import progress_bar
 from mavcore.slam.config import SlamConfig
+from mavcore.slam.merge import SubMapEvent, SubMapVehicle
 from mavcore.slam.system import Slam, SlamEstimate
 
 
@@ -102,6 +103,8 @@ class VehiclesRun:
     slam: Slam
     runs: list[SlamRun]
     wall_seconds: float
+    # With sub-maps: per joining vehicle, what happened to its sub-map.
+    submap_events: dict[int, list[SubMapEvent]] = field(default_factory=dict)
 
 
 def run_slam_vehicles(
@@ -109,6 +112,7 @@ def run_slam_vehicles(
     config: SlamConfig | None = None,
     progress: bool = True,
     slam: Slam | None = None,
+    submaps: bool = False,
 ) -> VehiclesRun:
     """Track several vehicles' sequences against one map (thesis 3.1.3), their frames
     interleaved by timestamp (a vehicle that starts later has a later first stamp).
@@ -116,17 +120,29 @@ def run_slam_vehicles(
     Without ``slam``, the first sequence's camera is tracker 0 and starts the map;
     every other vehicle gets a tracker of its own camera that joins by relocalization
     (:meth:`Slam.add_tracker`). With ``slam`` (e.g. :meth:`Slam.load`), every sequence
-    gets a new tracker that joins the loaded map."""
+    gets a new tracker that joins the loaded map.
+
+    ``submaps``: a joining vehicle that does not relocalize within a few frames maps on
+    its own and its sub-map is merged into the shared map when it relocalizes
+    (:class:`mavcore.slam.merge.SubMapVehicle`; its poses then join the shared frame)."""
     if not seqs:
         raise ValueError("no sequences to track")
     config = config or (slam.config if slam is not None else SlamConfig())
     depth_needed = config.mode != "mono"
+    joined_map = slam is not None
     if slam is None:
         slam = Slam(seqs[0].camera, config)
         trackers = [0] + [slam.add_tracker(s.camera) for s in seqs[1:]]
     else:
         trackers = [slam.add_tracker(s.camera) for s in seqs]
     estimates: list[list[SlamEstimate]] = [[] for _ in seqs]
+    joiners: dict[int, SubMapVehicle] = {}
+    if submaps:
+        first = 0 if joined_map else 1
+        joiners = {
+            v: SubMapVehicle(slam, trackers[v], seqs[v].camera, config)
+            for v in range(first, len(seqs))
+        }
     start = time.perf_counter()
     # Each sequence decoded ahead in its own threads, merged in timestamp order.
     streams = [_tagged(s, v) for v, s in enumerate(seqs)]
@@ -135,7 +151,12 @@ def run_slam_vehicles(
     with progress_bar(progress) as bar:
         task = bar.add_task(label, total=total)
         for i, (t, v, image, depth) in enumerate(heapq.merge(*streams, key=lambda f: f[0])):
-            est = slam.track(image, depth if depth_needed else None, t, trackers[v])
+            d = depth if depth_needed else None
+            est = (
+                joiners[v].track(image, d, t)
+                if v in joiners
+                else slam.track(image, d, t, trackers[v])
+            )
             estimates[v].append(est)
             if i % 10 == 0 or i == total - 1:
                 bar.update(
@@ -143,7 +164,10 @@ def run_slam_vehicles(
                 )
     slam.wait_for_mapper()
     wall = time.perf_counter() - start
-    return VehiclesRun(slam, [SlamRun(slam, e, wall) for e in estimates], wall)
+    for v, joiner in joiners.items():
+        estimates[v] = joiner.estimates  # sub-map poses moved into the shared frame
+    events = {v: joiner.events for v, joiner in joiners.items()}
+    return VehiclesRun(slam, [SlamRun(slam, e, wall) for e in estimates], wall, events)
 
 
 def _tagged(seq: RgbdSequence, vehicle: int) -> Iterator[tuple[float, int, NDArray, NDArray]]:
