@@ -48,6 +48,12 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
             help="with --connect: feed the frames at this rate, as a camera would "
             "[default: as fast as they are tracked]",
         ),
+        submaps: bool = typer.Option(
+            False,
+            "--submaps",
+            help="several vehicles: one that does not relocalize maps on its own and its "
+            "sub-map is merged into the shared map when it does",
+        ),
         no_progress: bool = no_progress_option(),
     ) -> None:
         """Track a sequence with the RGB-D keyframe SLAM (thesis 3.1-3.2); writes the
@@ -84,7 +90,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         if len(seqs or []) > 1:
             from mavcore.slam.vehicles import run_vehicles_cli
 
-            run_vehicles_cli(seqs or [], cfg, out, frames, save_map, not no_progress)
+            run_vehicles_cli(seqs or [], cfg, out, frames, save_map, not no_progress, submaps)
             return
         if not seqs:
             from mavcore.synth import default_sequence

@@ -29,6 +29,7 @@ def run_vehicles_cli(
     frames: int | None,
     save_map: Path | None,
     progress: bool,
+    submaps: bool = False,
 ) -> dict[str, Any]:
     """Open every sequence, track them in one map, write the outputs (plus
     ``vehicles.md``/``.csv``) and print one table row per vehicle. Returns the metrics."""
@@ -41,7 +42,7 @@ def run_vehicles_cli(
 
     seqs = [open_sequence(p, max_frames=frames) for p in paths]
     out = out or Path(f"slam-{'+'.join(s.name for s in seqs)}-{config.mode}")
-    run = run_slam_vehicles(seqs, config, progress=progress)
+    run = run_slam_vehicles(seqs, config, progress=progress, submaps=submaps)
     metrics = write_vehicle_outputs(run, seqs, out)
     if save_map is not None:
         run.slam.save(save_map)
@@ -53,6 +54,9 @@ def run_vehicles_cli(
     table = TableData.from_dicts("vehicles", title, rows, float_format=".4g")
     table.write(out)
     Console().print(table.rich())
+    for v, events in run.submap_events.items():
+        for e in events:
+            print(f"vehicle {v + 1}: sub-map {e.kind} at its frame {e.frame} {e.detail}".rstrip())
     print(f"outputs in {out}")
     return metrics
 
