@@ -11,3 +11,6 @@ target_link_libraries(bench_corners PRIVATE opencv_imgcodecs)
 mavcore_add_benchmark(bench_slam bench_slam.cc)
 target_link_libraries(bench_slam PRIVATE mavcore_slam_testing)
 mavcore_add_benchmark(bench_mapping bench_mapping.cc)
+# Map merging: two ~200-keyframe room maps built, saved and merged (prints tables).
+mavcore_add_benchmark(bench_merge bench_merge.cc)
+target_link_libraries(bench_merge PRIVATE mavcore_slam_testing)
