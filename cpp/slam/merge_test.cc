@@ -137,8 +137,8 @@ TEST(MergeMaps, AlignsTwoOverlappingMapsAndFusesTheirSharedPoints) {
       report.points_fused, 1e3 * t_err, r_err, report.total_ms, report.overlap_ms, report.fuse_ms,
       report.seam_ba_ms);
   EXPECT_NEAR(report.scale, 1.0, 1e-12);  // SE(3) for metric maps
-  EXPECT_LT(t_err, 0.01);
-  EXPECT_LT(r_err, 0.3);
+  EXPECT_LT(t_err, 0.008);                // measured 4.1-4.5 mm
+  EXPECT_LT(r_err, 0.2);                  // measured 0.09 deg
 
   const Map& map = *a.slam->map();
   auto lock = map.ReadLock();

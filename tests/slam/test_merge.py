@@ -67,8 +67,8 @@ def test_two_overlapping_maps_merge_into_one_frame(
     r_err = np.degrees(rotation_angle(report.T_a_b[:3, :3].T @ T_true[:3, :3]))
     assert report.keyframes_matched >= 2 and report.keyframes_rejected == 0
     assert report.scale == pytest.approx(1.0, abs=1e-12)  # SE(3) between metric maps
-    assert t_err < 0.005, f"alignment error {t_err * 1e3:.2f} mm"
-    assert r_err < 0.2, f"alignment error {r_err:.3f} deg"
+    assert t_err < 0.004, f"alignment error {t_err * 1e3:.2f} mm"  # measured 2.2 mm
+    assert r_err < 0.08, f"alignment error {r_err:.3f} deg"  # measured 0.026 deg
     assert report.points_fused > 0.5 * b_points  # B mostly re-observes A's surfaces
     assert report.points_fused + report.points_added == b_points
     assert report.keyframes_added == b_keyframes
@@ -80,7 +80,10 @@ def test_two_overlapping_maps_merge_into_one_frame(
     assert a_points + report.points_added - 20 <= len(ids) <= a_points + report.points_added
     assert len({k.id for k in merged.keyframes()}) == a_keyframes + b_keyframes
     assert np.all(observations >= 1)
-    # Fused pairs lie within the fuse radius (2 cm); measured p95 %%.
+    # Fused pairs lie within the fuse radius (2 cm); measured median 3.8 mm, p95 14.5 mm
+    # (the same corner found on different pyramid levels lies that far apart).
+    assert report.fused_distances.max() <= 0.02
+    assert np.median(report.fused_distances) < 0.006
 
 
 def test_a_new_tracker_relocalizes_in_the_merged_map(
