@@ -11,7 +11,7 @@ import typer
 AREAS: dict[str, str] = {
     "slam": "mavcore.slam.config:SlamConfig",
     "map": "mavcore.mapping.config:MappingConfig",
-    "merge": "mavcore.slam.merge:MergeConfig",
+    "merge": "mavcore.slam.merge_options:MergeConfig",
     "features": "mavcore.features:CornerOptions",
     "servo-tracker": "mavcore.servo.tracker:TrackerOptions",
     "servo": "mavcore.servo.scenarios:ServoScenarioConfig",

@@ -10,97 +10,15 @@ one bundle adjustment over the seam.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from mavcore import _core
-from mavcore.config import CoreConfig, core_field
+from mavcore.slam.merge_options import MergeConfig, MergeReport, NoOverlapError
 from mavcore.slam.system import Slam, SlamEstimate
-
-# Modes whose maps have no metric scale: a merge with them estimates Sim(3).
-NON_METRIC_MODES = ("mono", "depth-first-frame")
-
-
-class MergeConfig(CoreConfig):
-    """Map merging: overlap search, alignment, duplicate fusion and the seam BA."""
-
-    __core__ = _core.MergeOptions
-    env_area = "MERGE"
-
-    max_query_keyframes: int = core_field(ge=1)
-    enough_keyframes: int = core_field(ge=1)
-    min_keyframes: int = core_field(ge=1)
-    min_correspondences: int = core_field(ge=3)
-    inlier_distance: float = core_field(gt=0)
-    max_pose_disagreement_m: float = core_field(gt=0)
-    max_pose_disagreement_deg: float = core_field(gt=0)
-    estimate_scale: bool = core_field()
-    fuse_radius: float = core_field(gt=0)
-    max_patch_zmssd_per_pixel: float = core_field(gt=0)
-    max_seam_keyframes: int = core_field(ge=1)
-    seam_ba_iterations: int = core_field(ge=0)
-
-
-class NoOverlapError(RuntimeError):
-    """The maps share no verified view: they are not merged (never on a guess)."""
-
-
-@dataclass
-class MergeReport:
-    """What a merge did. ``T_a_b`` maps points of map B into map A's frame
-    (x_a = T_a_b x_b; with Sim(3) its rotation block carries ``scale``). Times in ms."""
-
-    keyframes_tried: int
-    keyframes_verified: int
-    keyframes_rejected: int
-    keyframes_matched: int
-    T_a_b: NDArray[np.float64]
-    scale: float
-    correspondences: int
-    inliers: int
-    inlier_rms_m: float
-    keyframes_added: int
-    points_added: int
-    points_fused: int
-    overlap_ms: float
-    fuse_ms: float
-    seam_ba_ms: float
-    total_ms: float
-    seam_keyframes: list[int] = field(default_factory=list)
-    fused_distances: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
-
-    @classmethod
-    def from_core(cls, d: dict) -> MergeReport:
-        values = dict(d)
-        values["T_a_b"] = np.array(values["T_a_b"], dtype=float)
-        values["fused_distances"] = np.asarray(values["fused_distances"], dtype=float)
-        values["seam_keyframes"] = list(values["seam_keyframes"])
-        return cls(**values)
-
-
-def merge_into(
-    a: Slam, b: Slam, config: MergeConfig | None = None, estimate_scale: bool | None = None
-) -> MergeReport:
-    """Merge ``b``'s map into ``a`` (``a``'s frame and ids are kept; ``b`` is only read).
-    ``estimate_scale``: Sim(3) instead of SE(3); None = as ``config`` says, and always
-    when either map is not metric (mono, depth-first-frame). Raises
-    :class:`NoOverlapError` when no verified overlap is found (``a`` is then unchanged)."""
-    config = (config or MergeConfig()).model_copy()
-    if estimate_scale is None:
-        non_metric = a.config.mode in NON_METRIC_MODES or b.config.mode in NON_METRIC_MODES
-        estimate_scale = config.estimate_scale or non_metric
-    config.estimate_scale = estimate_scale
-    try:
-        report = a._system.merge_from(b._system, config.to_core())
-    except RuntimeError as exc:
-        if "no verified overlap" in str(exc):
-            raise NoOverlapError(str(exc)) from None
-        raise
-    return MergeReport.from_core(report)
 
 
 def merge_maps(
@@ -111,14 +29,14 @@ def merge_maps(
     estimate_scale: bool | None = None,
 ) -> MergeReport:
     """Merge map file ``b_path`` into ``a_path`` (the reference frame) and save the result
-    to ``out_path`` (see :func:`merge_into`). Bad files raise
+    to ``out_path`` (see :meth:`Slam.merge <mavcore.slam.system.Slam.merge>`). Bad files raise
     :class:`~mavcore.errors.DataFormatError` naming the file; maps without a verified
     overlap raise :class:`NoOverlapError` naming both."""
     a_path, b_path = Path(a_path), Path(b_path)
     a = Slam.load(a_path)
     b = Slam.load(b_path)
     try:
-        report = merge_into(a, b, config, estimate_scale)
+        report = a.merge(b, config, estimate_scale)
     except NoOverlapError as exc:
         raise NoOverlapError(f"{a_path} and {b_path}: {exc}") from None
     a.save(out_path)
@@ -220,7 +138,7 @@ class SubMapVehicle:
         self._attempts += 1
         self._since_attempt = 0
         try:
-            report = merge_into(self.main, self.submap, self.merge_config)
+            report = self.main.merge(self.submap, self.merge_config)
         except NoOverlapError as exc:
             if self._attempts >= self.max_merge_attempts:
                 self.events.append(SubMapEvent(frame, "dropped", str(exc)))
@@ -252,6 +170,5 @@ __all__ = [
     "SubMapEvent",
     "SubMapVehicle",
     "apply_transform",
-    "merge_into",
     "merge_maps",
 ]

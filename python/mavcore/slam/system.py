@@ -17,6 +17,7 @@ from mavcore.camera import PinholeCamera
 from mavcore.errors import DataFormatError
 from mavcore.slam.config import SlamConfig
 from mavcore.slam.depth_check import ImplausibleDepthError, SlamWarning, diagnose_depth
+from mavcore.slam.merge_options import NON_METRIC_MODES, MergeConfig, MergeReport, NoOverlapError
 
 # An exception escaped the mapper (its thread, or the caller's in synchronous mode):
 # raised by the next track / wait_for_mapper / save; the system is failed for good.
@@ -247,16 +248,32 @@ class Slam:
         """Block until every queued keyframe is mapped."""
         self._system.wait_for_mapper()
 
-    def merge(self, other: Slam, config: Any = None) -> Any:
+    def merge(
+        self,
+        other: Slam,
+        config: MergeConfig | None = None,
+        estimate_scale: bool | None = None,
+    ) -> MergeReport:
         """Merge ``other``'s map into this one: this map's frame and ids are kept, the
-        other is only read. Returns a :class:`~mavcore.slam.merge.MergeReport`; raises
-        :class:`~mavcore.slam.merge.NoOverlapError` when no verified overlap is found
-        (this map is then unchanged). ``config``: a
-        :class:`~mavcore.slam.merge.MergeConfig` (default: Sim(3) when either map is
-        not metric)."""
-        from mavcore.slam.merge import merge_into
-
-        return merge_into(self, other, config)
+        other is only read. ``estimate_scale``: Sim(3) instead of SE(3); None = as
+        ``config`` says, and always when either map is not metric (mono,
+        depth-first-frame). Returns a :class:`~mavcore.slam.merge_options.MergeReport`;
+        raises :class:`~mavcore.slam.merge_options.NoOverlapError` when no verified
+        overlap is found (this map is then unchanged)."""
+        config = (config or MergeConfig()).model_copy()
+        if estimate_scale is None:
+            non_metric = (
+                self.config.mode in NON_METRIC_MODES or other.config.mode in NON_METRIC_MODES
+            )
+            estimate_scale = config.estimate_scale or non_metric
+        config.estimate_scale = estimate_scale
+        try:
+            report = self._system.merge_from(other._system, config.to_core())
+        except RuntimeError as exc:
+            if "no verified overlap" in str(exc):
+                raise NoOverlapError(str(exc)) from None
+            raise
+        return MergeReport.from_core(report)
 
     def save(self, path: str | Path) -> Path:
         """Write the map, the tracker state, the camera and the configuration to one
