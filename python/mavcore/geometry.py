@@ -13,12 +13,25 @@ Conventions (used everywhere in mavcore):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial.transform import Rotation
+
+if TYPE_CHECKING:
+    from scipy.spatial.transform import Rotation
 
 FloatArray = NDArray[np.float64]
+
+
+def scipy_rotation() -> type[Rotation]:
+    """scipy's Rotation, imported on first use: scipy.spatial takes seconds to import
+    (sparse matrices, kd-tree, qhull) and many commands never rotate (``mavcore serve``,
+    ``--help``), so a restarted map server is up sooner."""
+    from scipy.spatial.transform import Rotation
+
+    return Rotation
+
 
 #: Magnitude of gravity (m/s^2): the 9.81 of the thesis' gravity vector g = (0, 0, 9.81).
 GRAVITY_M_S2 = 9.81
@@ -78,12 +91,12 @@ def invert_pose(T: ArrayLike) -> FloatArray:
 
 def quat_to_rotation(q_xyzw: ArrayLike) -> FloatArray:
     """Rotation matrix (or stack) from quaternion(s) (qx, qy, qz, qw)."""
-    return Rotation.from_quat(np.asarray(q_xyzw, dtype=float)).as_matrix()
+    return scipy_rotation().from_quat(np.asarray(q_xyzw, dtype=float)).as_matrix()
 
 
 def rotation_to_quat(R: ArrayLike) -> FloatArray:
     """Quaternion(s) (qx, qy, qz, qw) of rotation matrix (or stack) R."""
-    return Rotation.from_matrix(np.asarray(R, dtype=float)).as_quat()
+    return scipy_rotation().from_matrix(np.asarray(R, dtype=float)).as_quat()
 
 
 def pose_from_tum(row: ArrayLike) -> FloatArray:
@@ -106,15 +119,15 @@ def skew(v: ArrayLike) -> FloatArray:
 
 def euler_zyx_to_rotation(roll: float, pitch: float, yaw: float) -> FloatArray:
     """R = Rz(yaw) Ry(pitch) Rx(roll): the standard yaw-pitch-roll matrix (thesis 4.1)."""
-    return Rotation.from_euler("ZYX", [yaw, pitch, roll]).as_matrix()
+    return scipy_rotation().from_euler("ZYX", [yaw, pitch, roll]).as_matrix()
 
 
 def rotation_to_euler_zyx(R: ArrayLike) -> FloatArray:
     """(roll, pitch, yaw) of R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    yaw, pitch, roll = Rotation.from_matrix(np.asarray(R, dtype=float)).as_euler("ZYX")
+    yaw, pitch, roll = scipy_rotation().from_matrix(np.asarray(R, dtype=float)).as_euler("ZYX")
     return np.array([roll, pitch, yaw])
 
 
 def rotation_angle(R: ArrayLike) -> float:
     """Angle (rad) of a rotation matrix, robust near 0 and pi."""
-    return float(Rotation.from_matrix(np.asarray(R, dtype=float)).magnitude())
+    return float(scipy_rotation().from_matrix(np.asarray(R, dtype=float)).magnitude())

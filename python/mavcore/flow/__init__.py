@@ -16,68 +16,51 @@
 >>> est.status, est.velocity, est.depths
 """
 
-from mavcore.flow.control import (
-    NavigationConfig,
-    NavigationController,
-    cruise_force,
-    direction_correction,
-    lateral_error,
-    roi_offset,
-    select_roi,
-)
-from mavcore.flow.corridor import CORRIDORS, Corridor, CorridorConfig, CorridorRun, run_corridor
-from mavcore.flow.optical_flow import (
-    FlowConfig,
-    FlowTracks,
-    compensate_rotation,
-    depth_from_flow,
-    depth_map,
-    detect_shi_tomasi,
-    pixels_to_bearings,
-    track_lk,
-    translational_flow,
-)
-from mavcore.flow.vehicle import PointMassQuadrotor
-from mavcore.flow.velocity import (
-    ImuWindowBuffer,
-    VelocityEstimate,
-    acceleration_moments,
-    integrate_gyro,
-    propagate_velocity,
-    relative_displacement,
-    solve_velocity,
-    station_terms,
-)
+from __future__ import annotations
 
-__all__ = [
-    "CORRIDORS",
-    "Corridor",
-    "CorridorConfig",
-    "CorridorRun",
-    "FlowConfig",
-    "FlowTracks",
-    "ImuWindowBuffer",
-    "NavigationConfig",
-    "NavigationController",
-    "PointMassQuadrotor",
-    "VelocityEstimate",
-    "acceleration_moments",
-    "compensate_rotation",
-    "cruise_force",
-    "depth_from_flow",
-    "depth_map",
-    "detect_shi_tomasi",
-    "direction_correction",
-    "integrate_gyro",
-    "lateral_error",
-    "pixels_to_bearings",
-    "propagate_velocity",
-    "relative_displacement",
-    "roi_offset",
-    "run_corridor",
-    "select_roi",
-    "solve_velocity",
-    "station_terms",
-    "track_lk",
-    "translational_flow",
-]
+import importlib
+from typing import Any
+
+# The names are loaded on first use (PEP 562): the control and corridor modules import
+# scipy.signal, seconds at start-up, which every `mavcore` command paid through the CLI's
+# `mavcore.flow.cli` even when it never navigates by flow.
+_SUBMODULE_OF = {
+    "CORRIDORS": "corridor",
+    "Corridor": "corridor",
+    "CorridorConfig": "corridor",
+    "CorridorRun": "corridor",
+    "FlowConfig": "optical_flow",
+    "FlowTracks": "optical_flow",
+    "ImuWindowBuffer": "velocity",
+    "NavigationConfig": "control",
+    "NavigationController": "control",
+    "PointMassQuadrotor": "vehicle",
+    "VelocityEstimate": "velocity",
+    "acceleration_moments": "velocity",
+    "compensate_rotation": "optical_flow",
+    "cruise_force": "control",
+    "depth_from_flow": "optical_flow",
+    "depth_map": "optical_flow",
+    "detect_shi_tomasi": "optical_flow",
+    "direction_correction": "control",
+    "integrate_gyro": "velocity",
+    "lateral_error": "control",
+    "pixels_to_bearings": "optical_flow",
+    "propagate_velocity": "velocity",
+    "relative_displacement": "velocity",
+    "roi_offset": "control",
+    "run_corridor": "corridor",
+    "select_roi": "control",
+    "solve_velocity": "velocity",
+    "station_terms": "velocity",
+    "track_lk": "optical_flow",
+    "translational_flow": "optical_flow",
+}
+
+__all__ = sorted(_SUBMODULE_OF)
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _SUBMODULE_OF:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f"{__name__}.{_SUBMODULE_OF[name]}"), name)

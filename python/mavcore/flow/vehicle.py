@@ -7,10 +7,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import signal
-from scipy.spatial.transform import Rotation
 
-from mavcore.geometry import GRAVITY_M_S2
+from mavcore.geometry import GRAVITY_M_S2, scipy_rotation
 
 FloatArray = NDArray[np.float64]
 GRAVITY = GRAVITY_M_S2
@@ -53,6 +51,8 @@ class PointMassQuadrotor:
             [[0, 1, 0, 0], [0, 0, 1 / m, 0], [0, 0, 0, 1], [0, 0, -(w**2), -2 * z * w]], float
         )
         B = np.array([[0], [0], [0], [w**2]], float)
+        from scipy import signal  # seconds to import: on use, not at CLI start-up
+
         Ad, Bd, *_ = signal.cont2discrete((A, B, np.eye(4), np.zeros((4, 1))), self.T, method="zoh")
         self._Ad, self._Bd = Ad, Bd[:, 0]
         self.position = np.asarray(self.position, float).copy()
@@ -80,6 +80,6 @@ class PointMassQuadrotor:
         new = self._Ad @ state + np.outer(self._Bd, u)
         self.position, self.velocity, self._force, self._force_rate = new
         R1 = self.attitude
-        gyro = Rotation.from_matrix(R0.T @ R1).as_rotvec() / self.T
+        gyro = scipy_rotation().from_matrix(R0.T @ R1).as_rotvec() / self.T
         acc = R0.T @ ((self.velocity - v0) / self.T)
         return gyro, acc

@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation, Slerp
 
 from mavcore.atomic import atomic_write
 from mavcore.errors import DataFormatError
@@ -73,6 +72,8 @@ class Trajectory:
         if len(self) == 1:
             out[:, :3, :3] = self.poses[0, :3, :3]
         else:
+            from scipy.spatial.transform import Rotation, Slerp  # slow import: on use
+
             slerp = Slerp(self.timestamps, Rotation.from_matrix(self.poses[:, :3, :3]))
             out[:, :3, :3] = slerp(t).as_matrix()
         return out

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial.transform import Rotation
 
+from mavcore.geometry import scipy_rotation
 from mavcore.mapping.config import RateConfig
 
 
@@ -25,7 +25,7 @@ def mean_speeds(timestamps: ArrayLike, poses: ArrayLike, k: int) -> tuple[float,
     step = np.linalg.norm(np.diff(T[:, :3, 3], axis=0), axis=1)
     # theta_{i-1}^i: angle of the relative rotation R_{i-1}^T R_i (axis-angle).
     relative = np.einsum("nji,njk->nik", T[:-1, :3, :3], T[1:, :3, :3])
-    theta = Rotation.from_matrix(relative).magnitude()
+    theta = scipy_rotation().from_matrix(relative).magnitude()
     return float(np.mean(step / dt)), float(np.mean(theta / dt))
 
 
