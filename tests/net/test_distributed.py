@@ -123,7 +123,10 @@ def test_two_vehicles_and_a_late_join(
     for remote, local in zip((m1["ate_rmse_m"], m2["ate_rmse_m"]), local_ate):
         assert remote <= local + 0.0005, (remote, local)
 
-    v3 = processes.start("uav3", *vehicle_args(second, endpoint, "uav3", tmp_path / "v3", config))
+    # Its first frames show what the snapshot brings: 10 of them.
+    v3 = processes.start(
+        "uav3", *vehicle_args(second, endpoint, "uav3", tmp_path / "v3", config), "-n", "10"
+    )
     finish(processes, v3)
     m3 = read_yaml(tmp_path / "v3" / "metrics.yaml")
     assert m3["map_snapshots"] >= 1 and m3["first_pose_frame"] == 0
@@ -188,7 +191,7 @@ def test_wrong_password_is_refused(
     good = tmp_path / "good.yaml"
     good.write_text("net:\n  user: uav1\n  password: secret\n")
     bad = tmp_path / "bad.yaml"
-    bad.write_text("net:\n  user: uav1\n  password: guess\n  connect_timeout_ms: 3000\n")
+    bad.write_text("net:\n  user: uav1\n  password: guess\n  connect_timeout_ms: 1000\n")
     start_server(processes, endpoint, tmp_path / "map", server_config)
     intruder = processes.start(
         "intruder", *vehicle_args(xyz_clean, endpoint, "uav1", tmp_path / "bad", bad), "-n", "5"
