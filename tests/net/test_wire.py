@@ -105,3 +105,26 @@ def test_random_bytes_decode_or_raise_wire_error(data: bytes) -> None:
         decode(MAGIC + struct.pack("<HH", 1, 1) + data)
     except WireError:
         pass
+
+
+def test_keyframe_images_are_lossless_and_depth_units_only_when_exact() -> None:
+    from mavcore.net.messages import decode_keyframe, encode_keyframe
+
+    rng = np.random.default_rng(1)
+    image = rng.integers(0, 255, (48, 64), dtype=np.uint8)
+    exact = rng.integers(0, 65536, (48, 64)).astype(np.float32) / np.float32(5000.0)
+    inexact = exact + np.float32(1e-5)  # between two 0.2 mm units
+    for depth, codec in ((exact, "png"), (inexact, "zlib")):
+        payload = encode_keyframe("uav1", 3, {"image": image, "depth": depth}, 5000.0)
+        meta, fields = decode_keyframe(payload)
+        assert meta["images"]["depth"][2] == codec and meta["images"]["image"][2] == "png"
+        assert fields["depth"].dtype == np.float32
+        np.testing.assert_array_equal(fields["depth"], depth)  # bit for bit
+        np.testing.assert_array_equal(fields["image"], image)
+    # A PNG whose header claims another size than the meta is refused before decoding.
+    good = decode(encode_keyframe("uav1", 3, {"image": image, "depth": exact}, 5000.0))
+    good.meta["images"]["image"][0] = [24, 64]
+    from mavcore.net.messages import _fields
+
+    with pytest.raises(WireError, match="PNG of 48x64, 24x64 expected"):
+        _fields(good)

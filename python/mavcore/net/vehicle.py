@@ -124,7 +124,7 @@ class Vehicle:
         with self._lock:
             seq = self._next_seq
             self._next_seq += 1
-            payload = msg.encode_keyframe(self.name, seq, candidate)
+            payload = msg.encode_keyframe(self.name, seq, candidate, self.camera.depth_factor)
             self._unacked[seq] = (payload, time.monotonic())
             self.tracker.set_in_flight(len(self._unacked))
             self.stats.keyframes_sent += 1
@@ -151,7 +151,7 @@ class Vehicle:
     def _initialize(self, candidate: dict[str, Any]) -> int:
         """The map start, in the tracking thread: the server starts the map from this
         frame unless it has one; either way its map is applied to the replica."""
-        payload = msg.encode_keyframe(self.name, 0, candidate)
+        payload = msg.encode_keyframe(self.name, 0, candidate, self.camera.depth_factor)
         try:
             reply = self.transport.query(msg.INIT_KEY, payload, timeout_s=5.0)
         except (TimeoutError, RuntimeError) as exc:
