@@ -14,9 +14,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import mavcore
 import yaml
-
-REPO = Path(__file__).resolve().parents[1]
 
 
 def free_port() -> int:
@@ -35,7 +34,9 @@ class Processes:
         self._logs: dict[int, Path] = {}
 
     def start(self, name: str, *args: str) -> subprocess.Popen:
-        env = dict(os.environ, PYTHONPATH=str(REPO / "python"))
+        # The children import the mavcore this process imported (the installed package
+        # in CI, python/ of a dev tree): the source tree alone has no compiled _core.
+        env = dict(os.environ, PYTHONPATH=str(Path(mavcore.__file__).resolve().parents[1]))
         path = self.log_dir / f"{name}-{len(self.started)}.log"
         with path.open("wb") as log:
             p = subprocess.Popen(
