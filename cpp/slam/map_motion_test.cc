@@ -10,23 +10,10 @@
 namespace mavcore::slam {
 namespace {
 
-struct Sequence {
-  std::vector<Pose> truth;
-  std::vector<cv::Mat> gray, depth;
-};
+using Sequence = testing::RenderedSequence;
+using testing::PositionError;
 
-Sequence Render(const std::vector<Pose>& truth) {
-  Sequence s;
-  s.truth = truth;
-  testing::Room room(1);
-  for (const Pose& T : truth) {
-    cv::Mat g, d;
-    room.Render(testing::TestCamera(), T, &g, &d);
-    s.gray.push_back(g);
-    s.depth.push_back(d);
-  }
-  return s;
-}
+Sequence Render(const std::vector<Pose>& truth) { return testing::RenderSequence(truth); }
 
 // A 69 degree pan with a small sidestep: the last views share nothing with the first
 // keyframe, so tracking depends on the mapper inserting keyframes on time.
@@ -40,10 +27,6 @@ std::vector<Pose> Pan(int frames) {
     poses.push_back(T);
   }
   return poses;
-}
-
-double PositionError(const Pose& a, const Pose& b) {
-  return (a.translation() - b.translation()).norm();
 }
 
 // A rigid move of the whole map, as a BA write-back with a new gauge (or a scale or

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "common/check.h"
+#include "common/timing.h"
 #include "slam/bundle_adjustment.h"
 #include "slam/epipolar.h"
 #include "slam/point_culling.h"
@@ -15,11 +16,6 @@
 namespace mavcore::slam {
 
 namespace {
-
-double Millis(std::chrono::steady_clock::time_point since) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - since)
-      .count();
-}
 
 double LevelSigma(int level) { return static_cast<double>(1 << level); }
 
@@ -618,10 +614,10 @@ void Mapper::BundleAdjust(const std::vector<int>& keyframes, int iterations, boo
   stats_.ba_stopped_early += summary.stopped_early;
   if (global) {
     ++stats_.global_ba_runs;
-    stats_.last_global_ba_ms = Millis(start);
+    stats_.last_global_ba_ms = MillisSince(start);
   } else {
     ++stats_.local_ba_runs;
-    stats_.last_local_ba_ms = Millis(start);
+    stats_.last_local_ba_ms = MillisSince(start);
   }
 }
 

@@ -9,6 +9,7 @@
 #include <unordered_map>
 
 #include "common/check.h"
+#include "common/timing.h"
 #include "slam/patch.h"
 #include "slam/relocalizer.h"
 
@@ -17,11 +18,6 @@ namespace mavcore::slam {
 namespace {
 
 using Sim3 = Eigen::Matrix4d;  // [s R | t; 0 1]
-
-double Millis(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-      .count();
-}
 
 Eigen::Vector3d Apply(const Sim3& S, const Eigen::Vector3d& x) {
   return S.topLeftCorner<3, 3>() * x + S.topRightCorner<3, 1>();
@@ -296,7 +292,7 @@ MergeReport MergeMapsInto(Map* a, const Map& b, const SlamOptions& slam,
     verified.push_back(std::move(m));
   }
   report.keyframes_verified = static_cast<int>(verified.size());
-  report.overlap_ms = Millis(start);
+  report.overlap_ms = MillisSince(start);
 
   // 2. One transform: each verified keyframe's hypothesis scored on every
   // correspondence; the keyframes mostly consistent with the best one are kept.
@@ -418,7 +414,7 @@ MergeReport MergeMapsInto(Map* a, const Map& b, const SlamOptions& slam,
   }
   report.keyframes_added = static_cast<int>(moved_keyframes.size());
   ++a->version;
-  report.fuse_ms = Millis(fuse_start);
+  report.fuse_ms = MillisSince(fuse_start);
 
   // The seam: keyframes observing fused points, those seeing the most first.
   std::map<int, int> seam_count;
@@ -432,7 +428,7 @@ MergeReport MergeMapsInto(Map* a, const Map& b, const SlamOptions& slam,
     report.seam_keyframes.push_back(k);
   }
   std::sort(report.seam_keyframes.begin(), report.seam_keyframes.end());
-  report.total_ms = Millis(start);
+  report.total_ms = MillisSince(start);
   return report;
 }
 

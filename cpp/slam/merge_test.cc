@@ -16,14 +16,7 @@
 namespace mavcore::slam {
 namespace {
 
-Pose Looking(double yaw_deg, double pitch_deg, const Eigen::Vector3d& position) {
-  Pose T = Pose::Identity();
-  T.linear() = (Eigen::AngleAxisd(yaw_deg * M_PI / 180, Eigen::Vector3d::UnitY()) *
-                Eigen::AngleAxisd(pitch_deg * M_PI / 180, Eigen::Vector3d::UnitX()))
-                   .toRotationMatrix();
-  T.translation() = position;
-  return T;
-}
+using testing::Looking;
 
 // A pan from yaw0 to yaw1 (degrees) while moving from p0 to p1, room frame.
 std::vector<Pose> Pan(int frames, double yaw0, double yaw1, const Eigen::Vector3d& p0,

@@ -25,24 +25,12 @@ cv::Mat RenderGray(const Pose& T_world_cam) {
   return gray;
 }
 
-Pose Looking(double yaw_deg, double pitch_deg, const Eigen::Vector3d& position,
-             double roll_deg = 0.0) {
-  Pose T = Pose::Identity();
-  T.linear() = (Eigen::AngleAxisd(yaw_deg * M_PI / 180, Eigen::Vector3d::UnitY()) *
-                Eigen::AngleAxisd(pitch_deg * M_PI / 180, Eigen::Vector3d::UnitX()) *
-                Eigen::AngleAxisd(roll_deg * M_PI / 180, Eigen::Vector3d::UnitZ()))
-                   .toRotationMatrix();
-  T.translation() = position;
-  return T;
-}
-
 double AngleDeg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
   return Eigen::AngleAxisd(a.transpose() * b).angle() * 180 / M_PI;
 }
 
-double PositionError(const Pose& a, const Pose& b) {
-  return (a.translation() - b.translation()).norm();
-}
+using testing::Looking;
+using testing::PositionError;
 
 TEST(SmallImage, IsThe80x60ThesisSizeAndComparesViews) {
   const SmallImageOptions options;

@@ -12,24 +12,10 @@
 namespace mavcore::slam {
 namespace {
 
-struct Sequence {
-  std::vector<Pose> truth;
-  std::vector<cv::Mat> gray, depth;
-};
+using Sequence = testing::RenderedSequence;
 
 const Sequence& Room90() {
-  static const Sequence seq = [] {
-    Sequence s;
-    testing::Room room(1);
-    s.truth = testing::SwayTrajectory(90, 1.5);
-    for (const Pose& T : s.truth) {
-      cv::Mat g, d;
-      room.Render(testing::TestCamera(), T, &g, &d);
-      s.gray.push_back(g);
-      s.depth.push_back(d);
-    }
-    return s;
-  }();
+  static const Sequence seq = testing::RenderSequence(testing::SwayTrajectory(90, 1.5));
   return seq;
 }
 

@@ -58,4 +58,17 @@ double Room::Sample(const cv::Mat& t, double u, double v) {
   return (1 - ay) * ((1 - ax) * r0[x] + ax * r0[x1]) + ay * ((1 - ax) * r1[x] + ax * r1[x1]);
 }
 
+RenderedSequence RenderSequence(const std::vector<Pose>& truth) {
+  RenderedSequence s;
+  s.truth = truth;
+  const Room room(1);
+  for (const Pose& T : truth) {
+    cv::Mat g, d;
+    room.Render(TestCamera(), T, &g, &d);
+    s.gray.push_back(g);
+    s.depth.push_back(d);
+  }
+  return s;
+}
+
 }  // namespace mavcore::slam::testing

@@ -102,4 +102,30 @@ inline double TranslationRmse(const std::vector<Pose>& est, const std::vector<Po
 
 inline Intrinsics TestCamera() { return Intrinsics{525.0, 525.0, 319.5, 239.5, 640, 480}; }
 
+// Position error between two poses (metres; same frame, no alignment).
+inline double PositionError(const Pose& a, const Pose& b) {
+  return (a.translation() - b.translation()).norm();
+}
+
+// A camera at `position` turned by yaw (about y), then pitch (about x), then roll
+// (about z), in degrees.
+inline Pose Looking(double yaw_deg, double pitch_deg, const Eigen::Vector3d& position,
+                    double roll_deg = 0.0) {
+  Pose T = Pose::Identity();
+  T.linear() = (Eigen::AngleAxisd(yaw_deg * M_PI / 180, Eigen::Vector3d::UnitY()) *
+                Eigen::AngleAxisd(pitch_deg * M_PI / 180, Eigen::Vector3d::UnitX()) *
+                Eigen::AngleAxisd(roll_deg * M_PI / 180, Eigen::Vector3d::UnitZ()))
+                   .toRotationMatrix();
+  T.translation() = position;
+  return T;
+}
+
+// Views of Room(1) along a trajectory: the true poses with their exact grey images and
+// depths (TestCamera()).
+struct RenderedSequence {
+  std::vector<Pose> truth;
+  std::vector<cv::Mat> gray, depth;
+};
+RenderedSequence RenderSequence(const std::vector<Pose>& truth);
+
 }  // namespace mavcore::slam::testing

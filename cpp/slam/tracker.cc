@@ -10,6 +10,7 @@
 #include <unordered_map>
 
 #include "common/check.h"
+#include "common/timing.h"
 #include "slam/patch.h"
 #include "slam/pose_optimizer.h"
 #include "slam/scale.h"
@@ -19,10 +20,6 @@ namespace mavcore::slam {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-double Millis(Clock::time_point since) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - since).count();
-}
 
 double ThreadCpuMs() {
   timespec ts{};
@@ -320,7 +317,7 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
   w.frame = std::make_shared<Frame>(Frame::Create(gray, mono ? cv::Mat() : depth, timestamp,
                                                   options_.tracker.corners,
                                                   options_.tracker.detect_min_level));
-  result.timings.frame_ms = Millis(start);
+  result.timings.frame_ms = MillisSince(start);
 
   bool map_empty;
   {
@@ -331,7 +328,7 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
       state_.state == TrackingState::kOk || state_.state == TrackingState::kLost;
   if (!registered && map_empty) {
     result = Initialize(w.frame, result);
-    result.timings.total_ms = Millis(start);
+    result.timings.total_ms = MillisSince(start);
     return result;
   }
 
@@ -346,24 +343,24 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
     result.state = registered ? TrackingState::kLost : TrackingState::kNotInitialized;
     result.reason = LostReason::kNoFeatures;
     result.T_world_cam = state_.T_world_cam;
-    result.timings.total_ms = Millis(start);
+    result.timings.total_ms = MillisSince(start);
     return result;
   }
 
   const auto t_pred = Clock::now();
   TakeSnapshot(w);
-  result.timings.prediction_ms = Millis(t_pred);
+  result.timings.prediction_ms = MillisSince(t_pred);
   if (!registered || w.lost) {
     // LOST, or a new camera in another tracker's map: the pose comes from recovery
     // (the last pose, then the relocalizer) or not at all.
     result = Recover(w, result, /*has_last_pose=*/registered);
-    result.timings.total_ms = Millis(start);
+    result.timings.total_ms = MillisSince(start);
     return result;
   }
 
   const auto t_coarse = Clock::now();
   const Pose T_coarse = CoarseStage(w, w.T_cw_pred);
-  result.timings.coarse_ms = Millis(t_coarse);
+  result.timings.coarse_ms = MillisSince(t_coarse);
 
   const auto t_fine = Clock::now();
   FineResult fine = FineStage(w, T_coarse);
@@ -376,11 +373,11 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
     FineResult from_prediction = FineStage(w, w.T_cw_pred);
     if (from_prediction.est.num_inliers > fine.est.num_inliers) fine = std::move(from_prediction);
   }
-  result.timings.fine_ms = Millis(t_fine);
+  result.timings.fine_ms = MillisSince(t_fine);
 
   const auto t_accept = Clock::now();
   result.reason = Accept(w, fine, /*recovering=*/false, &result);
-  result.timings.scale_ms = Millis(t_accept);
+  result.timings.scale_ms = MillisSince(t_accept);
   const bool accepted = result.reason == LostReason::kNone;
   RecordSearchStatistics(w, fine, accepted);
   if (!accepted) {
@@ -401,7 +398,7 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
       result.state = TrackingState::kLost;
       result.T_world_cam = state_.T_world_cam;
     }
-    result.timings.total_ms = Millis(start);
+    result.timings.total_ms = MillisSince(start);
     return result;
   }
 
@@ -412,8 +409,8 @@ TrackingResult Tracker::TrackImpl(const cv::Mat& gray, const cv::Mat& depth, dou
 
   const auto t_kf = Clock::now();
   result.keyframe_added = DecideKeyFrame(w, fine, result.searched);
-  result.timings.keyframe_ms = Millis(t_kf);
-  result.timings.total_ms = Millis(start);
+  result.timings.keyframe_ms = MillisSince(t_kf);
+  result.timings.total_ms = MillisSince(start);
   return result;
 }
 
@@ -495,7 +492,7 @@ TrackingResult Tracker::Recover(FrameWork& w, TrackingResult result, bool has_la
     result.recovered_keyframe = s.keyframe;
     result.T_world_cam = state_.T_world_cam;
     result.covariance = fine.est.covariance;
-    result.timings.relocalization_ms = Millis(start);
+    result.timings.relocalization_ms = MillisSince(start);
     return result;
   }
   if (has_last_pose) {
@@ -507,7 +504,7 @@ TrackingResult Tracker::Recover(FrameWork& w, TrackingResult result, bool has_la
   result.state = has_last_pose ? TrackingState::kLost : TrackingState::kNotInitialized;
   result.reason = best_reason;
   result.T_world_cam = state_.T_world_cam;
-  result.timings.relocalization_ms = Millis(start);
+  result.timings.relocalization_ms = MillisSince(start);
   return result;
 }
 
@@ -923,7 +920,7 @@ TrackingResult Tracker::InitializeMono(const std::shared_ptr<Frame>& frame, Trac
   result.state = TrackingState::kOk;
   result.T_world_cam = state_.T_world_cam;
   result.keyframe_added = true;
-  result.timings.total_ms += Millis(start);
+  result.timings.total_ms += MillisSince(start);
   return result;
 }
 
