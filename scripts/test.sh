@@ -42,5 +42,5 @@ else
 fi
 echo "(ThreadSanitizer step: $((SECONDS - start)) s)"
 echo "== Python tests (pytest) =="
-"$venv/bin/python" -m pytest tests -n 2 -q || status=1
+"$venv/bin/python" -m pytest tests -n 2 --dist loadgroup -q || status=1
 exit "$status"

@@ -2,30 +2,42 @@
 JPEG colour, depth registered to colour), in the deterministic mode (the tracker waits
 for the mapper at each keyframe), so the bounds are those measured on this build:
 every frame tracked, ATE 0.0407 m, worst frame 0.0985 m (peers on the same frames:
-ORB-SLAM2 0.035-0.050 m, Open3D RGB-D odometry 0.035-0.041 m)."""
+ORB-SLAM2 0.035-0.050 m, Open3D RGB-D odometry 0.035-0.041 m).
+
+The 500-frame run is made once (a module fixture; the tests share one xdist group so
+they run in the same worker) and serves both the tracking test and the join test,
+where a vehicle 2 flying frames 250-499 starts from the saved map without a pose."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
-from mavcore.io.sequence import open_sequence
-from mavcore.slam import SlamConfig
+from mavcore.io.sequence import RgbdSequence, open_sequence
+from mavcore.slam import Slam, SlamConfig
 from mavcore.slam.report import slam_metrics, tracking_summary
-from mavcore.slam.run import run_slam
+from mavcore.slam.run import VehiclesRun, run_slam_vehicles
+
+pytestmark = [pytest.mark.realdata, pytest.mark.xdist_group("redkitchen")]
 
 
-@pytest.mark.realdata
+@pytest.fixture(scope="module")
+def redkitchen(seven_scenes_redkitchen: Path) -> tuple[RgbdSequence, VehiclesRun]:
+    seq = open_sequence(seven_scenes_redkitchen)
+    config = SlamConfig(mode="rgbd")
+    config.mapper.synchronous = True
+    return seq, run_slam_vehicles([seq], config, progress=False)
+
+
 def test_redkitchen_is_tracked_on_every_frame_within_the_measured_error(
-    seven_scenes_redkitchen: Path,
+    redkitchen: tuple[RgbdSequence, VehiclesRun],
 ) -> None:
     from mavcore.eval import evaluate
 
-    seq = open_sequence(seven_scenes_redkitchen)
+    seq, built = redkitchen
+    run = built.runs[0]
     assert len(seq) == 500
-    config = SlamConfig(mode="rgbd")
-    config.mapper.synchronous = True
-    run = run_slam(seq, config, progress=False)
     summary = tracking_summary(run.estimates)
     assert run.count("ok") == 500, summary
     assert summary["lost_episodes"] == 0
@@ -35,3 +47,35 @@ def test_redkitchen_is_tracked_on_every_frame_within_the_measured_error(
     ev = evaluate(seq.groundtruth, run.trajectory, align="se3")
     assert ev.ate.rmse < 0.045
     assert ev.ate.max < 0.11
+
+
+def test_a_vehicle_joins_the_saved_redkitchen_map_within_one_frame(
+    redkitchen: tuple[RgbdSequence, VehiclesRun], seven_scenes_redkitchen: Path, tmp_path: Path
+) -> None:
+    seq, built = redkitchen
+    mapped = built.runs[0]
+    path = built.slam.save(tmp_path / "redkitchen.mavmap")
+    loaded = Slam.load(path)
+    # Frames 250-499 as another vehicle (same camera, stamps as recorded).
+    joiner = open_sequence(seven_scenes_redkitchen)
+    later = np.arange(250, len(seq))
+    joiner.timestamps, joiner.depth_timestamps = (
+        seq.timestamps[later],
+        seq.depth_timestamps[later],
+    )
+    load = seq.load_frame
+    joiner.load_frame = lambda i: load(int(later[i]))
+    run = run_slam_vehicles([joiner], slam=loaded, progress=False)
+    est = run.runs[0].estimates
+    first = next(i for i, e in enumerate(est) if e.ok)
+    assert first <= 1, [e.reason for e in est[:3]]  # the target: within 1 frame
+    # Where vehicle 1 was at the same frames, in the map's frame.
+    by_time = {e.timestamp: e for e in mapped.estimates if e.ok}
+    gaps = [
+        np.linalg.norm(e.T_world_cam[:3, 3] - by_time[e.timestamp].T_world_cam[:3, 3])
+        for e in est[first : first + 10]
+        if e.ok and e.timestamp in by_time
+    ]
+    # Measured: joined on frame 0 (small image), 8.6 mm from vehicle 1, 250/250 tracked.
+    assert gaps and max(gaps) < 0.015, gaps
+    assert sum(e.ok for e in est) == len(est)
