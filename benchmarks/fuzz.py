@@ -84,10 +84,14 @@ def fuzz_target(name: str, n: int, timeout: float) -> dict:
     next_index = 0
     start_time = time.perf_counter()
     while next_index < n:
+        # The worker's stderr goes to a file, not a pipe: libraries print a line per bad
+        # input there (libpng: ~22 bytes each), and an unread pipe fills after ~3000
+        # inputs and blocks the worker, which looked like a hang.
+        errors = tempfile.TemporaryFile(mode="w+")
         proc = subprocess.Popen(
             [sys.executable, __file__, "--worker", name, str(next_index), str(n - next_index)],
             stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
+            stderr=errors,
             text=True,
             bufsize=1,
         )
@@ -111,7 +115,8 @@ def fuzz_target(name: str, n: int, timeout: float) -> dict:
                 code = proc.wait()
                 if current is not None:
                     counts["crash"] += 1
-                    err = proc.stderr.read().strip().splitlines() if proc.stderr else []
+                    errors.seek(0)
+                    err = errors.read().strip().splitlines()
                     examples.setdefault("crash", f"input {current} (exit {code}): {err[-1:]}")
                     next_index = current + 1
                 else:
@@ -127,8 +132,7 @@ def fuzz_target(name: str, n: int, timeout: float) -> dict:
             current = None
             next_index = int(index) + 1
         proc.stdout.close()
-        if proc.stderr:
-            proc.stderr.close()
+        errors.close()
     counts["seconds"] = round(time.perf_counter() - start_time)
     return {"counts": counts, "examples": examples}
 
