@@ -1,6 +1,7 @@
 """Processes and sequences of the distributed-map tests and benchmark: free loopback
 ports, `python -m mavcore ...` subprocesses that are always stopped, a TUM
-sub-sequence (a second vehicle flying part of the first one's path)."""
+sub-sequence (a second vehicle flying part of the first one's path), and a TCP relay
+whose link can be cut (a radio link that drops for seconds)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -62,6 +64,96 @@ class Processes:
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait(timeout=10)
+
+
+class LinkRelay:
+    """A TCP relay on 127.0.0.1 between a vehicle and the server (the vehicle connects
+    to :attr:`endpoint`), whose link can be cut: :meth:`down` stops forwarding in both
+    directions (nothing is read, so the senders' TCP stalls as over a radio link that
+    went silent; Zenoh sees no keep-alive and the 1 s leases expire at both ends) and
+    closes the connections made during the outage at once; :meth:`up` resets the
+    stalled connections (both Zenoh ends have closed their sessions by then) and
+    forwards the new ones again. No root needed (no iptables/netem here)."""
+
+    def __init__(self, target_port: int):
+        self.target = ("127.0.0.1", target_port)
+        self._listener = socket.create_server(("127.0.0.1", 0))
+        self.port = int(self._listener.getsockname()[1])
+        self._flowing = threading.Event()
+        self._flowing.set()
+        self._lock = threading.Lock()
+        self._links: list[tuple[socket.socket, socket.socket]] = []
+        self._closed = False
+        self.connections = 0  # forwarded connections (the vehicle's reconnections count)
+        threading.Thread(target=self._accept, daemon=True).start()
+
+    @property
+    def endpoint(self) -> str:
+        return f"tcp/127.0.0.1:{self.port}"
+
+    def down(self) -> None:
+        self._flowing.clear()
+
+    def up(self) -> None:
+        with self._lock:
+            stalled, self._links = self._links, []
+        for pair in stalled:
+            self._reset(pair)
+        self._flowing.set()
+
+    def close(self) -> None:
+        self._closed = True
+        self._listener.close()
+        self.up()
+
+    def _accept(self) -> None:
+        while not self._closed:
+            try:
+                client, _ = self._listener.accept()
+            except OSError:
+                return
+            if not self._flowing.is_set():
+                client.close()  # no link: the vehicle's connection attempt fails
+                continue
+            try:
+                server = socket.create_connection(self.target, timeout=5)
+            except OSError:
+                client.close()
+                continue
+            server.settimeout(None)
+            pair = (client, server)
+            with self._lock:
+                self._links.append(pair)
+                self.connections += 1
+            for src, dst in ((client, server), (server, client)):
+                threading.Thread(target=self._pump, args=(src, dst, pair), daemon=True).start()
+
+    def _pump(
+        self, src: socket.socket, dst: socket.socket, pair: tuple[socket.socket, socket.socket]
+    ) -> None:
+        try:
+            while True:
+                self._flowing.wait()
+                data = src.recv(65536)
+                if not data:
+                    break
+                while not self._flowing.is_set():  # cut while this chunk was read
+                    time.sleep(0.01)
+                    if pair not in self._links:
+                        return
+                dst.sendall(data)
+        except OSError:
+            pass
+        self._reset(pair)
+
+    @staticmethod
+    def _reset(pair: tuple[socket.socket, socket.socket]) -> None:
+        for s in pair:
+            try:
+                s.shutdown(socket.SHUT_RDWR)
+            except OSError:
+                pass
+            s.close()
 
 
 def sub_sequence(seq: Path, out: Path, first: int) -> Path:

@@ -1,17 +1,20 @@
 """The distributed map on loopback: a map server process and vehicle processes
 (`mavcore serve`, `mavcore slam --connect`) on a short generated sequence, compared
 with the in-process run; faults (server killed and restarted, a vehicle killed),
-late join, a wrong password. Every process is stopped at the end (fixtures)."""
+late join, a link cut for seconds (a relay), a wrong password over TLS,
+the planner maps. Every process is stopped at the end (fixtures)."""
 
 from __future__ import annotations
 
 import signal
 import subprocess
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 from distributed_harness import (
+    LinkRelay,
     Processes,
     read_yaml,
     serve_args,
@@ -77,6 +80,55 @@ def test_one_vehicle_tracks_as_in_process(
     # (trajectory.txt has 9 decimals.)
     np.testing.assert_allclose(remote.positions, local.trajectory.positions, rtol=0, atol=1e-9)
     assert metrics["keyframes"] == len(local.slam.keyframes())
+
+
+def test_planners_get_maps_of_the_servers_keyframes(
+    xyz_clean: Path, endpoint: str, tmp_path: Path, processes: Processes
+) -> None:
+    """A planner subscribed to the server's notices fetches the occupancy, cube and
+    dense maps (query): they are the maps of the server's keyframes at their final
+    poses, and the SLAM points lie on the occupied surfaces of the depth maps."""
+    from mavcore import _core
+    from mavcore.net.planner import PlannerMapClient, build_from_map_state
+    from mavcore.net.transport import NetConfig
+
+    config = sync_config(tmp_path / "sync.yaml")
+    map_dir = tmp_path / "map"
+    status = map_dir / "status.yaml"
+    server = start_server(processes, endpoint, map_dir, config)
+    notices: list[dict] = []
+    with PlannerMapClient(NetConfig(connect=[endpoint]), on_change=notices.append) as planner:
+        v = processes.start(
+            "uav1", *vehicle_args(xyz_clean, endpoint, "uav1", tmp_path / "v1", config), "-n", "30"
+        )
+        finish(processes, v)
+        seq = read_yaml(status)["map"]["update_seq"]
+        assert wait_until(lambda: bool(notices) and notices[-1]["seq"] == seq, 30)
+        maps = planner.fetch()
+    server.send_signal(signal.SIGTERM)
+    assert server.wait(timeout=30) == 0
+    assert [n["seq"] for n in notices] == sorted({n["seq"] for n in notices})
+    assert len(notices) >= 2 and maps.seq == seq
+    assert maps.keyframes == read_yaml(status)["map"]["keyframes"] >= 3
+
+    system = _core.SlamSystem.load(str(map_dir / "map.mavmap"), SlamConfig().to_core())
+    state = _core.export_map_state(system, lambda kf: True)
+    local = build_from_map_state(state)
+    assert maps.keyframes == len(state["kf_id"])
+    np.testing.assert_array_equal(maps.dense, local.dense.points)
+    np.testing.assert_array_equal(maps.occupancy.cells(), local.occupancy.cells())
+    fetched, built = maps.cubes.cubes().sorted(), local.cubes.cubes().sorted()
+    np.testing.assert_allclose(fetched.centres, built.centres, atol=1e-6)
+    np.testing.assert_array_equal(fetched.states, built.states)
+    np.testing.assert_array_equal(fetched.inliers, built.inliers)
+    np.testing.assert_array_equal(maps.sparse, state["pt_position"])
+    # The bundle-adjusted points (from corners) against the occupancy (from depths):
+    # measured here 0.0 % of the points in free space, and most in an occupied cell.
+    from mavcore.mapping.occupancy import Occupancy
+
+    codes = maps.occupancy.state_at(maps.sparse)
+    assert np.mean(codes == Occupancy.FREE) <= 0.02, np.bincount(codes)
+    assert np.mean(codes == Occupancy.OCCUPIED) >= 0.8, np.bincount(codes)
 
 
 def ate(metrics_path: Path) -> float:
@@ -160,41 +212,132 @@ def test_server_killed_and_restarted_loses_and_duplicates_nothing(
     assert metrics["tracked_fraction"] == 1.0
 
 
-def test_killed_vehicle_is_stale_within_a_second(
+def vehicle_status(status: Path) -> dict:
+    return read_yaml(status).get("vehicles", {}).get("uav1", {})
+
+
+def map_timestamps(map_dir: Path) -> list[float]:
+    from mavcore import _core
+
+    system = _core.SlamSystem.load(str(map_dir / "map.mavmap"), SlamConfig().to_core())
+    return [k["timestamp"] for k in system.keyframes()]
+
+
+def test_killed_vehicle_is_stale_within_a_second_and_rejoins(
     xyz_clean: Path, endpoint: str, tmp_path: Path, processes: Processes
 ) -> None:
-    import time
-
+    """uav1 is SIGKILLed while flying frames 0-34, marked stale, then restarted under
+    its name on frames 40-59: it relocalizes in the server's map on its first frame,
+    its new process numbers its keyframes anew (epoch) and every one of them is
+    inserted exactly once."""
     config = tmp_path / "async.yaml"
     config.write_text("mapper:\n  synchronous: false\n")
-    status = tmp_path / "map" / "status.yaml"
-    start_server(processes, endpoint, tmp_path / "map", config)
-    v = processes.start("uav1", *vehicle_args(xyz_clean, endpoint, "uav1", tmp_path / "v1", config))
-
-    def alive() -> bool:
-        return bool(read_yaml(status).get("vehicles", {}).get("uav1", {}).get("alive"))
-
-    assert wait_until(alive, 60)
+    map_dir = tmp_path / "map"
+    status = map_dir / "status.yaml"
+    server = start_server(processes, endpoint, map_dir, config)
+    args = vehicle_args(xyz_clean, endpoint, "uav1", tmp_path / "v1", config)
+    v = processes.start("uav1", *args, "-n", "35", "--fps", "15")
+    assert wait_until(lambda: read_yaml(status).get("map", {}).get("keyframes", 0) >= 2, 60)
+    assert wait_until(lambda: bool(vehicle_status(status).get("alive")), 10)
+    assert v.poll() is None, "the vehicle finished before it could be killed"
     killed = time.time()
     v.kill()
-    assert wait_until(lambda: not alive(), 5, poll=0.01)
-    stale_since = read_yaml(status)["vehicles"]["uav1"]["stale_since"]
-    assert stale_since - killed < 1.0
+    assert wait_until(lambda: not vehicle_status(status).get("alive"), 5, poll=0.01)
+    assert vehicle_status(status)["stale_since"] - killed < 1.0
+    time.sleep(0.5)  # what the dead process had on the wire is processed by now
+    received_before = vehicle_status(status)["keyframes_received"]
+
+    later = sub_sequence(xyz_clean, tmp_path / "later", 40)
+    again = processes.start(
+        "uav1-again", *vehicle_args(later, endpoint, "uav1", tmp_path / "v1b", config)
+    )
+    finish(processes, again)
+    m = read_yaml(tmp_path / "v1b" / "metrics.yaml")
+    assert m["first_pose_frame"] == 0 and m["tracked_fraction"] == 1.0  # relocalized
+    assert m["keyframes_sent"] == m["keyframes_acknowledged"] >= 1
+    server.send_signal(signal.SIGTERM)
+    assert server.wait(timeout=30) == 0
+    s = vehicle_status(status)
+    assert s["rejoins"] == 1 and s["tracker"] == 0
+    assert s["keyframes_received"] == received_before + m["keyframes_sent"]  # none lost
+    stamps = map_timestamps(map_dir)
+    assert len(stamps) == len(set(stamps))  # none inserted twice
 
 
-def test_wrong_password_is_refused(
+def test_link_dropped_for_seconds_recovers(
     xyz_clean: Path, endpoint: str, tmp_path: Path, processes: Processes
 ) -> None:
+    """uav1 reaches the server through a relay whose link is cut for 3 s mid-flight
+    (LinkRelay: no bytes either way, reconnections refused): the server marks it
+    stale, the vehicle keeps tracking on its replica, reconnects when the link is
+    back, resends what was not acknowledged, and no keyframe is lost or duplicated."""
+    config = tmp_path / "async.yaml"
+    config.write_text("mapper:\n  synchronous: false\n")
+    map_dir = tmp_path / "map"
+    status = map_dir / "status.yaml"
+    server = start_server(processes, endpoint, map_dir, config)
+    relay = LinkRelay(int(endpoint.rsplit(":", 1)[1]))
+    try:
+        v = processes.start(
+            "uav1",
+            *vehicle_args(xyz_clean, relay.endpoint, "uav1", tmp_path / "v1", config),
+            "--fps", "10",
+        )  # fmt: skip
+        assert wait_until(lambda: read_yaml(status).get("map", {}).get("keyframes", 0) >= 2, 60)
+        assert wait_until(lambda: bool(vehicle_status(status).get("alive")), 10)
+        cut = time.monotonic()
+        relay.down()
+        assert wait_until(lambda: not vehicle_status(status).get("alive"), 5, poll=0.01)
+        stale_after = time.monotonic() - cut
+        received_in_outage = vehicle_status(status)["keyframes_received"]
+        time.sleep(max(0.0, 3.0 - (time.monotonic() - cut)))
+        relay.up()
+        assert v.poll() is None, "the vehicle finished during the outage"
+        assert wait_until(lambda: bool(vehicle_status(status).get("alive")), 15)
+        finish(processes, v)
+    finally:
+        relay.close()
+    m = read_yaml(tmp_path / "v1" / "metrics.yaml")
+    assert 0.5 < stale_after < 2.5  # the 1 s lease, not a closed socket
+    assert relay.connections >= 2  # it reconnected
+    assert m["tracked_fraction"] == 1.0  # tracking never waited for the link
+    assert m["keyframes_sent"] == m["keyframes_acknowledged"] and m["keyframes_resent"] >= 1
+    server.send_signal(signal.SIGTERM)
+    assert server.wait(timeout=30) == 0
+    s = vehicle_status(status)
+    assert s["keyframes_received"] == m["keyframes_sent"] > received_in_outage
+    assert s["rejoins"] == 0
+    stamps = map_timestamps(map_dir)
+    assert len(stamps) == len(set(stamps))
+
+
+def test_wrong_password_is_refused_over_tls(
+    xyz_clean: Path, endpoint: str, tls_files: Path, tmp_path: Path, processes: Processes
+) -> None:
+    """The server listens on a TLS endpoint with a user list, both through --config
+    (paths relative to the file); a vehicle with the wrong password is refused, one
+    with the right password and the CA's certificate maps."""
+    import shutil
+
+    for name in ("ca.pem", "server.pem", "server.key"):
+        shutil.copy(tls_files / name, tmp_path / name)
+    tls = "tls/localhost:" + endpoint.rsplit(":", 1)[1]
     (tmp_path / "users.txt").write_text("uav1:secret\n")
     server_config = tmp_path / "server.yaml"
-    server_config.write_text("net:\n  credentials_file: users.txt\n")
+    server_config.write_text(
+        "net:\n  credentials_file: users.txt\n  tls_certificate: server.pem\n"
+        "  tls_private_key: server.key\n"
+    )
     good = tmp_path / "good.yaml"
-    good.write_text("net:\n  user: uav1\n  password: secret\n")
+    good.write_text("net:\n  user: uav1\n  password: secret\n  tls_root_ca_certificate: ca.pem\n")
     bad = tmp_path / "bad.yaml"
-    bad.write_text("net:\n  user: uav1\n  password: guess\n  connect_timeout_ms: 1000\n")
-    start_server(processes, endpoint, tmp_path / "map", server_config)
+    bad.write_text(
+        "net:\n  user: uav1\n  password: guess\n  tls_root_ca_certificate: ca.pem\n"
+        "  connect_timeout_ms: 1000\n"
+    )
+    start_server(processes, tls, tmp_path / "map", server_config)
     intruder = processes.start(
-        "intruder", *vehicle_args(xyz_clean, endpoint, "uav1", tmp_path / "bad", bad), "-n", "5"
+        "intruder", *vehicle_args(xyz_clean, tls, "uav1", tmp_path / "bad", bad), "-n", "5"
     )
     intruder.wait(timeout=60)
     assert intruder.returncode == 3
@@ -202,7 +345,7 @@ def test_wrong_password_is_refused(
     status = read_yaml(tmp_path / "map" / "status.yaml")
     assert "uav1" not in status.get("vehicles", {})
     v = processes.start(
-        "uav1", *vehicle_args(xyz_clean, endpoint, "uav1", tmp_path / "v1", good), "-n", "5"
+        "uav1", *vehicle_args(xyz_clean, tls, "uav1", tmp_path / "v1", good), "-n", "5"
     )
     finish(processes, v)
     assert read_yaml(tmp_path / "v1" / "metrics.yaml")["keyframes_acknowledged"] >= 1

@@ -1,14 +1,15 @@
 """The Zenoh transport on loopback (explicit endpoints, no scouting): publish /
-subscribe, queries, liveliness, and user/password authentication."""
+subscribe, queries, liveliness, user/password authentication and TLS."""
 
 from __future__ import annotations
 
 import threading
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import pytest
-from mavcore.net.transport import NetConfig, Transport
+from mavcore.net.transport import NetConfig, Transport, TransportError
 
 
 def wait_for(condition: Callable[[], bool], timeout: float = 5.0) -> bool:
@@ -81,3 +82,59 @@ def test_wrong_password_is_refused(endpoint: str, tmp_path) -> None:
         with Transport(bad) as intruder:
             with pytest.raises(TimeoutError):
                 intruder.query("mavcore/test/q", timeout_s=1)
+
+
+def tls_endpoint(endpoint: str) -> str:
+    return "tls/localhost:" + endpoint.rsplit(":", 1)[1]
+
+
+def test_tls_link_checks_the_servers_certificate(endpoint: str, tls_files: Path) -> None:
+    d, tls = tls_files, tls_endpoint(endpoint)
+    server = NetConfig(
+        mode="router",
+        listen=[tls],
+        tls_certificate=str(d / "server.pem"),
+        tls_private_key=str(d / "server.key"),
+    )
+    with Transport(server) as router:
+        router.queryable("mavcore/test/q", lambda k, p: b"ok")
+        trusted = NetConfig(connect=[tls], tls_root_ca_certificate=str(d / "ca.pem"))
+        with Transport(trusted) as client:
+            assert client.query("mavcore/test/q") == b"ok"
+        # A server certificate the vehicle's CA did not sign, and a plain TCP client.
+        for refused in (
+            NetConfig(connect=[tls], tls_root_ca_certificate=str(d / "other.pem")),
+            NetConfig(connect=[endpoint]),
+        ):
+            refused.connect_timeout_ms = 1000
+            with pytest.raises(TransportError, match="cannot open the network session"):
+                Transport(refused)
+
+
+def test_mutual_tls_refuses_a_vehicle_without_a_certificate(endpoint: str, tls_files: Path) -> None:
+    d, tls = tls_files, tls_endpoint(endpoint)
+    ca = str(d / "ca.pem")
+    server = NetConfig(
+        mode="router",
+        listen=[tls],
+        tls_root_ca_certificate=ca,
+        tls_certificate=str(d / "server.pem"),
+        tls_private_key=str(d / "server.key"),
+        tls_mutual=True,
+    )
+    with Transport(server) as router:
+        router.queryable("mavcore/test/q", lambda k, p: b"ok")
+        vehicle = NetConfig(
+            connect=[tls],
+            tls_root_ca_certificate=ca,
+            tls_certificate=str(d / "uav1.pem"),
+            tls_private_key=str(d / "uav1.key"),
+            tls_mutual=True,
+        )
+        with Transport(vehicle) as client:
+            assert client.query("mavcore/test/q") == b"ok"
+        anonymous = NetConfig(
+            connect=[tls], tls_root_ca_certificate=ca, tls_mutual=True, connect_timeout_ms=1000
+        )
+        with pytest.raises(TransportError):
+            Transport(anonymous)

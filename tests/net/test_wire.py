@@ -128,3 +128,62 @@ def test_keyframe_images_are_lossless_and_depth_units_only_when_exact() -> None:
 
     with pytest.raises(WireError, match="PNG of 48x64, 24x64 expected"):
         _fields(good)
+
+
+def planner_state() -> dict:
+    """Two keyframes of a 64x48 camera looking at a wall 1.5 m ahead (z), the second
+    0.2 m to the side; the exported-state fields the planner maps read."""
+    from mavcore.net.server import _empty_state
+
+    state = _empty_state()
+    poses = np.stack([np.eye(4), np.eye(4)])
+    poses[1, 0, 3] = 0.2
+    state.update(
+        kf_id=np.array([3, 5], np.int32),
+        kf_tracker=np.array([0, 1], np.int32),
+        kf_camera=np.tile([50.0, 50.0, 32.0, 24.0, 64, 48], (2, 1)),
+        kf_pose=poses,
+        kf_timestamp=np.array([2.0, 1.0]),
+        pt_position=np.array([[0.0, 0.0, 1.5]]),
+        depth_3=np.full((48, 64), 1.5, np.float32),
+        depth_5=np.full((48, 64), 1.5, np.float32),
+    )
+    return state
+
+
+def test_planner_maps_round_trip() -> None:
+    from mavcore.mapping.occupancy import Occupancy
+    from mavcore.net.planner import build_from_map_state, decode_planner_maps, encode_planner_maps
+
+    state = planner_state()
+    builder = build_from_map_state(state)
+    # In timestamp order: keyframe 5 (t = 1) first, from x = 0.2.
+    np.testing.assert_allclose(builder.camera_positions[0], [0.2, 0.0, 0.0])
+    maps = decode_planner_maps(encode_planner_maps(builder, 9, 2, state["pt_position"]))
+    assert (maps.seq, maps.keyframes) == (9, 2)
+    np.testing.assert_array_equal(maps.dense, builder.dense.points)
+    assert np.allclose(maps.dense[:, 2], 1.5, atol=1e-6)  # on the wall
+    np.testing.assert_array_equal(maps.occupancy.cells(), builder.occupancy.cells())
+    assert maps.occupancy.state_at([[0.0, 0.0, 1.5]])[0] == Occupancy.OCCUPIED
+    assert maps.occupancy.state_at([[0.1, 0.0, 0.7]])[0] == Occupancy.FREE
+    fetched, built = maps.cubes.cubes().sorted(), builder.cubes.cubes().sorted()
+    np.testing.assert_allclose(fetched.centres, built.centres, atol=1e-6)
+    np.testing.assert_array_equal(fetched.states, built.states)
+    np.testing.assert_array_equal(fetched.inliers, built.inliers)
+    np.testing.assert_array_equal(maps.camera_positions, [[0.2, 0, 0], [0, 0, 0]])
+
+
+def test_planner_maps_refuse_bad_files() -> None:
+    from mavcore.net.planner import build_from_map_state, decode_planner_maps, encode_planner_maps
+
+    builder = build_from_map_state(planner_state())
+    good = decode(encode_planner_maps(builder, 1, 2, np.zeros((0, 3))))
+    for name, junk in (("occupancy_bt", b"not an octree"), ("cubes_txt", b"# garbage\n1 2\n")):
+        arrays = dict(good.arrays, **{name: np.frombuffer(junk, np.uint8)})
+        with pytest.raises(WireError, match="planner maps"):
+            decode_planner_maps(encode(Message(MessageType.PLANNER_MAPS, good.meta, arrays)))
+    arrays = dict(good.arrays, dense=np.zeros((4, 2), np.float32))
+    with pytest.raises(WireError, match="dense"):
+        decode_planner_maps(encode(Message(MessageType.PLANNER_MAPS, good.meta, arrays)))
+    with pytest.raises(WireError):
+        decode_planner_maps(encode(Message(MessageType.PLANNER_NOTICE, good.meta, {})))

@@ -236,6 +236,36 @@ def merge_command(
     console.print(table)
 
 
+def fetch_command(
+    connect: list[str] = typer.Option(
+        ..., "--connect", help="map server endpoint, e.g. tcp/127.0.0.1:7447"
+    ),
+    out: Path = typer.Option(..., "--out", "-o", help="folder for the maps"),
+    config: Optional[Path] = typer.Option(
+        None, "--config", "-c", help="YAML with a net: section (user, password, TLS)"
+    ),
+    timeout: float = typer.Option(30.0, "--timeout", help="seconds to wait for the server"),
+) -> None:
+    """Fetch the map server's maps for planners (occupancy.bt, cubes.txt, dense.ply,
+    sparse.ply), built from its keyframes at their current poses."""
+    from mavcore.net.config import load_configs
+    from mavcore.net.planner import fetch_planner_maps
+    from mavcore.net.transport import TransportError
+
+    _, net = load_configs(config, mode="client", connect=connect)
+    try:
+        maps = fetch_planner_maps(net, timeout)
+    except (TransportError, TimeoutError, RuntimeError) as exc:
+        typer.secho(f"mavcore: error: {exc}", err=True, fg=typer.colors.RED)
+        raise typer.Exit(1) from None
+    paths = maps.write(out)
+    console.print(
+        f"map version {maps.seq}: {maps.keyframes} keyframes, {len(maps.dense)} dense points, "
+        f"{maps.occupancy.num_leaves} occupancy leaves, {len(maps.cubes)} cubes -> "
+        + ", ".join(str(p) for p in paths.values())
+    )
+
+
 class _MapGroup(TyperGroup):
     """``mavcore map SEQUENCE ...`` builds maps (the default subcommand, ``build``);
     ``mavcore map merge A B --out C`` merges two SLAM map files."""
@@ -252,8 +282,10 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         cls=_MapGroup,
         no_args_is_help=True,
         help="Maps: `mavcore map SEQUENCE` builds dense, sparse, occupancy and cube maps "
-        "(the `build` subcommand); `mavcore map merge A B --out C` merges SLAM map files.",
+        "(the `build` subcommand); `mavcore map merge A B --out C` merges SLAM map files; "
+        "`mavcore map fetch --connect EP --out DIR` fetches a map server's planner maps.",
     )
     map_app.command("build")(map_command)
     map_app.command("merge")(merge_command)
+    map_app.command("fetch")(fetch_command)
     app.add_typer(map_app, name="map")

@@ -66,6 +66,19 @@ class Cubes:
         """True when one of the cubes is an obstacle (what a planner refuses to cross)."""
         return bool(np.any(self.states == CubeState.OBSTACLE))
 
+    def sorted(self) -> Cubes:
+        """The same cubes ordered by centre (x, then y, then z): a map's cubes come in
+        its hash table's order, which differs between two maps of the same cubes."""
+        order = np.lexsort(np.round(self.centres, 6).T[::-1])
+        return Cubes(
+            self.centres[order],
+            self.states[order],
+            self.inliers[order],
+            self.last_camera[order],
+            self.last_time[order],
+            self.last_odometer[order],
+        )
+
 
 class CubeMap:
     """Sparse cube map; feed it sampled clouds with their time, query it by point, box

@@ -1,7 +1,8 @@
 """The configuration file of ``mavcore serve`` and ``mavcore slam --connect``: the
 SLAM options (as for ``mavcore slam --config``) plus an optional ``net:`` section
 (:class:`mavcore.net.transport.NetConfig`: endpoints, user, password,
-credentials_file, lease_ms)."""
+credentials_file, lease_ms, tls_root_ca_certificate, tls_certificate,
+tls_private_key, tls_mutual; file paths relative to the configuration file)."""
 
 from __future__ import annotations
 

@@ -19,6 +19,8 @@ MAP_KEY = f"{PREFIX}/map"  # MAP_UPDATE, AdvancedPublisher with a cache of 1
 SNAPSHOT_KEY = f"{PREFIX}/snapshot"  # queryable: the whole map (SNAPSHOT)
 INIT_KEY = f"{PREFIX}/init"  # queryable: start the map from a vehicle's frame
 SERVER_ALIVE_KEY = f"{PREFIX}/server/alive"
+PLANNER_MAPS_KEY = f"{PREFIX}/planner/maps"  # queryable: the maps for planners
+PLANNER_CHANGED_KEY = f"{PREFIX}/planner/changed"  # PLANNER_NOTICE on each rebuild
 VEHICLE_ALIVE = f"{PREFIX}/vehicle/*/alive"
 MAX_IMAGE_PIXELS = 4096 * 4096
 
@@ -189,13 +191,18 @@ def _fields(message: Message) -> dict[str, Any]:
 
 
 def encode_keyframe(
-    vehicle: str, seq: int, candidate: dict[str, Any], depth_factor: float | None = None
+    vehicle: str,
+    seq: int,
+    candidate: dict[str, Any],
+    depth_factor: float | None = None,
+    epoch: int = 0,
 ) -> bytes:
-    """A KEYFRAME message (``seq`` counts the vehicle's keyframes from 1; 0 for the map
-    start) with the send time for the delivery latency; the depth goes in units of
-    1/``depth_factor`` m (the camera's) when that is exact."""
+    """A KEYFRAME message (``seq`` counts the vehicle's keyframes from 1 within its
+    ``epoch``, the vehicle process's start; 0 for the map start) with the send time
+    for the delivery latency; the depth goes in units of 1/``depth_factor`` m (the
+    camera's) when that is exact."""
     packed = _pack_images(candidate, ["image", "depth"], depth_factor)
-    meta = {"vehicle": vehicle, "seq": seq, "sent": time.time()}
+    meta = {"vehicle": vehicle, "seq": seq, "epoch": epoch, "sent": time.time()}
     return _message(MessageType.KEYFRAME, meta, packed)
 
 
@@ -207,7 +214,14 @@ def decode_keyframe(payload: bytes) -> tuple[dict[str, Any], dict[str, Any]]:
         raise WireError(f"bad vehicle name {m.meta['vehicle']!r}")
     if not isinstance(m.meta["seq"], int) or m.meta["seq"] < 0:
         raise WireError(f"bad keyframe sequence number {m.meta['seq']!r}")
+    m.meta.setdefault("epoch", 0)
+    if not _is_int(m.meta["epoch"]) or m.meta["epoch"] < 0:
+        raise WireError(f"bad vehicle epoch {m.meta['epoch']!r}")
     return m.meta, _fields(m)
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
 
 
 def encode_map(kind: MessageType, meta: dict[str, Any], state: dict[str, Any]) -> bytes:
@@ -222,10 +236,10 @@ def decode_map(payload: bytes) -> tuple[dict[str, Any], dict[str, Any]]:
     if m.type not in (MessageType.MAP_UPDATE, MessageType.SNAPSHOT):
         raise WireError(f"expected a map message, got {m.type.name}")
     require(m, m.type, "seq", "acks")
-    if not isinstance(m.meta["acks"], dict) or not all(
-        isinstance(v, int) for v in m.meta["acks"].values()
-    ):
-        raise WireError("acks is not a mapping of sequence numbers")
+    m.meta.setdefault("epochs", {})
+    for name in ("acks", "epochs"):
+        if not isinstance(m.meta[name], dict) or not all(_is_int(v) for v in m.meta[name].values()):
+            raise WireError(f"{name} is not a mapping of integers")
     return m.meta, _fields(m)
 
 

@@ -5,7 +5,12 @@ batch (the acknowledged numbers are in the same file) and then publishes the map
 with the acknowledgements, so a candidate is acknowledged only once it is on disk.
 A vehicle resends what is not acknowledged; numbers already acknowledged are
 dropped as duplicates, so a killed and restarted server (it continues from
-``DIR/map.mavmap``) loses and duplicates nothing."""
+``DIR/map.mavmap``) loses and duplicates nothing.
+
+Each vehicle process numbers its keyframes within its *epoch* (its start time in ns):
+a vehicle killed and restarted under the same name starts a new epoch at 1, and the
+candidates of the dead process still in flight (an older epoch) are dropped, so a
+new keyframe is never taken for a resent old one."""
 
 from __future__ import annotations
 
@@ -23,6 +28,7 @@ import yaml
 from mavcore import _core
 from mavcore.atomic import write_text_atomic
 from mavcore.net import messages as msg
+from mavcore.net.planner import PlannerMapPublisher
 from mavcore.net.transport import NetConfig, Transport
 from mavcore.net.wire import MessageType, WireError
 from mavcore.slam.config import SlamConfig
@@ -38,6 +44,8 @@ class VehicleStatus:
     tracker: int
     keyframes_received: int = 0
     duplicates: int = 0
+    rejoins: int = 0  # new epochs: the vehicle process restarted under its name
+    stale_dropped: int = 0  # candidates of an older epoch (a dead process) dropped
     alive: bool = False
     last_seen: float = 0.0
     stale_since: float | None = None
@@ -59,7 +67,13 @@ class MapServer:
     """Run with :meth:`serve` (until ``stop`` is set). ``config``: the SLAM options
     (the vehicles must use the same mode and pyramid)."""
 
-    def __init__(self, map_dir: str | Path, net: NetConfig, config: SlamConfig | None = None):
+    def __init__(
+        self,
+        map_dir: str | Path,
+        net: NetConfig,
+        config: SlamConfig | None = None,
+        planner_period_s: float = 1.0,
+    ):
         self.dir = Path(map_dir)
         self.dir.mkdir(parents=True, exist_ok=True)
         self.config = config or SlamConfig()
@@ -68,11 +82,14 @@ class MapServer:
         self._inbox: queue.Queue[tuple[str, bytes, float]] = queue.Queue()
         self.system: Any = None
         self.acks: dict[str, int] = {}
+        self.epochs: dict[str, int] = {}  # the epoch the acks of each vehicle count in
         self.vehicles: dict[str, VehicleStatus] = {}
         self.update_seq = 0
         self.restarts = 0
         self.stats = ServerStats()
         self._published_images: set[int] = set()
+        self.planner_period_s = planner_period_s
+        self.planner: PlannerMapPublisher | None = None
         self._load()
         self.transport: Transport | None = None
 
@@ -85,8 +102,11 @@ class MapServer:
         self.config = SlamConfig.model_validate(meta["config"])
         self.system = _core.SlamSystem.load(str(path), self.config.to_core())
         self.acks = {str(k): int(v) for k, v in meta["acks"].items()}
+        self.epochs = {str(k): int(v) for k, v in meta.get("epochs", {}).items()}
         self.vehicles = {
-            str(name): VehicleStatus(int(v["tracker"]), int(v["keyframes_received"]))
+            str(name): VehicleStatus(
+                int(v["tracker"]), int(v["keyframes_received"]), rejoins=int(v.get("rejoins", 0))
+            )
             for name, v in meta["vehicles"].items()
         }
         self.update_seq = int(meta["update_seq"])
@@ -99,8 +119,13 @@ class MapServer:
         meta = {
             "config": self.config.model_dump(mode="json"),
             "acks": self.acks,
+            "epochs": self.epochs,
             "vehicles": {
-                n: {"tracker": v.tracker, "keyframes_received": v.keyframes_received}
+                n: {
+                    "tracker": v.tracker,
+                    "keyframes_received": v.keyframes_received,
+                    "rejoins": v.rejoins,
+                }
                 for n, v in self.vehicles.items()
             },
             "update_seq": self.update_seq,
@@ -126,12 +151,15 @@ class MapServer:
                         ("publish", self.stats.publish_ms),
                     )
                 },
+                "planner_maps": self._planner_status(),
                 "vehicles": {
                     n: {
                         "tracker": v.tracker,
                         "keyframes_received": v.keyframes_received,
                         "last_acknowledged": self.acks.get(n, 0),
                         "duplicates": v.duplicates,
+                        "rejoins": v.rejoins,
+                        "stale_dropped": v.stale_dropped,
                         "alive": v.alive,
                         "last_seen": v.last_seen,
                         "stale_since": v.stale_since,
@@ -140,6 +168,20 @@ class MapServer:
                 },
             }
         write_text_atomic(self.dir / STATUS_FILE, yaml.safe_dump(status, sort_keys=False))
+
+    def _planner_status(self) -> dict[str, Any]:
+        p = self.planner
+        if p is None:
+            return {"seq": None, "keyframes": 0, "build_ms": _percentiles([])}
+        return {"seq": p.seq, "keyframes": p.keyframes, "build_ms": _percentiles(p.build_ms)}
+
+    def _planner_export(self) -> tuple[int, dict[str, Any]]:
+        """(map version, the map with every keyframe's image and depth) for the
+        planner maps."""
+        with self._lock:
+            if self.system is None:
+                return self.update_seq, _empty_state()
+            return self.update_seq, _core.export_map_state(self.system, lambda kf: True)
 
     # -- vehicles ---------------------------------------------------------------
     def _vehicle(self, name: str) -> VehicleStatus:
@@ -165,7 +207,13 @@ class MapServer:
     def _map_message(self, kind: MessageType, all_images: bool, **meta: Any) -> bytes:
         """The map with the images of the keyframes not yet published (all of them for
         a snapshot); the caller holds the lock."""
-        header = {"seq": self.update_seq, "acks": dict(self.acks), "sent": time.time(), **meta}
+        header = {
+            "seq": self.update_seq,
+            "acks": dict(self.acks),
+            "epochs": dict(self.epochs),
+            "sent": time.time(),
+            **meta,
+        }
         if self.system is None:
             state: dict[str, Any] = _empty_state()
         else:
@@ -191,6 +239,7 @@ class MapServer:
         meta, candidate = msg.decode_keyframe(payload)
         with self._lock:
             v = self._vehicle(meta["vehicle"])
+            self._enter_epoch(meta["vehicle"], v, meta["epoch"])
             keyframe = -1
             if self.system is None:
                 fx, fy, cx, cy, width, height = (float(x) for x in candidate["camera"])
@@ -205,9 +254,26 @@ class MapServer:
                     self._publish()
             return self._map_message(MessageType.SNAPSHOT, True, keyframe_id=keyframe)
 
-    def _publish(self) -> None:
+    def _publish(self, changed: bool = True) -> None:
         if self.transport is not None:
             self._map_pub.put(self._map_message(MessageType.MAP_UPDATE, False))
+        if changed and self.planner is not None:
+            self.planner.changed()
+
+    def _enter_epoch(self, name: str, v: VehicleStatus, epoch: int) -> bool:
+        """False for a candidate of an older epoch than the vehicle's (a dead process);
+        a newer epoch (the vehicle restarted) starts its numbering again at 1."""
+        current = self.epochs.get(name)
+        if current is not None and epoch < current:
+            v.stale_dropped += 1
+            return False
+        if current is None or epoch > current:
+            if current is not None:
+                v.rejoins += 1
+                log.info("vehicle %s restarted (epoch %d): rejoins", name, epoch)
+            self.epochs[name] = epoch
+            self.acks[name] = 0
+        return True
 
     def _on_keyframe(self, key: str, payload: bytes) -> None:
         self._inbox.put((key, payload, time.time()))
@@ -238,6 +304,8 @@ class MapServer:
                     continue
                 name, seq = meta["vehicle"], meta["seq"]
                 v = self._vehicle(name)
+                if not self._enter_epoch(name, v, meta["epoch"]):
+                    continue
                 last = self.acks.get(name, 0)
                 if seq <= last:
                     v.duplicates += 1  # resent before our ack arrived: acknowledged again
@@ -265,7 +333,7 @@ class MapServer:
                     self._save()
                 saved = time.perf_counter()
                 # Published after duplicates too: the vehicle's resend gets its ack.
-                self._publish()
+                self._publish(changed=inserted > 0)
                 if inserted:
                     self.stats.map_ms.append(1000.0 * (mapped - start))
                     self.stats.save_ms.append(1000.0 * (saved - mapped))
@@ -285,6 +353,9 @@ class MapServer:
             t.queryable(msg.INIT_KEY, self._initialize)
             t.watch(msg.VEHICLE_ALIVE, self._on_alive)
             t.token(msg.SERVER_ALIVE_KEY)
+            self.planner = PlannerMapPublisher(
+                t, self._planner_export, period_s=self.planner_period_s
+            )
             with self._lock:
                 self._publish()
             self.write_status()
@@ -295,6 +366,8 @@ class MapServer:
                     self.write_status()
                     last_status = time.monotonic()
         finally:
+            if self.planner is not None:
+                self.planner.close()
             self.transport.close()
             self.transport = None
             with self._lock:

@@ -3,7 +3,9 @@
 
 Endpoints are explicit (``tcp/127.0.0.1:7447``) and multicast scouting is off: a
 session reaches exactly the endpoints it is given. Optional user/password
-authentication uses Zenoh's ``usrpwd`` transport authentication.
+authentication uses Zenoh's ``usrpwd`` transport authentication; ``tls/HOST:PORT``
+endpoints encrypt the link (the server's certificate checked against a root CA,
+optionally the vehicles' too: mutual TLS).
 """
 
 from __future__ import annotations
@@ -44,6 +46,13 @@ class NetConfig:
     password: str | None = None
     # The router's accepted users, one "user:password" a line (Zenoh's usrpwd dictionary).
     credentials_file: str | None = None
+    # TLS (``tls/...`` endpoints), PEM files: the CA that signed the other end's
+    # certificate (a client checks the server's, and its name against the endpoint's
+    # host), this end's certificate and key (the server's; a vehicle's with tls_mutual).
+    tls_root_ca_certificate: str | None = None
+    tls_certificate: str | None = None
+    tls_private_key: str | None = None
+    tls_mutual: bool = False
     lease_ms: int = 1000
     # A client that reaches no server within this (down, or refusing the credentials)
     # fails to open; once open, it reconnects by itself after losing the server.
@@ -63,9 +72,10 @@ class NetConfig:
         unknown = sorted(set(data) - set(cls.__dataclass_fields__))
         if unknown:
             raise DataFormatError(where, f"unknown network options: {', '.join(unknown)}")
-        cred = data.get("credentials_file")
-        if cred and source is not None and not Path(cred).is_absolute():
-            data["credentials_file"] = str(source.parent / cred)
+        for name in _FILE_OPTIONS:  # relative to the configuration file
+            value = data.get(name)
+            if value and source is not None and not Path(value).is_absolute():
+                data[name] = str(source.parent / value)
         data.update({k: v for k, v in overrides.items() if v is not None})
         try:
             return cls(**data)
@@ -91,7 +101,35 @@ class NetConfig:
             usrpwd["dictionary_file"] = self.credentials_file
         if usrpwd:
             conf["transport"]["auth"] = {"usrpwd": usrpwd}
+        tls = self._tls_json()
+        if tls:
+            conf["transport"]["link"]["tls"] = tls
         return conf
+
+    def _tls_json(self) -> dict[str, Any]:
+        listens = self.mode == "router" or bool(self.listen)
+        tls: dict[str, Any] = {}
+        if self.tls_root_ca_certificate is not None:
+            tls["root_ca_certificate"] = self.tls_root_ca_certificate
+        pair = (self.tls_certificate, self.tls_private_key)
+        if (pair[0] is None) != (pair[1] is None):
+            raise DataFormatError(
+                Path("<net configuration>"), "tls_certificate and tls_private_key go together"
+            )
+        if pair[0] is not None:
+            side = "listen" if listens else "connect"
+            tls[f"{side}_certificate"], tls[f"{side}_private_key"] = pair
+        if self.tls_mutual:
+            tls["enable_mtls"] = True
+        return tls
+
+
+_FILE_OPTIONS = (
+    "credentials_file",
+    "tls_root_ca_certificate",
+    "tls_certificate",
+    "tls_private_key",
+)
 
 
 class Transport:

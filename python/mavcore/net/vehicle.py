@@ -3,7 +3,9 @@ a local replica of the server's map (tracking never waits on the network), sends
 keyframe candidates numbered 1, 2, ... and keeps each until the server acknowledges
 it (the acknowledgement comes with the map that contains it); after the server comes
 back (its liveliness token reappears) or when an acknowledgement is overdue, it
-resends every unacknowledged candidate in order."""
+resends every unacknowledged candidate in order. The numbers count within the
+process's epoch (its start time): a vehicle restarted under its name starts again
+at 1 and joins the server's map by relocalization."""
 
 from __future__ import annotations
 
@@ -81,6 +83,7 @@ class Vehicle:
         self._acked = threading.Condition(self._lock)
         self._unacked: OrderedDict[int, tuple[bytes, float]] = OrderedDict()  # seq: msg, sent
         self._next_seq = 1
+        self.epoch = time.time_ns()  # this process's numbering (see mavcore.net.server)
         self._applied_seq = -1
         self._server_alive = False
         self._inbox: queue.Queue[bytes | None] = queue.Queue()
@@ -124,7 +127,9 @@ class Vehicle:
         with self._lock:
             seq = self._next_seq
             self._next_seq += 1
-            payload = msg.encode_keyframe(self.name, seq, candidate, self.camera.depth_factor)
+            payload = msg.encode_keyframe(
+                self.name, seq, candidate, self.camera.depth_factor, self.epoch
+            )
             self._unacked[seq] = (payload, time.monotonic())
             self.tracker.set_in_flight(len(self._unacked))
             self.stats.keyframes_sent += 1
@@ -151,7 +156,7 @@ class Vehicle:
     def _initialize(self, candidate: dict[str, Any]) -> int:
         """The map start, in the tracking thread: the server starts the map from this
         frame unless it has one; either way its map is applied to the replica."""
-        payload = msg.encode_keyframe(self.name, 0, candidate, self.camera.depth_factor)
+        payload = msg.encode_keyframe(self.name, 0, candidate, self.camera.depth_factor, self.epoch)
         try:
             reply = self.transport.query(msg.INIT_KEY, payload, timeout_s=5.0)
         except (TimeoutError, RuntimeError) as exc:
@@ -209,9 +214,9 @@ class Vehicle:
         with self._acked:
             self._applied_seq = max(self._applied_seq, int(meta["seq"]))
             self.stats.updates_applied += 1
-            acked = int(meta["acks"].get(self.name, 0))
-            # A restarted vehicle continues the numbering after what the server has.
-            self._next_seq = max(self._next_seq, acked + 1)
+            # Acknowledgements of an earlier process of this name are not ours.
+            mine = meta["epochs"].get(self.name) == self.epoch
+            acked = int(meta["acks"].get(self.name, 0)) if mine else 0
             for seq in [s for s in self._unacked if s <= acked]:
                 _, sent = self._unacked.pop(seq)
                 self.stats.keyframes_acknowledged += 1

@@ -50,6 +50,8 @@ class MessageType(enum.IntEnum):
     SNAPSHOT = 3  # server -> a vehicle: the whole map with every image (query reply)
     INIT = 4  # vehicle -> server: the first frame, to start the map (query)
     POSE = 5  # vehicle -> anyone: a tracked pose
+    PLANNER_MAPS = 6  # server -> a planner: occupancy, cube map, clouds (query reply)
+    PLANNER_NOTICE = 7  # server -> planners: the planner maps changed (version, size)
 
 
 class WireError(ValueError):
