@@ -3,10 +3,12 @@ count, uplink bytes/s per vehicle at the sequence's frame rate, keyframe deliver
 (send -> server receipt) and acknowledgement (send -> map with it applied on the
 vehicle) latency p50/p99, tracker frames/s against in-process, ATE against the
 in-process cooperative run; a fault run with the server killed (SIGKILL) and
-restarted N times; a decoder fuzz of mutated keyframe and map messages.
+restarted N times; vehicle faults (a vehicle SIGKILLed and restarted under its name,
+its link cut for seconds through a relay, N times); a decoder fuzz of mutated
+keyframe and map messages.
 
     .venv/bin/python benchmarks/distributed_bench.py [--frames 150] [--vehicles 1 2 4]
-        [--restarts 10] [--fuzz 10000] [--out DIR]
+        [--restarts 10] [--link-drops 3] [--fuzz 10000] [--out DIR]
 
 The vehicles fly one generated sequence (preset xyz, Kinect-like noise, 30 Hz), vehicle
 k from frame k * frames / (2 * vehicles) on; they track as fast as they can (not
@@ -28,6 +30,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from distributed_harness import (  # noqa: E402
+    LinkRelay,
     Processes,
     free_port,
     read_yaml,
@@ -219,6 +222,134 @@ def fault_run(frames: int, restarts: int, work: Path, fault_fps: float) -> dict[
     }
 
 
+def _uav1(status: Path) -> dict[str, Any]:
+    return dict(read_yaml(status).get("vehicles", {}).get("uav1", {}))
+
+
+def _map_duplicates(map_dir: Path) -> int:
+    from mavcore import _core
+    from mavcore.slam.config import SlamConfig
+
+    system = _core.SlamSystem.load(str(map_dir / "map.mavmap"), SlamConfig().to_core())
+    stamps = [k["timestamp"] for k in system.keyframes()]
+    return len(stamps) - len(set(stamps))
+
+
+def vehicle_kill_run(frames: int, work: Path, fps: float) -> dict[str, Any]:
+    """uav1 flies the first half at ``fps``, is SIGKILLed after 2 keyframes, then
+    restarted under its name on the second half (it relocalizes in the server's map)."""
+    seq = sequence(frames)
+    work.mkdir(parents=True, exist_ok=True)
+    config = work / "config.yaml"
+    config.write_text("mapper:\n  synchronous: false\n")
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    procs = Processes(work)
+    map_dir = work / "map"
+    status = map_dir / "status.yaml"
+    try:
+        server = procs.start("server", *serve_args(endpoint, map_dir, config))
+        assert wait_until(status.exists, 30)
+        args = vehicle_args(seq, endpoint, "uav1", work / "v1", config)
+        first = procs.start("uav1", *args, "-n", str(frames // 2), "--fps", str(fps))
+        assert wait_until(lambda: read_yaml(status).get("map", {}).get("keyframes", 0) >= 2, 60)
+        assert wait_until(lambda: bool(_uav1(status).get("alive")), 10)
+        assert first.poll() is None, "the vehicle finished before it was killed"
+        killed = time.time()
+        first.kill()
+        assert wait_until(lambda: not _uav1(status).get("alive"), 5, poll=0.005)
+        stale_s = _uav1(status)["stale_since"] - killed
+        time.sleep(0.5)
+        received_before = _uav1(status)["keyframes_received"]
+        later = sub_sequence(seq, work / "later", frames // 2 + 5)
+        again = procs.start(
+            "uav1-again", *vehicle_args(later, endpoint, "uav1", work / "v2", config)
+        )
+        again.wait(timeout=900)
+        assert again.returncode == 0, procs.log(again)[-2000:]
+        server.send_signal(signal.SIGTERM)
+        server.wait(timeout=30)
+    finally:
+        procs.stop_all()
+    m = read_yaml(work / "v2" / "metrics.yaml")
+    s = _uav1(status)
+    return {
+        "stale_after_kill_s": round(stale_s, 3),
+        "restarted_first_pose_frame": m["first_pose_frame"],
+        "restarted_tracked": m["tracked_fraction"],
+        "restarted_kf_sent": m["keyframes_sent"],
+        "restarted_kf_acked": m["keyframes_acknowledged"],
+        "lost": received_before + m["keyframes_sent"] - s["keyframes_received"],
+        "duplicated_in_map": _map_duplicates(map_dir),
+        "dead_process_kf_dropped": s["stale_dropped"],
+        "rejoins": s["rejoins"],
+    }
+
+
+def link_drop_run(
+    frames: int, drops: int, outage_s: float, work: Path, fps: float
+) -> dict[str, Any]:
+    """uav1 reaches the server through a LinkRelay cut ``drops`` times for
+    ``outage_s`` each (every ~outage_s + 3 s) while it flies ``frames`` at ``fps``."""
+    seq = sequence(frames)
+    work.mkdir(parents=True, exist_ok=True)
+    config = work / "config.yaml"
+    config.write_text("mapper:\n  synchronous: false\n")
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    procs = Processes(work)
+    map_dir = work / "map"
+    status = map_dir / "status.yaml"
+    relay = LinkRelay(int(endpoint.rsplit(":", 1)[1]))
+    stale_s, back_s = [], []
+    try:
+        server = procs.start("server", *serve_args(endpoint, map_dir, config))
+        assert wait_until(status.exists, 30)
+        args = vehicle_args(seq, relay.endpoint, "uav1", work / "v1", config)
+        vehicle = procs.start("uav1", *args, "--fps", str(fps))
+        assert wait_until(lambda: read_yaml(status).get("map", {}).get("keyframes", 0) >= 2, 60)
+        done = 0
+        while done < drops and vehicle.poll() is None:
+            assert wait_until(lambda: bool(_uav1(status).get("alive")), 30)
+            time.sleep(2.0)
+            cut = time.monotonic()
+            relay.down()
+            if wait_until(lambda: not _uav1(status).get("alive"), outage_s, poll=0.005):
+                stale_s.append(time.monotonic() - cut)
+            time.sleep(max(0.0, outage_s - (time.monotonic() - cut)))
+            relay.up()
+            up = time.monotonic()
+            if wait_until(lambda: bool(_uav1(status).get("alive")), 30, poll=0.005):
+                back_s.append(time.monotonic() - up)
+            done += 1
+        vehicle.wait(timeout=900)
+        assert vehicle.returncode == 0, procs.log(vehicle)[-2000:]
+        server.send_signal(signal.SIGTERM)
+        server.wait(timeout=30)
+    finally:
+        relay.close()
+        procs.stop_all()
+    m = read_yaml(work / "v1" / "metrics.yaml")
+    s = _uav1(status)
+    timings = np.genfromtxt(work / "v1" / "timings.csv", delimiter=",", names=True)
+    return {
+        "link_drops": done,
+        "outage_s": outage_s,
+        "stale_after_cut_s_max": round(max(stale_s), 3) if stale_s else None,
+        "stale_detected": len(stale_s),
+        "alive_after_restore_s_max": round(max(back_s), 3) if back_s else None,
+        "frames": m["frames"],
+        "tracked": m["tracked_fraction"],
+        # Frame 0 waits for the map start (a query); the others must not wait on the link.
+        "frame_ms_max_after_first": round(float(timings["total_ms"][1:].max()), 1),
+        "kf_sent": m["keyframes_sent"],
+        "kf_acked": m["keyframes_acknowledged"],
+        "kf_resent": m["keyframes_resent"],
+        "lost": m["keyframes_sent"] - s["keyframes_received"],
+        "duplicated_in_map": _map_duplicates(map_dir),
+        "duplicates_dropped": s["duplicates"],
+        "relay_connections": relay.connections,
+    }
+
+
 def fuzz(n: int) -> dict[str, Any]:
     """Mutated keyframe and map messages through the decoders and the C++ checks."""
     from mavcore import _core
@@ -307,6 +438,9 @@ def main() -> None:
     ap.add_argument("--restarts", type=int, default=10)
     ap.add_argument("--fault-frames", type=int, default=150)
     ap.add_argument("--fault-fps", type=float, default=1.0, help="frame rate of the fault run")
+    ap.add_argument("--link-drops", type=int, default=3, help="link cuts in the vehicle run")
+    ap.add_argument("--outage", type=float, default=3.0, help="seconds each link cut lasts")
+    ap.add_argument("--vehicle-faults-fps", type=float, default=10.0)
     ap.add_argument("--fuzz", type=int, default=10000)
     ap.add_argument("--out", type=Path, default=None, help="also write the tables here (md)")
     args = ap.parse_args()
@@ -328,6 +462,14 @@ def main() -> None:
                     [fault_run(args.fault_frames, args.restarts, work / "faults", args.fault_fps)],
                 )
             )
+            print(parts[-1])
+        if args.link_drops:
+            f, fps = args.fault_frames, args.vehicle_faults_fps
+            kill = vehicle_kill_run(f, work / "vehicle-kill", fps)
+            parts.append(markdown("Vehicle SIGKILLed and restarted under its name", [kill]))
+            print(parts[-1])
+            drop = link_drop_run(f, args.link_drops, args.outage, work / "link", fps)
+            parts.append(markdown(f"Link cut {args.link_drops} times (relay)", [drop]))
             print(parts[-1])
     finally:
         shutil.rmtree(work, ignore_errors=True)
