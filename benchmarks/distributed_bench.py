@@ -350,11 +350,22 @@ def link_drop_run(
     }
 
 
+def planner_builder(camera: Any) -> Any:
+    """The planner maps of one frame of a wall 1.5 m ahead (a seed of the fuzz)."""
+    from mavcore.mapping.builder import MapBuilder
+
+    builder = MapBuilder(camera)
+    builder.add_frame(np.full((camera.height, camera.width), 1.5, np.float32), np.eye(4), 0.0)
+    return builder
+
+
 def fuzz(n: int) -> dict[str, Any]:
-    """Mutated keyframe and map messages through the decoders and the C++ checks."""
+    """Mutated keyframe, map and planner-map messages through the decoders and the C++
+    checks (the planner maps' OctoMap and cube-map file loaders too)."""
     from mavcore import _core
     from mavcore.camera import PinholeCamera
     from mavcore.net import messages as msg
+    from mavcore.net.planner import decode_planner_maps, encode_planner_maps
     from mavcore.net.server import _empty_state
     from mavcore.net.wire import WireError
     from mavcore.slam.config import SlamConfig
@@ -375,6 +386,7 @@ def fuzz(n: int) -> dict[str, Any]:
     seeds = [
         ("keyframe", msg.encode_keyframe("uav1", 1, candidate)),
         ("map", msg.encode_map(msg.MessageType.MAP_UPDATE, {"seq": 1, "acks": {}}, _empty_state())),
+        ("planner", encode_planner_maps(planner_builder(camera), 1, 1, np.zeros((1, 3)))),
     ]
     options = SlamConfig().to_core()
     intr = _core.Intrinsics(camera.fx, camera.fy, camera.cx, camera.cy, w, h)
@@ -382,7 +394,7 @@ def fuzz(n: int) -> dict[str, Any]:
     system = _core.SlamSystem(intr, options)
     outcome = {"inputs": 0, "accepted": 0, "refused": 0, "other_errors": 0}
     for i in range(n):
-        kind, seed = seeds[i % 2]
+        kind, seed = seeds[i % len(seeds)]
         data = bytearray(seed)
         # Half of the inputs are mutated in the header, meta and array headers only
         # (the first 2 kB), so that many reach the C++ checks behind the decoder.
@@ -403,6 +415,8 @@ def fuzz(n: int) -> dict[str, Any]:
             if kind == "keyframe":
                 _, fields = msg.decode_keyframe(bytes(data))
                 _core.submit_candidate(system, fields, 0)
+            elif kind == "planner":  # the OctoMap and cube-map loaders behind it
+                decode_planner_maps(bytes(data))
             else:
                 _, fields = msg.decode_map(bytes(data))
                 tracker.apply(fields)
