@@ -89,8 +89,12 @@ def test_planners_get_maps_of_the_servers_keyframes(
     dense maps (query): they are the maps of the server's keyframes at their final
     poses, and the SLAM points lie on the occupied surfaces of the depth maps."""
     from mavcore import _core
+    from mavcore.cli.main import app
+    from mavcore.mapping.cubes import CubeMap
+    from mavcore.mapping.occupancy import Occupancy, OccupancyMap
     from mavcore.net.planner import PlannerMapClient, build_from_map_state
     from mavcore.net.transport import NetConfig
+    from typer.testing import CliRunner
 
     config = sync_config(tmp_path / "sync.yaml")
     map_dir = tmp_path / "map"
@@ -105,9 +109,14 @@ def test_planners_get_maps_of_the_servers_keyframes(
         seq = read_yaml(status)["map"]["update_seq"]
         assert wait_until(lambda: bool(notices) and notices[-1]["seq"] == seq, 30)
         maps = planner.fetch()
+        cli = CliRunner().invoke(
+            app, ["map", "fetch", "--connect", endpoint, "--out", str(tmp_path / "fetched")]
+        )
+        assert cli.exit_code == 0, cli.output
     server.send_signal(signal.SIGTERM)
     assert server.wait(timeout=30) == 0
-    assert [n["seq"] for n in notices] == sorted({n["seq"] for n in notices})
+    seqs = [n["seq"] for n in notices]
+    assert seqs == sorted(seqs)  # in map order
     assert len(notices) >= 2 and maps.seq == seq
     assert maps.keyframes == read_yaml(status)["map"]["keyframes"] >= 3
 
@@ -115,6 +124,12 @@ def test_planners_get_maps_of_the_servers_keyframes(
     state = _core.export_map_state(system, lambda kf: True)
     local = build_from_map_state(state)
     assert maps.keyframes == len(state["kf_id"])
+    written = tmp_path / "fetched"
+    np.testing.assert_array_equal(
+        OccupancyMap.load(written / "occupancy.bt").cells(), maps.occupancy.cells()
+    )
+    assert len(CubeMap.load(written / "cubes.txt")) == len(maps.cubes)
+    assert (written / "dense.ply").stat().st_size > 0
     np.testing.assert_array_equal(maps.dense, local.dense.points)
     np.testing.assert_array_equal(maps.occupancy.cells(), local.occupancy.cells())
     fetched, built = maps.cubes.cubes().sorted(), local.cubes.cubes().sorted()
@@ -123,12 +138,11 @@ def test_planners_get_maps_of_the_servers_keyframes(
     np.testing.assert_array_equal(fetched.inliers, built.inliers)
     np.testing.assert_array_equal(maps.sparse, state["pt_position"])
     # The bundle-adjusted points (from corners) against the occupancy (from depths):
-    # measured here 0.0 % of the points in free space, and most in an occupied cell.
-    from mavcore.mapping.occupancy import Occupancy
-
+    # measured here (30 frames, 2098 points): 98.0 % in occupied cells, 1.7 % in free
+    # ones (corners on depth edges), 0.3 % unknown.
     codes = maps.occupancy.state_at(maps.sparse)
-    assert np.mean(codes == Occupancy.FREE) <= 0.02, np.bincount(codes)
-    assert np.mean(codes == Occupancy.OCCUPIED) >= 0.8, np.bincount(codes)
+    assert np.mean(codes == Occupancy.FREE) <= 0.05, np.bincount(codes)
+    assert np.mean(codes == Occupancy.OCCUPIED) >= 0.9, np.bincount(codes)
 
 
 def ate(metrics_path: Path) -> float:

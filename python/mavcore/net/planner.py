@@ -200,6 +200,8 @@ class PlannerMapPublisher:
     def build_now(self) -> None:
         start = time.perf_counter()
         seq, state = self._export()
+        if seq == self.seq:  # flagged again by a change this build already saw
+            return
         builder = build_from_map_state(state, self.config)
         blob = encode_planner_maps(builder, seq, len(state["kf_id"]), state["pt_position"])
         with self._lock:
