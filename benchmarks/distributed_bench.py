@@ -286,14 +286,15 @@ def vehicle_kill_run(frames: int, work: Path, fps: float) -> dict[str, Any]:
 
 
 def link_drop_run(
-    frames: int, drops: int, outage_s: float, work: Path, fps: float
+    frames: int, drops: int, outage_s: float, work: Path, fps: float, lease_ms: int = 800
 ) -> dict[str, Any]:
     """uav1 reaches the server through a LinkRelay cut ``drops`` times for
-    ``outage_s`` each (every ~outage_s + 3 s) while it flies ``frames`` at ``fps``."""
+    ``outage_s`` each (every ~outage_s + 3 s) while it flies ``frames`` at ``fps``;
+    ``lease_ms``: the Zenoh lease of both ends (a silent link is dropped after it)."""
     seq = sequence(frames)
     work.mkdir(parents=True, exist_ok=True)
     config = work / "config.yaml"
-    config.write_text("mapper:\n  synchronous: false\n")
+    config.write_text(f"mapper:\n  synchronous: false\nnet:\n  lease_ms: {lease_ms}\n")
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     procs = Processes(work)
     map_dir = work / "map"
@@ -333,6 +334,7 @@ def link_drop_run(
     return {
         "link_drops": done,
         "outage_s": outage_s,
+        "lease_ms": lease_ms,
         "stale_after_cut_s_max": round(max(stale_s), 3) if stale_s else None,
         "stale_detected": len(stale_s),
         "alive_after_restore_s_max": round(max(back_s), 3) if back_s else None,
@@ -454,7 +456,8 @@ def main() -> None:
     ap.add_argument("--fault-fps", type=float, default=1.0, help="frame rate of the fault run")
     ap.add_argument("--link-drops", type=int, default=3, help="link cuts in the vehicle run")
     ap.add_argument("--outage", type=float, default=3.0, help="seconds each link cut lasts")
-    ap.add_argument("--vehicle-faults-fps", type=float, default=10.0)
+    ap.add_argument("--lease-ms", type=int, default=800, help="Zenoh lease of the link run")
+    ap.add_argument("--vehicle-faults-fps", type=float, default=6.0)
     ap.add_argument("--fuzz", type=int, default=10000)
     ap.add_argument("--out", type=Path, default=None, help="also write the tables here (md)")
     args = ap.parse_args()
@@ -482,7 +485,7 @@ def main() -> None:
             kill = vehicle_kill_run(f, work / "vehicle-kill", fps)
             parts.append(markdown("Vehicle SIGKILLed and restarted under its name", [kill]))
             print(parts[-1])
-            drop = link_drop_run(f, args.link_drops, args.outage, work / "link", fps)
+            drop = link_drop_run(f, args.link_drops, args.outage, work / "link", fps, args.lease_ms)
             parts.append(markdown(f"Link cut {args.link_drops} times (relay)", [drop]))
             print(parts[-1])
     finally:

@@ -70,7 +70,7 @@ class LinkRelay:
     """A TCP relay on 127.0.0.1 between a vehicle and the server (the vehicle connects
     to :attr:`endpoint`), whose link can be cut: :meth:`down` stops forwarding in both
     directions (nothing is read, so the senders' TCP stalls as over a radio link that
-    went silent; Zenoh sees no keep-alive and the 1 s leases expire at both ends) and
+    went silent; Zenoh sees no keep-alive and the leases (0.8 s) expire at both ends) and
     closes the connections made during the outage at once; :meth:`up` resets the
     stalled connections (both Zenoh ends have closed their sessions by then) and
     forwards the new ones again. No root needed (no iptables/netem here)."""

@@ -312,7 +312,7 @@ def test_link_dropped_for_seconds_recovers(
     finally:
         relay.close()
     m = read_yaml(tmp_path / "v1" / "metrics.yaml")
-    assert 0.5 < stale_after < 2.5  # the 1 s lease, not a closed socket
+    assert 0.5 < stale_after < 2.0  # the 0.8 s lease, not a closed socket
     assert relay.connections >= 2  # it reconnected
     assert m["tracked_fraction"] == 1.0  # tracking never waited for the link
     assert m["keyframes_sent"] == m["keyframes_acknowledged"] and m["keyframes_resent"] >= 1

@@ -53,7 +53,9 @@ class NetConfig:
     tls_certificate: str | None = None
     tls_private_key: str | None = None
     tls_mutual: bool = False
-    lease_ms: int = 1000
+    # 800 ms: a silent link (no keep-alive every lease / 4) is noticed within 1 s;
+    # measured after a cut: 0.92 s with 800, 1.03-1.64 s with 1000.
+    lease_ms: int = 800
     # A client that reaches no server within this (down, or refusing the credentials)
     # fails to open; once open, it reconnects by itself after losing the server.
     connect_timeout_ms: int = 10000
