@@ -12,7 +12,9 @@ takes every keyframe of the map with its image and depth, and measures per keyfr
   affine warp and gradients read, for the tracker's and the mapper's patch
   matching), the 80x60 small blurry image (relocalizer stage 1), and the same
   matches/searches/pose; all zlib-compressed. ORB descriptors (relocalizer stage 2)
-  are counted apart: 32 B per corner at the levels the relocalizer describes.
+  are counted apart: 32 B per corner at the levels the relocalizer describes;
+* lossless alternatives for the images (bit-exact, so the server's map would not
+  change): PNG at compression 9, WebP lossless, with their encoding time.
 
     .venv/bin/python benchmarks/keyframe_size.py [--frames 150]
 """
@@ -93,6 +95,26 @@ def compact_parts(
     }
 
 
+def lossless_parts(image: np.ndarray, depth: np.ndarray, factor: float) -> dict[str, float]:
+    """Bytes and encoding ms of bit-exact alternatives to today's PNG (level 3)."""
+    import time
+
+    import cv2
+
+    units = np.round(depth.astype(np.float64) * factor).astype(np.uint16)
+    out: dict[str, float] = {}
+    for name, a, ext, params in (
+        ("image_png9", image, ".png", [cv2.IMWRITE_PNG_COMPRESSION, 9]),
+        ("image_webp_lossless", image, ".webp", [cv2.IMWRITE_WEBP_QUALITY, 101]),
+        ("depth_png9", units, ".png", [cv2.IMWRITE_PNG_COMPRESSION, 9]),
+    ):
+        start = time.perf_counter()
+        ok, blob = cv2.imencode(ext, a, params)
+        out[name] = float(len(blob)) if ok else float("nan")
+        out[name + "_ms"] = 1000.0 * (time.perf_counter() - start)
+    return out
+
+
 def measure(frames: int) -> tuple[list[dict[str, Any]], float]:
     from distributed_bench import sequence
     from mavcore import _core
@@ -125,6 +147,7 @@ def measure(frames: int) -> tuple[list[dict[str, Any]], float]:
                 image, depth, corners, points, options.num_levels, seq.camera.depth_factor
             )
         )
+        row.update(lossless_parts(image, depth, seq.camera.depth_factor))
         rows.append(row)
     duration = float(np.ptp(seq.timestamps))
     return rows, duration
@@ -149,17 +172,25 @@ def main() -> None:
         "B: the new points only (level, uv, depth, 12x12 window) + small image": [
             "point_table", "windows_of_points", "small_image",
         ],
+        "lossless: image PNG 9 + depth PNG 9": ["image_png9", "depth_png9"],
+        "lossless: image WebP + depth PNG 9": ["image_webp_lossless", "depth_png9"],
     }  # fmt: skip
     print(f"{n} keyframes in {duration:.1f} s of sequence ({rate:.2f} keyframes/s)\n")
     print("| part (mean per keyframe) | value |")
     print("|---|---|")
     for k, v in mean.items():
         print(f"| {k} | {v:.0f} |")
-    print("\n| message (images / features part) | bytes per keyframe | kB/s at this rate |")
-    print("|---|---|---|")
+    # The distributed vehicles propose fewer (at most one more while one waits for
+    # the server): 2.0-2.2 keyframes/s in distributed_bench on this sequence.
+    remote = 2.2
+    print(
+        "\n| message (images / features part) | bytes per keyframe | kB/s at this rate "
+        f"| kB/s at {remote} keyframes/s |"
+    )
+    print("|---|---|---|---|")
     for name, parts in designs.items():
         size = sum(mean[p] for p in parts) + (2 * mean["n_points"] if name[0] == "B" else 0)
-        print(f"| {name} | {size:.0f} | {size * rate / 1000:.0f} |")
+        print(f"| {name} | {size:.0f} | {size * rate / 1000:.0f} | {size * remote / 1000:.0f} |")
     print("(plus matches, search counts and pose, the same in each: see distributed_bench)")
 
 
