@@ -1,7 +1,8 @@
 """The map server's bookkeeping without a network: keyframe messages put straight
 into its inbox. A vehicle restarted under its name (a new epoch) numbers its
 keyframes from 1 again, and those of its dead process still in flight are dropped,
-also after the server itself restarted from disk."""
+also after the server itself restarted from disk. Epochs are random ids: the
+restarted process's may be the smaller one."""
 
 from __future__ import annotations
 
@@ -43,26 +44,26 @@ def test_a_restarted_vehicle_numbers_anew_and_its_dead_process_is_dropped(
 ) -> None:
     rng = np.random.default_rng(0)
     server = MapServer(tmp_path, NetConfig(mode="router"), SlamConfig())
-    start = msg.encode_keyframe("uav1", 0, candidate(1.0, -1, rng), epoch=100)
+    start = msg.encode_keyframe("uav1", 0, candidate(1.0, -1, rng), epoch=200)
     server._initialize(msg.INIT_KEY, start)
-    send(server, 1, 100, 2.0, rng)
+    send(server, 1, 200, 2.0, rng)
     assert server.process_batch() == 1 and server.acks == {"uav1": 1}
 
-    # The vehicle restarts (epoch 200): its keyframe 1 is new, not a duplicate of the
+    # The vehicle restarts (epoch 100): its keyframe 1 is new, not a duplicate of the
     # dead process's 1; the dead process's keyframe 2, still in flight, is dropped.
-    send(server, 1, 200, 3.0, rng)
-    send(server, 2, 100, 2.5, rng)
+    send(server, 1, 100, 3.0, rng)
+    send(server, 2, 200, 2.5, rng)
     assert server.process_batch() == 1
-    assert server.acks == {"uav1": 1} and server.epochs == {"uav1": 200}
+    assert server.acks == {"uav1": 1} and server.epochs == {"uav1": 100}
     v = server.vehicles["uav1"]
     assert (v.rejoins, v.stale_dropped, v.duplicates, v.keyframes_received) == (1, 1, 0, 3)
 
     # The server restarts from disk: the epoch and its numbering go on.
     server = MapServer(tmp_path, NetConfig(mode="router"), SlamConfig())
-    assert server.epochs == {"uav1": 200} and server.vehicles["uav1"].rejoins == 1
-    send(server, 1, 200, 3.0, rng)  # resent before the ack came: a duplicate
-    send(server, 3, 100, 2.7, rng)  # the dead process again
-    send(server, 2, 200, 4.0, rng)
+    assert server.epochs == {"uav1": 100} and server.vehicles["uav1"].rejoins == 1
+    send(server, 1, 100, 3.0, rng)  # resent before the ack came: a duplicate
+    send(server, 3, 200, 2.7, rng)  # the dead process again
+    send(server, 2, 100, 4.0, rng)
     assert server.process_batch() == 1
     v = server.vehicles["uav1"]
     assert (v.duplicates, v.stale_dropped, server.acks["uav1"]) == (1, 1, 2)

@@ -197,8 +197,8 @@ def encode_keyframe(
     depth_factor: float | None = None,
     epoch: int = 0,
 ) -> bytes:
-    """A KEYFRAME message (``seq`` counts the vehicle's keyframes from 1 within its
-    ``epoch``, the vehicle process's start; 0 for the map start) with the send time
+    """A KEYFRAME message (``seq`` counts the vehicle's keyframes from 1, 0 for the map
+    start, within its ``epoch``: the vehicle process's random id) with the send time
     for the delivery latency; the depth goes in units of 1/``depth_factor`` m (the
     camera's) when that is exact."""
     packed = _pack_images(candidate, ["image", "depth"], depth_factor)

@@ -7,10 +7,11 @@ A vehicle resends what is not acknowledged; numbers already acknowledged are
 dropped as duplicates, so a killed and restarted server (it continues from
 ``DIR/map.mavmap``) loses and duplicates nothing.
 
-Each vehicle process numbers its keyframes within its *epoch* (its start time in ns):
-a vehicle killed and restarted under the same name starts a new epoch at 1, and the
-candidates of the dead process still in flight (an older epoch) are dropped, so a
-new keyframe is never taken for a resent old one."""
+Each vehicle process numbers its keyframes within its *epoch* (a random id drawn at
+its start): a vehicle killed and restarted under the same name starts a new epoch at
+1, and the candidates of the dead process still in flight (an epoch seen before) are
+dropped, so a new keyframe is never taken for a resent old one. The order of the
+epochs is the order the server first saw them in: no vehicle clock is trusted."""
 
 from __future__ import annotations
 
@@ -36,6 +37,7 @@ from mavcore.slam.config import SlamConfig
 log = logging.getLogger("mavcore.net.server")
 
 MAP_FILE = "map.mavmap"
+MAX_PAST_EPOCHS = 64  # the dead processes of a vehicle whose late candidates are known
 STATUS_FILE = "status.yaml"
 
 
@@ -45,7 +47,7 @@ class VehicleStatus:
     keyframes_received: int = 0
     duplicates: int = 0
     rejoins: int = 0  # new epochs: the vehicle process restarted under its name
-    stale_dropped: int = 0  # candidates of an older epoch (a dead process) dropped
+    stale_dropped: int = 0  # candidates of an earlier epoch (a dead process) dropped
     alive: bool = False
     last_seen: float = 0.0
     stale_since: float | None = None
@@ -83,6 +85,7 @@ class MapServer:
         self.system: Any = None
         self.acks: dict[str, int] = {}
         self.epochs: dict[str, int] = {}  # the epoch the acks of each vehicle count in
+        self.past_epochs: dict[str, list[int]] = {}  # earlier ones, most recent last
         self.vehicles: dict[str, VehicleStatus] = {}
         self.update_seq = 0
         self.restarts = 0
@@ -103,6 +106,9 @@ class MapServer:
         self.system = _core.SlamSystem.load(str(path), self.config.to_core())
         self.acks = {str(k): int(v) for k, v in meta["acks"].items()}
         self.epochs = {str(k): int(v) for k, v in meta.get("epochs", {}).items()}
+        self.past_epochs = {
+            str(k): [int(e) for e in v] for k, v in meta.get("past_epochs", {}).items()
+        }
         self.vehicles = {
             str(name): VehicleStatus(
                 int(v["tracker"]), int(v["keyframes_received"]), rejoins=int(v.get("rejoins", 0))
@@ -120,6 +126,7 @@ class MapServer:
             "config": self.config.model_dump(mode="json"),
             "acks": self.acks,
             "epochs": self.epochs,
+            "past_epochs": self.past_epochs,
             "vehicles": {
                 n: {
                     "tracker": v.tracker,
@@ -261,18 +268,22 @@ class MapServer:
             self.planner.changed()
 
     def _enter_epoch(self, name: str, v: VehicleStatus, epoch: int) -> bool:
-        """False for a candidate of an older epoch than the vehicle's (a dead process);
-        a newer epoch (the vehicle restarted) starts its numbering again at 1."""
+        """False for a candidate of an epoch the vehicle had before (a dead process);
+        an epoch never seen (the vehicle restarted) starts its numbering again at 1."""
         current = self.epochs.get(name)
-        if current is not None and epoch < current:
+        if epoch == current:
+            return True
+        past = self.past_epochs.setdefault(name, [])
+        if epoch in past:
             v.stale_dropped += 1
             return False
-        if current is None or epoch > current:
-            if current is not None:
-                v.rejoins += 1
-                log.info("vehicle %s restarted (epoch %d): rejoins", name, epoch)
-            self.epochs[name] = epoch
-            self.acks[name] = 0
+        if current is not None:
+            past.append(current)
+            del past[:-MAX_PAST_EPOCHS]
+            v.rejoins += 1
+            log.info("vehicle %s restarted (epoch %d): rejoins", name, epoch)
+        self.epochs[name] = epoch
+        self.acks[name] = 0
         return True
 
     def _on_keyframe(self, key: str, payload: bytes) -> None:

@@ -4,13 +4,14 @@ keyframe candidates numbered 1, 2, ... and keeps each until the server acknowled
 it (the acknowledgement comes with the map that contains it); after the server comes
 back (its liveliness token reappears) or when an acknowledgement is overdue, it
 resends every unacknowledged candidate in order. The numbers count within the
-process's epoch (its start time): a vehicle restarted under its name starts again
+process's epoch (a random id): a vehicle restarted under its name starts again
 at 1 and joins the server's map by relocalization."""
 
 from __future__ import annotations
 
 import logging
 import queue
+import secrets
 import threading
 import time
 from collections import OrderedDict
@@ -83,7 +84,9 @@ class Vehicle:
         self._acked = threading.Condition(self._lock)
         self._unacked: OrderedDict[int, tuple[bytes, float]] = OrderedDict()  # seq: msg, sent
         self._next_seq = 1
-        self.epoch = time.time_ns()  # this process's numbering (see mavcore.net.server)
+        # This process's numbering (see mavcore.net.server); random, not a clock: a
+        # vehicle may boot with its clock anywhere.
+        self.epoch = secrets.randbits(62)
         self._applied_seq = -1
         self._server_alive = False
         self._inbox: queue.Queue[bytes | None] = queue.Queue()
