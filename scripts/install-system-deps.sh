@@ -7,6 +7,7 @@ packages=(
   python3 python3-venv python3-dev
   libeigen3-dev libopencv-dev libceres-dev liboctomap-dev libvisp-dev
   libgtest-dev libbenchmark-dev
+  openssl
 )
 missing=()
 for p in "${packages[@]}"; do

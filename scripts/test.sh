@@ -14,7 +14,9 @@ echo "== quality gates (scripts/lint.sh) =="
 MAVCORE_VENV="$venv" bash scripts/lint.sh || status=1
 # The sanitizer trees: optimized, with line tables only (-g1: function names and lines
 # in the reports, without the full debug information that slows the compile).
-sanitizer_build=(-DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O2 -g1 -DNDEBUG")
+# Unity builds (as the install's, see pyproject.toml): 6 sources per translation unit.
+sanitizer_build=(-DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O2 -g1 -DNDEBUG"
+                 -DCMAKE_UNITY_BUILD=ON -DCMAKE_UNITY_BUILD_BATCH_SIZE=6)
 echo "== C++ tests (ctest) under AddressSanitizer + UndefinedBehaviorSanitizer =="
 # Every gtest binary in its own tree (the install's build/release has no tests: the
 # C++ tests are compiled once, instrumented); any report fails the test (no

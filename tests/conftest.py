@@ -62,13 +62,33 @@ def _generate(root: Path, name: str, noise: bool) -> Path:
     )
 
 
+def _generated_once(tmp_path_factory: pytest.TempPathFactory, name: str, noise: bool) -> Path:
+    """The sequence rendered once per test run, not once per xdist worker: the first
+    worker that needs it renders it into the run's shared temporary folder under a
+    file lock; the others wait for the lock and reuse it."""
+    import fcntl
+
+    root = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        root = root.parent  # pytest-N/, shared by the workers' popen-gwK/ folders
+    folder = root / "generated-sequences"
+    folder.mkdir(exist_ok=True)
+    with open(folder / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        done = folder / f"{name}.done"
+        if not done.exists():
+            _generate(folder, name, noise)
+            done.touch()
+    return folder / name
+
+
 @pytest.fixture(scope="session")
 def xyz_clean(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Exact images and depth."""
-    return _generate(tmp_path_factory.mktemp("slam"), "xyz_clean", noise=False)
+    return _generated_once(tmp_path_factory, "xyz_clean", noise=False)
 
 
 @pytest.fixture(scope="session")
 def xyz_noisy(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Kinect depth noise, image noise and optics blur."""
-    return _generate(tmp_path_factory.mktemp("slam"), "xyz_noisy", noise=True)
+    return _generated_once(tmp_path_factory, "xyz_noisy", noise=True)
