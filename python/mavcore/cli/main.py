@@ -32,6 +32,7 @@ def _register() -> None:
     from mavcore.fusion import cli as fusion_cli
     from mavcore.mapping import cli as mapping_cli
     from mavcore.net import cli as net_cli
+    from mavcore.reproduce import cli as reproduce_cli
     from mavcore.servo import cli as servo_cli
     from mavcore.slam import cli as slam_cli
     from mavcore.slam import vehicles as vehicles_cli
@@ -50,6 +51,7 @@ def _register() -> None:
         fusion_cli,
         supervisor_cli,
         demo,
+        reproduce_cli,
         config_commands,
     ):
         module.register(app, scenario_app)

@@ -176,18 +176,23 @@ def run_experiment(
 
 
 def run_cooperative(
-    out: Path, seeds: list[int], setup: CooperativeSetup | None = None, progress: bool = True
+    out: Path,
+    seeds: list[int],
+    setup: CooperativeSetup | None = None,
+    progress: bool = True,
+    experiments: tuple[str, ...] = EXPERIMENTS,
 ) -> list[dict[str, Any]]:
-    """Every experiment for every seed; writes ``runs.csv`` (one row per run and vehicle),
-    ``table_3_3.md``/``.csv`` (seed means beside the thesis) and ``fig_3_10.png``."""
+    """Every experiment (of ``experiments``) for every seed; writes ``runs.csv`` (one row
+    per run and vehicle), ``table_3_3.md``/``.csv`` (seed means beside the thesis) and
+    ``fig_3_10.png``."""
     from mavcore.report import progress_bar
 
     setup = setup or CooperativeSetup()
     rows: list[dict[str, Any]] = []
     with progress_bar(progress) as bar:
-        task = bar.add_task("scenario cooperative", total=len(seeds) * len(EXPERIMENTS))
+        task = bar.add_task("scenario cooperative", total=len(seeds) * len(experiments))
         for seed in seeds:
-            for name in EXPERIMENTS:
+            for name in experiments:
                 bar.update(task, description=f"cooperative seed {seed} {name}")
                 folder = generate_experiment(name, seed, out / "data", setup)
                 rows += run_experiment(name, folder, out / f"seed-{seed:03d}", seed)
@@ -197,7 +202,7 @@ def run_cooperative(
     full = [{k: r.get(k) for k in keys} for r in rows]
     TableData.from_dicts("runs", "every run, one row per vehicle", full, ".4g").write(out)
     table_3_3(rows).write(out)
-    plot_fig_3_10(out / f"seed-{seeds[0]:03d}", out / "fig_3_10.png")
+    plot_fig_3_10(out / f"seed-{seeds[0]:03d}", out / "fig_3_10.png", experiments)
     return rows
 
 
@@ -240,7 +245,7 @@ def table_3_3(rows: list[dict[str, Any]]) -> TableData:
     )
 
 
-def plot_fig_3_10(seed_dir: Path, path: Path) -> Path:
+def plot_fig_3_10(seed_dir: Path, path: Path, experiments: tuple[str, ...] = EXPERIMENTS) -> Path:
     """Fig 3.10: a top view per experiment of both vehicles (continuous depth), the
     tracked positions over the ground truth."""
     from mavcore.io.trajectory import read_tum_trajectory
@@ -249,7 +254,7 @@ def plot_fig_3_10(seed_dir: Path, path: Path) -> Path:
     plt = pyplot()
     fig, axes = plt.subplots(2, 2, figsize=(11, 10))
     data = seed_dir.parent / "data" / seed_dir.name
-    for ax, name in zip(axes.flat, EXPERIMENTS):
+    for ax, name in zip(axes.flat, experiments):
         gts: list[Trajectory] = []
         trajs: list[Trajectory] = []
         for v in range(2):

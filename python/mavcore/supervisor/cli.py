@@ -34,54 +34,28 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
     ) -> None:
         """Table 3.5: 4x4x3 m room, Tests 1 and 2, hidden obstacle found by the camera."""
         from mavcore.supervisor.report import (
+            TABLE_3_5_COLUMNS,
             metrics,
-            plot_paths,
-            run_row,
-            stats,
+            plot_room_test,
+            table_3_5_rows,
             write_runs_csv,
             write_table,
             write_yaml,
         )
-        from mavcore.supervisor.scenarios import ROOM_TESTS, THESIS_TABLE_3_5, run_replan
+        from mavcore.supervisor.scenarios import run_replan
 
         out.mkdir(parents=True, exist_ok=True)
         rows, all_metrics, every = [], {}, []
         for test in (1, 2):
             jobs = [(test, seed + k, planner) for k in range(runs)]
             res = _run_all(f"Test {test}", jobs, run_replan, not no_progress)
-            per = [run_row(r) for r in res]
-            for q in ("T_p", "T_r", "T_e", "L_p", "N_r"):
-                ours = stats([p[q] for p in per])
-                theirs = THESIS_TABLE_3_5[test].get(q, (None,) * 4)
-                rows.append([f"Test {test}", q, *theirs, *ours])
+            rows += table_3_5_rows(test, res)
             write_runs_csv(out, res, [f"test{test}_seed{seed + k}" for k in range(runs)])
             (out / "runs.csv").rename(out / f"runs_test{test}.csv")
             all_metrics[f"test{test}"] = metrics(res)
             every += res
-            (ox, oy), (sx, sy, _) = ROOM_TESTS[test]["obstacle"]
-            sh = res[0].extra["obstacle_shift_m"]
-            rect = [
-                (ox + sh[0] - sx / 2, oy + sh[1] - sy / 2, ox + sh[0] + sx / 2, oy + sh[1] + sy / 2)
-            ]
-            plot_paths(
-                out / f"paths_test{test}.png",
-                res[0],
-                f"Test {test}: planned and executed (seed {seed})",
-                rect,
-                (0, 4, 0, 4),
-            )
-        cols = [
-            "test",
-            "quantity",
-            "thesis mean",
-            "thesis std",
-            "thesis max",
-            "thesis min",
-            "ours mean",
-            "ours std",
-            "ours max",
-            "ours min",
-        ]
+            plot_room_test(out / f"paths_test{test}.png", test, res[0], seed)
+        cols = TABLE_3_5_COLUMNS
         md = write_table(
             out,
             "table_3_5",
@@ -105,10 +79,10 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
     ) -> None:
         """Table 3.6: 100x100x50 m, 4 / 9 obstacles, visibility horizon 15 / 25 m."""
         from mavcore.supervisor.report import (
+            TABLE_3_6_COLUMNS,
             metrics,
-            plot_paths,
-            run_row,
-            stats,
+            plot_wide_area_case,
+            table_3_6_rows,
             write_runs_csv,
             write_table,
             write_yaml,
@@ -126,23 +100,13 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
                 run_wide_area,
                 not no_progress,
             )
-            per = [run_row(r) for r in res]
-            for q in ("T_p", "T_r", "T_e", "L_p", "N_r"):
-                m, s, _, _ = stats([p[q] for p in per])
-                rows.append([case, q, *THESIS_TABLE_3_6[case][q], m, s])
+            rows += table_3_6_rows(case, res)
             write_runs_csv(out, res, [f"{case}_seed{seed + k}" for k in range(runs)])
             (out / "runs.csv").rename(out / f"runs_{case}.csv")
             all_metrics[case] = metrics(res)
             every += res
-            boxes = res[0].extra["boxes"]
-            plot_paths(
-                out / f"paths_{case}.png",
-                res[0],
-                f"{case}: planned and executed",
-                boxes[:, [0, 1, 3, 4]],
-                (0, 100, 0, 100),
-            )
-        cols = ["case", "quantity", "thesis mean", "thesis std", "ours mean", "ours std"]
+            plot_wide_area_case(out / f"paths_{case}.png", case, res[0])
+        cols = TABLE_3_6_COLUMNS
         md = write_table(
             out,
             "table_3_6",

@@ -156,3 +156,62 @@ def plot_paths(path: Path, result: RunResult, title: str, obstacles=None, extent
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+QUANTITIES = ("T_p", "T_r", "T_e", "L_p", "N_r")
+TABLE_3_5_COLUMNS = [
+    "test",
+    "quantity",
+    "thesis mean",
+    "thesis std",
+    "thesis max",
+    "thesis min",
+    "ours mean",
+    "ours std",
+    "ours max",
+    "ours min",
+]
+TABLE_3_6_COLUMNS = ["case", "quantity", "thesis mean", "thesis std", "ours mean", "ours std"]
+
+
+def table_3_5_rows(test: int, results: Sequence[RunResult]) -> list[list]:
+    """Table 3.5 rows of one room test: the thesis' mean, std, max, min beside ours."""
+    from mavcore.supervisor.scenarios import THESIS_TABLE_3_5
+
+    per = [run_row(r) for r in results]
+    rows = []
+    for q in QUANTITIES:
+        theirs = THESIS_TABLE_3_5[test].get(q, (None,) * 4)
+        rows.append([f"Test {test}", q, *theirs, *stats([p[q] for p in per])])
+    return rows
+
+
+def table_3_6_rows(case: str, results: Sequence[RunResult]) -> list[list]:
+    """Table 3.6 rows of one wide-area case: the thesis' mean and std beside ours."""
+    from mavcore.supervisor.scenarios import THESIS_TABLE_3_6
+
+    per = [run_row(r) for r in results]
+    rows = []
+    for q in QUANTITIES:
+        m, s, _, _ = stats([p[q] for p in per])
+        rows.append([case, q, *THESIS_TABLE_3_6[case][q], m, s])
+    return rows
+
+
+def plot_room_test(path: Path, test: int, result: RunResult, seed: int) -> Path:
+    """Top view of a Table 3.5 run in the 4x4 m room with its (shifted) hidden obstacle."""
+    from mavcore.supervisor.scenarios import ROOM_TESTS
+
+    (ox, oy), (sx, sy, _) = ROOM_TESTS[test]["obstacle"]
+    sh = result.extra["obstacle_shift_m"]
+    rect = [(ox + sh[0] - sx / 2, oy + sh[1] - sy / 2, ox + sh[0] + sx / 2, oy + sh[1] + sy / 2)]
+    title = f"Test {test}: planned and executed (seed {seed})"
+    return plot_paths(path, result, title, rect, (0, 4, 0, 4))
+
+
+def plot_wide_area_case(path: Path, case: str, result: RunResult) -> Path:
+    """Top view of a Table 3.6 run in the 100x100 m world with its boxes."""
+    boxes = result.extra["boxes"]
+    return plot_paths(
+        path, result, f"{case}: planned and executed", boxes[:, [0, 1, 3, 4]], (0, 100, 0, 100)
+    )

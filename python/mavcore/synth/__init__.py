@@ -22,6 +22,7 @@ from mavcore.synth.render import render_depth, render_rgbd
 from mavcore.synth.scene import Box, Cylinder, Material, RayHits, Scene, TexturedPlane
 from mavcore.synth.sequence import (
     SynthConfig,
+    cached_sequence,
     default_sequence,
     generate_sequence,
     load_scene,
@@ -49,6 +50,7 @@ __all__ = [
     "Sine",
     "SynthConfig",
     "TexturedPlane",
+    "cached_sequence",
     "default_sequence",
     "generate_sequence",
     "get_preset",

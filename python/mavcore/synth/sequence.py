@@ -656,6 +656,13 @@ def default_sequence(progress: bool = True, recipe: str | Path | None = None) ->
     """The embedded default sequence: rendered once from ``data/default_sequence.yaml``
     into :func:`mavcore.paths.cache_dir` (keyed by the recipe's hash) and reused."""
     config, _ = read_recipe_file(recipe if recipe is not None else default_recipe_path())
+    return cached_sequence(config, progress)
+
+
+def cached_sequence(config: SynthConfig, progress: bool = True) -> Path:
+    """The sequence of ``config``, rendered once into :func:`mavcore.paths.cache_dir`
+    (keyed by the recipe's hash, so a changed preset or generator renders anew) and
+    reused."""
     target = cache_dir() / "synth" / f"{config.preset}-{config.digest()}"
     if (target / RECIPE_FILE).is_file():
         return target
