@@ -7,6 +7,8 @@ packages=(
   python3 python3-venv python3-dev
   libeigen3-dev libopencv-dev libceres-dev liboctomap-dev libvisp-dev
   libgtest-dev libbenchmark-dev
+  # mavcore reproduce: the report's test renders index.html in headless chromium.
+  chromium
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -51,6 +51,22 @@ def pyplot() -> ModuleType:
     return plt
 
 
+def plain(x: Any) -> Any:
+    """``x`` with numpy scalars and arrays as Python numbers and lists, recursively
+    through dicts, lists and tuples (for YAML and JSON)."""
+    import numpy as np
+
+    if isinstance(x, dict):
+        return {k: plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [plain(v) for v in x]
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    return x
+
+
 def format_value(value: Any, float_format: str = ".4f") -> str:
     """A metric as a table cell: floats with ``float_format``, None as '-'."""
     if value is None:
@@ -129,4 +145,4 @@ class TableData:
         return table
 
 
-__all__ = ["TableData", "format_value", "metrics_table", "progress_bar", "pyplot"]
+__all__ = ["TableData", "format_value", "metrics_table", "plain", "progress_bar", "pyplot"]

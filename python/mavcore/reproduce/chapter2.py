@@ -94,11 +94,16 @@ def corridor(ctx: ItemContext) -> ItemOutput:
 def servo(ctx: ItemContext) -> ItemOutput:
     """Fig 2.16 (hover from an initial image error) and Figs 2.17-2.18 (the swoop)."""
     from mavcore.servo.report import write_outputs
-    from mavcore.servo.scenarios import ServoScenarioConfig, build_trajectory, run_scenario
+    from mavcore.servo.scenarios import (
+        ScenarioName,
+        ServoScenarioConfig,
+        build_trajectory,
+        run_scenario,
+    )
 
     out = ItemOutput()
     metrics: dict[str, dict[str, Any]] = {}
-    names = ("hover", "swoop")
+    names: tuple[ScenarioName, ...] = ("hover", "swoop")
     for k, name in enumerate(names):
         tracker = ctx.params["tracker"] and name == "swoop"
         cfg = ServoScenarioConfig(tracker=tracker)

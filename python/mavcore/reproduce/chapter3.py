@@ -92,9 +92,9 @@ def slam_tables(ctx: ItemContext) -> ItemOutput:
             + [format_value(r[m].get("ate_rmse_m")) for m in ("rgbd", "mono")]
             + [format_value(red, ".0f")]
         )
-        for mode, m in r.items():
+        for mode, run in r.items():
             for key in ("ate_rmse_m", "rpe_1s_unscaled_m", "tracked_fraction", "frames_per_second"):
-                out.values[f"{label}.{mode}.{key}"] = m.get(key)
+                out.values[f"{label}.{mode}.{key}"] = run.get(key)
     avg_31, avg_32 = _mean(red_31), _mean(red_32)
     rows_31.append(["avg. reduction", "", "", format_value(avg_31, ".0f")])
     rows_32.append(["avg. reduction", "", "", "", "", format_value(avg_32, ".0f")])
@@ -137,19 +137,21 @@ def slam_tables(ctx: ItemContext) -> ItemOutput:
 
 def cooperative(ctx: ItemContext) -> ItemOutput:
     """Table 3.3 and Fig 3.10: two vehicles, one map (generated flights coop_a-d)."""
+    from mavcore.camera import PinholeCamera
     from mavcore.paths import cache_dir
     from mavcore.slam.cooperative import CooperativeSetup, run_cooperative, table_3_3
 
     # The rendered flights and per-run folders stay in the cache (re-used while their
     # recipe is unchanged); the report keeps the tables and the figure.
-    work = cache_dir() / "reproduce-work" / f"cooperative-{ctx.params['frames']}"
+    scale = ctx.params["camera_scale"]
+    work = cache_dir() / "reproduce-work" / f"cooperative-{ctx.params['frames']}-{scale:g}"
     shutil.rmtree(work / "seed-000", ignore_errors=True)  # runs of another selection
     seeds = list(range(ctx.params["seeds"]))
-    ctx.advance(0.0, f"{len(seeds)} seed(s) x 4 experiments")
     experiments = tuple(ctx.params["experiments"])
-    rows = run_cooperative(
-        work, seeds, CooperativeSetup(frames=ctx.params["frames"]), False, experiments
-    )
+    ctx.advance(0.0, f"{len(seeds)} seed(s) x {len(experiments)} experiment(s)")
+    camera = PinholeCamera.preset("ros_default").scaled(scale)
+    setup = CooperativeSetup(frames=ctx.params["frames"], camera=camera)
+    rows = run_cooperative(work, seeds, setup, False, experiments, ctx.params["alone"])
     for name in ("table_3_3.md", "table_3_3.csv", "runs.csv", "runs.md", "fig_3_10.png"):
         if (work / name).is_file():
             shutil.copy2(work / name, ctx.out / name)
@@ -168,7 +170,8 @@ def cooperative(ctx: ItemContext) -> ItemOutput:
         },
         notes=[
             f"generated flights {', '.join(experiments)}, {ctx.params['frames']} frames at "
-            f"15 Hz, 320x240, seeds {seeds}; the thesis flew two Hummingbirds with an Xtion"
+            f"15 Hz, {camera.width}x{camera.height}, seeds {seeds}; the thesis flew two "
+            "Hummingbirds with an ASUS Xtion"
         ],
     )
 
@@ -197,7 +200,7 @@ def real_slam(ctx: ItemContext) -> ItemOutput:
         figures.append(str(paths["picture"].relative_to(ctx.out)))
         metrics.update({f"map_{k}": v for k, v in builder.stats.as_dict().items()})
         # The map files are large; the report keeps the picture and the counts.
-        for name in ("dense", "sparse", "occupancy"):
+        for name in ("dense", "sparse", "occupancy", "cubes"):
             if name in paths:
                 paths[name].unlink()
     keys = [
@@ -224,15 +227,20 @@ def real_slam(ctx: ItemContext) -> ItemOutput:
     )
 
 
+def _planning_values(prefix: str, results: list[Any]) -> dict[str, Any]:
+    """The claims' numbers of one test or case: the mean of each thesis quantity and the
+    metrics.yaml fields of its runs."""
+    from mavcore.supervisor.report import metrics, run_row
+
+    per = [run_row(r) for r in results]
+    values = {f"{prefix}.{q}_mean": float(np.mean([p[q] for p in per])) for q in per[0]}
+    values.update({f"{prefix}.{k}": v for k, v in metrics(results).items()})
+    return values
+
+
 def replan(ctx: ItemContext) -> ItemOutput:
     """Table 3.5: the 4x4x3 m room, Tests 1 and 2, a hidden obstacle found by the camera."""
-    from mavcore.supervisor.report import (
-        TABLE_3_5_COLUMNS,
-        metrics,
-        plot_room_test,
-        run_row,
-        table_3_5_rows,
-    )
+    from mavcore.supervisor.report import TABLE_3_5_COLUMNS, plot_room_test, table_3_5_rows
     from mavcore.supervisor.scenarios import run_replan
 
     runs = ctx.params["runs"]
@@ -246,11 +254,7 @@ def replan(ctx: ItemContext) -> ItemOutput:
         rows += table_3_5_rows(test, res)
         plot_room_test(ctx.out / f"paths_test{test}.png", test, res[0], 0)
         out.figures.append(f"paths_test{test}.png")
-        per = [run_row(r) for r in res]
-        for q in per[0]:
-            out.values[f"test{test}.{q}_mean"] = float(np.mean([p[q] for p in per]))
-        for key, value in metrics(res).items():
-            out.values[f"test{test}.{key}"] = value
+        out.values.update(_planning_values(f"test{test}", res))
     cells = [[format_value(v, ".3f") for v in row] for row in rows]
     out.tables.append(
         TableData(
@@ -267,9 +271,7 @@ def wide_area(ctx: ItemContext) -> ItemOutput:
     """Table 3.6: the 100x100x50 m world, 4 / 9 obstacles, visibility 15 / 25 m."""
     from mavcore.supervisor.report import (
         TABLE_3_6_COLUMNS,
-        metrics,
         plot_wide_area_case,
-        run_row,
         table_3_6_rows,
     )
     from mavcore.supervisor.scenarios import THESIS_TABLE_3_6, run_wide_area
@@ -287,11 +289,7 @@ def wide_area(ctx: ItemContext) -> ItemOutput:
         if c == 0:
             plot_wide_area_case(ctx.out / f"paths_{case}.png", case, res[0])
             out.figures.append(f"paths_{case}.png")
-        per = [run_row(r) for r in res]
-        for q in per[0]:
-            out.values[f"{case}.{q}_mean"] = float(np.mean([p[q] for p in per]))
-        for key, value in metrics(res).items():
-            out.values[f"{case}.{key}"] = value
+        out.values.update(_planning_values(case, res))
     cells = [[format_value(v, ".3f") for v in row] for row in rows]
     out.tables.append(
         TableData(

@@ -197,7 +197,7 @@ def law_mean(method: str) -> Callable[[Values], float]:
     return lambda v: sum(v[f"{law}.{method}"] for law in thesis.LAWS) / len(thesis.LAWS)
 
 
-def _thesis_reduction(table: dict[str, tuple[float, ...]], better: str, worse: str) -> float:
+def _thesis_reduction(table: Mapping[str, tuple[float, ...]], better: str, worse: str) -> float:
     """The thesis' own reduction (percent), averaged over the time laws of its table."""
     pairs = zip(table[better], table[worse])
     gains = [100.0 * (1.0 - b / w) for b, w in pairs]

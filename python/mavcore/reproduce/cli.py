@@ -32,6 +32,9 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
             help="open index.html in headless chromium (when installed): check that every "
             "figure loads, save screenshot.png",
         ),
+        jobs: int = typer.Option(
+            2, "--jobs", "-j", min=1, help="items run at a time (worker processes)"
+        ),
         no_progress: bool = no_progress_option(),
     ) -> None:
         """Regenerate the thesis' tables and figures (Figs 2.5, 2.8-2.12, 2.16-2.18,
@@ -56,6 +59,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
             use_cache=not no_cache,
             progress=not no_progress,
             data=shared_data_dir(),
+            jobs=jobs,
         )
         console = Console()
         rows = [
@@ -72,4 +76,7 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
                 f"{check.claim_rows} claim rows rendered; screenshot {check.screenshot}"
             )
         mode = "quick" if quick else "full"
-        console.print(f"{mode} reproduction: {repro.seconds:.1f} s; report {out / 'index.html'}")
+        console.print(
+            f"{mode} reproduction: {repro.seconds:.1f} s wall ({jobs} job(s)); "
+            f"report {out / 'index.html'}"
+        )

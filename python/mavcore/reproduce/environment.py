@@ -55,7 +55,7 @@ def git_commit() -> dict[str, Any]:
 def environment() -> dict[str, Any]:
     import mavcore
 
-    versions = {}
+    versions: dict[str, str | None] = {}
     for name in PACKAGES:
         try:
             versions[name] = metadata.version(name)

@@ -83,8 +83,21 @@ ITEMS: list[Item] = [
         "slam",
         ("Table 3.3", "Fig 3.10"),
         chapter3.cooperative,
-        quick={"seeds": 1, "frames": 210, "experiments": ["coop_a"]},
-        full={"seeds": 3, "frames": 210, "experiments": ["coop_a", "coop_b", "coop_c", "coop_d"]},
+        # quick: flight (a) at 160x120, without the vehicles tracked alone
+        quick={
+            "seeds": 1,
+            "frames": 210,
+            "experiments": ["coop_a"],
+            "camera_scale": 0.25,
+            "alone": False,
+        },
+        full={
+            "seeds": 3,
+            "frames": 210,
+            "experiments": ["coop_a", "coop_b", "coop_c", "coop_d"],
+            "camera_scale": 0.5,
+            "alone": True,
+        },
         sources=("slam", "synth", "eval", "io"),
         uses_core=True,
     ),

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from mavcore.report import TableData
+from mavcore.report import TableData, plain
 
 #: What happened to an item in a reproduction run.
 Status = Literal["regenerated", "cached", "not built yet", "no data", "failed"]
@@ -26,7 +26,7 @@ class ItemContext:
     params: dict[str, Any]
     out: Path
     data: Path | None
-    advance: Callable[[float, str], None] = lambda fraction, note="": None
+    advance: Callable[[float, str], None] = field(default=lambda fraction, note: None)
 
 
 @dataclass
@@ -49,7 +49,7 @@ class ItemOutput:
                 for t in self.tables
             ],
             "figures": list(self.figures),
-            "values": plain(self.values),
+            "values": {str(k): v for k, v in plain(self.values).items()},
             "notes": list(self.notes),
             "status": self.status,
         }
@@ -58,21 +58,6 @@ class ItemOutput:
     def from_json(cls, data: dict[str, Any]) -> ItemOutput:
         tables = [TableData(t["name"], t["title"], t["header"], t["rows"]) for t in data["tables"]]
         return cls(tables, data["figures"], data["values"], data["notes"], data["status"])
-
-
-def plain(x: Any) -> Any:
-    """``x`` with numpy scalars and arrays as Python numbers and lists (JSON, YAML)."""
-    import numpy as np
-
-    if isinstance(x, dict):
-        return {str(k): plain(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [plain(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    if isinstance(x, np.generic):
-        return x.item()
-    return x
 
 
 Runner = Callable[[ItemContext], ItemOutput]

@@ -75,7 +75,8 @@ def report_markdown(data: dict[str, Any]) -> str:
     lines = [
         "# mavcore: reproduction of the thesis' tables and figures",
         "",
-        f"Mode **{data['mode']}**, {data['seconds']} s wall on {env['host']} "
+        f"Mode **{data['mode']}**, {data['seconds']} s wall ({data['jobs']} job(s), "
+        f"{data['cpu_seconds']} CPU-s) on {env['host']} "
         f"({env['cpu']}, {env['cpus']} CPUs, load {env['load_average_1_5_15']}), "
         f"{env['date_utc']} UTC; mavcore {env['mavcore']}, commit {git['commit']}"
         + (" (uncommitted changes)" if git["dirty"] else ""),

@@ -78,12 +78,17 @@ class Reproduction:
     environment: dict[str, Any]
     seconds: float
     only: list[str] = field(default_factory=list)
+    jobs: int = 1
+    #: CPU seconds of this process and its finished children (the worker processes).
+    cpu_seconds: float | None = None
 
     def to_json(self) -> dict[str, Any]:
         return {
             "mode": "quick" if self.quick else "full",
             "only": self.only,
             "seconds": round(self.seconds, 1),
+            "jobs": self.jobs,
+            "cpu_seconds": None if self.cpu_seconds is None else round(self.cpu_seconds, 1),
             "environment": self.environment,
             "items": [r.to_json() for r in self.records],
             "claims": [c.to_json() for c in self.claims],
@@ -154,6 +159,81 @@ def run_item(
     return ItemRecord(item, params, status, output, key, seconds, seconds)
 
 
+def _cpu_seconds() -> float:
+    import resource
+
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
+class _QueueAdvance:
+    """An item's progress callback in a worker process: (item id, fraction, note) onto
+    the parent's queue (picklable, unlike a closure over the display)."""
+
+    def __init__(self, queue: Any, item_id: str) -> None:
+        self.queue, self.item_id = queue, item_id
+
+    def __call__(self, fraction: float, note: str = "") -> None:
+        self.queue.put((self.item_id, fraction, note))
+
+
+def _run_items(
+    chosen: list[Item],
+    quick: bool,
+    out: Path,
+    data: Path | None,
+    use_cache: bool,
+    jobs: int,
+    on_start: Any,
+    on_advance: Any,
+    on_done: Any,
+) -> list[ItemRecord]:
+    """Every item, one after the other (``jobs`` 1) or in ``jobs`` worker processes
+    (spawned: a fresh interpreter each, no state shared with the display's threads)."""
+    if jobs <= 1 or len(chosen) <= 1:
+        records = []
+        for item in chosen:
+            on_start(item.id)
+            record = run_item(
+                item, quick, out, data, use_cache, lambda f, n="", i=item.id: on_advance(i, f, n)
+            )
+            on_done(record)
+            records.append(record)
+        return records
+    import multiprocessing
+    import queue as queue_module
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    context = multiprocessing.get_context("spawn")
+    done: dict[str, ItemRecord] = {}
+    with context.Manager() as manager, ProcessPoolExecutor(jobs, mp_context=context) as pool:
+        updates = manager.Queue()
+        pending = {
+            pool.submit(
+                run_item, item, quick, out, data, use_cache, _QueueAdvance(updates, item.id)
+            )
+            for item in chosen
+        }
+        started: set[str] = set()
+        while pending:
+            finished, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+            while True:
+                try:
+                    item_id, fraction, note = updates.get_nowait()
+                except queue_module.Empty:
+                    break
+                if item_id not in started:
+                    started.add(item_id)
+                    on_start(item_id)
+                on_advance(item_id, fraction, note)
+            for future in finished:
+                record = future.result()
+                done[record.item.id] = record
+                on_done(record)
+    return [done[i.id] for i in chosen]
+
+
 def reproduce(
     out: Path,
     items: list[Item],
@@ -162,9 +242,11 @@ def reproduce(
     use_cache: bool = True,
     progress: bool = True,
     data: Path | None = None,
+    jobs: int = 1,
 ) -> Reproduction:
-    """Run the selected items with a progress line each, check the claims and write
-    the reports into ``out``."""
+    """Run the selected items (``jobs`` at a time, in worker processes when more than
+    one) with a progress line each, check the claims and write the reports into
+    ``out``."""
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn, TimeElapsedColumn
 
@@ -172,8 +254,7 @@ def reproduce(
 
     chosen = select(items, only)
     out.mkdir(parents=True, exist_ok=True)
-    start = time.perf_counter()
-    records: list[ItemRecord] = []
+    start, cpu_start = time.perf_counter(), _cpu_seconds()
     # The display writes to the terminal the command started with: the items' own
     # output is redirected to their logs while they run.
     console = Console(file=sys.stdout)
@@ -184,6 +265,7 @@ def reproduce(
         TimeElapsedColumn(),
         TextColumn("{task.fields[note]}"),
     )
+    titles = {i.id: i.title for i in chosen}
     with Progress(
         *columns,
         console=console,
@@ -191,20 +273,29 @@ def reproduce(
         redirect_stdout=False,
         redirect_stderr=False,
     ) as bar:
-        tasks = {i.id: bar.add_task(i.id, total=1.0, item=i.id, note="waiting") for i in chosen}
-        for item in chosen:
-            task = tasks[item.id]
+        tasks = {
+            i.id: bar.add_task(i.id, total=1.0, item=i.id, note="waiting", start=False)
+            for i in chosen
+        }
+
+        def on_start(item_id: str) -> None:
+            bar.start_task(tasks[item_id])
+            bar.update(tasks[item_id], note=titles[item_id])
+
+        def on_advance(item_id: str, fraction: float, note: str) -> None:
+            completed = min(max(fraction, 0.0), 1.0)
+            bar.update(tasks[item_id], completed=completed, note=note or titles[item_id])
+
+        def on_done(record: ItemRecord) -> None:
+            task = tasks[record.item.id]
             bar.start_task(task)
-            bar.update(task, note=f"{item.title}")
-
-            def advance(fraction: float, note: str = "", task: Any = task, item: Item = item):
-                bar.update(task, completed=min(max(fraction, 0.0), 1.0), note=note or item.title)
-
-            record = run_item(item, quick, out, data, use_cache, advance)
-            records.append(record)
             verdict = record.status + (f": {record.error}" if record.error else "")
             bar.update(task, completed=1.0, note=f"{verdict} ({record.seconds:.1f} s)")
             bar.stop_task(task)
+
+        records = _run_items(
+            chosen, quick, out, data, use_cache, jobs, on_start, on_advance, on_done
+        )
     results = {
         r.item.id: (r.status, None if r.output is None else r.output.values) for r in records
     }
@@ -216,6 +307,8 @@ def reproduce(
         environment(),
         time.perf_counter() - start,
         list(only or []),
+        jobs,
+        _cpu_seconds() - cpu_start,
     )
     write_reports(repro)
     return repro

@@ -4,6 +4,8 @@ them already (Tables 3.3, 3.5 and 3.6 are in :mod:`mavcore.slam.cooperative` and
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 from mavcore.report import TableData, format_value
 
 #: Table 3.1: RMSE of the translational RPE (m/s), RGB only and RGB+Depth.
@@ -74,7 +76,7 @@ def table_3_2() -> TableData:
     )
 
 
-def _law_table(name: str, title: str, table: dict[str, tuple[float, ...]]) -> TableData:
+def _law_table(name: str, title: str, table: Mapping[str, tuple[float, ...]]) -> TableData:
     labels = {"vision": "Vision error [m]", "pareto": "Estimation error [m]"}
     if "sckf" in table:
         labels = {"pareto": "Proposed method [m]", "sckf": "Sto. Clo. KF [m]"}

@@ -181,10 +181,11 @@ def run_cooperative(
     setup: CooperativeSetup | None = None,
     progress: bool = True,
     experiments: tuple[str, ...] = EXPERIMENTS,
+    alone: bool = True,
 ) -> list[dict[str, Any]]:
     """Every experiment (of ``experiments``) for every seed; writes ``runs.csv`` (one row
     per run and vehicle), ``table_3_3.md``/``.csv`` (seed means beside the thesis) and
-    ``fig_3_10.png``."""
+    ``fig_3_10.png``. ``alone``: also track each vehicle alone (the "alone" column)."""
     from mavcore.report import progress_bar
 
     setup = setup or CooperativeSetup()
@@ -195,7 +196,7 @@ def run_cooperative(
             for name in experiments:
                 bar.update(task, description=f"cooperative seed {seed} {name}")
                 folder = generate_experiment(name, seed, out / "data", setup)
-                rows += run_experiment(name, folder, out / f"seed-{seed:03d}", seed)
+                rows += run_experiment(name, folder, out / f"seed-{seed:03d}", seed, alone)
                 bar.advance(task)
     # Vehicle 2's rows have the joining columns too: one header for all.
     keys = list(dict.fromkeys(k for r in rows for k in r))

@@ -56,16 +56,7 @@ def metrics(results: Sequence[RunResult], **extra) -> dict:
 def write_yaml(path: Path, data: dict) -> None:
     import yaml
 
-    def plain(x):
-        if isinstance(x, dict):
-            return {k: plain(v) for k, v in x.items()}
-        if isinstance(x, (list, tuple)):
-            return [plain(v) for v in x]
-        if isinstance(x, np.generic):
-            return x.item()
-        if isinstance(x, np.ndarray):
-            return x.tolist()
-        return x
+    from mavcore.report import plain
 
     path.write_text(yaml.safe_dump(plain(data), sort_keys=False))
 
