@@ -8,6 +8,8 @@ from mavcore.reproduce import chapter2, chapter3, chapter4, thesis
 from mavcore.reproduce.registry import Item
 
 SEVEN_SCENES = "7scenes/redkitchen_frames_000-499"
+#: The thesis' own Tables 3.1-3.2 sequence (the shared data has a 3-frame excerpt only).
+TUM_FR1_XYZ = "tum/rgbd_dataset_freiburg1_xyz"
 EUROC = "euroc/V1_01_easy"
 
 ITEMS: list[Item] = [
@@ -100,6 +102,19 @@ ITEMS: list[Item] = [
         },
         sources=("slam", "synth", "eval", "io"),
         uses_core=True,
+    ),
+    Item(
+        "slam_tum",
+        "SLAM and maps on the thesis' own TUM RGB-D sequence (fr1/xyz)",
+        3,
+        "slam",
+        ("real: TUM fr1/xyz SLAM (Tables 3.1-3.2 sequence)",),
+        chapter3.real_slam,
+        quick={"dataset": TUM_FR1_XYZ, "frames": 150},
+        full={"dataset": TUM_FR1_XYZ, "frames": None},
+        sources=("slam", "mapping", "eval", "io"),
+        uses_core=True,
+        data=(TUM_FR1_XYZ,),
     ),
     Item(
         "slam_7scenes",

@@ -6,15 +6,12 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import yaml
 
 from mavcore.report import TableData, format_value
 from mavcore.reproduce.registry import CHAPTERS
-
-if TYPE_CHECKING:
-    from mavcore.reproduce.runner import Reproduction
 
 TEMPLATES = Path(__file__).resolve().parent / "templates"
 
@@ -143,10 +140,9 @@ def report_html(data: dict[str, Any]) -> str:
     )
 
 
-def write_reports(repro: Reproduction) -> dict[str, Path]:
-    """reproduction.json, claims.yaml, claims.md, report.md and index.html in its folder."""
-    out = repro.out
-    data = repro.to_json()
+def write_reports(out: Path, data: dict[str, Any]) -> dict[str, Path]:
+    """reproduction.json, claims.yaml, claims.md, report.md and index.html in ``out``
+    from a reproduction's JSON (:meth:`mavcore.reproduce.runner.Reproduction.to_json`)."""
     paths = {
         "json": out / "reproduction.json",
         "claims_yaml": out / "claims.yaml",

@@ -255,6 +255,8 @@ def reproduce(
     chosen = select(items, only)
     out.mkdir(parents=True, exist_ok=True)
     start, cpu_start = time.perf_counter(), _cpu_seconds()
+    # The commit and the state of the tree are those the items ran from.
+    machine = environment()
     # The display writes to the terminal the command started with: the items' own
     # output is redirected to their logs while they run.
     console = Console(file=sys.stdout)
@@ -304,11 +306,11 @@ def reproduce(
         quick,
         records,
         check_claims(results),
-        environment(),
+        machine,
         time.perf_counter() - start,
         list(only or []),
         jobs,
         _cpu_seconds() - cpu_start,
     )
-    write_reports(repro)
+    write_reports(out, repro.to_json())
     return repro
