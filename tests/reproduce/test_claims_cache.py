@@ -15,6 +15,7 @@ from mavcore.reproduce.claims import (
     AtMost,
     Claim,
     Near,
+    Positive,
     Ratio,
     check_claims,
     key,
@@ -55,6 +56,9 @@ def test_rules_at_their_boundaries():
     assert Ratio(2.0, 4.0).judge(4.5, 9.0) == "holds"
     assert Ratio(2.0, 4.0).judge(36.1, 9.0) == "does not hold"
     assert Ratio(2.0, 4.0).judge(-1.0, 9.0) == "does not hold"
+    assert Positive(0.05).judge(0.05, 0.0) == "holds"
+    assert Positive(0.05).judge(0.01, 0.0) == "partly"
+    assert Positive(0.05).judge(0.0, 0.0) == "does not hold"
 
 
 def _law_values(pareto: float, sckf: float) -> dict[str, float]:

@@ -116,7 +116,27 @@ class Ratio:
         )
 
 
-Rule = Union[AtLeast, Near, AtMost, Ratio]
+@dataclass(frozen=True)
+class Positive:
+    """A gain the thesis states without a number ("keeps a higher speed"): holds from
+    ``margin`` up, partly while above zero, does not hold at zero or below. The thesis
+    value of such a claim is 0 (no gain)."""
+
+    margin: float
+
+    def judge(self, ours: float, ref: float) -> Verdict:
+        if ours >= ref + self.margin:
+            return "holds"
+        return "partly" if ours > ref else "does not hold"
+
+    def describe(self, ref: float) -> str:
+        return (
+            f"the thesis gives no number: holds if ours >= {ref + self.margin:g}; partly if "
+            f"ours > {ref:g}; does not hold otherwise"
+        )
+
+
+Rule = Union[AtLeast, Near, AtMost, Ratio, Positive]
 Values = Mapping[str, Any]
 
 
@@ -236,11 +256,11 @@ CLAIMS: list[Claim] = [
         2,
         "Sec 2.3, Fig 2.11",
         "the motion-direction correction keeps a higher speed in the narrow part than "
-        "lateral control alone (gain, m/s)",
+        "lateral control alone (gain, m/s; holds from 5 % of the ~1 m/s narrow speed)",
         "corridor",
         0.0,
         "m/s",
-        AtLeast(0.0),
+        Positive(0.05),
         lambda v: (
             v["narrow.with_correction.mean_speed_narrow_mps"]
             - v["narrow.without_correction.mean_speed_narrow_mps"]
