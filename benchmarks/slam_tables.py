@@ -33,18 +33,12 @@ PRESETS = (("xyz", True), ("floor", True), ("mav", True), ("xyz", False))
 
 
 def generated(preset: str, noise: bool, frames: int) -> Path:
-    """A generated sequence in the cache (rendered once)."""
-    from mavcore.paths import cache_dir
-    from mavcore.synth import SynthConfig, generate_sequence
+    """A generated sequence in the cache (rendered once; keyed by the recipe's and the
+    generator's hash, so a changed preset renders anew; shared with mavcore reproduce)."""
+    from mavcore.synth import SynthConfig, cached_sequence
 
     config = SynthConfig(preset=preset, seed=0, n_frames=frames)
-    config = config if noise else config.without_noise()
-    # Keyed by the recipe's and the generator's hash: a changed preset renders anew.
-    kind = "kinect" if noise else "exact"
-    folder = cache_dir() / "slam-bench" / f"{preset}-{frames}-{kind}-{config.digest()}"
-    if not (folder / "synth.yaml").is_file():
-        generate_sequence(preset, folder, config=config, progress=True, overwrite=True)
-    return folder
+    return cached_sequence(config if noise else config.without_noise(), progress=True)
 
 
 def peak_mb() -> float:
