@@ -93,8 +93,9 @@ ITEMS: list[Item] = [
             "camera_scale": 0.25,
             "alone": False,
         },
+        # full: each flight once, as the thesis flew them
         full={
-            "seeds": 3,
+            "seeds": 1,
             "frames": 210,
             "experiments": ["coop_a", "coop_b", "coop_c", "coop_d"],
             "camera_scale": 0.5,
