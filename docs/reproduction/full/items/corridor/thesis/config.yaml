@@ -1,0 +1,56 @@
+corridor: thesis
+sensing: points
+camera_yaw_deg: 60.0
+camera_hfov_deg: 90.0
+camera_width: 800
+image_noise: 2.0
+camera_bearing_sigma: 0.0005
+camera_flow_prediction: rotation
+camera_distance_quantile: 0.1
+camera_robust_features: 8
+seed: 0
+T: 0.01
+N: 10
+n_s: 2
+n_f: 2
+feature_density: 15.0
+max_range: 6.0
+bearing_noise_rad: 0.0002
+acc_noise: 0.02
+gyro_noise: 0.002
+start_offset: -0.6
+vehicle_radius: 0.15
+max_time: 60.0
+stop_on_collision: true
+robust_features: null
+velocity_filter: true
+velocity_process_noise: 0.05
+velocity_gate_chi2: 16.27
+navigation:
+  theta_max_deg: 30.0
+  roi_extent_deg: 80.0
+  roi_elevation_deg: 30.0
+  v_cruise: 2.44
+  v_min_ratio: 0.25
+  d_lateral_safety: 1.0
+  d_safety: 1.0
+  gamma_v: 0.25
+  gamma_l: 0.25
+  f_propulsive: 1.0
+  f_brake: 1.6
+  f_max: 2.5
+  pd_num:
+  - 0.8
+  - 0.008
+  pd_den:
+  - 0.001
+  - 1.0
+  spatial_window: 2
+  advanced_features: 5
+  max_direction_correction_deg: 45.0
+  distance_quantile: null
+  distance_lowpass: 1.0
+  side_hold_s: 1.0
+  carry_saturated_impulse: true
+  direction_correction: true
+  mass: 0.5

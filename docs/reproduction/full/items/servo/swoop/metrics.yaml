@@ -1,0 +1,16 @@
+image_rmse: 0.0019531129555919043
+image_rmse_v1: 0.0018687817850057426
+image_rmse_v2: 0.00203395060771707
+x_rmse: 0.004471339111896607
+z_rmse: 0.013934971150811878
+vision_position_rmse: 0.018289171494945067
+final_image_error: 0.003097234035056355
+peak_pitch_deg: 11.765630521813684
+duration: 5.0
+image_rmse_all: 0.02520036122935734
+converged: true
+tracker_frames: 326
+tracker_lost: 0
+tracker_edge_rmse_px: 0.2942503986426257
+tracker_edge_max_px: 0.6399762286256987
+tracker_ms: 3.5030106932615346

@@ -1,0 +1,27 @@
+sequence: floor-341c100b29ed26dc
+mode: depth-first-frame
+frames: 300
+tracked: 293
+lost: 7
+initializing: 0
+frames_per_second: 16.08
+tracking_ms_median: 22.807
+tracking_ms_p90: 167.362
+keyframes: 43
+points: 11919
+tracked_fraction: 0.9767
+lost_episodes: 7
+longest_lost_frames: 1
+unrecovered_frames: 0
+recovery_s_median: 0.034
+recovery_s_max: 0.034
+lost_reasons:
+  motion_check: 6
+  low_inlier_ratio: 1
+first_pose_frame: 0
+first_pose_s: 0.0
+alignment: se3
+ate_rmse_m: 0.02607730247564817
+ate_max_m: 0.10550141310881854
+rpe_frame_rmse_m: 0.020783474283622875
+rpe_second_rmse_m: 0.03865707798366014

@@ -1,0 +1,29 @@
+sequence: floor-341c100b29ed26dc
+mode: mono
+frames: 300
+tracked: 260
+lost: 28
+initializing: 12
+frames_per_second: 11.76
+tracking_ms_median: 27.328
+tracking_ms_p90: 211.485
+keyframes: 50
+points: 14422
+tracked_fraction: 0.8667
+lost_episodes: 1
+longest_lost_frames: 28
+unrecovered_frames: 0
+recovery_s_median: 0.934
+recovery_s_max: 0.934
+lost_reasons:
+  recovery_check: 19
+  low_inlier_ratio: 4
+  few_inliers: 3
+  not_converged: 2
+first_pose_frame: 12
+first_pose_s: 0.3995
+alignment: sim3
+ate_rmse_m: 0.04091554914345022
+ate_max_m: 0.2385329718229427
+rpe_frame_rmse_m: 0.03510432515750031
+rpe_second_rmse_m: 0.05640115712998518
