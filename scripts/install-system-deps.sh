@@ -7,7 +7,10 @@ packages=(
   python3 python3-venv python3-dev
   libeigen3-dev libopencv-dev libceres-dev liboctomap-dev libvisp-dev
   libgtest-dev libbenchmark-dev
+  # tests/net: the TLS tests make their certificates with the openssl command.
   openssl
+  # mavcore reproduce: the report's test renders index.html in headless chromium.
+  chromium
 )
 missing=()
 for p in "${packages[@]}"; do
