@@ -4,9 +4,10 @@
 
 Sequences come from mavcore.synth (Kinect depth noise on, 640x480, 30 Hz), cached under
 mavcore's cache folder. Poses are the ground truth, so the numbers measure the maps and
-not a tracker. Times are medians over the frames taken by the (3.13) time law: CPU time
-of the calling thread around the (single-threaded) C++ calls, so that other work on a
-shared machine does not inflate them.
+not a tracker. Times are medians over the frames taken by the (3.13) time law, both wall
+time and CPU time of the calling thread around the (single-threaded) C++ calls: rates
+(points/s, Hz) come from wall time, what a user waits for; the CPU time beside them shows
+how much of it other work on a shared machine took (load average printed).
 """
 
 from __future__ import annotations
@@ -55,11 +56,12 @@ def sequence(preset: str, frames: int) -> Path:
 
 
 def timed(fn, *args):
-    """(result, CPU seconds of this thread). The C++ calls run single-threaded in the
-    calling thread, so CPU time measures them without the waits a shared machine adds."""
-    t0 = time.thread_time()
+    """(result, wall seconds, CPU seconds of this thread). The C++ calls run
+    single-threaded in the calling thread, so wall minus CPU is the wait a shared
+    machine adds."""
+    w0, c0 = time.perf_counter(), time.thread_time()
     out = fn(*args)
-    return out, time.thread_time() - t0
+    return out, time.perf_counter() - w0, time.thread_time() - c0
 
 
 def keys(centres: np.ndarray, res: float) -> set[tuple[int, int, int]]:
@@ -104,7 +106,8 @@ def run(preset: str, frames: int, rows: dict[str, list]) -> None:
     taken = select_frames(t[posed], poses, cfg.rate)
     maps = {name: OccupancyMap(OccupancyConfig(discretize=disc)) for name, _, disc in VARIANTS}
     stats = {
-        name: {"points": [], "t_cloud": [], "t_octo": [], "dist": []} for name, _, _ in VARIANTS
+        name: {"points": [], "t_cloud": [], "t_octo": [], "c_cloud": [], "c_octo": [], "dist": []}
+        for name, _, _ in VARIANTS
     }
     cubes = CubeMap(CubeConfig())
     t_cubes = []
@@ -113,17 +116,19 @@ def run(preset: str, frames: int, rows: dict[str, list]) -> None:
         i = int(posed[j])
         depth, rgb = seq.load_depth(i), seq.load_rgb(i)
         for name, sub, _ in VARIANTS:
-            cloud, dt = timed(depth_to_cloud, depth, seq.camera, poses[j], rgb, sub)
-            _, dto = timed(maps[name].insert, cloud)
+            cloud, dt, ct = timed(depth_to_cloud, depth, seq.camera, poses[j], rgb, sub)
+            _, dto, cto = timed(maps[name].insert, cloud)
             s = stats[name]
             s["points"].append(len(cloud))
             s["t_cloud"].append(dt)
             s["t_octo"].append(dto)
+            s["c_cloud"].append(ct)
+            s["c_octo"].append(cto)
             # Accuracy on at most 5000 points a frame (the full cloud has ~300k).
             pick = rng.choice(len(cloud), min(len(cloud), 5000), replace=False)
             s["dist"].append(scene.distance_to_surface(cloud.points[pick].astype(float)))
             if name == DEFAULT:
-                _, dtc = timed(cubes.insert, cloud, t[i])
+                _, dtc, _ = timed(cubes.insert, cloud, t[i])
                 t_cubes.append(dtc)
     full_occ = keys(maps["full"].cells(Occupancy.OCCUPIED), 0.1)
     t_full = np.median(stats["full"]["t_octo"])
@@ -135,6 +140,7 @@ def run(preset: str, frames: int, rows: dict[str, list]) -> None:
         both = len(occ & full_occ)
         near = len(full_occ & dilated(occ))
         t_cloud, t_octo = np.median(s["t_cloud"]), np.median(s["t_octo"])
+        c_cloud, c_octo = np.median(s["c_cloud"]), np.median(s["c_octo"])
         if not disc:
             rows["points"].append(
                 [
@@ -151,8 +157,8 @@ def run(preset: str, frames: int, rows: dict[str, list]) -> None:
                 preset,
                 name,
                 f"{n.mean():,.0f}",
-                f"{1e3 * t_cloud:.2f}",
-                f"{1e3 * t_octo:.1f}",
+                f"{1e3 * t_cloud:.2f} ({1e3 * c_cloud:.2f})",
+                f"{1e3 * t_octo:.1f} ({1e3 * c_octo:.1f})",
                 f"{n.mean() / t_octo / 1e6:.2f}",
                 f"{1 / (t_cloud + t_octo):.0f}",
                 f"{t_full / t_octo:.1f}x",
@@ -228,14 +234,15 @@ def main() -> None:
             ["seq", "cloud", "points/frame", "map MB (15 B/pt)", "mean mm", "p95 mm"],
         ),
         "time": (
-            f"OctoMap at 10 cm: CPU time per frame (median; load average {load:.1f} on "
+            f"OctoMap at 10 cm: wall (CPU) time per frame, rates from wall time (median; "
+            f"load average {load:.1f} on "
             f"{os.cpu_count()} cores) and occupied cells against the full cloud's",
             [
                 "seq",
                 "cloud",
                 "points/frame",
-                "cloud CPU ms (C++)",
-                "OctoMap CPU ms",
+                "cloud ms (C++)",
+                "OctoMap ms",
                 "Mpts/s",
                 "cloud+OctoMap Hz",
                 "insertion speed-up",
@@ -246,7 +253,7 @@ def main() -> None:
         ),
         "frames": (
             "Time law (3.13) and cube map",
-            ["seq", "frames", "taken", "taken Hz", "cube map CPU ms/frame", "cubes"],
+            ["seq", "frames", "taken", "taken Hz", "cube map wall ms/frame", "cubes"],
         ),
         "outliers": (
             "1% outliers in front of the surfaces: obstacle cubes in free space (centre "
