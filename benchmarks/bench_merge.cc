@@ -99,6 +99,17 @@ double ProcessCpuMs() {
   return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
 }
 
+// Time this thread was runnable but waited for a core (ms; /proc/thread-self/schedstat:
+// run time, run-queue wait, time slices): on a loaded machine wall = CPU + this.
+double RunQueueWaitMs() {
+  std::FILE* f = std::fopen("/proc/thread-self/schedstat", "r");
+  if (f == nullptr) return 0.0;
+  unsigned long long run = 0, wait = 0;
+  const int n = std::fscanf(f, "%llu %llu", &run, &wait);
+  std::fclose(f);
+  return n == 2 ? wait * 1e-6 : 0.0;
+}
+
 double Percentile(std::vector<double> v, double p) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());
@@ -110,16 +121,25 @@ double Percentile(std::vector<double> v, double p) {
 int main(int argc, char** argv) {
   int target = 200, runs = 5;
   std::string maps_dir;
+  MergeOptions merge;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string arg = argv[i];
-    if (arg == "--keyframes")
+    if (arg == "--seam-keyframes")
+      merge.max_seam_keyframes = std::atoi(argv[i + 1]);
+    else if (arg == "--seam-fixed")
+      merge.max_seam_fixed_keyframes = std::atoi(argv[i + 1]);
+    else if (arg == "--seam-iterations")
+      merge.seam_ba_iterations = std::atoi(argv[i + 1]);
+    else if (arg == "--keyframes")
       target = std::atoi(argv[i + 1]);
     else if (arg == "--runs")
       runs = std::atoi(argv[i + 1]);
     else if (arg == "--maps")
       maps_dir = argv[i + 1];
     else {
-      std::fprintf(stderr, "usage: bench_merge [--keyframes N] [--runs R] [--maps DIR]\n");
+      std::fprintf(stderr,
+                   "usage: bench_merge [--keyframes N] [--runs R] [--maps DIR] "
+                   "[--seam-keyframes N] [--seam-fixed N] [--seam-iterations N]\n");
       return 2;
     }
   }
@@ -140,25 +160,25 @@ int main(int argc, char** argv) {
 
   std::printf(
       "\n| run | matched/tried | inliers | fused | added | overlap ms | fuse ms | "
-      "seam BA ms (kf) | total ms | CPU ms | t err mm | r err deg |\n"
-      "|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+      "seam BA ms (kf) | total ms | CPU ms | run-queue wait ms | t err mm | r err deg |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   std::vector<double> totals;
   MergeReport last;
   std::unique_ptr<SlamSystem> merged;
   for (int run = 0; run < runs; ++run) {
     auto sa = SlamSystem::Load(a.path, Options());
     const auto sb = SlamSystem::Load(b.path, Options());
-    const double cpu0 = ProcessCpuMs();
-    const MergeReport r = sa->MergeFrom(*sb, MergeOptions{});
-    const double cpu = ProcessCpuMs() - cpu0;
+    const double cpu0 = ProcessCpuMs(), wait0 = RunQueueWaitMs();
+    const MergeReport r = sa->MergeFrom(*sb, merge);
+    const double cpu = ProcessCpuMs() - cpu0, wait = RunQueueWaitMs() - wait0;
     const Eigen::Matrix3d R = r.T_a_b.topLeftCorner<3, 3>();
     const double t_err = (r.T_a_b.topRightCorner<3, 1>() - T_true.translation()).norm();
     const double r_err = Eigen::AngleAxisd(R.transpose() * T_true.linear()).angle() * 180.0 / M_PI;
     std::printf(
-        "| %d | %d/%d | %d | %d | %d | %.1f | %.1f | %.1f (%zu) | %.1f | %.1f | %.2f | "
+        "| %d | %d/%d | %d | %d | %d | %.1f | %.1f | %.1f (%zu) | %.1f | %.1f | %.1f | %.2f | "
         "%.3f |\n",
         run, r.keyframes_matched, r.keyframes_tried, r.inliers, r.points_fused, r.points_added,
-        r.overlap_ms, r.fuse_ms, r.seam_ba_ms, r.seam_keyframes.size(), r.total_ms, cpu,
+        r.overlap_ms, r.fuse_ms, r.seam_ba_ms, r.seam_keyframes.size(), r.total_ms, cpu, wait,
         1e3 * t_err, r_err);
     totals.push_back(r.total_ms);
     last = r;

@@ -231,7 +231,10 @@ void BindSlam(py::module_& m) {
       .def_readwrite("max_seam_keyframes", &MergeOptions::max_seam_keyframes,
                      "keyframes free in the seam bundle adjustment at most")
       .def_readwrite("seam_ba_iterations", &MergeOptions::seam_ba_iterations,
-                     "seam bundle adjustment iterations (0 = none)");
+                     "seam bundle adjustment iterations (0 = none)")
+      .def_readwrite("max_seam_fixed_keyframes", &MergeOptions::max_seam_fixed_keyframes,
+                     "fixed keyframes in the seam bundle adjustment at most, those observing "
+                     "the most of its points (0 = all)");
 
   py::class_<TrackingResult>(m, "TrackingResult")
       .def_readonly("state", &TrackingResult::state)

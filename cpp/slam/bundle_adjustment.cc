@@ -109,11 +109,14 @@ BaSummary SolveBundleAdjustment(BaProblem* problem, const BaOptions& options) {
   }
 
   ceres::Solver::Options solver_options;
-  // The reduced camera system is 6 x cameras square: dense Cholesky for local and
-  // moderate global windows (19 vs 23 ms for the 6-keyframe rgbd BA in bench_slam),
-  // sparse beyond.
+  // The reduced camera system is 6 x free cameras square (fixed cameras are not in
+  // it): dense Cholesky for local and moderate global windows (19 vs 23 ms for the
+  // 6-keyframe rgbd BA in bench_slam; the merge seam BA, 29 free of 388 cameras:
+  // 50 vs 115 ms in the linear solver), sparse beyond.
+  size_t free_cameras = 0;
+  for (const auto& [id, cam] : problem->cameras) free_cameras += !cam.fixed;
   solver_options.linear_solver_type =
-      problem->cameras.size() <= kDenseSchurMaxCameras ? ceres::DENSE_SCHUR : ceres::SPARSE_SCHUR;
+      free_cameras <= kDenseSchurMaxCameras ? ceres::DENSE_SCHUR : ceres::SPARSE_SCHUR;
   std::string why;
   if (!solver_options.IsValid(&why)) solver_options.linear_solver_type = ceres::DENSE_SCHUR;
   solver_options.max_num_iterations = options.max_iterations;

@@ -498,9 +498,10 @@ void Mapper::CorrectScale(int keyframe_id, const KeyFrameCandidate& keyframe) {
   ++stats_.scale_corrections;
 }
 
-void Mapper::AdjustKeyFrames(const std::vector<int>& keyframes, int iterations) {
+void Mapper::AdjustKeyFrames(const std::vector<int>& keyframes, int iterations,
+                             int max_fixed_keyframes) {
   std::lock_guard<std::mutex> process(process_mutex_);
-  BundleAdjust(keyframes, iterations, false);
+  BundleAdjust(keyframes, iterations, false, max_fixed_keyframes);
 }
 
 std::vector<int> Mapper::NewestKeyFrames(int count) const {
@@ -513,7 +514,8 @@ std::vector<int> Mapper::NewestKeyFrames(int count) const {
   return ids;
 }
 
-void Mapper::BundleAdjust(const std::vector<int>& keyframes, int iterations, bool global) {
+void Mapper::BundleAdjust(const std::vector<int>& keyframes, int iterations, bool global,
+                          int max_fixed_keyframes) {
   if (keyframes.empty()) return;
   const auto start = std::chrono::steady_clock::now();
   // Depth residuals re-anchor the map's scale at every keyframe in depth-every-frame
@@ -526,10 +528,30 @@ void Mapper::BundleAdjust(const std::vector<int>& keyframes, int iterations, boo
   {
     auto lock = map_->ReadLock();
     const std::set<int> window(keyframes.begin(), keyframes.end());
+    auto in_window = [&window](const MapPoint& p) {
+      return std::any_of(p.observations.begin(), p.observations.end(),
+                         [&window](const Observation& o) { return window.count(o.keyframe) > 0; });
+    };
+    // The fixed keyframes that take part (all without a limit).
+    std::set<int> fixed_used;
+    if (max_fixed_keyframes > 0) {
+      std::map<int, int> shared;  // fixed keyframe -> window points it observes
+      for (const auto& [pid, p] : map_->points) {
+        if (!in_window(p)) continue;
+        for (const Observation& o : p.observations)
+          if (window.count(o.keyframe) == 0) ++shared[o.keyframe];
+      }
+      std::vector<std::pair<int, int>> ranked;  // (-shared, keyframe): most first
+      for (const auto& [kid, n] : shared) ranked.emplace_back(-n, kid);
+      std::sort(ranked.begin(), ranked.end());
+      if (static_cast<int>(ranked.size()) > max_fixed_keyframes) ranked.resize(max_fixed_keyframes);
+      for (const auto& [n, kid] : ranked) fixed_used.insert(kid);
+    }
+    auto takes_part = [&](int kid) {
+      return window.count(kid) > 0 || max_fixed_keyframes <= 0 || fixed_used.count(kid) > 0;
+    };
     for (const auto& [pid, p] : map_->points) {
-      bool in_window = false;
-      for (const Observation& o : p.observations) in_window |= window.count(o.keyframe) > 0;
-      if (!in_window) continue;
+      if (!in_window(p)) continue;
       // Without depth residuals a point seen from (nearly) one place has no depth
       // information: BA would slide it along its rays at will and, keyframe after
       // keyframe, drift the map's scale (a hovering vehicle in depth-first-frame).
@@ -537,6 +559,7 @@ void Mapper::BundleAdjust(const std::vector<int>& keyframes, int iterations, boo
       problem.points[pid] =
           BaPoint{p.position, !use_depth && MaxParallax(*map_, p) < kMinParallaxRad};
       for (const Observation& o : p.observations) {
+        if (!takes_part(o.keyframe)) continue;
         auto kit = map_->keyframes.find(o.keyframe);
         if (kit == map_->keyframes.end()) continue;
         if (problem.cameras.count(o.keyframe) == 0) {

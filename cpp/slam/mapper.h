@@ -119,9 +119,13 @@ class Mapper : public KeyFrameSink {
   // Keyframes waiting or being processed.
   int Pending() const override;
   MapperStats Stats() const;
-  // A bundle adjustment with `keyframes` free and every other keyframe observing their
-  // points fixed (the seam of a map merge), between the mapper's keyframes.
-  void AdjustKeyFrames(const std::vector<int>& keyframes, int iterations);
+  // A bundle adjustment with `keyframes` free and the other keyframes observing their
+  // points fixed (the seam of a map merge), between the mapper's keyframes. With
+  // `max_fixed_keyframes` > 0 only that many fixed keyframes take part: those that
+  // observe the most of the free keyframes' points (the strongest covisibility);
+  // the observations of the others are left out.
+  void AdjustKeyFrames(const std::vector<int>& keyframes, int iterations,
+                       int max_fixed_keyframes = 0);
   // Keyframes since the last global BA (saved with the map for identical continuation).
   int KeyFramesSinceGlobalBa() const { return keyframes_since_global_ba_; }
   void RestoreKeyFramesSinceGlobalBa(int n) { keyframes_since_global_ba_ = n; }
@@ -137,7 +141,8 @@ class Mapper : public KeyFrameSink {
   // The relocalizer's signature of a keyframe whose points exist (computed outside
   // the map lock, stored under the exclusive lock).
   void DescribeKeyFrame(int keyframe_id);
-  void BundleAdjust(const std::vector<int>& keyframes, int iterations, bool global);
+  void BundleAdjust(const std::vector<int>& keyframes, int iterations, bool global,
+                    int max_fixed_keyframes = 0);
   void CullKeyFrames(const std::vector<int>& candidates);
   std::vector<int> NewestKeyFrames(int count) const;
   // Another keyframe is queued (never in synchronous mode).

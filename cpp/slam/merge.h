@@ -50,6 +50,9 @@ struct MergeOptions {
   // fused points), iterations (0 = no seam BA).
   int max_seam_keyframes = 30;
   int seam_ba_iterations = 10;
+  // Fixed keyframes of the seam BA at most: those that observe the most of the free
+  // keyframes' points (0 = every keyframe observing them).
+  int max_seam_fixed_keyframes = 60;
 };
 
 struct MergeReport {

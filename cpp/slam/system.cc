@@ -53,7 +53,8 @@ MergeReport SlamSystem::MergeFrom(const SlamSystem& other, const MergeOptions& o
   MergeReport report = MergeMapsInto(map_.get(), *other.map_, options_, options);
   if (options.seam_ba_iterations > 0 && !report.seam_keyframes.empty()) {
     const auto ba_start = std::chrono::steady_clock::now();
-    mapper_->AdjustKeyFrames(report.seam_keyframes, options.seam_ba_iterations);
+    mapper_->AdjustKeyFrames(report.seam_keyframes, options.seam_ba_iterations,
+                             options.max_seam_fixed_keyframes);
     report.seam_ba_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - ba_start)
             .count();

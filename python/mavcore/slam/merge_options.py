@@ -34,6 +34,7 @@ class MergeConfig(CoreConfig):
     max_patch_zmssd_per_pixel: float = core_field(gt=0)
     max_seam_keyframes: int = core_field(ge=1)
     seam_ba_iterations: int = core_field(ge=0)
+    max_seam_fixed_keyframes: int = core_field(ge=0)
 
 
 class NoOverlapError(RuntimeError):
