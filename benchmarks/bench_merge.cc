@@ -3,10 +3,12 @@
 // CPU), alignment error against the truth, and the seam: distances of the fused
 // point pairs, distance of the points to the room's true surfaces, and pairs of
 // points from the two maps left within 1 cm.
-//   bench_merge [--keyframes N] [--runs R] [--maps DIR]
+//   bench_merge [--keyframes N] [--runs R] [--maps DIR] [--seam-keyframes N]
+//               [--seam-fixed N] [--seam-iterations N]
 // builds two maps of about N keyframes each (default 200) and merges fresh copies R
 // times (default 5; each copy loaded from a saved file). With --maps the two map
-// files are kept in DIR and reused by the next run (building them takes minutes).
+// files are kept in DIR and reused by the next run (building them takes minutes). The
+// --seam-* options override MergeOptions' seam bundle adjustment.
 #include <unistd.h>
 
 #include <algorithm>

@@ -14,7 +14,8 @@
 // 3. B joins A's frame with fresh ids; B points that coincide with an A point (within
 //    `fuse_radius` after alignment, patches agreeing) are fused into it.
 // 4. One bundle adjustment over the seam (SlamSystem::MergeFrom): the keyframes that
-//    observe fused points are free, every other keyframe fixed.
+//    observe the most fused points are free, the keyframes that observe the most of
+//    their points fixed (the others are left out).
 #pragma once
 
 #include <Eigen/Core>

@@ -171,3 +171,57 @@ def test_a_vehicle_that_cannot_register_maps_alone_and_is_never_merged_on_a_gues
     assert "no verified overlap" in vehicle.events[-1].detail
     assert vehicle.submap is None
     assert len(main.keyframes()) <= keyframes + 1  # at most the tracker's own new keyframe
+
+
+@pytest.fixture(scope="module")
+def apart(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Thesis Fig 3.10a, short and noise-free: vehicle 2 takes off 3 s after vehicle 1
+    from its own pad, outside vehicle 1's map, and reaches its loop after ~3 s (7.5 Hz,
+    320x240)."""
+    from mavcore.camera import PinholeCamera
+    from mavcore.synth import generate_sequence
+
+    camera = PinholeCamera.preset("ros_default").scaled(0.5)
+    root = tmp_path_factory.mktemp("apart")
+    return generate_sequence(
+        "coop_a", root, seed=0, n_frames=40, fps=7.5, noise=False, camera=camera
+    )
+
+
+def test_two_trackers_that_started_apart_are_merged_when_one_relocalizes(apart: Path) -> None:
+    from mavcore.slam.run import run_slam_vehicles
+
+    seqs = [open_sequence(apart / "vehicle1"), open_sequence(apart / "vehicle2")]
+    config = SlamConfig(mode="rgbd")
+    config.mapper.synchronous = True
+    run = run_slam_vehicles(seqs, config, progress=False, submaps=True)
+    events = run.submap_events[1]
+    # Vehicle 2 does not relocalize on its pad: after 5 frames it maps on its own; on
+    # vehicle 1's loop it relocalizes and its sub-map is merged into the shared map
+    # (measured: started at frame 4, merged at frame 31, 2 keyframes, 665 points fused).
+    assert [e.kind for e in events] == ["started", "merged"], [(e.kind, e.detail) for e in events]
+    started, merged = events
+    report = merged.report
+    assert report is not None
+    assert report.keyframes_matched >= 2 and report.keyframes_rejected == 0
+    assert report.points_fused > 100
+    # The sub-map's frame is vehicle 2's camera when it started, the shared map's
+    # vehicle 1's first camera: the true transform between them.
+    gt1, gt2 = seqs[0].groundtruth, seqs[1].groundtruth
+    assert gt1 is not None and gt2 is not None
+    T_gt_a = gt1.interpolate(seqs[0].timestamps[:1])[0]
+    T_gt_b = gt2.interpolate(seqs[1].timestamps[started.frame : started.frame + 1])[0]
+    T_true = invert_pose(T_gt_a) @ T_gt_b
+    t_err = np.linalg.norm(report.T_a_b[:3, 3] - T_true[:3, 3])
+    r_err = np.degrees(rotation_angle(report.T_a_b[:3, :3].T @ T_true[:3, :3]))
+    assert t_err < 0.01, f"alignment error {t_err * 1e3:.2f} mm"  # measured 1.9 mm
+    assert r_err < 0.5, f"alignment error {r_err:.3f} deg"  # measured 0.22 deg
+    # Every frame of vehicle 2 from the sub-map's start on has a pose in the shared
+    # frame (the sub-map's poses moved by the merge), close to the truth.
+    estimates = run.runs[1].estimates
+    assert all(e.ok for e in estimates[started.frame :])
+    worst = 0.0
+    for e in estimates[started.frame :]:
+        truth = invert_pose(T_gt_a) @ gt2.interpolate(np.array([e.timestamp]))[0]
+        worst = max(worst, float(np.linalg.norm(e.T_world_cam[:3, 3] - truth[:3, 3])))
+    assert worst < 0.02, f"vehicle 2 position error {worst * 1e3:.1f} mm"  # measured 4.4 mm
