@@ -192,17 +192,24 @@ int main(int argc, char** argv) {
   // The seam of the last merge.
   const Map& map = *merged->map();
   auto lock = map.ReadLock();
-  int a_next_point = 0;
+  int a_next_point = 0, a_next_keyframe = 0;
   {
     const auto sa = SlamSystem::Load(a.path, Options());
     a_next_point = sa->map()->next_point_id;
+    a_next_keyframe = sa->map()->next_keyframe_id;
   }
-  std::vector<double> surface_a, surface_b;
+  // A fused point: an A point that B keyframes observe too.
+  std::vector<double> surface_a, surface_b, surface_fused;
   std::vector<const MapPoint*> from_a, from_b;
   for (const auto& [id, p] : map.points) {
     const double d = testing::RoomSurfaceDistance(a.truth[0] * p.position);
     (id < a_next_point ? surface_a : surface_b).push_back(d);
     (id < a_next_point ? from_a : from_b).push_back(&p);
+    const bool fused =
+        id < a_next_point &&
+        std::any_of(p.observations.begin(), p.observations.end(),
+                    [&](const Observation& o) { return o.keyframe >= a_next_keyframe; });
+    if (fused) surface_fused.push_back(d);
   }
   int near_pairs = 0;
   for (const MapPoint* p : from_b)
@@ -214,6 +221,7 @@ int main(int argc, char** argv) {
   };
   row("fused pair distance (aligned B point to A point)", last.fused_distances);
   row("A points to the true surface", surface_a);
+  row("fused points (after the seam BA) to the true surface", surface_fused);
   row("B points (not fused) to the true surface", surface_b);
   std::printf("\nB points left within 1 cm of an A point: %d (of %zu)\n", near_pairs,
               from_b.size());
