@@ -5,10 +5,15 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <set>
+#include <string>
+#include <thread>
+#include <utility>
+#include <vector>
 
 #include "slam/system.h"
 #include "slam/test_scene.h"
@@ -273,8 +278,11 @@ TEST(MergeMaps, MapsWithoutOverlapAreNotMerged) {
 }
 
 // Repeated merges of fresh copies, each merged map saved and loaded again: for the
-// AddressSanitizer tree (issue target: 0 crashes in 50 runs). Disabled by default (a
-// minute or more there); run it with
+// AddressSanitizer tree (issue target: 0 crashes in 50 runs). Every other run merges
+// while A is in use, as during a run: A's mapper runs in its own thread and a tracker
+// of A flies A's path back and forth in another thread throughout the merge
+// (relocalizing, tracking, proposing keyframes against the map being merged into).
+// Disabled by default (a few minutes there); run it with
 //   build/asan/cpp/slam/slam_test --gtest_also_run_disabled_tests \
 //     --gtest_filter='MergeMaps.DISABLED_RepeatedMerges'
 // (MAVCORE_MERGE_RUNS overrides the 50 runs).
@@ -282,16 +290,65 @@ TEST(MergeMaps, DISABLED_RepeatedMerges) {
   const char* env = std::getenv("MAVCORE_MERGE_RUNS");
   const int runs = env ? std::atoi(env) : 50;
   const std::string path = TempPath("repeated.mavmap");
-  for (int run = 0; run < runs; ++run) {
-    auto a = LoadMap("a");
-    const auto b = LoadMap("b");
-    const MergeReport report = a->MergeFrom(*b, MergeOptions{});
-    ASSERT_GE(report.keyframes_matched, 2) << "run " << run;
-    a->Save(path);
-    auto merged = SlamSystem::Load(path, Options());
-    auto lock = merged->map()->ReadLock();
-    ASSERT_EQ(merged->map()->keyframes.size(), a->map()->keyframes.size()) << "run " << run;
+  // A's views for the concurrent tracker: its path there and back, rendered once.
+  std::vector<std::pair<cv::Mat, cv::Mat>> views;
+  const std::vector<Pose> truth = TruthA();
+  for (int i = 0; i < static_cast<int>(truth.size()); i += 3) {
+    cv::Mat gray, depth;
+    RoomA().Render(testing::TestCamera(), truth[i], &gray, &depth);
+    views.emplace_back(gray, depth);
   }
+  for (int i = static_cast<int>(views.size()) - 2; i > 0; --i) views.push_back(views[i]);
+  int merges = 0, concurrent_merges = 0, concurrent_frames = 0, concurrent_tracked = 0;
+  for (int run = 0; run < runs; ++run) {
+    const bool concurrent = run % 2 == 1;
+    SlamOptions options = Options();
+    options.mapper.synchronous = !concurrent;
+    auto a = SlamSystem::Load(SavedMap("a"), options);
+    const auto b = LoadMap("b");
+    std::atomic<bool> merged{false};
+    std::string tracking_error;
+    std::thread tracking;
+    if (concurrent) {
+      tracking = std::thread([&] {
+        try {
+          // At least one pass over the views, then on until the merge is done.
+          for (size_t i = 0; !merged || i < views.size(); ++i) {
+            const auto& [gray, depth] = views[i % views.size()];
+            const TrackingResult r = a->Track(gray, depth, 1000.0 + i / 30.0);
+            ++concurrent_frames;
+            concurrent_tracked += r.state == TrackingState::kOk;
+          }
+        } catch (const std::exception& e) {
+          tracking_error = e.what();
+        }
+      });
+    }
+    MergeReport report;
+    try {
+      report = a->MergeFrom(*b, MergeOptions{});
+    } catch (...) {
+      merged = true;
+      if (tracking.joinable()) tracking.join();
+      throw;
+    }
+    merged = true;
+    if (tracking.joinable()) tracking.join();
+    ASSERT_TRUE(tracking_error.empty()) << "run " << run << ": " << tracking_error;
+    ASSERT_GE(report.keyframes_matched, 2) << "run " << run;
+    ++merges;
+    concurrent_merges += concurrent;
+    a->WaitForMapper();
+    a->Save(path);
+    auto merged_map = SlamSystem::Load(path, Options());
+    auto lock = merged_map->map()->ReadLock();
+    auto a_lock = a->map()->ReadLock();
+    ASSERT_EQ(merged_map->map()->keyframes.size(), a->map()->keyframes.size()) << "run " << run;
+    ASSERT_EQ(merged_map->map()->points.size(), a->map()->points.size()) << "run " << run;
+  }
+  std::printf("%d merges (%d while A tracked %d frames, %d of them tracked)\n", merges,
+              concurrent_merges, concurrent_frames, concurrent_tracked);
+  EXPECT_EQ(merges, runs);
   std::filesystem::remove(path);
 }
 
