@@ -79,8 +79,8 @@ class SubMapVehicle:
     frame (``estimates``). The sub-map's keyframes may all lie just outside the shared
     map then, so the sub-map keeps tracking and the merge is retried every
     ``retry_every`` frames, ``max_merge_attempts`` times in all, before the sub-map is
-    dropped (never merged on a guess). Runs in the caller's thread: a merge (about a
-    second) delays its frame.
+    dropped (never merged on a guess). Runs in the caller's thread: a merge delays its
+    frame (about 0.3 s of CPU for two 200-keyframe maps, ``benchmarks/bench_merge.cc``).
     """
 
     def __init__(
