@@ -14,7 +14,8 @@
 // 3. B joins A's frame with fresh ids; B points that coincide with an A point (within
 //    `fuse_radius` after alignment, patches agreeing) are fused into it.
 // 4. One bundle adjustment over the seam (SlamSystem::MergeFrom): the keyframes that
-//    observe fused points are free, every other keyframe fixed.
+//    observe the most fused points are free, the keyframes that observe the most of
+//    their points fixed (the others are left out).
 #pragma once
 
 #include <Eigen/Core>
@@ -50,6 +51,9 @@ struct MergeOptions {
   // fused points), iterations (0 = no seam BA).
   int max_seam_keyframes = 30;
   int seam_ba_iterations = 10;
+  // Fixed keyframes of the seam BA at most: those that observe the most of the free
+  // keyframes' points (0 = every keyframe observing them).
+  int max_seam_fixed_keyframes = 60;
 };
 
 struct MergeReport {
