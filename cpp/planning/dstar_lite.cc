@@ -17,7 +17,12 @@ const double kSqrt3 = std::sqrt(3.0);
 // orders, so keys equal in exact arithmetic differ in their last bits, and a tie broken
 // the wrong way (by the first component instead of the second, min(g, rhs)) stopped the
 // search before a cell the path needed (found by the random-grid test).
-double Quantize(double x) { return std::isfinite(x) ? std::round(x * 1e9) * 1e-9 : x; }
+// (Rounded by hand: std::round is a libm call, and keys are computed for every queued cell.)
+double Quantize(double x) {
+  if (!std::isfinite(x)) return x;
+  const double y = x * 1e9;
+  return static_cast<double>(static_cast<long long>(y + (y < 0 ? -0.5 : 0.5))) * 1e-9;
+}
 }  // namespace
 
 DStarLite::DStarLite(int nx, int ny, int nz, std::vector<uint8_t> blocked)
@@ -42,24 +47,22 @@ Cell DStarLite::CellOf(size_t i) const {
 }
 
 double DStarLite::Heuristic(const Cell& a, const Cell& b) const {
-  std::array<int, 3> d{std::abs(a[0] - b[0]), std::abs(a[1] - b[1]), std::abs(a[2] - b[2])};
-  std::sort(d.begin(), d.end());  // d[0] <= d[1] <= d[2]
+  const int x = std::abs(a[0] - b[0]), y = std::abs(a[1] - b[1]), z = std::abs(a[2] - b[2]);
+  const int lo = std::min(x, std::min(y, z)), hi = std::max(x, std::max(y, z));
+  const int mid = x + y + z - lo - hi;
   // Exact 26-connected distance on an empty grid: sqrt3 diagonal steps while all three
   // axes differ, then sqrt2 steps, then straight ones.
-  return kSqrt3 * d[0] + kSqrt2 * (d[1] - d[0]) + (d[2] - d[1]);
+  return kSqrt3 * lo + kSqrt2 * (mid - lo) + (hi - mid);
 }
 
 DStarLite::Key DStarLite::CalculateKey(int u) const {
-  const double m = std::min(g_[u], rhs_[u]);
+  const double m = std::min(node_[u].g, node_[u].rhs);
   return {Quantize(m + Heuristic(start_, CellOf(u)) + km_), Quantize(m)};
 }
 
 void DStarLite::Reset() {
   const size_t n = blocked_.size();
-  g_.assign(n, kInf);
-  rhs_.assign(n, kInf);
-  queued_key_.assign(n, Key{kInf, kInf});
-  open_.assign(n, 0);
+  node_.assign(n, Node{});
   if (mask_known_.size() != n) {
     move_mask_.assign(n, 0);
     mask_known_.assign(n, 0);
@@ -76,10 +79,10 @@ void DStarLite::SetGoal(const Cell& goal) {
   has_goal_ = true;
   start_ = last_start_ = goal;  // replaced by the first Plan
   const int gi = static_cast<int>(Index(goal));
-  rhs_[gi] = 0.0;
-  queued_key_[gi] = CalculateKey(gi);
-  open_[gi] = 1;
-  queue_.push({queued_key_[gi], gi});
+  node_[gi].rhs = 0.0;
+  node_[gi].queued_key = CalculateKey(gi);
+  node_[gi].open = 1;
+  queue_.push({node_[gi].queued_key, gi});
 }
 
 double DStarLite::MoveCost(const Cell& u, const Cell& v) const {
@@ -180,21 +183,21 @@ void DStarLite::ForMoves(int u, F&& f) const {
 }
 
 void DStarLite::UpdateVertex(int u) {
-  if (g_[u] != rhs_[u]) {
+  if (node_[u].g != node_[u].rhs) {
     const Key k = CalculateKey(u);
-    if (!open_[u] || k != queued_key_[u]) {  // lazy update: stale entries are skipped
-      queued_key_[u] = k;
-      open_[u] = 1;
+    if (!node_[u].open || k != node_[u].queued_key) {  // lazy update: stale entries are skipped
+      node_[u].queued_key = k;
+      node_[u].open = 1;
       queue_.push({k, u});
     }
   } else {
-    open_[u] = 0;
+    node_[u].open = 0;
   }
 }
 
 double DStarLite::BestSuccessor(int s) const {
   double best = kInf;
-  ForMoves(s, [&](int t, double cost) { best = std::min(best, cost + g_[t]); });
+  ForMoves(s, [&](int t, double cost) { best = std::min(best, cost + node_[t].g); });
   return best;
 }
 
@@ -204,7 +207,7 @@ void DStarLite::ComputeShortestPath() {
   while (!queue_.empty()) {
     const Entry top = queue_.top();
     const int u = top.index;
-    if (!open_[u] || top.key != queued_key_[u]) {  // removed or re-keyed
+    if (!node_[u].open || top.key != node_[u].queued_key) {  // removed or re-keyed
       queue_.pop();
       continue;
     }
@@ -212,30 +215,30 @@ void DStarLite::ComputeShortestPath() {
     // Stop only once the start is consistent (the paper's Figure 3 test, rhs != g): with
     // the start left over-consistent, stale g values next to new obstacles could lead
     // the greedy extraction into a dead end.
-    if (!(top.key < start_key) && rhs_[si] == g_[si]) break;
+    if (!(top.key < start_key) && node_[si].rhs == node_[si].g) break;
     ++last_expansions_;
     const Key k_new = CalculateKey(u);
     if (top.key < k_new) {
       queue_.pop();
-      queued_key_[u] = k_new;
+      node_[u].queued_key = k_new;
       queue_.push({k_new, u});
-    } else if (g_[u] > rhs_[u]) {
+    } else if (node_[u].g > node_[u].rhs) {
       queue_.pop();
-      open_[u] = 0;
-      g_[u] = rhs_[u];
+      node_[u].open = 0;
+      node_[u].g = node_[u].rhs;
       ForMoves(u, [&](int s, double cost) {
-        if (s != gi) rhs_[s] = std::min(rhs_[s], cost + g_[u]);
+        if (s != gi) node_[s].rhs = std::min(node_[s].rhs, cost + node_[u].g);
         UpdateVertex(s);
       });
     } else {
-      const double g_old = g_[u];
-      g_[u] = kInf;
+      const double g_old = node_[u].g;
+      node_[u].g = kInf;
       auto repair = [&](int s) {
-        if (s != gi) rhs_[s] = BestSuccessor(s);  // rhs(s) may have come through u
+        if (s != gi) node_[s].rhs = BestSuccessor(s);  // rhs(s) may have come through u
         UpdateVertex(s);
       };
       ForMoves(u, [&](int s, double cost) {
-        if (rhs_[s] == cost + g_old) repair(s);
+        if (node_[s].rhs == cost + g_old) repair(s);
       });
       repair(u);
     }
@@ -275,7 +278,7 @@ size_t DStarLite::UpdateGrid(const std::vector<uint8_t>& blocked) {
   for (int i : touched) mask_known_[i] = 0;
   const int gi = static_cast<int>(Index(goal_));
   for (int s : touched) {
-    if (s != gi) rhs_[s] = BestSuccessor(s);
+    if (s != gi) node_[s].rhs = BestSuccessor(s);
     UpdateVertex(s);
   }
   return changed.size();
@@ -298,8 +301,8 @@ std::vector<Cell> DStarLite::Plan(const Cell& start) {
   if (Blocked(start) || Blocked(goal_)) return path;
   ComputeShortestPath();
   const int si = static_cast<int>(Index(start));
-  if (!std::isfinite(g_[si])) return path;
-  last_cost_ = g_[si];
+  if (!std::isfinite(node_[si].g)) return path;
+  last_cost_ = node_[si].g;
   // Greedy descent on g + c from the start to the goal.
   Cell cur = start;
   path.push_back(cur);
@@ -308,7 +311,7 @@ std::vector<Cell> DStarLite::Plan(const Cell& start) {
     double best = kInf;
     Cell next = cur;
     ForMoves(static_cast<int>(Index(cur)), [&](int t, double cost) {
-      const double v = cost + g_[t];
+      const double v = cost + node_[t].g;
       if (v < best) {
         best = v;
         next = CellOf(t);

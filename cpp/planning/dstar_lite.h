@@ -20,6 +20,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <queue>
 #include <vector>
 
@@ -83,9 +84,16 @@ class DStarLite {
 
   int nx_, ny_, nz_;
   std::vector<uint8_t> blocked_;
-  std::vector<double> g_, rhs_;
-  std::vector<Key> queued_key_;  // key of the live queue entry; open_ marks membership
-  std::vector<uint8_t> open_;
+  // Per cell, together: a search reads or writes all four for every cell it reaches
+  // (one cache line instead of four separate arrays).
+  struct Node {
+    double g = std::numeric_limits<double>::infinity();
+    double rhs = std::numeric_limits<double>::infinity();
+    Key queued_key{std::numeric_limits<double>::infinity(),
+                   std::numeric_limits<double>::infinity()};  // key of the live queue entry
+    uint8_t open = 0;                                         // in the queue
+  };
+  std::vector<Node> node_;
   mutable std::vector<uint32_t> move_mask_;
   mutable std::vector<uint8_t> mask_known_;
   std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> queue_;
