@@ -42,24 +42,22 @@ _SPEED_TARGET = 0.97
 _CRUISE = 0.95  # cruise speed as a fraction of v_max
 
 
-def _coefficient_maps(T: FloatArray) -> FloatArray:
-    """(m, 6, 6): per segment, coefficients c0..c5 from the end states
-    [p0, v0, a0, p1, v1, a1] (closed form of the three end conditions)."""
-    m = len(T)
-    C = np.zeros((m, 6, 6))
-    C[:, 0, 0] = 1.0
-    C[:, 1, 1] = 1.0
-    C[:, 2, 2] = 0.5
-    # residuals r0 = p1 - p0 - v0 T - a0 T^2/2, r1 = v1 - v0 - a0 T, r2 = a1 - a0
-    R = np.zeros((m, 3, 6))
-    R[:, 0, 3], R[:, 0, 0], R[:, 0, 1], R[:, 0, 2] = 1.0, -1.0, -T, -0.5 * T**2
-    R[:, 1, 4], R[:, 1, 1], R[:, 1, 2] = 1.0, -1.0, -T
-    R[:, 2, 5], R[:, 2, 2] = 1.0, -1.0
-    inv = np.zeros((m, 3, 3))  # c3, c4, c5 from r0, r1, r2
-    inv[:, 0] = np.stack([10 / T**3, -4 / T**2, 0.5 / T], axis=1)
-    inv[:, 1] = np.stack([-15 / T**4, 7 / T**3, -1 / T**2], axis=1)
-    inv[:, 2] = np.stack([6 / T**5, -3 / T**4, 0.5 / T**3], axis=1)
-    C[:, 3:] = inv @ R
+def _coefficients(ends: FloatArray, T: FloatArray) -> FloatArray:
+    """(m, 6, 3): per segment and axis, c0..c5 from the end states ``ends`` (m, 6, 3) =
+    [p0, v0, a0, p1, v1, a1] in closed form: c0..c2 from the start state, c3..c5 from the
+    residuals of the three end conditions r0 = p1 - p0 - v0 T - a0 T^2/2,
+    r1 = v1 - v0 - a0 T, r2 = a1 - a0. (Written out instead of as 6 x 6 maps times the
+    states: the fit runs this once per stretching round, and the maps cost 3x more.)"""
+    p0, v0, a0, p1, v1, a1 = (ends[:, k] for k in range(6))
+    t = T[:, None]
+    r0 = p1 - p0 - v0 * t - 0.5 * a0 * t**2
+    r1 = v1 - v0 - a0 * t
+    r2 = a1 - a0
+    C = np.empty((len(T), 6, 3))
+    C[:, 0], C[:, 1], C[:, 2] = p0, v0, 0.5 * a0
+    C[:, 3] = 10 * r0 / t**3 - 4 * r1 / t**2 + 0.5 * r2 / t
+    C[:, 4] = -15 * r0 / t**4 + 7 * r1 / t**3 - r2 / t**2
+    C[:, 5] = 6 * r0 / t**5 - 3 * r1 / t**4 + 0.5 * r2 / t**3
     return C
 
 
@@ -121,11 +119,13 @@ class QuinticTrajectory:
             ok = norm > 1e-9
             bis[ok] /= norm[ok, None]
             V[1:-1] = bis * (v_cruise * 0.5 * (1.0 + cos_turn))[:, None]
-        ends = np.stack([P[:-1], V[:-1], A[:-1], P[1:], V[1:], A[1:]], axis=1)  # (m, 6, 3)
+        ends = np.empty((len(P) - 1, 6, 3))  # per segment [p0, v0, a0, p1, v1, a1]
+        ends[:, 0], ends[:, 1], ends[:, 2] = P[:-1], V[:-1], A[:-1]
+        ends[:, 3], ends[:, 4], ends[:, 5] = P[1:], V[1:], A[1:]
         T = L / v_cruise
         T_cap = 100.0 * T
         for _ in range(rounds):
-            coeffs = _coefficient_maps(T) @ ends
+            coeffs = _coefficients(ends, T)
             over = _segment_peak_speeds(coeffs, T) / (_SPEED_TARGET * v_max)
             if over.max() <= 1.0 or np.any(T > T_cap):  # done, or stretching does not help
                 break
