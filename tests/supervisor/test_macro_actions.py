@@ -152,6 +152,19 @@ def test_scan_flies_the_serpentine_facing_the_surface():
     assert np.abs(s[:, 7]).max() < np.radians(3)  # facing +x, the surface
 
 
+def test_scan_rows_stay_at_their_heights():
+    # Rows 2.5 m long (the inspection wall's): with waypoints only at the row ends, the
+    # corner velocities (along the bisector, tilted down) made each long row segment sag
+    # 0.3 m below the row, down to the floor at 0.1 m/s (the inspection collision).
+    wall = Surface((3.5, 2.0, 1.0), (0, -1, 0), (0, 0, 1), (2.5, 1.0), (-1, 0, 0))
+    loop = _loop(start=(2.0, 2.0, 1.5))
+    _fly(loop, Scan(wall, standoff=1.0, step=0.25, speed=0.3))
+    assert loop.ps.done
+    t0 = loop.ctx.started("Serpentine")[0]
+    z = loop.states[loop.states[:, 0] >= t0, 3]
+    assert z.min() > 0.5 - 0.05 and z.max() < 1.5 + 0.05  # within the rows' band
+
+
 def test_inspect_observes_from_the_pose_facing_the_object():
     loop = _loop()
     _fly(loop, MoveTo((2.0, 1.5, 1.0)), Inspect("valve", (2.0, 1.5, 1.0), np.radians(120)))

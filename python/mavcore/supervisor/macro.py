@@ -185,14 +185,19 @@ class Surface:
 
     def serpentine(self, standoff: float, step: float) -> np.ndarray:
         """Rows along u every ``step`` along v (top to bottom), alternating direction,
-        ``standoff`` in front of the surface."""
+        ``standoff`` in front of the surface, with a waypoint at least every ``step``
+        along a row: the quintic through them is straight between collinear waypoints,
+        and only the piece next to a corner bends. (With the row ends alone, the corner
+        velocities, along the bisector and so tilted towards the next row, made a 2.5 m
+        row sag 0.3 m over its length: down to the floor under the inspection wall.)"""
         c, u, v, n = (_v(x) for x in (self.centre, self.u, self.v, self.normal))
         w, h = self.size
         rows = max(int(np.floor(h / step + 1e-9)) + 1, 1)
         vs = np.linspace(h / 2, -h / 2, rows) if rows > 1 else np.array([0.0])
+        along = np.linspace(-w / 2, w / 2, max(int(np.ceil(w / step - 1e-9)), 1) + 1)
         pts = []
         for i, s in enumerate(vs):
-            ends = (-w / 2, w / 2) if i % 2 == 0 else (w / 2, -w / 2)
+            ends = along if i % 2 == 0 else along[::-1]
             pts += [c + n * standoff + u * e + v * s for e in ends]
         return np.array(pts)
 
