@@ -134,8 +134,9 @@ void BindSlam(py::module_& m) {
                      "new keyframe after this fraction of the scene depth")
       .def_readwrite("keyframe_angle_deg", &MapperOptions::keyframe_angle_deg,
                      "new keyframe after this rotation (deg)")
-      .def_readwrite("keyframe_min_match_ratio", &MapperOptions::keyframe_min_match_ratio,
-                     "new keyframe below this matched fraction")
+      .def_readwrite(
+          "keyframe_min_match_ratio", &MapperOptions::keyframe_min_match_ratio,
+          "new keyframe below this fraction of the inliers of the tracker's last keyframe")
       .def_readwrite("keyframe_min_frames", &MapperOptions::keyframe_min_frames,
                      "frames between keyframes at least")
       .def_readwrite("map_min_level", &MapperOptions::map_min_level,

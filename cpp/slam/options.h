@@ -85,7 +85,9 @@ struct TrackerOptions {
 struct MapperOptions {
   // Keyframe selection: a new keyframe when the camera moved more than this fraction
   // of the mean scene depth from the closest keyframe, or turned more than
-  // keyframe_angle_deg, or the visible map matched poorly.
+  // keyframe_angle_deg, or the map covers the view poorly: fewer inliers than
+  // keyframe_min_match_ratio x those of the tracker's last keyframe (ORB-SLAM's
+  // relative test; see Tracker::DecideKeyFrame).
   double keyframe_distance_ratio = 0.08;
   double keyframe_angle_deg = 8.0;
   double keyframe_min_match_ratio = 0.5;

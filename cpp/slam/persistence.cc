@@ -19,7 +19,10 @@ namespace mavcore::slam {
 namespace {
 
 constexpr char kMagic[8] = {'M', 'A', 'V', 'C', 'S', 'L', 'A', 'M'};
-constexpr uint32_t kVersion = 1;
+// Version 2 added each tracker's keyframe_inliers (the weak-tracking yardstick);
+// version 1 files still load (the yardstick is measured again on the next frame).
+constexpr uint32_t kVersion = 2;
+constexpr uint32_t kOldestVersion = 1;
 
 class Writer {
  public:
@@ -130,7 +133,7 @@ class Reader {
 };
 
 // Reads the file and returns the verified payload.
-std::string ReadPayload(const std::string& path) {
+std::string ReadPayload(const std::string& path, uint32_t* version_out = nullptr) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(path + ": cannot open map file");
   std::stringstream ss;
@@ -144,11 +147,12 @@ std::string ReadPayload(const std::string& path) {
   uint64_t size;
   std::memcpy(&version, file.data() + sizeof(kMagic), sizeof(version));
   std::memcpy(&size, file.data() + sizeof(kMagic) + sizeof(version), sizeof(size));
-  if (version != kVersion) {
+  if (version < kOldestVersion || version > kVersion) {
     throw std::runtime_error(path + ": map file format version " + std::to_string(version) +
-                             " is not supported (this build reads version " +
-                             std::to_string(kVersion) + ")");
+                             " is not supported (this build reads versions " +
+                             std::to_string(kOldestVersion) + "-" + std::to_string(kVersion) + ")");
   }
+  if (version_out != nullptr) *version_out = version;
   if (file.size() < header + size + sizeof(uint32_t))
     throw std::runtime_error(path + ": truncated map file");
   if (file.size() > header + size + sizeof(uint32_t)) {
@@ -189,6 +193,7 @@ void SlamSystem::Save(const std::string& path, const std::string& metadata) {
     w.Put(s.sigma_translation);
     w.Put(s.sigma_rotation);
     w.Put<int32_t>(s.frames_since_keyframe);
+    w.Put<int32_t>(s.keyframe_inliers);
   }
   {
     auto lock = map_->ReadLock();
@@ -248,7 +253,8 @@ std::string SlamSystem::ReadMetadata(const std::string& path) {
 }
 
 std::unique_ptr<SlamSystem> SlamSystem::Load(const std::string& path, const SlamOptions& options) {
-  const std::string payload = ReadPayload(path);
+  uint32_t version = 0;
+  const std::string payload = ReadPayload(path, &version);
   Reader r(payload, path);
   r.GetString();  // metadata
   const int mode = r.Get<int32_t>();
@@ -273,6 +279,10 @@ std::unique_ptr<SlamSystem> SlamSystem::Load(const std::string& path, const Slam
     s.sigma_translation = r.Get<double>();
     s.sigma_rotation = r.Get<double>();
     s.frames_since_keyframe = r.Get<int32_t>();
+    if (version >= 2) {
+      s.keyframe_inliers = r.Get<int32_t>();
+      r.Check(s.keyframe_inliers >= 0, "bad tracker keyframe inliers");
+    }
     // A tracker saved mid-initialization restarts its initialization.
     if (s.state == TrackingState::kInitializing) s.state = TrackingState::kNotInitialized;
     states.push_back(s);

@@ -200,8 +200,10 @@ TEST(Relocalizer, DescriptorsAndPnpPlaceAViewFarFromEveryKeyFrame) {
   ASSERT_TRUE(c.has_value());
   EXPECT_EQ(c->method, RelocalizationMethod::kDescriptors);
   EXPECT_GE(c->score, 30);
-  // A start pose for the tracker (measured 4 cm off, against a map itself ~1 cm off).
-  EXPECT_LT(PositionError(c->T_world_cam, ToMap(truth)), 0.06);
+  // A start pose for the tracker (measured 7.3 cm off, against a map itself ~1 cm off;
+  // 4 cm with the keyframes of the absolute weak-tracking rule), which the tracker's
+  // search then refines (below).
+  EXPECT_LT(PositionError(c->T_world_cam, ToMap(truth)), 0.09);
   EXPECT_LT(AngleDeg(c->T_world_cam.linear(), ToMap(truth).linear()), 2.0);
   // A new camera there registers (the tracker's wide search may already succeed from
   // the best small-image candidate, which is tried first).

@@ -485,6 +485,7 @@ TrackingResult Tracker::Recover(FrameWork& w, TrackingResult result, bool has_la
     state_.sigma_translation = TrackerState{}.sigma_translation;
     state_.sigma_rotation = TrackerState{}.sigma_rotation;
     state_.frames_since_keyframe = 0;
+    state_.keyframe_inliers = 0;  // measured again on the next frame
     result = candidate;
     result.state = TrackingState::kOk;
     result.reason = LostReason::kNone;
@@ -532,6 +533,7 @@ TrackingResult Tracker::Initialize(const std::shared_ptr<Frame>& frame, Tracking
   state_.last_timestamp = frame->timestamp;
   RecordPublished(frame->timestamp);  // the map's origin; velocity zero
   state_.frames_since_keyframe = 0;
+  state_.keyframe_inliers = 0;
   result.state = TrackingState::kOk;
   result.T_world_cam = state_.T_world_cam;
   result.covariance = Eigen::Matrix<double, 6, 6>::Identity() * 1e-12;  // the map's origin
@@ -558,8 +560,6 @@ void Tracker::TakeSnapshotAt(FrameWork& w, const Pose& T_cam_world) {
   w.keyframes.clear();
   w.candidates.clear();
   w.visible.clear();
-  w.nearest_keyframe = w.nearest_angle = 1e300;
-  w.nearest_depth = 1.0;
   {
     auto lock = map_->ReadLock();
     SnapshotLocked(w, T_cam_world);
@@ -570,18 +570,10 @@ void Tracker::TakeSnapshotAt(FrameWork& w, const Pose& T_cam_world) {
 void Tracker::SnapshotLocked(FrameWork& w, const Pose& T_cam_world) const {
   std::unordered_map<int, int> index;
   index.reserve(map_->keyframes.size());
-  const Eigen::Vector3d centre = T_cam_world.inverse().translation();
   for (const auto& [kid, kf] : map_->keyframes) {
     index[kid] = static_cast<int>(w.keyframes.size());
-    w.keyframes.push_back(KeyFrameRef{kid, kf.frame, kf.camera, kf.T_world_cam.inverse()});
-    const double d = (kf.T_world_cam.translation() - centre).norm();
-    if (d < w.nearest_keyframe) {
-      w.nearest_keyframe = d;
-      w.nearest_depth = kf.mean_depth;
-      w.nearest_angle =
-          Eigen::AngleAxisd(kf.T_world_cam.linear().transpose() * T_cam_world.linear().transpose())
-              .angle();
-    }
+    w.keyframes.push_back(
+        KeyFrameRef{kid, kf.frame, kf.camera, kf.T_world_cam.inverse(), kf.mean_depth});
   }
   w.candidates.reserve(map_->points.size());
   for (const auto& [pid, p] : map_->points) {
@@ -782,14 +774,39 @@ void Tracker::UpdateMotion(const FrameWork& w, const FineResult& fine) {
 bool Tracker::DecideKeyFrame(const FrameWork& w, const FineResult& fine, int searched) {
   const MapperOptions& mo = options_.mapper;
   const TrackerOptions& to = options_.tracker;
-  const bool moved = w.nearest_keyframe > mo.keyframe_distance_ratio * w.nearest_depth ||
-                     w.nearest_angle > mo.keyframe_angle_deg * M_PI / 180.0;
-  // Weak: few of the searched points were found (the map covers the view poorly).
-  // Against the searched points, not all visible ones: at most fine_points are
-  // searched, so a large map made every frame "weak" and every 5th a keyframe.
-  const bool weak = fine.est.num_inliers < mo.keyframe_min_match_ratio * std::max(1, searched) &&
+  if (state_.keyframe_inliers <= 0) state_.keyframe_inliers = fine.est.num_inliers;
+  if (state_.frames_since_keyframe < mo.keyframe_min_frames) return false;
+  // Moved (PTAM's rule, Klein & Murray 2007, 5.4; thesis 3.1: a keyframe only at a
+  // minimum distance from the nearest keyframe, scaled by the scene depth, here with
+  // the turn as a second axis): no keyframe lies within keyframe_distance_ratio of
+  // its scene depth AND within keyframe_angle_deg of this pose. Not "the keyframe
+  // nearest by position turned by more than keyframe_angle_deg": where several
+  // keyframes sit close together in different orientations, which one is nearest is
+  // arbitrary, and a view one of them already has counted as new (17 of the 27
+  // keyframes of the first 1000 soak frames, which revisit the same 150 views).
+  const Eigen::Vector3d centre = state_.T_world_cam.translation();
+  const Eigen::Matrix3d R_world_cam = state_.T_world_cam.linear();
+  const double max_angle = mo.keyframe_angle_deg * M_PI / 180.0;
+  const bool moved =
+      std::none_of(w.keyframes.begin(), w.keyframes.end(), [&](const KeyFrameRef& kf) {
+        const Pose T_world_kf = kf.T_cam_world.inverse();
+        return (T_world_kf.translation() - centre).norm() <=
+                   mo.keyframe_distance_ratio * kf.mean_depth &&
+               Eigen::AngleAxisd(T_world_kf.linear().transpose() * R_world_cam).angle() <=
+                   max_angle;
+      });
+  // Weak: the map covers the view poorly, judged as ORB-SLAM does (Mur-Artal et al.
+  // 2015, V.E: fewer points tracked than a fraction of the reference keyframe's),
+  // here fewer inliers than keyframe_min_match_ratio x those of the tracker's last
+  // keyframe: the same matcher on the same sensor, so the coverage is what changed.
+  // Not an absolute share of the searched points: that share is set by the sensor and
+  // the scene (~0.49 on the generated xyz desk with Kinect noise, 0.27 on 7-Scenes,
+  // at any distance from the nearest keyframe), and the absolute 0.5 called almost
+  // every frame weak and made every 5th one a keyframe wherever the camera was (139 of
+  // the 143 keyframes of the first 1000 soak frames, 91 of 91 on 7-Scenes redkitchen).
+  const bool weak = fine.est.num_inliers < mo.keyframe_min_match_ratio * state_.keyframe_inliers &&
                     searched > to.min_inliers;
-  if (state_.frames_since_keyframe < mo.keyframe_min_frames || !(moved || weak)) return false;
+  if (!(moved || weak)) return false;
   if (!mo.synchronous && mapper_->Pending() > 1) return false;  // at most one waiting, as PTAM
   w.frame->DetectCorners(options_.tracker.corners);             // all levels, before it is shared
   KeyFrameCandidate kf;
@@ -809,6 +826,7 @@ bool Tracker::DecideKeyFrame(const FrameWork& w, const FineResult& fine, int sea
   }
   mapper_->Submit(std::move(kf));
   state_.frames_since_keyframe = 0;
+  state_.keyframe_inliers = fine.est.num_inliers;
   return true;
 }
 
@@ -916,6 +934,7 @@ TrackingResult Tracker::InitializeMono(const std::shared_ptr<Frame>& frame, Trac
   state_.velocity.setZero();
   RecordPublished(frame->timestamp);
   state_.frames_since_keyframe = 0;
+  state_.keyframe_inliers = 0;
   init_reference_.reset();
   result.state = TrackingState::kOk;
   result.T_world_cam = state_.T_world_cam;

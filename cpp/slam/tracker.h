@@ -88,6 +88,9 @@ struct TrackerState {
   double sigma_translation = 0.02;  // prediction error scales for the search radius
   double sigma_rotation = 0.02;
   int frames_since_keyframe = 0;
+  // Inliers of the frame that became this tracker's last keyframe (after a (re)start:
+  // of its first tracked frame; 0 = not measured yet): the yardstick of "weak" tracking.
+  int keyframe_inliers = 0;
   // The keyframe that contributed most inliers to the last good pose, and its pose
   // then. Before each frame the tracker's pose follows that keyframe if the mapper
   // moved it (BA write-back, scale correction). Not saved: Save re-anchors first.
@@ -132,6 +135,7 @@ class Tracker {
     std::shared_ptr<const Frame> frame;
     Intrinsics camera;
     Pose T_cam_world;
+    double mean_depth = 1.0;  // of its points (keyframe decision)
   };
   struct Candidate {
     int point = -1;
@@ -162,10 +166,6 @@ class Tracker {
     std::vector<KeyFrameRef> keyframes;
     std::vector<Candidate> candidates;
     std::vector<int> visible;  // candidates projecting into the predicted view
-    // The keyframe closest to the prediction (keyframe decision).
-    double nearest_keyframe = 1e300;
-    double nearest_angle = 1e300;
-    double nearest_depth = 1.0;
   };
   // The fine stage's outcome: the searched candidates, matches, their measurements
   // (with depth whenever the frame has it) and the refined pose.
