@@ -59,6 +59,27 @@ def test_noisy_sequence_stays_within_a_centimetre(xyz_noisy: Path) -> None:
     assert np.median(scales) == pytest.approx(1.0, abs=0.01)
 
 
+def test_revisiting_the_same_views_adds_no_keyframes(xyz_noisy: Path) -> None:
+    # The soak's case in small: the sequence played back and forth. A keyframe comes
+    # only for a view no keyframe has (or when the coverage falls), so the map stops
+    # growing after the first pass (measured 6, 6, 6 keyframes); the absolute
+    # weak-tracking rule (inliers < 0.5 x searched) gave 23, then 68 after 3 passes.
+    seq = open_sequence(xyz_noisy)
+    config = SlamConfig(mode="rgbd")
+    config.mapper.synchronous = True
+    slam = Slam(seq.camera, config)
+    frames = [seq.load(i) for i in range(len(seq))]
+    one_pass = frames + frames[-2:0:-1]  # forward and back
+    period = frames[1][0] - frames[0][0]
+    counts = []
+    for p in range(3):
+        for k, (_, rgb, depth) in enumerate(one_pass):
+            assert slam.track(rgb, depth, (p * len(one_pass) + k) * period).ok
+        counts.append(len(slam.keyframes()))
+    assert counts[0] >= 2
+    assert counts[2] == counts[0], counts
+
+
 def test_black_frames_are_lost_not_guessed(xyz_clean: Path) -> None:
     seq = open_sequence(xyz_clean)
     slam = Slam(seq.camera, SlamConfig())

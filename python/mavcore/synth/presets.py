@@ -8,7 +8,7 @@ rug (saturated along their normal), a dark doormat, and a weakly textured, gloss
 whiteboard. Presets are modelled on TUM RGB-D and 7-Scenes sequences and on the flights
 of thesis 3.4 (downward-looking sensor, 2.5 x 2 m area, altitude 0.5 -> 2.5 m, speed
 <= 0.6 m/s); every one moves enough in its first 300 frames (10 s) for a keyframe SLAM
-to insert ten keyframes or more:
+to insert ten keyframes or more (``xyz``, back and forth over the same views, nine):
 
 - ``xyz``: hand-held, facing the desk, back-and-forth translations of +-20 cm along x,
   then y, then z, turning a little.
