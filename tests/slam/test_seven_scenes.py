@@ -1,7 +1,7 @@
 """The SLAM on a real hand-held Kinect: 500 frames of 7-Scenes redkitchen (moving,
 JPEG colour, depth registered to colour), in the deterministic mode (the tracker waits
 for the mapper at each keyframe), so the bounds are those measured on this build:
-every frame tracked, ATE 0.0407 m, worst frame 0.0985 m (peers on the same frames:
+every frame tracked, 27 keyframes, ATE 0.0406 m, worst frame 0.0831 m (peers on the same frames:
 ORB-SLAM2 0.035-0.050 m, Open3D RGB-D odometry 0.035-0.041 m).
 
 The 500-frame run is made once (a module fixture; the tests share one xdist group so
@@ -46,7 +46,7 @@ def test_redkitchen_is_tracked_on_every_frame_within_the_measured_error(
     assert seq.groundtruth is not None
     ev = evaluate(seq.groundtruth, run.trajectory, align="se3")
     assert ev.ate.rmse < 0.045
-    assert ev.ate.max < 0.11
+    assert ev.ate.max < 0.1  # 0.0985 with the keyframe rule before keyframes-for-new-views
 
 
 def test_a_vehicle_joins_the_saved_redkitchen_map_within_one_frame(
