@@ -164,16 +164,24 @@ def throughput(frames: int, counts: list[int], work: Path) -> list[dict[str, Any
     return table
 
 
-def fault_run(frames: int, restarts: int, work: Path, fault_fps: float) -> dict[str, Any]:
-    """One vehicle; the server is SIGKILLed every ~2 s and restarted at once."""
+def fault_rig(
+    frames: int, work: Path, extra_config: str = ""
+) -> tuple[Path, Path, str, Processes, Path, Path]:
+    """What every fault run starts from: the sequence, a config with the threaded mapper
+    (plus ``extra_config``), a free loopback endpoint, the process set, the server's map
+    folder and its status.yaml."""
     seq = sequence(frames)
     work.mkdir(parents=True, exist_ok=True)
     config = work / "config.yaml"
-    config.write_text("mapper:\n  synchronous: false\n")
+    config.write_text("mapper:\n  synchronous: false\n" + extra_config)
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    procs = Processes(work)
     map_dir = work / "map"
-    status = map_dir / "status.yaml"
+    return seq, config, endpoint, Processes(work), map_dir, map_dir / "status.yaml"
+
+
+def fault_run(frames: int, restarts: int, work: Path, fault_fps: float) -> dict[str, Any]:
+    """One vehicle; the server is SIGKILLed every ~2 s and restarted at once."""
+    seq, config, endpoint, procs, map_dir, status = fault_rig(frames, work)
     back_s = []
     try:
         server = procs.start("server", *serve_args(endpoint, map_dir, config))
@@ -238,14 +246,7 @@ def _map_duplicates(map_dir: Path) -> int:
 def vehicle_kill_run(frames: int, work: Path, fps: float) -> dict[str, Any]:
     """uav1 flies the first half at ``fps``, is SIGKILLed after 2 keyframes, then
     restarted under its name on the second half (it relocalizes in the server's map)."""
-    seq = sequence(frames)
-    work.mkdir(parents=True, exist_ok=True)
-    config = work / "config.yaml"
-    config.write_text("mapper:\n  synchronous: false\n")
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    procs = Processes(work)
-    map_dir = work / "map"
-    status = map_dir / "status.yaml"
+    seq, config, endpoint, procs, map_dir, status = fault_rig(frames, work)
     try:
         server = procs.start("server", *serve_args(endpoint, map_dir, config))
         assert wait_until(status.exists, 30)
@@ -291,14 +292,9 @@ def link_drop_run(
     """uav1 reaches the server through a LinkRelay cut ``drops`` times for
     ``outage_s`` each (every ~outage_s + 3 s) while it flies ``frames`` at ``fps``;
     ``lease_ms``: the Zenoh lease of both ends (a silent link is dropped after it)."""
-    seq = sequence(frames)
-    work.mkdir(parents=True, exist_ok=True)
-    config = work / "config.yaml"
-    config.write_text(f"mapper:\n  synchronous: false\nnet:\n  lease_ms: {lease_ms}\n")
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    procs = Processes(work)
-    map_dir = work / "map"
-    status = map_dir / "status.yaml"
+    seq, config, endpoint, procs, map_dir, status = fault_rig(
+        frames, work, f"net:\n  lease_ms: {lease_ms}\n"
+    )
     relay = LinkRelay(int(endpoint.rsplit(":", 1)[1]))
     stale_s, back_s = [], []
     try:
