@@ -10,6 +10,7 @@ from mavcore.slam.cooperative import (
     THESIS_TABLE_3_3,
     CooperativeSetup,
     generate_experiment,
+    run_cooperative,
     run_experiment,
     table_3_3,
 )
@@ -35,3 +36,15 @@ def test_vehicle_2_joins_on_its_first_view_of_the_map(tmp_path: Path) -> None:
     assert [r[:2] for r in table.rows] == [["2", "1"], ["2", "2"]]
     assert float(table.rows[1][4]) == pytest.approx(THESIS_TABLE_3_3[(2, 2)][1], abs=1e-4)
     assert (tmp_path / "runs" / "coop_b-continuous" / "trajectories.png").is_file()
+
+
+def test_worker_processes_give_the_same_rows(tmp_path: Path) -> None:
+    setup = CooperativeSetup(frames=20)
+    serial = run_cooperative(tmp_path, [0], setup, False, ("coop_b",), alone=False)
+    parallel = run_cooperative(tmp_path, [0], setup, False, ("coop_b",), alone=False, jobs=2)
+    # Synchronous mapper: the runs are deterministic, whichever process does them.
+    assert parallel == serial
+    row = dict(zip(table_3_3(serial).header, table_3_3(serial).rows[1]))
+    assert row["joined within 1 frame"] == "1/1" and row["wrong joins"] == "0"
+    with pytest.raises(ValueError, match="jobs"):
+        run_cooperative(tmp_path, [0], setup, False, ("coop_b",), jobs=0)

@@ -175,6 +175,14 @@ def run_experiment(
     return rows
 
 
+def _seed_experiment(
+    name: str, seed: int, out: Path, setup: CooperativeSetup, alone: bool
+) -> list[dict[str, Any]]:
+    """Render (or re-use) one experiment of one seed and run it: one worker's task."""
+    folder = generate_experiment(name, seed, out / "data", setup)
+    return run_experiment(name, folder, out / f"seed-{seed:03d}", seed, alone)
+
+
 def run_cooperative(
     out: Path,
     seeds: list[int],
@@ -182,22 +190,44 @@ def run_cooperative(
     progress: bool = True,
     experiments: tuple[str, ...] = EXPERIMENTS,
     alone: bool = True,
+    jobs: int = 1,
 ) -> list[dict[str, Any]]:
     """Every experiment (of ``experiments``) for every seed; writes ``runs.csv`` (one row
     per run and vehicle), ``table_3_3.md``/``.csv`` (seed means beside the thesis) and
-    ``fig_3_10.png``. ``alone``: also track each vehicle alone (the "alone" column)."""
+    ``fig_3_10.png``. ``alone``: also track each vehicle alone (the "alone" column).
+    ``jobs`` > 1 runs (seed, experiment) pairs in that many worker processes; every run
+    is deterministic (synchronous mapper), so the rows do not depend on ``jobs``."""
     from mavcore.report import progress_bar
 
+    if jobs < 1:
+        raise ValueError(f"jobs must be >= 1, got {jobs}")
     setup = setup or CooperativeSetup()
-    rows: list[dict[str, Any]] = []
+    tasks = [(name, seed) for seed in seeds for name in experiments]
+    results: dict[tuple[str, int], list[dict[str, Any]]] = {}
     with progress_bar(progress) as bar:
-        task = bar.add_task("scenario cooperative", total=len(seeds) * len(experiments))
-        for seed in seeds:
-            for name in experiments:
+        task = bar.add_task("scenario cooperative", total=len(tasks))
+        if jobs == 1:
+            for name, seed in tasks:
                 bar.update(task, description=f"cooperative seed {seed} {name}")
-                folder = generate_experiment(name, seed, out / "data", setup)
-                rows += run_experiment(name, folder, out / f"seed-{seed:03d}", seed, alone)
+                results[name, seed] = _seed_experiment(name, seed, out, setup, alone)
                 bar.advance(task)
+        else:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor, as_completed
+
+            # spawn: the workers must not inherit the parent's threads (rich, OpenCV).
+            context = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(jobs, mp_context=context) as pool:
+                futures = {
+                    pool.submit(_seed_experiment, name, seed, out, setup, alone): (name, seed)
+                    for name, seed in tasks
+                }
+                for future in as_completed(futures):
+                    name, seed = futures[future]
+                    results[name, seed] = future.result()
+                    bar.update(task, description=f"cooperative seed {seed} {name} done")
+                    bar.advance(task)
+    rows = [row for key in tasks for row in results[key]]
     # Vehicle 2's rows have the joining columns too: one header for all.
     keys = list(dict.fromkeys(k for r in rows for k in r))
     full = [{k: r.get(k) for k in keys} for r in rows]
@@ -219,7 +249,10 @@ def table_3_3(rows: list[dict[str, Any]]) -> TableData:
         mine = [r for r in rows if r["experiment"] == exp and r["vehicle"] == vehicle]
         if not mine:
             continue
-        joins = [r.get("join_frames") for r in mine if vehicle == 2]
+        joiners = [r for r in mine if vehicle == 2]
+        joins = [r.get("join_frames") for r in joiners]
+        errors_m = [r["join_error_m"] for r in joiners if r.get("join_error_m") is not None]
+        errors_deg = [r["join_error_deg"] for r in joiners if r.get("join_error_deg") is not None]
         out.append(
             {
                 "experiment": exp,
@@ -234,6 +267,21 @@ def table_3_3(rows: list[dict[str, Any]]) -> TableData:
                 "first pose [s]": _mean([r.get("first_pose_s") for r in mine]),
                 "join frames (max)": max((j for j in joins if j is not None), default=None),
                 "joined": f"{sum(j is not None for j in joins)}/{len(joins)}"
+                if vehicle == 2
+                else "-",
+                # Issue target: tracked within 1 frame of the first overlapping view,
+                # and no joining pose off by more than 10 cm / 5 deg.
+                "joined within 1 frame": f"{sum(j is not None and j <= 1 for j in joins)}"
+                f"/{len(joins)}"
+                if vehicle == 2
+                else "-",
+                "join error max [m]": max(errors_m, default=None),
+                "join error max [deg]": max(errors_deg, default=None),
+                "wrong joins": sum(
+                    (r.get("join_error_m") or 0.0) > _WRONG_M
+                    or (r.get("join_error_deg") or 0.0) > _WRONG_DEG
+                    for r in joiners
+                )
                 if vehicle == 2
                 else "-",
             }

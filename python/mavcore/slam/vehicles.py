@@ -68,16 +68,19 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
     def cooperative(
         out: Path = typer.Option(Path("scenario-cooperative"), "--out", "-o", help="output folder"),
         seeds: int = typer.Option(1, "--seeds", min=1, help="seeds 0..N-1 of every experiment"),
+        jobs: int = typer.Option(
+            1, "--jobs", "-j", min=1, help="worker processes (one (seed, experiment) each)"
+        ),
         no_progress: bool = no_progress_option(),
     ) -> None:
         """Thesis Table 3.3 / Fig 3.10: four generated two-vehicle flights (vehicle 2
         joins vehicle 1's map by relocalization), depth at the first frame and
-        continuously, each vehicle also alone. Renders 8 sequences per seed (about 8 min
-        on two cores; kept in OUT/data for the next run)."""
+        continuously, each vehicle also alone. Renders 8 sequences per seed (about 5 min
+        of one core, 80 % of it rendering; kept in OUT/data for the next run)."""
         from rich.console import Console
 
         from mavcore.slam.cooperative import run_cooperative, table_3_3
 
-        rows = run_cooperative(out, list(range(seeds)), progress=not no_progress)
+        rows = run_cooperative(out, list(range(seeds)), progress=not no_progress, jobs=jobs)
         Console().print(table_3_3(rows).rich())
         print(f"outputs in {out}")
