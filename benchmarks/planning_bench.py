@@ -86,6 +86,11 @@ def planning_times(trials: int, rng) -> list[list]:
                 "len_ratio",
                 "traj_ratio",
                 "rrt_ratio",
+                "exp",
+                "rep_exp",
+                "eps",
+                "eps_exp",
+                "eps_ratio",
             )
         }
         for _ in track(range(trials), description=world[:12]):
@@ -101,6 +106,12 @@ def planning_times(trials: int, rng) -> list[list]:
             stats["dstar"].append(cpu)
             stats["dstar_wall"].append(wall)
             stats["len_ratio"].append(path.length / path.grid_cost_m)
+            stats["exp"].append(path.expansions)
+            # bounded-suboptimal keys (PlannerConfig.epsilon, AD*): against the optimum
+            epath, cpu_e, _ = _timed(GridPlanner(1.1).plan, grid, start, goal)
+            stats["eps"].append(cpu_e)
+            stats["eps_exp"].append(epath.expansions)
+            stats["eps_ratio"].append(epath.length / path.grid_cost_m)
             try:
                 rpath, cpu_r, _ = _timed(SamplingPlanner(2.0, 0).plan, grid, start, goal)
                 stats["rrt"].append(cpu_r)
@@ -125,63 +136,45 @@ def planning_times(trials: int, rng) -> list[list]:
             if not grid2.is_free(moved[None])[0]:
                 continue
             try:
-                _, cpu_inc, _ = _timed(gp.plan, grid2, moved, goal)
+                inc, cpu_inc, _ = _timed(gp.plan, grid2, moved, goal)
                 _, cpu_fr, _ = _timed(GridPlanner().plan, grid2, moved, goal)
             except Exception:
                 continue
             stats["rep"].append(cpu_inc)
+            stats["rep_exp"].append(inc.expansions)
             stats["fresh_rep"].append(cpu_fr)
-        rows += [
+        quantities = [  # (label, stats key, max in the last column)
+            ("D* Lite plan, expansions", "exp", False),
+            ("D* Lite plan, epsilon 1.1 (ms)", "eps", False),
+            ("D* Lite plan, epsilon 1.1, expansions", "eps_exp", False),
+            ("D* Lite epsilon 1.1 shortcut length / grid optimum", "eps_ratio", True),
+            ("RRT-Connect + simplify (ms)", "rrt", False),
+            ("path + quintic, D* Lite (ms)", "pipe", False),
+            ("replan, incremental D* Lite (ms)", "rep", False),
+            ("replan, incremental D* Lite, expansions", "rep_exp", False),
+            ("replan, fresh D* Lite (ms)", "fresh_rep", False),
+            ("D* Lite shortcut length / grid optimum", "len_ratio", False),
+            ("quintic trajectory length / grid optimum", "traj_ratio", False),
+            ("RRT-Connect length / grid optimum", "rrt_ratio", False),
+        ]
+        rows.append(
             [
                 world,
                 "D* Lite plan (ms)",
                 p(stats["dstar"], 50),
                 p(stats["dstar"], 95),
                 p(stats["dstar_wall"], 95),
-            ],
-            [world, "RRT-Connect + simplify (ms)", p(stats["rrt"], 50), p(stats["rrt"], 95), None],
+            ]
+        )
+        rows += [
             [
                 world,
-                "path + quintic, D* Lite (ms)",
-                p(stats["pipe"], 50),
-                p(stats["pipe"], 95),
-                None,
-            ],
-            [
-                world,
-                "replan, incremental D* Lite (ms)",
-                p(stats["rep"], 50),
-                p(stats["rep"], 95),
-                None,
-            ],
-            [
-                world,
-                "replan, fresh D* Lite (ms)",
-                p(stats["fresh_rep"], 50),
-                p(stats["fresh_rep"], 95),
-                None,
-            ],
-            [
-                world,
-                "D* Lite shortcut length / grid optimum",
-                p(stats["len_ratio"], 50),
-                p(stats["len_ratio"], 95),
-                None,
-            ],
-            [
-                world,
-                "quintic trajectory length / grid optimum",
-                p(stats["traj_ratio"], 50),
-                p(stats["traj_ratio"], 95),
-                None,
-            ],
-            [
-                world,
-                "RRT-Connect length / grid optimum",
-                p(stats["rrt_ratio"], 50),
-                p(stats["rrt_ratio"], 95),
-                None,
-            ],
+                label,
+                p(stats[k], 50),
+                p(stats[k], 95),
+                max(stats[k], default=None) if m else None,
+            ]
+            for label, k, m in quantities
         ]
     return rows
 

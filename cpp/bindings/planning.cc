@@ -49,12 +49,14 @@ std::vector<Cell> CellVector(
 void BindPlanning(py::module_& m) {
   py::class_<DStarLite>(m, "DStarLite",
                         "D* Lite on a 26-connected 3-D grid (see cpp/planning/dstar_lite.h)")
-      .def(py::init([](const Mask& blocked) {
+      .def(py::init([](const Mask& blocked, double epsilon) {
              int dims[3];
              auto v = MaskVector(blocked, dims);
-             return new DStarLite(dims[0], dims[1], dims[2], std::move(v));
+             return new DStarLite(dims[0], dims[1], dims[2], std::move(v), epsilon);
            }),
-           py::arg("blocked"))
+           py::arg("blocked"), py::arg("epsilon") = 1.0,
+           "epsilon >= 1: every path returned costs at most epsilon x the shortest "
+           "(AD*-style inflated keys; 1 is D* Lite exactly)")
       .def("set_goal", &DStarLite::SetGoal, py::arg("goal"))
       .def(
           "update_grid",
@@ -97,7 +99,9 @@ void BindPlanning(py::module_& m) {
             return planning::LineOfSight(self, a, b);
           },
           py::arg("a"), py::arg("b"))
-      .def_property_readonly("last_cost", &DStarLite::last_cost, "path length in cells")
+      .def_property_readonly("last_cost", &DStarLite::last_cost,
+                             "length in cells of the path returned (<= epsilon x shortest)")
+      .def_property_readonly("epsilon", &DStarLite::epsilon)
       .def_property_readonly("last_expansions", &DStarLite::last_expansions)
       .def_property_readonly(
           "shape", [](const DStarLite& s) { return py::make_tuple(s.nx(), s.ny(), s.nz()); });

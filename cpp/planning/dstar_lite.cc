@@ -10,8 +10,6 @@ namespace mavcore::planning {
 
 namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
-const double kSqrt2 = std::sqrt(2.0);
-const double kSqrt3 = std::sqrt(3.0);
 
 // Keys are rounded to 1e-9 cells: g + h + km sums the same distances in different
 // orders, so keys equal in exact arithmetic differ in their last bits, and a tie broken
@@ -25,8 +23,10 @@ double Quantize(double x) {
 }
 }  // namespace
 
-DStarLite::DStarLite(int nx, int ny, int nz, std::vector<uint8_t> blocked)
-    : nx_(nx), ny_(ny), nz_(nz), blocked_(std::move(blocked)) {
+DStarLite::DStarLite(int nx, int ny, int nz, std::vector<uint8_t> blocked, double epsilon)
+    : nx_(nx), ny_(ny), nz_(nz), epsilon_(epsilon), blocked_(std::move(blocked)) {
+  MAVCORE_CHECK(epsilon >= 1.0 && std::isfinite(epsilon),
+                "epsilon must be >= 1 (the suboptimality bound), got " << epsilon);
   MAVCORE_CHECK(nx > 0 && ny > 0 && nz > 0,
                 "grid dimensions must be positive, got " << nx << "x" << ny << "x" << nz);
   MAVCORE_CHECK(
@@ -35,29 +35,14 @@ DStarLite::DStarLite(int nx, int ny, int nz, std::vector<uint8_t> blocked)
   // The search arrays are allocated by SetGoal (without a goal only line-of-sight queries).
 }
 
-bool DStarLite::Inside(const Cell& c) const {
-  return c[0] >= 0 && c[1] >= 0 && c[2] >= 0 && c[0] < nx_ && c[1] < ny_ && c[2] < nz_;
-}
-
-Cell DStarLite::CellOf(size_t i) const {
-  const int z = static_cast<int>(i % nz_);
-  const int y = static_cast<int>((i / nz_) % ny_);
-  const int x = static_cast<int>(i / (size_t(nz_) * ny_));
-  return {x, y, z};
-}
-
-double DStarLite::Heuristic(const Cell& a, const Cell& b) const {
-  const int x = std::abs(a[0] - b[0]), y = std::abs(a[1] - b[1]), z = std::abs(a[2] - b[2]);
-  const int lo = std::min(x, std::min(y, z)), hi = std::max(x, std::max(y, z));
-  const int mid = x + y + z - lo - hi;
-  // Exact 26-connected distance on an empty grid: sqrt3 diagonal steps while all three
-  // axes differ, then sqrt2 steps, then straight ones.
-  return kSqrt3 * lo + kSqrt2 * (mid - lo) + (hi - mid);
-}
-
-DStarLite::Key DStarLite::CalculateKey(int u) const {
-  const double m = std::min(node_[u].g, node_[u].rhs);
-  return {Quantize(m + Heuristic(start_, CellOf(u)) + km_), Quantize(m)};
+inline DStarLite::Key DStarLite::CalculateKey(int u, const Cell& c) const {
+  const Node& n = node_[u];
+  // AD*'s key: over-consistent cells (g > rhs, about to be lowered) sort by the
+  // inflated heuristic, under-consistent ones (g < rhs, to be raised) by the plain one,
+  // so a cell whose g is too low is always repaired before the cells that rely on it.
+  const double h = Heuristic(start_, c);
+  if (n.g > n.rhs) return {Quantize(n.rhs + epsilon_ * h + km_), Quantize(n.rhs)};
+  return {Quantize(n.g + h + km_), Quantize(n.g)};
 }
 
 void DStarLite::Reset() {
@@ -99,7 +84,7 @@ double DStarLite::MoveCost(const Cell& u, const Cell& v) const {
           if (blocked_[Index(c)]) return kInf;
         }
   }
-  return steps == 1 ? 1.0 : (steps == 2 ? kSqrt2 : kSqrt3);
+  return steps == 1 ? 1.0 : (steps == 2 ? DStarLite::kSqrt2 : DStarLite::kSqrt3);
 }
 
 const std::array<DStarLite::Move, 26>& DStarLite::Moves() {
@@ -111,7 +96,8 @@ const std::array<DStarLite::Move, 26>& DStarLite::Moves() {
         for (int dz = -1; dz <= 1; ++dz) {
           if (dx == 0 && dy == 0 && dz == 0) continue;
           const int steps = std::abs(dx) + std::abs(dy) + std::abs(dz);
-          m[k++] = {{dx, dy, dz}, steps == 1 ? 1.0 : (steps == 2 ? kSqrt2 : kSqrt3)};
+          m[k++] = {{dx, dy, dz},
+                    steps == 1 ? 1.0 : (steps == 2 ? DStarLite::kSqrt2 : DStarLite::kSqrt3)};
         }
     return m;
   }();
@@ -178,13 +164,13 @@ void DStarLite::ForMoves(int u, F&& f) const {
     const int k = __builtin_ctz(bits);
     bits &= bits - 1;
     const Move& m = moves[k];
-    f(static_cast<int>(u + m.d[0] * stride_x + m.d[1] * stride_y + m.d[2]), m.cost);
+    f(static_cast<int>(u + m.d[0] * stride_x + m.d[1] * stride_y + m.d[2]), m.cost, m);
   }
 }
 
-void DStarLite::UpdateVertex(int u) {
+inline void DStarLite::UpdateVertex(int u, const Cell& c) {
   if (node_[u].g != node_[u].rhs) {
-    const Key k = CalculateKey(u);
+    const Key k = CalculateKey(u, c);
     if (!node_[u].open || k != node_[u].queued_key) {  // lazy update: stale entries are skipped
       node_[u].queued_key = k;
       node_[u].open = 1;
@@ -197,7 +183,7 @@ void DStarLite::UpdateVertex(int u) {
 
 double DStarLite::BestSuccessor(int s) const {
   double best = kInf;
-  ForMoves(s, [&](int t, double cost) { best = std::min(best, cost + node_[t].g); });
+  ForMoves(s, [&](int t, double cost, const Move&) { best = std::min(best, cost + node_[t].g); });
   return best;
 }
 
@@ -226,9 +212,13 @@ void DStarLite::ComputeShortestPath() {
       queue_.pop();
       node_[u].open = 0;
       node_[u].g = node_[u].rhs;
-      ForMoves(u, [&](int s, double cost) {
-        if (s != gi) node_[s].rhs = std::min(node_[s].rhs, cost + node_[u].g);
-        UpdateVertex(s);
+      const Cell cu = CellOf(u);
+      ForMoves(u, [&](int s, double cost, const Move& m) {
+        // Only a lowered rhs changes anything: with g and rhs unchanged, the cell's
+        // queue entry (or its absence, when consistent) is already right.
+        if (s == gi || !(cost + node_[u].g < node_[s].rhs)) return;
+        node_[s].rhs = cost + node_[u].g;
+        UpdateVertex(s, {cu[0] + m.d[0], cu[1] + m.d[1], cu[2] + m.d[2]});
       });
     } else {
       const double g_old = node_[u].g;
@@ -237,7 +227,7 @@ void DStarLite::ComputeShortestPath() {
         if (s != gi) node_[s].rhs = BestSuccessor(s);  // rhs(s) may have come through u
         UpdateVertex(s);
       };
-      ForMoves(u, [&](int s, double cost) {
+      ForMoves(u, [&](int s, double cost, const Move&) {
         if (node_[s].rhs == cost + g_old) repair(s);
       });
       repair(u);
@@ -257,7 +247,7 @@ size_t DStarLite::UpdateGrid(const std::vector<uint8_t>& blocked) {
   }
   // The costs of every edge touching a changed cell (and of the diagonals crossing it)
   // change; recomputing rhs of the cells within one step of a changed cell covers both.
-  km_ += Heuristic(last_start_, start_);
+  km_ += epsilon_ * Heuristic(last_start_, start_);
   last_start_ = start_;
   blocked_ = blocked;
   // Every cell within one step of a changed one may have gained or lost moves.
@@ -290,9 +280,11 @@ std::vector<Cell> DStarLite::Plan(const Cell& start) {
                                               << ") is outside the grid");
   last_expansions_ = 0;
   // Moving the start: km grows by the heuristic distance moved (D* Lite line 29'), so
-  // the keys already queued stay lower bounds without re-keying the queue.
+  // the keys already queued stay lower bounds without re-keying the queue (times
+  // epsilon: an inflated key shrinks by up to epsilon x the distance moved; AD* re-keys
+  // the whole queue instead).
   if (start != start_) {
-    km_ += Heuristic(last_start_, start);
+    km_ += epsilon_ * Heuristic(last_start_, start);
     last_start_ = start;
   }
   start_ = start;
@@ -302,26 +294,35 @@ std::vector<Cell> DStarLite::Plan(const Cell& start) {
   ComputeShortestPath();
   const int si = static_cast<int>(Index(start));
   if (!std::isfinite(node_[si].g)) return path;
-  last_cost_ = node_[si].g;
-  // Greedy descent on g + c from the start to the goal.
+  // Greedy descent on g + c from the start to the goal. Every cell on it has a key below
+  // the start's (its g plus the heuristic to the start is at most g(start)), so none is
+  // under-consistent: g falls by at least the move cost at each step, the path is
+  // finite and costs at most g(start) (<= epsilon x optimal; = optimal at epsilon 1).
   Cell cur = start;
   path.push_back(cur);
+  double cost = 0.0;
   const size_t limit = blocked_.size();
   while (cur != goal_ && path.size() <= limit) {
-    double best = kInf;
+    double best = kInf, step = 0.0;
     Cell next = cur;
-    ForMoves(static_cast<int>(Index(cur)), [&](int t, double cost) {
-      const double v = cost + node_[t].g;
+    ForMoves(static_cast<int>(Index(cur)), [&](int t, double c, const Move&) {
+      const double v = c + node_[t].g;
       if (v < best) {
         best = v;
+        step = c;
         next = CellOf(t);
       }
     });
     MAVCORE_CHECK(std::isfinite(best), "D* Lite: no finite successor on the extracted path");
+    cost += step;
     cur = next;
     path.push_back(cur);
   }
-  if (cur != goal_) path.clear();  // cannot happen with consistent g; never hand back half
+  if (cur != goal_) {  // cannot happen with consistent g; never hand back half
+    path.clear();
+    return path;
+  }
+  last_cost_ = cost;
   return path;
 }
 

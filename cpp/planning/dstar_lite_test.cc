@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <queue>
@@ -63,44 +64,79 @@ TEST(PlanningDStarLite, StraightLineInEmptyGrid) {
   EXPECT_EQ(ShortcutPath(grid, path).size(), 2u);
 }
 
-TEST(PlanningDStarLite, MatchesDijkstraOnRandomGridsAndAfterUpdates) {
+// Length of a cell path, checking that it is connected by free, non-corner-cutting moves.
+double CheckedPathCost(const DStarLite& grid, const std::vector<Cell>& path) {
+  double cost = 0.0;
+  for (size_t i = 0; i + 1 < path.size(); ++i) {
+    const Cell &a = path[i], &b = path[i + 1];
+    const int dx = b[0] - a[0], dy = b[1] - a[1], dz = b[2] - a[2];
+    EXPECT_TRUE(std::abs(dx) <= 1 && std::abs(dy) <= 1 && std::abs(dz) <= 1 && (dx | dy | dz));
+    for (int ix = std::min(0, dx); ix <= std::max(0, dx); ++ix)
+      for (int iy = std::min(0, dy); iy <= std::max(0, dy); ++iy)
+        for (int iz = std::min(0, dz); iz <= std::max(0, dz); ++iz)
+          EXPECT_FALSE(grid.Blocked({a[0] + ix, a[1] + iy, a[2] + iz}));
+    cost += std::sqrt(double(dx * dx + dy * dy + dz * dz));
+  }
+  return cost;
+}
+
+// epsilon = 1: D* Lite, exactly the Dijkstra cost, first search and repaired search.
+// epsilon > 1 (AD*-style inflated keys): every path within [1, epsilon] x the optimum.
+class PlanningDStarLiteEpsilon : public ::testing::TestWithParam<double> {};
+
+TEST_P(PlanningDStarLiteEpsilon, MatchesDijkstraOnRandomGridsAndAfterUpdates) {
+  const double eps = GetParam();
   std::mt19937 rng(3);
   const int n = 8;
-  for (int trial = 0; trial < 60; ++trial) {
+  int suboptimal = 0;
+  for (int trial = 0; trial < 200; ++trial) {
     auto mask = RandomMask(n, 0.25, rng);
     const Cell start{0, 0, 0}, goal{n - 1, n - 1, n - 1};
     mask[0] = mask.back() = 0;
-    DStarLite grid(n, n, n, mask);
+    DStarLite grid(n, n, n, mask, eps);
     grid.SetGoal(goal);
-    grid.Plan(start);
+    const auto path = grid.Plan(start);
     const double first = DijkstraCost(grid, start, goal);
     if (std::isinf(first)) {
       EXPECT_TRUE(std::isinf(grid.last_cost())) << trial;
+      EXPECT_TRUE(path.empty());
       continue;
     }
-    EXPECT_NEAR(grid.last_cost(), first, 1e-9) << trial;
-    // New obstacles (and some removed), the start moved along the path: repaired search
-    // must equal a fresh brute force.
-    const auto path = grid.Plan(start);
-    const Cell moved = path.size() > 2 ? path[2] : start;
-    auto changed = RandomMask(n, 0.1, rng);
-    for (size_t i = 0; i < mask.size(); ++i) mask[i] ^= changed[i];
-    mask[0] = mask.back() = 0;
-    mask[size_t(moved[2]) + n * (moved[1] + size_t(n) * moved[0])] = 0;
-    grid.UpdateGrid(mask);
-    const auto repaired = grid.Plan(moved);
-    const double brute = DijkstraCost(grid, moved, goal);
-    if (std::isinf(brute)) {
-      EXPECT_TRUE(repaired.empty());
-    } else {
-      EXPECT_NEAR(grid.last_cost(), brute, 1e-9) << trial;
-      ASSERT_FALSE(repaired.empty());
-      EXPECT_EQ(repaired.front(), moved);
-      EXPECT_EQ(repaired.back(), goal);
-      for (const auto& c : repaired) EXPECT_FALSE(grid.Blocked(c));
+    ASSERT_FALSE(path.empty()) << trial;
+    EXPECT_NEAR(CheckedPathCost(grid, path), grid.last_cost(), 1e-9) << trial;
+    EXPECT_GE(grid.last_cost(), first - 1e-9) << trial;
+    EXPECT_LE(grid.last_cost(), eps * first + 1e-9) << trial;
+    suboptimal += grid.last_cost() > first + 1e-9;
+    // New obstacles (and some removed), the start moved along the path, several times:
+    // each repaired search is bounded by (at epsilon 1: equal to) a fresh brute force.
+    Cell moved = start;
+    auto current = path;
+    for (int step = 0; step < 3 && current.size() > 2; ++step) {
+      moved = current[2];
+      auto changed = RandomMask(n, 0.05, rng);
+      for (size_t i = 0; i < mask.size(); ++i) mask[i] ^= changed[i];
+      mask[0] = mask.back() = 0;
+      mask[size_t(moved[2]) + n * (moved[1] + size_t(n) * moved[0])] = 0;
+      grid.UpdateGrid(mask);
+      current = grid.Plan(moved);
+      const double brute = DijkstraCost(grid, moved, goal);
+      if (std::isinf(brute)) {
+        EXPECT_TRUE(current.empty());
+        break;
+      }
+      ASSERT_FALSE(current.empty()) << trial << " step " << step;
+      EXPECT_GE(grid.last_cost(), brute - 1e-9) << trial;
+      EXPECT_LE(grid.last_cost(), eps * brute + 1e-9) << trial << " step " << step;
+      EXPECT_NEAR(CheckedPathCost(grid, current), grid.last_cost(), 1e-9) << trial;
+      EXPECT_EQ(current.front(), moved);
+      EXPECT_EQ(current.back(), goal);
+      for (const auto& c : current) EXPECT_FALSE(grid.Blocked(c));
     }
   }
+  if (eps > 1.0) EXPECT_GT(suboptimal, 0);  // the bound is exercised, not only optimum
 }
+
+INSTANTIATE_TEST_SUITE_P(Epsilons, PlanningDStarLiteEpsilon, ::testing::Values(1.0, 1.1, 1.5, 3.0));
 
 TEST(PlanningDStarLite, NoPathThroughAWall) {
   std::vector<uint8_t> mask(5 * 5 * 5, 0);
@@ -124,6 +160,7 @@ TEST(PlanningDStarLite, LineOfSightDoesNotSlipBetweenDiagonalCells) {
 TEST(PlanningDStarLite, BadInputThrows) {
   EXPECT_THROW(DStarLite(0, 1, 1, {}), std::invalid_argument);
   EXPECT_THROW(DStarLite(2, 2, 2, std::vector<uint8_t>(7)), std::invalid_argument);
+  EXPECT_THROW(DStarLite(2, 2, 2, std::vector<uint8_t>(8), 0.9), std::invalid_argument);
   DStarLite grid(2, 2, 2, std::vector<uint8_t>(8, 0));
   EXPECT_THROW(grid.Plan({0, 0, 0}), std::invalid_argument);  // no goal yet
   EXPECT_THROW(grid.SetGoal({2, 0, 0}), std::invalid_argument);

@@ -79,15 +79,19 @@ def _brute_force_cost(blocked: np.ndarray, start, goal) -> float:
 
 def _assert_optimal_and_free(grid, planner, start, goal, brute):
     path = planner.plan(grid, start, goal)
-    assert path.grid_cost_m == pytest.approx(brute, abs=1e-9)
+    if planner.epsilon == 1.0:
+        assert path.grid_cost_m == pytest.approx(brute, abs=1e-9)
+    else:  # bounded suboptimal
+        assert brute - 1e-9 <= path.grid_cost_m <= planner.epsilon * brute + 1e-9
     assert path.length <= path.grid_cost_m + 1e-9  # shortcuts only shorten
     for a, b in zip(path.waypoints[:-1], path.waypoints[1:]):
         assert grid.segment_free(a, b, step=0.01)
     return path
 
 
+@pytest.mark.parametrize("epsilon", [1.0, 1.1])
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
-def test_grid_planner_is_optimal_against_brute_force_and_collision_free(seed):
+def test_grid_planner_is_optimal_against_brute_force_and_collision_free(seed, epsilon):
     # Raw masks (no growth) dense enough that the obstacles lengthen every path: the
     # planner must match Dijkstra, first from scratch, then repairing its search after
     # cells changed and the start moved.
@@ -98,7 +102,7 @@ def test_grid_planner_is_optimal_against_brute_force_and_collision_free(seed):
     start, goal = np.array([0.5, 0.5, 0.5]), np.array([11.5, 11.5, 0.5])
     brute = _brute_force_cost(grid.blocked, (0, 0, 0), (11, 11, 0))
     assert 11 * np.sqrt(2) + 1.0 < brute < np.inf  # a path exists and it detours
-    planner = GridPlanner()
+    planner = GridPlanner(epsilon)
     _assert_optimal_and_free(grid, planner, start, goal, brute)
     changed = obstacles ^ (rng.random(obstacles.shape) < 0.1)
     changed[0, 0, 0] = changed[-1, -1, 0] = changed[1, 1, 0] = False

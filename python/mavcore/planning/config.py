@@ -37,6 +37,14 @@ class PlannerConfig(ConfigModel):
         "RRT-Connect + path simplification",
     )
     vehicle: VehicleShape = Field(default_factory=VehicleShape)
+    epsilon: float = Field(
+        1.0,
+        ge=1.0,
+        le=1.1,
+        description="dstar_lite: every grid path costs at most epsilon x the shortest "
+        "(AD*-style inflated keys; 1 is D* Lite, optimal). Measured in the 100 m world: "
+        "1.1 saves only 18 % of the expansions (the boxes make pockets), paths +2.5 %",
+    )
     block_unknown: bool = Field(
         False, description="unknown cubes (never observed, or vanished) count as obstacles"
     )

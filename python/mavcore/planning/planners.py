@@ -2,9 +2,9 @@
 a start to a goal position, with the time they took.
 
 - :class:`GridPlanner`: D* Lite in C++ (``cpp/planning/dstar_lite.h``), 26-connected,
-  shortest in the grid metric, then line-of-sight shortcuts. It keeps its search between
-  calls: replanning towards the same goal after the map changed repairs the previous
-  search (thesis 3.6.4's continuous replanning).
+  shortest in the grid metric (or within ``epsilon`` x the shortest), then line-of-sight
+  shortcuts. It keeps its search between calls: replanning towards the same goal after
+  the map changed repairs the previous search (thesis 3.6.4's continuous replanning).
 - :class:`SamplingPlanner`: OMPL's RRT-Connect in the workspace box, the grown grid as
   the validity checker, then OMPL's path simplification (shortcutting and smoothing).
   Fast in open 3-D space, not optimal; seeded for repeatable runs.
@@ -37,7 +37,9 @@ class PlannedPath:
     waypoints: FloatArray
     method: str
     planning_ms: float
-    grid_cost_m: float = float("nan")  # grid shortest-path length (GridPlanner only)
+    # grid length of the cell path before shortcuts (GridPlanner only): the shortest at
+    # epsilon 1, at most epsilon x the shortest otherwise
+    grid_cost_m: float = float("nan")
     expansions: int = 0
     incremental: bool = False  # repaired a previous search
     extra: dict = field(default_factory=dict)
@@ -60,7 +62,10 @@ class GridPlanner:
 
     method = "dstar_lite"
 
-    def __init__(self) -> None:
+    def __init__(self, epsilon: float = 1.0) -> None:
+        if not 1.0 <= epsilon:
+            raise ValueError(f"epsilon must be >= 1 (the suboptimality bound), got {epsilon}")
+        self.epsilon = float(epsilon)
         self._planner: _core.DStarLite | None = None
         self._goal_cell: tuple[int, ...] | None = None
         self._shape: tuple[int, ...] | None = None
@@ -83,7 +88,7 @@ class GridPlanner:
         if incremental:
             self._planner.update_grid(mask)  # type: ignore[union-attr]
         else:
-            self._planner = _core.DStarLite(mask)
+            self._planner = _core.DStarLite(mask, self.epsilon)
             self._planner.set_goal(g_cell)
             self._goal_cell, self._shape, self._lo = g_cell, grid.shape, grid.lo.copy()
         planner = self._planner
@@ -176,5 +181,5 @@ class SamplingPlanner:
 
 def make_planner(config: PlannerConfig) -> GridPlanner | SamplingPlanner:
     if config.method == "dstar_lite":
-        return GridPlanner()
+        return GridPlanner(config.epsilon)
     return SamplingPlanner(config.rrt_time_limit, config.seed)
