@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 from mavcore.planning import (
     GridPlanner,
-    MonitorConfig,
     PathPlanner,
     PlannerConfig,
+    PlanningError,
     PlanningGrid,
     QuinticTrajectory,
     SamplingPlanner,
@@ -192,12 +192,19 @@ def random_obstacle_runs(runs: int, rng) -> tuple[list[list], dict]:
     """Closed loop in the room: MoveTo across it through random pillars that the vehicle
     discovers within 1.5 m (known-map horizon sensor: no rendering, so 100 runs are
     affordable)."""
-    from mavcore.mapping import CubeConfig
-    from mavcore.supervisor import ClosedLoop, HorizonSensor, LoopConfig, Mode, MoveTo
-    from mavcore.supervisor.scenarios import body_collisions, box_distance, box_surface_cubes
+    from mavcore.supervisor import ClosedLoop, Mode, MoveTo
+    from mavcore.supervisor.scenarios import (
+        RANDOM_ROOM_GOAL,
+        RANDOM_ROOM_START,
+        body_collisions,
+        box_distance,
+        random_room_loop,
+    )
 
     res = {
         "success": 0,
+        "impossible": 0,  # no path even on the whole map known at once
+        "impossible_failed": 0,  # ... and the task failed, as it must
         "collisions": 0,
         "clearance": [],
         "replans": [],
@@ -209,20 +216,16 @@ def random_obstacle_runs(runs: int, rng) -> tuple[list[list], dict]:
     }
     for i in track(range(runs), description="random runs"):
         mask, rects = room_world(rng, n_pillars=int(rng.integers(3, 7)))
-        boxes = np.array([[r[0], r[1], 0.0, r[2], r[3], 2.0] for r in rects])
-        config = LoopConfig(
-            workspace_hi=(4.0, 4.0, 2.0),
-            cubes=CubeConfig(cube_size=0.1, obstacle_threshold=1, mark_free=False, free_weight=0.0),
-            planner=PlannerConfig(v_max=0.3),
-            monitor=MonitorConfig(horizon=1.5),
-        )
-        start, goal = (0.3, 0.3, 0.6), (3.7, 3.7, 0.6)
-        loop = ClosedLoop(
-            config, start, np.pi / 4, HorizonSensor(box_surface_cubes(boxes, 0.1), 1.5), Mode.HOVER
-        )
-        loop.ps.submit(MoveTo(goal))
+        loop, boxes = random_room_loop(rects)
+        start, goal = RANDOM_ROOM_START, RANDOM_ROOM_GOAL
         loop.run(120.0)
         ok = bool(loop.ps.done) and np.linalg.norm(loop.vehicle.position - goal) < 0.15
+        try:  # the shortest path on the whole map, known at once (grown as the loop's)
+            best = GridPlanner().plan(PlanningGrid.from_mask(mask, (0, 0, 0), 0.1), start, goal)
+        except PlanningError:  # an impossible world: a pillar within the vehicle's size
+            best = None  # of the start or goal, or closing the way
+            res["impossible"] += 1
+            res["impossible_failed"] += bool(loop.ps.failed) and not ok
         dist = box_distance(boxes)
         hit = body_collisions(dist, loop.states)
         res["success"] += ok
@@ -231,17 +234,29 @@ def random_obstacle_runs(runs: int, rng) -> tuple[list[list], dict]:
         res["replans"].append(len(loop.ctx.replanning_ms))
         res["replan_ms"] += loop.ctx.replanning_ms
         res["plan_ms"] += loop.ctx.planning_ms
-        if ok:  # executed length against the shortest path on the whole map, known at once
-            best = GridPlanner().plan(PlanningGrid.from_mask(mask, (0, 0, 0), 0.1), start, goal)
+        if ok and best is not None:  # executed length against the shortest path
             res["length_ratio"].append(loop.path_length() / best.grid_cost_m)
             res["shortcut_ratio"].append(loop.path_length() / best.length)
         if i < 20:  # preemption latency: a new task half way
-            loop2 = ClosedLoop(config, start, np.pi / 4, None, Mode.HOVER)
+            loop2 = ClosedLoop(loop.config, start, np.pi / 4, None, Mode.HOVER)
             loop2.ps.submit(MoveTo(goal))
             loop2.run(3.0, stop_when_idle=False)
             res["preempt_ms"].append(loop2.ps.preempt(MoveTo((3.7, 0.3, 0.6))).latency_ms)
     rows = [
-        ["random room runs", "successes / runs", res["success"], runs, None],
+        [
+            "random room runs",
+            "successes / possible runs",
+            res["success"],
+            runs - res["impossible"],
+            None,
+        ],
+        [
+            "random room runs",
+            "impossible worlds (no path on the known map): task failed / worlds",
+            res["impossible_failed"],
+            res["impossible"],
+            None,
+        ],
         ["random room runs", "runs with a collision", res["collisions"], runs, None],
         [
             "random room runs",

@@ -40,7 +40,9 @@ def test_grid_from_cube_map_grows_obstacles_and_blocks_unknown_on_request():
     blocked = np.argwhere(grid.blocked)
     assert blocked.min(axis=0).tolist() == [6, 6, 9]
     assert blocked.max(axis=0).tolist() == [14, 14, 11]
-    assert grid.blocked.sum() == 9 * 9 * 3
+    # 9 x 9 x 3 less the x-y corners of the box, (4, 4), (4, 3), (3, 4) cubes off: their
+    # volumes are >= 0.36 m from the obstacle's, beyond the 0.354 m radius
+    assert grid.blocked.sum() == (9 * 9 - 4 * 3) * 3
     # Every free cell centre keeps the vehicle's half-size from the obstacle cube's volume.
     free_centres = grid.centre_of(np.argwhere(~grid.blocked))
     box_lo, box_hi = np.array([1.0] * 3), np.array([1.1] * 3)
@@ -52,6 +54,25 @@ def test_grid_from_cube_map_grows_obstacles_and_blocks_unknown_on_request():
     )
     assert not unknown.is_free([[1.5, 1.5, 1.5]])[0]  # never observed
     assert unknown.obstacles[1:10, 1:10, 4:7].sum() == 0  # the vehicle's own volume
+
+
+@pytest.mark.parametrize(("cube", "seed"), [(0.1, 0), (0.05, 1), (0.2, 2), (1.0, 3)])
+def test_growth_blocks_exactly_the_cubes_the_vehicle_cylinder_reaches(cube, seed):
+    # Brute force: a cube is blocked iff some obstacle cube's volume is closer than the
+    # horizontal radius in x-y (Euclidean gap between the squares) and closer than the
+    # half-height in z.
+    vehicle = VehicleShape()
+    obstacles = np.random.default_rng(seed).random((14, 13, 6)) < 0.01
+    obstacles[3, 4, 2] = True
+    grid = PlanningGrid.from_mask(obstacles, [0, 0, 0], cube, vehicle)
+    cells = np.argwhere(np.ones(obstacles.shape, bool))
+    occ = np.argwhere(obstacles)
+    gap = np.maximum(np.abs(cells[:, None, :] - occ[None, :, :]) - 1, 0) * cube
+    near = (np.hypot(gap[..., 0], gap[..., 1]) < vehicle.horizontal_radius - 1e-9) & (
+        gap[..., 2] < vehicle.half_height - 1e-9
+    )
+    expected = near.any(axis=1).reshape(obstacles.shape)
+    np.testing.assert_array_equal(grid.blocked, expected)
 
 
 def _brute_force_cost(blocked: np.ndarray, start, goal) -> float:

@@ -3,10 +3,15 @@ workspace, aligned with the cube map's cubes, obstacles grown by the vehicle's s
 
 Blocked before growing: OBSTACLE and TARGET cubes (a target is a physical object), and
 UNKNOWN cubes when asked. FREE, OCCUPIED (fewer inliers than the obstacle threshold: the
-thesis' outlier filter) and IGNORED cubes are flyable. Growing: every cube within
-``ceil(radius / cube_size)`` cubes along each axis of a blocked one is blocked (a box
-dilation), so a vehicle centre in a free cell is at least that far from every blocked
-cube's volume (the L-infinity distance to a box bounds the Euclidean one from below).
+thesis' outlier filter) and IGNORED cubes are flyable. Growing: a cube is blocked when
+its volume comes closer to a blocked cube's volume than the vehicle's horizontal radius
+(Euclidean, in x-y) while also closer than its half-height in z: the Minkowski sum of
+the cube with the vertical cylinder that holds the vehicle in any yaw. So a vehicle
+centre anywhere in a free cell keeps the vehicle clear of every blocked cube. (A box
+dilation by ``ceil(radius / cube_size)`` cubes along each axis, used before, blocked
+the x-y corners of the box as well, up to sqrt(2) x the radius away: a goal 0.42 m
+diagonally from a pillar's corner was unreachable for a 0.35 m radius.) The cylinder is
+grown as the union of a few axis-aligned boxes (each a separable maximum filter).
 """
 
 from __future__ import annotations
@@ -24,10 +29,28 @@ BLOCKING = (CubeState.OBSTACLE, CubeState.TARGET)
 
 
 def inflation_cells(vehicle: VehicleShape, cube_size: float) -> tuple[int, int, int]:
-    """Cubes to grow along x, y, z."""
+    """Cubes to grow along x, y, z (the growth's extent along each axis)."""
     k_h = int(np.ceil(vehicle.horizontal_radius / cube_size - 1e-9))
     k_v = int(np.ceil(vehicle.half_height / cube_size - 1e-9))
     return k_h, k_h, k_v
+
+
+def inflation_boxes(vehicle: VehicleShape, cube_size: float) -> list[tuple[int, int, int]]:
+    """Half-sizes in cubes (along x, y, z) of the boxes whose union is the growth: the
+    offsets (di, dj) whose cube volumes are less than the horizontal radius apart,
+    ``hypot(max(|di| - 1, 0), max(|dj| - 1, 0)) < radius / cube_size``, for |dk| up to
+    the vertical extent. One box per row |dj| = j whose half-width w(j) is wider than the
+    next row's (the narrower rows' boxes contain the rest)."""
+    k_h, _, k_v = inflation_cells(vehicle, cube_size)
+    r = vehicle.horizontal_radius / cube_size - 1e-9
+    widths = []
+    for j in range(k_h + 1):
+        b = max(j - 1, 0)
+        a_max = int(np.floor(np.sqrt(max(r * r - b * b, 0.0))))
+        if a_max * a_max + b * b >= r * r:  # strict: volumes exactly r apart are clear
+            a_max -= 1
+        widths.append(a_max + 1 if a_max >= 0 else 0)
+    return [(widths[j], j, k_v) for j in range(k_h + 1) if j == k_h or widths[j] > widths[j + 1]]
 
 
 @dataclass
@@ -64,16 +87,19 @@ class PlanningGrid:
         if obst.ndim != 3:
             raise ValueError(f"obstacle mask must be 3-D, got shape {obst.shape}")
         grid = cls(np.asarray(lo, float).reshape(3), float(cube_size), obst, obst)
-        k = inflation_cells(vehicle or VehicleShape(), cube_size)
+        vehicle = vehicle or VehicleShape()
+        k = inflation_cells(vehicle, cube_size)
         if free_around is not None:
             for p in np.asarray(free_around, float).reshape(-1, 3):
                 c = grid.cell_of(p[None])[0]
                 sl = tuple(slice(max(c[i] - k[i], 0), max(c[i] + k[i] + 1, 0)) for i in range(3))
                 grid.obstacles[sl] = False
-        size = tuple(2 * ki + 1 for ki in k)
-        grid.blocked = ndimage.maximum_filter(
-            grid.obstacles.view(np.uint8), size=size, mode="constant", cval=0
-        ).astype(bool)
+        src = grid.obstacles.view(np.uint8)
+        blocked = np.zeros(src.shape, bool)
+        for w, j, kz in inflation_boxes(vehicle, cube_size):
+            size = (2 * w + 1, 2 * j + 1, 2 * kz + 1)
+            blocked |= ndimage.maximum_filter(src, size=size, mode="constant", cval=0) > 0
+        grid.blocked = blocked
         return grid
 
     @classmethod
