@@ -40,9 +40,12 @@ def test_grid_from_cube_map_grows_obstacles_and_blocks_unknown_on_request():
     blocked = np.argwhere(grid.blocked)
     assert blocked.min(axis=0).tolist() == [6, 6, 9]
     assert blocked.max(axis=0).tolist() == [14, 14, 11]
-    # 9 x 9 x 3 less the x-y corners of the box, (4, 4), (4, 3), (3, 4) cubes off: their
-    # volumes are >= 0.36 m from the obstacle's, beyond the 0.354 m radius
-    assert grid.blocked.sum() == (9 * 9 - 4 * 3) * 3
+    assert grid.blocked.sum() == 9 * 9 * 3
+    # the cylinder growth leaves out the box's x-y corners, (4, 4), (4, 3), (3, 4) cubes
+    # off: their volumes are >= 0.36 m from the obstacle's, beyond the 0.354 m radius
+    cylinder = PlanningGrid.from_cube_map(cubes, [0, 0, 0], [2, 2, 2], growth="cylinder")
+    assert cylinder.blocked.sum() == (9 * 9 - 4 * 3) * 3
+    assert not (cylinder.blocked & ~grid.blocked).any()
     # Every free cell centre keeps the vehicle's half-size from the obstacle cube's volume.
     free_centres = grid.centre_of(np.argwhere(~grid.blocked))
     box_lo, box_hi = np.array([1.0] * 3), np.array([1.1] * 3)
@@ -64,7 +67,7 @@ def test_growth_blocks_exactly_the_cubes_the_vehicle_cylinder_reaches(cube, seed
     vehicle = VehicleShape()
     obstacles = np.random.default_rng(seed).random((14, 13, 6)) < 0.01
     obstacles[3, 4, 2] = True
-    grid = PlanningGrid.from_mask(obstacles, [0, 0, 0], cube, vehicle)
+    grid = PlanningGrid.from_mask(obstacles, [0, 0, 0], cube, vehicle, growth="cylinder")
     cells = np.argwhere(np.ones(obstacles.shape, bool))
     occ = np.argwhere(obstacles)
     gap = np.maximum(np.abs(cells[:, None, :] - occ[None, :, :]) - 1, 0) * cube
@@ -73,6 +76,30 @@ def test_growth_blocks_exactly_the_cubes_the_vehicle_cylinder_reaches(cube, seed
     )
     expected = near.any(axis=1).reshape(obstacles.shape)
     np.testing.assert_array_equal(grid.blocked, expected)
+
+
+def test_boundary_margin_blocks_the_slabs_along_the_faces_except_around_the_vehicle():
+    vehicle = VehicleShape()  # radius 0.354 m -> 4 cubes of 10 cm, half-height 1 cube
+    empty = np.zeros((20, 16, 10), bool)
+    assert not PlanningGrid.from_mask(empty, [0, 0, 0], 0.1, vehicle).blocked.any()
+    grid = PlanningGrid.from_mask(empty, [0, 0, 0], 0.1, vehicle, boundary_margin=True)
+    free = np.argwhere(~grid.blocked)
+    assert free.min(axis=0).tolist() == [4, 4, 1]
+    assert free.max(axis=0).tolist() == [15, 11, 8]
+    assert len(free) == 12 * 8 * 8  # the inner box, nothing else
+    # every free cube's volume is the radius (half-height) clear of the faces
+    lo, hi = free * 0.1, (free + 1) * 0.1
+    wall = np.minimum(lo, np.array(grid.hi) - hi)
+    assert (wall[:, :2] >= vehicle.horizontal_radius).all()
+    assert (wall[:, 2] >= vehicle.half_height - 1e-12).all()
+    # a vehicle inside the margin (0.25 m from the x = 0 wall) can plan its way out
+    here = [0.25, 0.8, 0.5]
+    grid = PlanningGrid.from_mask(
+        empty, [0, 0, 0], 0.1, vehicle, free_around=[here], boundary_margin=True
+    )
+    assert grid.is_free([here])[0] and not grid.is_free([[0.25, 0.2, 0.5]])[0]
+    path = GridPlanner().plan(grid, here, [1.0, 0.8, 0.5])
+    assert all(grid.segment_free(a, b) for a, b in zip(path.waypoints[:-1], path.waypoints[1:]))
 
 
 def _brute_force_cost(blocked: np.ndarray, start, goal) -> float:

@@ -87,12 +87,14 @@ def test_a_newly_seen_obstacle_triggers_replanning_without_stopping():
     assert np.linalg.norm(np.diff(ref[:, 1:4], axis=0), axis=1).max() < 0.3 * 0.02 * 1.5
 
 
-def test_a_goal_diagonally_clear_of_a_pillar_by_the_vehicle_radius_is_reached():
+@pytest.mark.parametrize("growth", ["box", "cylinder"])
+def test_a_goal_diagonally_clear_of_a_pillar_by_the_vehicle_radius(growth):
     # The one failed run of planning_bench's 100 random room runs (seed 0, run 5): the
     # goal (3.7, 3.7) is 0.424 m diagonally from the corner of the pillar (3.0-3.4,
-    # 2.7-3.4), clear of the vehicle's 0.354 m radius, but the box-shaped growth blocked
-    # its cube once the pillar was seen: "goal is inside a grown obstacle", no path, the
-    # task failed at t = 23.9 s. The cylinder growth reaches it without a collision.
+    # 2.7-3.4), clear of the vehicle's 0.354 m radius, but the box growth blocks its
+    # cube once the pillar is seen: "goal is inside a grown obstacle", no path, and the
+    # plan supervisor gives the task up after its retries (it neither hangs nor
+    # collides). The cylinder growth reaches the goal without a collision.
     rects = [
         (2.4, 0.9, 3.1, 1.3),
         (1.1, 2.3, 1.7, 3.0),
@@ -100,11 +102,17 @@ def test_a_goal_diagonally_clear_of_a_pillar_by_the_vehicle_radius_is_reached():
         (2.3, 2.6, 2.8, 3.0),
         (3.0, 2.7, 3.4, 3.4),
     ]
-    loop, boxes = random_room_loop(rects)
+    loop, boxes = random_room_loop(rects, growth=growth)
     loop.run(120.0)
+    assert not body_collisions(box_distance(boxes), loop.states).any()
+    if growth == "box":
+        assert loop.ps.failed and not loop.ps.done
+        assert any(
+            "goal [3.7, 3.7, 0.6] is inside a grown obstacle" in e[2] for e in loop.ctx.events
+        )
+        return
     assert loop.ps.done and not loop.ps.failed
     assert np.linalg.norm(loop.vehicle.position - RANDOM_ROOM_GOAL) < 0.15
-    assert not body_collisions(box_distance(boxes), loop.states).any()
 
 
 @pytest.mark.parametrize(

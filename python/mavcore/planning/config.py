@@ -45,6 +45,21 @@ class PlannerConfig(ConfigModel):
         "(AD*-style inflated keys; 1 is D* Lite, optimal). Measured in the 100 m world: "
         "1.1 saves only 18 % of the expansions (the boxes make pockets), paths +2.5 %",
     )
+    boundary_margin: bool = Field(
+        False,
+        description="the workspace box's faces count as obstacles when growing: the "
+        "vehicle's centre keeps its radius from the walls (half-height from floor and "
+        "ceiling), except where the vehicle is (it can plan its way out of the margin). "
+        "Off by default: at 10 cm cubes the docking scenario's way between its box and "
+        "the wall (0.85 m for the 0.71 m wide vehicle) closes once both are grown",
+    )
+    growth: Literal["box", "cylinder"] = Field(
+        "box",
+        description="obstacles grown by the vehicle's bounding box (cubes within the "
+        "radius along each axis) or by its cylinder (Euclidean in x-y: reaches goals "
+        "diagonally clear of an obstacle; the inspection scenario fails with it at "
+        "0.4 m/s); see mavcore.planning.grid",
+    )
     block_unknown: bool = Field(
         False, description="unknown cubes (never observed, or vanished) count as obstacles"
     )

@@ -3,15 +3,23 @@ workspace, aligned with the cube map's cubes, obstacles grown by the vehicle's s
 
 Blocked before growing: OBSTACLE and TARGET cubes (a target is a physical object), and
 UNKNOWN cubes when asked. FREE, OCCUPIED (fewer inliers than the obstacle threshold: the
-thesis' outlier filter) and IGNORED cubes are flyable. Growing: a cube is blocked when
-its volume comes closer to a blocked cube's volume than the vehicle's horizontal radius
-(Euclidean, in x-y) while also closer than its half-height in z: the Minkowski sum of
-the cube with the vertical cylinder that holds the vehicle in any yaw. So a vehicle
-centre anywhere in a free cell keeps the vehicle clear of every blocked cube. (A box
-dilation by ``ceil(radius / cube_size)`` cubes along each axis, used before, blocked
-the x-y corners of the box as well, up to sqrt(2) x the radius away: a goal 0.42 m
-diagonally from a pillar's corner was unreachable for a 0.35 m radius.) The cylinder is
-grown as the union of a few axis-aligned boxes (each a separable maximum filter).
+thesis' outlier filter) and IGNORED cubes are flyable. Growing (``growth``):
+
+- ``"box"`` (default): every cube within ``ceil(radius / cube_size)`` cubes along each
+  axis of a blocked one is blocked (a box dilation), so a vehicle centre in a free cell
+  is at least that far from every blocked cube's volume (the L-infinity distance to a
+  box bounds the Euclidean one from below). It also blocks the x-y corners of the box,
+  up to sqrt(2) x the radius away: a goal 0.42 m diagonally from a pillar's corner is
+  unreachable for the 0.354 m radius (the one failed run of planning_bench's random
+  room runs).
+- ``"cylinder"``: a cube is blocked when its volume comes closer to a blocked cube's
+  volume than the horizontal radius (Euclidean, in x-y) while also closer than the
+  half-height in z: the Minkowski sum of the cube with the vertical cylinder that holds
+  the vehicle in any yaw, grown as the union of a few boxes (separable maximum
+  filters). Same guarantee, less space lost; not the default because the inspection
+  scenario then fails at 0.4 m/s (the quintic through a detour round the box on the
+  wall keeps leaving the tighter free space: "trajectory still leaves the free space
+  after 6 refinements", then escapes), where the box growth succeeds.
 """
 
 from __future__ import annotations
@@ -35,13 +43,19 @@ def inflation_cells(vehicle: VehicleShape, cube_size: float) -> tuple[int, int, 
     return k_h, k_h, k_v
 
 
-def inflation_boxes(vehicle: VehicleShape, cube_size: float) -> list[tuple[int, int, int]]:
-    """Half-sizes in cubes (along x, y, z) of the boxes whose union is the growth: the
-    offsets (di, dj) whose cube volumes are less than the horizontal radius apart,
-    ``hypot(max(|di| - 1, 0), max(|dj| - 1, 0)) < radius / cube_size``, for |dk| up to
-    the vertical extent. One box per row |dj| = j whose half-width w(j) is wider than the
-    next row's (the narrower rows' boxes contain the rest)."""
+def inflation_boxes(
+    vehicle: VehicleShape, cube_size: float, growth: str = "box"
+) -> list[tuple[int, int, int]]:
+    """Half-sizes in cubes (along x, y, z) of the boxes whose union is the growth. For
+    the cylinder: the offsets (di, dj) whose cube volumes are less than the horizontal
+    radius apart, ``hypot(max(|di| - 1, 0), max(|dj| - 1, 0)) < radius / cube_size``,
+    for |dk| up to the vertical extent; one box per row |dj| = j whose half-width w(j)
+    is wider than the next row's (the narrower rows' boxes contain the rest)."""
     k_h, _, k_v = inflation_cells(vehicle, cube_size)
+    if growth == "box":
+        return [(k_h, k_h, k_v)]
+    if growth != "cylinder":
+        raise ValueError(f"growth must be 'box' or 'cylinder', got {growth!r}")
     r = vehicle.horizontal_radius / cube_size - 1e-9
     widths = []
     for j in range(k_h + 1):
@@ -79,26 +93,48 @@ class PlanningGrid:
         cube_size: float,
         vehicle: VehicleShape | None = None,
         free_around: ArrayLike | None = None,
+        boundary_margin: bool = False,
+        growth: str = "box",
     ) -> PlanningGrid:
-        """Grow an obstacle mask by the vehicle. ``free_around``: positions (N, 3) whose
-        cells are cleared before growing (used for the vehicle's own volume, which its
-        camera never sees but which it occupies, so it is empty)."""
+        """Grow an obstacle mask by the vehicle (``growth``: see the module docstring).
+        ``free_around``: positions (N, 3) whose cells are cleared before growing (used
+        for the vehicle's own volume, which its camera never sees but which it occupies,
+        so it is empty). ``boundary_margin``:
+        the space outside the grid's box counts as an obstacle too, so the cubes whose
+        volume is within the vehicle's radius of a side face (its half-height of the
+        floor or ceiling) are blocked, except around the ``free_around`` positions
+        (a vehicle that is inside that margin can still plan its way out)."""
         obst = np.asarray(obstacles, dtype=bool).copy()
         if obst.ndim != 3:
             raise ValueError(f"obstacle mask must be 3-D, got shape {obst.shape}")
         grid = cls(np.asarray(lo, float).reshape(3), float(cube_size), obst, obst)
         vehicle = vehicle or VehicleShape()
         k = inflation_cells(vehicle, cube_size)
+        around = []
         if free_around is not None:
             for p in np.asarray(free_around, float).reshape(-1, 3):
                 c = grid.cell_of(p[None])[0]
                 sl = tuple(slice(max(c[i] - k[i], 0), max(c[i] + k[i] + 1, 0)) for i in range(3))
                 grid.obstacles[sl] = False
+                around.append(sl)
         src = grid.obstacles.view(np.uint8)
         blocked = np.zeros(src.shape, bool)
-        for w, j, kz in inflation_boxes(vehicle, cube_size):
+        for w, j, kz in inflation_boxes(vehicle, cube_size, growth):
             size = (2 * w + 1, 2 * j + 1, 2 * kz + 1)
             blocked |= ndimage.maximum_filter(src, size=size, mode="constant", cval=0) > 0
+        if boundary_margin:
+            # The outside grown by the cylinder: a slab of k cubes inside each face (the
+            # cube k cubes in is k x cube_size >= the radius / half-height away).
+            margin = np.zeros(src.shape, bool)
+            for axis, kk in enumerate(k):
+                index: list[slice] = [slice(None)] * 3
+                index[axis] = slice(0, kk)
+                margin[tuple(index)] = True
+                index[axis] = slice(max(src.shape[axis] - kk, 0), None)
+                margin[tuple(index)] = True
+            for sl in around:
+                margin[sl] = False
+            blocked |= margin
         grid.blocked = blocked
         return grid
 
@@ -111,6 +147,8 @@ class PlanningGrid:
         vehicle: VehicleShape | None = None,
         block_unknown: bool = False,
         free_around: ArrayLike | None = None,
+        boundary_margin: bool = False,
+        growth: str = "box",
     ) -> PlanningGrid:
         """The workspace box [lo, hi] (snapped outwards to the cube map's cube
         boundaries) as a grown grid; see the module docstring for what blocks."""
@@ -125,7 +163,7 @@ class PlanningGrid:
         mask = np.full(tuple(shape), bool(block_unknown))
         blocking = np.isin(states, BLOCKING)
         mask[tuple(idx.T)] = blocking
-        return cls.from_mask(mask, lo_c, cs, vehicle, free_around)
+        return cls.from_mask(mask, lo_c, cs, vehicle, free_around, boundary_margin, growth)
 
     # ------------------------------------------------------------------ queries
     def cell_of(self, points: ArrayLike) -> NDArray[np.int64]:

@@ -223,10 +223,17 @@ RANDOM_ROOM_START = (0.3, 0.3, 0.6)
 RANDOM_ROOM_GOAL = (3.7, 3.7, 0.6)
 
 
-def random_room_loop(rects, horizon: float = 1.5, v_max: float = 0.3):
+def random_room_loop(
+    rects,
+    horizon: float = 1.5,
+    start=RANDOM_ROOM_START,
+    goal=RANDOM_ROOM_GOAL,
+    **planner: Any,
+):
     """The random-obstacle run of ``benchmarks/planning_bench.py``: pillars (rows lo_x,
     lo_y, hi_x, hi_y, floor to 2 m) in the 4 x 4 x 2 m flight box, discovered within
-    ``horizon`` (known-map HorizonSensor: no rendering), MoveTo across the room submitted.
+    ``horizon`` (known-map HorizonSensor: no rendering), MoveTo from ``start`` to
+    ``goal`` submitted; ``planner``: PlannerConfig fields (v_max 0.3 m/s unless given).
     Returns the loop and the pillar boxes (rows lo_x, lo_y, lo_z, hi_x, hi_y, hi_z)."""
     from mavcore.supervisor.macro import MoveTo
 
@@ -234,12 +241,12 @@ def random_room_loop(rects, horizon: float = 1.5, v_max: float = 0.3):
     config = LoopConfig(
         workspace_hi=ROOM_FLIGHT_BOX,
         cubes=CubeConfig(cube_size=0.1, obstacle_threshold=1, mark_free=False, free_weight=0.0),
-        planner=PlannerConfig(v_max=v_max),
+        planner=PlannerConfig(**{"v_max": 0.3, **planner}),
         monitor=MonitorConfig(horizon=horizon),
     )
     sensor = HorizonSensor(box_surface_cubes(boxes, 0.1), horizon)
-    loop = ClosedLoop(config, RANDOM_ROOM_START, np.pi / 4, sensor, Mode.HOVER)
-    loop.ps.submit(MoveTo(RANDOM_ROOM_GOAL))
+    loop = ClosedLoop(config, start, np.pi / 4, sensor, Mode.HOVER)
+    loop.ps.submit(MoveTo(goal))
     return loop, boxes
 
 

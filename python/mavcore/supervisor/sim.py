@@ -171,6 +171,8 @@ class ClosedLoop:
                 c.planner.vehicle,
                 c.planner.block_unknown,
                 free_around=self.vehicle.position[None],
+                boundary_margin=c.planner.boundary_margin,
+                growth=c.planner.growth,
             )
             self._map_dirty = False
             self.grid_builds += 1
