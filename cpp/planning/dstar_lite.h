@@ -23,10 +23,12 @@
 // inconsistent again re-enters the queue, as in weighted A* with re-expansions). Every
 // search, the first and each repair, then returns a path of cost <= epsilon x optimal
 // (the test checks it against Dijkstra). Why: the plain heuristic ignores obstacles, so
-// an optimal search expands every cell whose g + h is below the optimum, a fat
-// ellipsoid between start and goal (25k-52k cells in the 100 m world of Table 3.6);
-// weighted keys go around an obstacle and on, expanding little beyond the path.
-// epsilon = 1 is D* Lite exactly.
+// an optimal search expands every cell whose g + h is below the optimum, a fat region
+// between start and goal (25k-52k cells in the 100 m world of Table 3.6). Measured
+// there, epsilon 1.1 expands only 18 % fewer cells (paths +2.5 % at worst): the boxes
+// standing across the start-goal diagonal make pockets that inflated keys fill too.
+// Ties broken towards larger g did not help either (plateaus are not the cost), so the
+// default is epsilon = 1, D* Lite exactly.
 #pragma once
 
 #include <algorithm>
@@ -87,7 +89,10 @@ class DStarLite {
   static constexpr double kSqrt3 = 1.7320508075688772;
   // The search's hot helpers are defined here or `inline` in the .cc: out-of-line
   // members of a -fPIC library are called through the PLT and never inlined (semantic
-  // interposition), which cost a third of the search time (perf, 100 m world).
+  // interposition). perf in the 100 m world: Heuristic, CalculateKey and CellOf out of
+  // line took a quarter of the search; with them inlined, neighbour cells passed along
+  // instead of divided out, and no-op neighbour updates skipped, the same expansions
+  // take half the time (p50 25.8 -> 12.0 ms).
   Cell CellOf(size_t i) const {
     const int z = static_cast<int>(i % nz_);
     const int y = static_cast<int>((i / nz_) % ny_);
