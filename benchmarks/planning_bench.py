@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 from mavcore.planning import (
     GridPlanner,
-    MonitorConfig,
     PathPlanner,
     PlannerConfig,
+    PlanningError,
     PlanningGrid,
     QuinticTrajectory,
     SamplingPlanner,
@@ -86,6 +86,11 @@ def planning_times(trials: int, rng) -> list[list]:
                 "len_ratio",
                 "traj_ratio",
                 "rrt_ratio",
+                "exp",
+                "rep_exp",
+                "eps",
+                "eps_exp",
+                "eps_ratio",
             )
         }
         for _ in track(range(trials), description=world[:12]):
@@ -101,6 +106,12 @@ def planning_times(trials: int, rng) -> list[list]:
             stats["dstar"].append(cpu)
             stats["dstar_wall"].append(wall)
             stats["len_ratio"].append(path.length / path.grid_cost_m)
+            stats["exp"].append(path.expansions)
+            # bounded-suboptimal keys (PlannerConfig.epsilon, AD*): against the optimum
+            epath, cpu_e, _ = _timed(GridPlanner(1.1).plan, grid, start, goal)
+            stats["eps"].append(cpu_e)
+            stats["eps_exp"].append(epath.expansions)
+            stats["eps_ratio"].append(epath.length / path.grid_cost_m)
             try:
                 rpath, cpu_r, _ = _timed(SamplingPlanner(2.0, 0).plan, grid, start, goal)
                 stats["rrt"].append(cpu_r)
@@ -125,63 +136,45 @@ def planning_times(trials: int, rng) -> list[list]:
             if not grid2.is_free(moved[None])[0]:
                 continue
             try:
-                _, cpu_inc, _ = _timed(gp.plan, grid2, moved, goal)
+                inc, cpu_inc, _ = _timed(gp.plan, grid2, moved, goal)
                 _, cpu_fr, _ = _timed(GridPlanner().plan, grid2, moved, goal)
             except Exception:
                 continue
             stats["rep"].append(cpu_inc)
+            stats["rep_exp"].append(inc.expansions)
             stats["fresh_rep"].append(cpu_fr)
-        rows += [
+        quantities = [  # (label, stats key, max in the last column)
+            ("D* Lite plan, expansions", "exp", False),
+            ("D* Lite plan, epsilon 1.1 (ms)", "eps", False),
+            ("D* Lite plan, epsilon 1.1, expansions", "eps_exp", False),
+            ("D* Lite epsilon 1.1 shortcut length / grid optimum", "eps_ratio", True),
+            ("RRT-Connect + simplify (ms)", "rrt", False),
+            ("path + quintic, D* Lite (ms)", "pipe", False),
+            ("replan, incremental D* Lite (ms)", "rep", False),
+            ("replan, incremental D* Lite, expansions", "rep_exp", False),
+            ("replan, fresh D* Lite (ms)", "fresh_rep", False),
+            ("D* Lite shortcut length / grid optimum", "len_ratio", False),
+            ("quintic trajectory length / grid optimum", "traj_ratio", False),
+            ("RRT-Connect length / grid optimum", "rrt_ratio", False),
+        ]
+        rows.append(
             [
                 world,
                 "D* Lite plan (ms)",
                 p(stats["dstar"], 50),
                 p(stats["dstar"], 95),
                 p(stats["dstar_wall"], 95),
-            ],
-            [world, "RRT-Connect + simplify (ms)", p(stats["rrt"], 50), p(stats["rrt"], 95), None],
+            ]
+        )
+        rows += [
             [
                 world,
-                "path + quintic, D* Lite (ms)",
-                p(stats["pipe"], 50),
-                p(stats["pipe"], 95),
-                None,
-            ],
-            [
-                world,
-                "replan, incremental D* Lite (ms)",
-                p(stats["rep"], 50),
-                p(stats["rep"], 95),
-                None,
-            ],
-            [
-                world,
-                "replan, fresh D* Lite (ms)",
-                p(stats["fresh_rep"], 50),
-                p(stats["fresh_rep"], 95),
-                None,
-            ],
-            [
-                world,
-                "D* Lite shortcut length / grid optimum",
-                p(stats["len_ratio"], 50),
-                p(stats["len_ratio"], 95),
-                None,
-            ],
-            [
-                world,
-                "quintic trajectory length / grid optimum",
-                p(stats["traj_ratio"], 50),
-                p(stats["traj_ratio"], 95),
-                None,
-            ],
-            [
-                world,
-                "RRT-Connect length / grid optimum",
-                p(stats["rrt_ratio"], 50),
-                p(stats["rrt_ratio"], 95),
-                None,
-            ],
+                label,
+                p(stats[k], 50),
+                p(stats[k], 95),
+                max(stats[k], default=None) if m else None,
+            ]
+            for label, k, m in quantities
         ]
     return rows
 
@@ -199,12 +192,19 @@ def random_obstacle_runs(runs: int, rng) -> tuple[list[list], dict]:
     """Closed loop in the room: MoveTo across it through random pillars that the vehicle
     discovers within 1.5 m (known-map horizon sensor: no rendering, so 100 runs are
     affordable)."""
-    from mavcore.mapping import CubeConfig
-    from mavcore.supervisor import ClosedLoop, HorizonSensor, LoopConfig, Mode, MoveTo
-    from mavcore.supervisor.scenarios import body_collisions, box_distance, box_surface_cubes
+    from mavcore.supervisor import ClosedLoop, Mode, MoveTo
+    from mavcore.supervisor.scenarios import (
+        RANDOM_ROOM_GOAL,
+        RANDOM_ROOM_START,
+        body_collisions,
+        box_distance,
+        random_room_loop,
+    )
 
     res = {
         "success": 0,
+        "impossible": 0,  # no path even on the whole map known at once
+        "impossible_failed": 0,  # ... and the task failed, as it must
         "collisions": 0,
         "clearance": [],
         "replans": [],
@@ -216,20 +216,16 @@ def random_obstacle_runs(runs: int, rng) -> tuple[list[list], dict]:
     }
     for i in track(range(runs), description="random runs"):
         mask, rects = room_world(rng, n_pillars=int(rng.integers(3, 7)))
-        boxes = np.array([[r[0], r[1], 0.0, r[2], r[3], 2.0] for r in rects])
-        config = LoopConfig(
-            workspace_hi=(4.0, 4.0, 2.0),
-            cubes=CubeConfig(cube_size=0.1, obstacle_threshold=1, mark_free=False, free_weight=0.0),
-            planner=PlannerConfig(v_max=0.3),
-            monitor=MonitorConfig(horizon=1.5),
-        )
-        start, goal = (0.3, 0.3, 0.6), (3.7, 3.7, 0.6)
-        loop = ClosedLoop(
-            config, start, np.pi / 4, HorizonSensor(box_surface_cubes(boxes, 0.1), 1.5), Mode.HOVER
-        )
-        loop.ps.submit(MoveTo(goal))
+        loop, boxes = random_room_loop(rects)
+        start, goal = RANDOM_ROOM_START, RANDOM_ROOM_GOAL
         loop.run(120.0)
         ok = bool(loop.ps.done) and np.linalg.norm(loop.vehicle.position - goal) < 0.15
+        try:  # the shortest path on the whole map, known at once (grown as the loop's)
+            best = GridPlanner().plan(PlanningGrid.from_mask(mask, (0, 0, 0), 0.1), start, goal)
+        except PlanningError:  # an impossible world: a pillar within the vehicle's size
+            best = None  # of the start or goal, or closing the way
+            res["impossible"] += 1
+            res["impossible_failed"] += bool(loop.ps.failed) and not ok
         dist = box_distance(boxes)
         hit = body_collisions(dist, loop.states)
         res["success"] += ok
@@ -238,17 +234,29 @@ def random_obstacle_runs(runs: int, rng) -> tuple[list[list], dict]:
         res["replans"].append(len(loop.ctx.replanning_ms))
         res["replan_ms"] += loop.ctx.replanning_ms
         res["plan_ms"] += loop.ctx.planning_ms
-        if ok:  # executed length against the shortest path on the whole map, known at once
-            best = GridPlanner().plan(PlanningGrid.from_mask(mask, (0, 0, 0), 0.1), start, goal)
+        if ok and best is not None:  # executed length against the shortest path
             res["length_ratio"].append(loop.path_length() / best.grid_cost_m)
             res["shortcut_ratio"].append(loop.path_length() / best.length)
         if i < 20:  # preemption latency: a new task half way
-            loop2 = ClosedLoop(config, start, np.pi / 4, None, Mode.HOVER)
+            loop2 = ClosedLoop(loop.config, start, np.pi / 4, None, Mode.HOVER)
             loop2.ps.submit(MoveTo(goal))
             loop2.run(3.0, stop_when_idle=False)
             res["preempt_ms"].append(loop2.ps.preempt(MoveTo((3.7, 0.3, 0.6))).latency_ms)
     rows = [
-        ["random room runs", "successes / runs", res["success"], runs, None],
+        [
+            "random room runs",
+            "successes / possible runs",
+            res["success"],
+            runs - res["impossible"],
+            None,
+        ],
+        [
+            "random room runs",
+            "impossible worlds (no path on the known map): task failed / worlds",
+            res["impossible_failed"],
+            res["impossible"],
+            None,
+        ],
         ["random room runs", "runs with a collision", res["collisions"], runs, None],
         [
             "random room runs",
