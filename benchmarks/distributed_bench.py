@@ -9,6 +9,7 @@ keyframe and map messages.
 
     .venv/bin/python benchmarks/distributed_bench.py [--frames 150] [--vehicles 1 2 4]
         [--restarts 10] [--link-drops 3] [--fuzz 10000] [--out DIR]
+        [--keyframe-codec compact|lossless]
 
 The vehicles fly one generated sequence (preset xyz, Kinect-like noise, 30 Hz), vehicle
 k from frame k * frames / (2 * vehicles) on; they track as fast as they can (not
@@ -83,6 +84,10 @@ def in_process(seqs: list[Path]) -> list[dict[str, Any]]:
     return out
 
 
+#: Every run's configuration: the threaded mapper (main adds the keyframe codec).
+BASE_CONFIG = "mapper:\n  synchronous: false\n"
+
+
 def distributed(seqs: list[Path], work: Path, config: Path) -> dict[str, Any]:
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     work.mkdir(parents=True, exist_ok=True)
@@ -131,7 +136,7 @@ def throughput(frames: int, counts: list[int], work: Path) -> list[dict[str, Any
     seq = sequence(frames)
     work.mkdir(parents=True, exist_ok=True)
     config = work / "config.yaml"
-    config.write_text("mapper:\n  synchronous: false\n")
+    config.write_text(BASE_CONFIG)
     table = []
     for n in counts:
         seqs = vehicle_sequences(seq, n, frames, work / f"seq{n}")
@@ -173,7 +178,7 @@ def fault_rig(
     seq = sequence(frames)
     work.mkdir(parents=True, exist_ok=True)
     config = work / "config.yaml"
-    config.write_text("mapper:\n  synchronous: false\n" + extra_config)
+    config.write_text(BASE_CONFIG + extra_config)
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     map_dir = work / "map"
     return seq, config, endpoint, Processes(work), map_dir, map_dir / "status.yaml"
@@ -456,7 +461,10 @@ def main() -> None:
     ap.add_argument("--vehicle-faults-fps", type=float, default=6.0)
     ap.add_argument("--fuzz", type=int, default=10000)
     ap.add_argument("--out", type=Path, default=None, help="also write the tables here (md)")
+    ap.add_argument("--keyframe-codec", choices=["compact", "lossless"], default="compact")
     args = ap.parse_args()
+    global BASE_CONFIG
+    BASE_CONFIG += f"net:\n  keyframe_codec: {args.keyframe_codec}\n"
     work = Path(tempfile.mkdtemp(prefix="distributed-bench-"))
     parts = []
     try:

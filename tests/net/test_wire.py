@@ -187,3 +187,167 @@ def test_planner_maps_refuse_bad_files() -> None:
         decode_planner_maps(encode(Message(MessageType.PLANNER_MAPS, good.meta, arrays)))
     with pytest.raises(WireError):
         decode_planner_maps(encode(Message(MessageType.PLANNER_NOTICE, good.meta, {})))
+
+
+def compact_candidate(rows: int = 120, cols: int = 160) -> dict:
+    """A textured 160x120 keyframe candidate over a tilted plane (depth in exact
+    0.2 mm units, 0 = no reading in one corner)."""
+    import cv2
+
+    rng = np.random.default_rng(4)
+    noise = rng.integers(0, 255, (rows // 4, cols // 4), dtype=np.uint8)
+    image = cv2.resize(noise, (cols, rows), interpolation=cv2.INTER_CUBIC)
+    v, u = np.mgrid[0:rows, 0:cols]
+    units = np.round((1.2 + 0.004 * u + 0.002 * v) * 5000.0)
+    depth = (units.astype(np.float32) / np.float32(5000.0)).astype(np.float32)
+    depth[:10, :10] = 0.0
+    camera = np.array([120.0, 120.0, cols / 2 - 0.5, rows / 2 - 0.5, cols, rows])
+    return {"image": image, "depth": depth, "camera": camera, "timestamp": 1.0}
+
+
+def corner_options():
+    from mavcore.slam.config import SlamConfig
+
+    return SlamConfig().to_core().tracker.corners
+
+
+def test_compact_keyframe_keeps_exact_depth_where_the_server_reads_it() -> None:
+    from mavcore import _core
+    from mavcore.mapping.config import SubsamplingConfig
+    from mavcore.net.messages import decode_keyframe, encode_keyframe
+
+    c = compact_candidate()
+    lossless = encode_keyframe("uav1", 1, c, 5000.0)
+    payload = encode_keyframe(
+        "uav1", 1, c, 5000.0, codec="compact", corner_options=corner_options()
+    )
+    meta, fields = decode_keyframe(payload)
+    assert meta["codec"] == "compact" and meta["images"]["image"][2] == "webp"
+    assert meta["images"]["depth"][2:] == ["zlib", 5000.0]
+    assert len(payload) < 0.8 * len(lossless)  # a smooth image: PNG does well
+    # Lossy image, bounded: measured mean 1.1, max 13 grey levels at quality 90.
+    diff = np.abs(fields["image"].astype(int) - c["image"])
+    assert diff.mean() < 2.0 and diff.max() < 32
+    # Depth: bit for bit where kept, 0 elsewhere.
+    depth = fields["depth"]
+    kept = depth > 0
+    np.testing.assert_array_equal(depth[kept], c["depth"][kept])
+    assert 0.02 < kept.mean() < 0.5
+    # Kept: the 3x3 neighbourhood of every corner of the decoded image (both roundings)
+    # where the input has a reading ...
+    corners = np.asarray(_core.detect_corners(fields["image"], corner_options()))
+    assert len(corners) > 50
+    rows, cols = depth.shape
+    for x, y in corners[:, :2].astype(np.float64):
+        for u in range(int(np.floor(x)) - 1, int(np.ceil(x)) + 2):
+            for v in range(int(np.floor(y)) - 1, int(np.ceil(y)) + 2):
+                if 0 <= u < cols and 0 <= v < rows and c["depth"][v, u] > 0:
+                    assert kept[v, u], (x, y, u, v)
+    # ... and the pixels of the (3.12) subsampling of the full depth.
+    K = c["camera"]
+    xyz, _ = _core.subsample_depth(
+        c["depth"], None, *K[:4], np.eye(4), SubsamplingConfig().to_core()
+    )
+    xyz = np.asarray(xyz, np.float64).reshape(-1, 3)
+    sampled_u = np.rint(xyz[:, 0] * K[0] / xyz[:, 2] + K[2]).astype(int)
+    sampled_v = np.rint(xyz[:, 1] * K[1] / xyz[:, 2] + K[3]).astype(int)
+    assert len(xyz) > 100 and kept[sampled_v, sampled_u].all()
+
+
+def test_compact_codec_needs_grey_images_and_corner_options() -> None:
+    from mavcore.net.messages import encode_keyframe
+
+    c = compact_candidate()
+    with pytest.raises(ValueError, match="corner options"):
+        encode_keyframe("uav1", 1, c, 5000.0, codec="compact")
+    with pytest.raises(ValueError, match="keyframe codec 'jpeg'"):
+        encode_keyframe("uav1", 1, c, 5000.0, codec="jpeg")
+    rgb = dict(c, image=np.dstack([c["image"]] * 3))
+    with pytest.raises(ValueError, match="8-bit grey"):
+        encode_keyframe("uav1", 1, rgb, 5000.0, codec="compact", corner_options=corner_options())
+
+
+def test_malformed_compact_keyframes_are_refused_with_the_reason() -> None:
+    from mavcore.net.messages import _fields, encode_keyframe
+
+    payload = encode_keyframe(
+        "uav1", 1, compact_candidate(), 5000.0, codec="compact", corner_options=corner_options()
+    )
+
+    def refused(change, reason: str) -> None:
+        m = decode(payload)
+        change(m)
+        with pytest.raises(WireError, match=reason):
+            _fields(m)
+
+    def size(m: Message) -> None:  # header and meta disagree: refused before decoding
+        m.meta["images"]["image"][0] = [60, 160]
+
+    def png_as_webp(m: Message) -> None:
+        m.arrays["image.z"] = np.frombuffer(b"\x89PNG\r\n\x1a\n" + bytes(40), np.uint8)
+
+    def webp_of_floats(m: Message) -> None:
+        m.meta["images"]["image"][1] = "float32"
+
+    def short_units(m: Message) -> None:
+        import zlib
+
+        m.arrays["depth.z"] = np.frombuffer(zlib.compress(bytes(100)), np.uint8)
+
+    def cut_webp(m: Message) -> None:
+        m.arrays["image.z"] = m.arrays["image.z"][:200]
+
+    refused(size, "WebP of 120x160, 60x160 expected")
+    refused(png_as_webp, "not a lossy WebP stream")
+    refused(webp_of_floats, "WebP carries 8-bit grey images only")
+    refused(short_units, "100 bytes inflated, 38400 expected")
+    refused(cut_webp, "bad WebP stream")
+
+
+def test_map_messages_forward_received_streams_unchanged() -> None:
+    from mavcore.net.messages import decode_keyframe, decode_map, encode_keyframe, encode_map
+    from mavcore.net.server import _empty_state
+
+    payload = encode_keyframe(
+        "uav1", 1, compact_candidate(), 5000.0, codec="compact", corner_options=corner_options()
+    )
+    meta, fields = decode_keyframe(payload)
+    state = _empty_state()
+    state.update(image_4=fields["image"], depth_4=fields["depth"])
+    forwarded = encode_map(
+        MessageType.MAP_UPDATE, {"seq": 1, "acks": {}}, state, {4: meta["packed"]}
+    )
+    again = encode_map(MessageType.MAP_UPDATE, {"seq": 1, "acks": {}}, state)
+    out_meta, out = decode_map(forwarded)
+    assert out_meta["images"]["image_4"][2] == "webp"
+    assert decode(forwarded).arrays["image_4.z"].tobytes() == meta["packed"]["image"][1].tobytes()
+    np.testing.assert_array_equal(out["image_4"], fields["image"])  # no second loss
+    np.testing.assert_array_equal(out["depth_4"], fields["depth"])
+    # Without the received streams (a restarted server): lossless, the same pixels.
+    assert decode_map(again)[0]["images"]["image_4"][2] == "png"
+    np.testing.assert_array_equal(decode_map(again)[1]["image_4"], fields["image"])
+    assert len(forwarded) < len(again)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    flips=st.lists(st.tuples(st.integers(0, 4095), st.integers(0, 255)), max_size=6),
+    cut=st.one_of(st.none(), st.integers(0, 70_000)),
+)
+def test_fuzzed_compact_keyframes_decode_or_raise_wire_error(flips, cut) -> None:
+    from mavcore.net.messages import decode_keyframe, encode_keyframe
+
+    global _COMPACT
+    if "_COMPACT" not in globals():
+        _COMPACT = encode_keyframe(
+            "uav1", 1, compact_candidate(), 5000.0, codec="compact", corner_options=corner_options()
+        )
+    data = bytearray(_COMPACT)
+    for pos, value in flips:  # the header, meta and the streams' first bytes
+        data[pos % len(data)] = value
+    if cut is not None:
+        data = data[:cut]
+    try:
+        decode_keyframe(bytes(data))
+    except WireError:
+        pass

@@ -91,6 +91,10 @@ class MapServer:
         self.restarts = 0
         self.stats = ServerStats()
         self._published_images: set[int] = set()
+        # The image streams of the keyframes received since the start, by (tracker,
+        # timestamp): forwarded unchanged to the replicas (a compact keyframe's lossy
+        # image is not compressed twice). After a restart the map's keyframes go losslessly.
+        self._received: dict[tuple[int, float], msg.Packed] = {}
         self.planner_period_s = planner_period_s
         self.planner: PlannerMapPublisher | None = None
         self._load()
@@ -232,7 +236,15 @@ class MapServer:
             state = _core.export_map_state(self.system, with_image)
             if not all_images:
                 published.update(int(i) for i in state["kf_id"])
-        return msg.encode_map(kind, header, state)
+        keys = zip(state["kf_id"], state["kf_tracker"], state["kf_timestamp"])
+        ids = {(int(tr), float(ts)): int(kf) for kf, tr, ts in keys}
+        for key in [k for k in self._received if k not in ids]:  # culled keyframes
+            del self._received[key]
+        received = {ids[k]: parts for k, parts in self._received.items()}
+        return msg.encode_map(kind, header, state, received)
+
+    def _keep_streams(self, tracker: int, meta: dict[str, Any], candidate: dict[str, Any]) -> None:
+        self._received[(tracker, float(candidate["timestamp"]))] = meta["packed"]
 
     def _snapshot(self, key: str, payload: bytes | None) -> bytes:
         with self._lock:
@@ -254,6 +266,7 @@ class MapServer:
                 system = _core.SlamSystem(camera, self.config.to_core())
                 keyframe = _core.initialize_from_candidate(system, candidate, v.tracker)
                 if keyframe >= 0:
+                    self._keep_streams(v.tracker, meta, candidate)
                     self.system = system
                     v.keyframes_received += 1
                     self.update_seq += 1
@@ -330,6 +343,7 @@ class MapServer:
                     self.stats.refused_messages += 1
                     log.warning("refused keyframe %d of %s: %s", seq, name, exc)
                     continue
+                self._keep_streams(v.tracker, meta, candidate)
                 self.acks[name] = seq
                 v.keyframes_received += 1
                 inserted += 1

@@ -59,6 +59,14 @@ class NetConfig:
     # A client that reaches no server within this (down, or refusing the credentials)
     # fails to open; once open, it reconnects by itself after losing the server.
     connect_timeout_ms: int = 10000
+    # How a vehicle sends its keyframes (mavcore.net.messages.KEYFRAME_CODECS): compact
+    # (lossy WebP image, depth only where the server reads it) or lossless (PNG image
+    # and depth). The server reads both.
+    keyframe_codec: str = "compact"
+
+    def __post_init__(self) -> None:
+        if self.keyframe_codec not in ("compact", "lossless"):
+            raise ValueError(f"keyframe_codec {self.keyframe_codec!r}: choose compact or lossless")
 
     @classmethod
     def from_mapping(
@@ -81,7 +89,7 @@ class NetConfig:
         data.update({k: v for k, v in overrides.items() if v is not None})
         try:
             return cls(**data)
-        except TypeError as exc:
+        except (TypeError, ValueError) as exc:
             raise DataFormatError(where, f"invalid network options: {exc}") from None
 
     def zenoh_json(self) -> dict[str, Any]:

@@ -80,6 +80,8 @@ class Vehicle:
             ),
             config.to_core(),
         )
+        self.codec = net.keyframe_codec
+        self._corner_options = config.to_core().tracker.corners
         self._lock = threading.Lock()
         self._acked = threading.Condition(self._lock)
         self._unacked: OrderedDict[int, tuple[bytes, float]] = OrderedDict()  # seq: msg, sent
@@ -130,15 +132,24 @@ class Vehicle:
         with self._lock:
             seq = self._next_seq
             self._next_seq += 1
-            payload = msg.encode_keyframe(
-                self.name, seq, candidate, self.camera.depth_factor, self.epoch
-            )
+            payload = self._encode(seq, candidate)
             self._unacked[seq] = (payload, time.monotonic())
             self.tracker.set_in_flight(len(self._unacked))
             self.stats.keyframes_sent += 1
             self.stats.uplink_bytes += len(payload)
         self._kf_pub.put(payload)
         return seq
+
+    def _encode(self, seq: int, candidate: dict[str, Any]) -> bytes:
+        return msg.encode_keyframe(
+            self.name,
+            seq,
+            candidate,
+            self.camera.depth_factor,
+            self.epoch,
+            codec=self.codec,
+            corner_options=self._corner_options,
+        )
 
     def wait_acknowledged(self, seq: int, timeout_s: float) -> None:
         end = time.monotonic() + timeout_s
@@ -159,7 +170,7 @@ class Vehicle:
     def _initialize(self, candidate: dict[str, Any]) -> int:
         """The map start, in the tracking thread: the server starts the map from this
         frame unless it has one; either way its map is applied to the replica."""
-        payload = msg.encode_keyframe(self.name, 0, candidate, self.camera.depth_factor, self.epoch)
+        payload = self._encode(0, candidate)
         try:
             reply = self.transport.query(msg.INIT_KEY, payload, timeout_s=5.0)
         except (TimeoutError, RuntimeError) as exc:

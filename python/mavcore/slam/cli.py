@@ -41,6 +41,12 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         vehicle: Optional[str] = typer.Option(
             None, "--vehicle", help="this vehicle's name on the map server (with --connect)"
         ),
+        keyframe_codec: Optional[str] = typer.Option(
+            None,
+            "--keyframe-codec",
+            help="with --connect: keyframes as compact (lossy WebP image, depth only where "
+            "the server reads it) or lossless (PNG image and depth) messages [default: compact]",
+        ),
         fps: Optional[float] = typer.Option(
             None,
             "--fps",
@@ -75,7 +81,9 @@ def register(app: typer.Typer, scenario_app: typer.Typer) -> None:
         if connect:
             from mavcore.net.config import load_configs
 
-            cfg, net = load_configs(config, mode="client", connect=connect)
+            cfg, net = load_configs(
+                config, mode="client", connect=connect, keyframe_codec=keyframe_codec
+            )
         else:
             cfg = SlamConfig.load(config)
         if mode is not None:
