@@ -125,6 +125,7 @@ def distributed(seqs: list[Path], work: Path, config: Path) -> dict[str, Any]:
             {
                 **m,
                 "fps_tracking": len(timings) / (timings["total_ms"].sum() / 1000.0),
+                "duration_s": duration,
                 "uplink_Bps": m["uplink_bytes"] / duration,
                 "downlink_Bps": m["downlink_bytes"] / duration,
             }
@@ -152,6 +153,14 @@ def throughput(frames: int, counts: list[int], work: Path) -> list[dict[str, Any
                     "downlink_kB_s": remote["downlink_Bps"] / 1000,
                     "kf_sent": remote["keyframes_sent"],
                     "kf_acked": remote["keyframes_acknowledged"],
+                    "kf_resent": remote["keyframes_resent"],
+                    # Mean bytes per keyframe message by part (kB), pose messages (kB/s).
+                    **{
+                        f"kf_{part}_kB": n / 1000 / max(1, remote["keyframe_bytes"]["messages"])
+                        for part, n in remote["keyframe_bytes"].items()
+                        if part != "messages"
+                    },
+                    "pose_kB_s": remote.get("pose_bytes", 0) / remote["duration_s"] / 1000,
                     "delivery_p50_ms": timing.get("delivery", {}).get("p50"),
                     "delivery_p99_ms": timing.get("delivery", {}).get("p99"),
                     "ack_p50_ms": remote["keyframe_ack_ms_p50"],
@@ -363,8 +372,9 @@ def planner_builder(camera: Any) -> Any:
 
 
 def fuzz(n: int) -> dict[str, Any]:
-    """Mutated keyframe, map and planner-map messages through the decoders and the C++
-    checks (the planner maps' OctoMap and cube-map file loaders too)."""
+    """Mutated keyframe (both codecs), map (with PNG and forwarded WebP images) and
+    planner-map messages through the decoders and the C++ checks (the planner maps'
+    OctoMap and cube-map file loaders too)."""
     from mavcore import _core
     from mavcore.camera import PinholeCamera
     from mavcore.net import messages as msg
@@ -386,12 +396,23 @@ def fuzz(n: int) -> dict[str, Any]:
         "match_uv": np.zeros((0, 2)), "match_depth": np.zeros(0),
         "searches": np.zeros((0, 3), np.int32),
     }  # fmt: skip
+    options = SlamConfig().to_core()
+    compact = msg.encode_keyframe(
+        "uav1", 1, candidate, 5000.0, codec="compact", corner_options=options.tracker.corners
+    )
+    kf_meta, kf_fields = msg.decode_keyframe(compact)
+    forwarded = dict(_empty_state(), image_4=kf_fields["image"], depth_4=kf_fields["depth"])
+    update = {"seq": 1, "acks": {}}
     seeds = [
         ("keyframe", msg.encode_keyframe("uav1", 1, candidate)),
-        ("map", msg.encode_map(msg.MessageType.MAP_UPDATE, {"seq": 1, "acks": {}}, _empty_state())),
+        ("keyframe", compact),
+        ("map", msg.encode_map(msg.MessageType.MAP_UPDATE, update, _empty_state())),
+        (
+            "map",
+            msg.encode_map(msg.MessageType.MAP_UPDATE, update, forwarded, {4: kf_meta["packed"]}),
+        ),
         ("planner", encode_planner_maps(planner_builder(camera), 1, 1, np.zeros((1, 3)))),
     ]
-    options = SlamConfig().to_core()
     intr = _core.Intrinsics(camera.fx, camera.fy, camera.cx, camera.cy, w, h)
     tracker = _core.VehicleTracker(intr, options)
     system = _core.SlamSystem(intr, options)

@@ -1,11 +1,19 @@
-"""What a keyframe message costs today and what a compact one would (issue 13: the
-uplink target is <= 100 kB/s per vehicle at 30 Hz; keyframes go as a PNG grey image
-and a 16-bit PNG depth). Tracks the distributed benchmark's sequence in process,
-takes every keyframe of the map with its image and depth, and measures per keyframe:
+"""What a keyframe message costs in each codec of mavcore.net.messages (issue 13: the
+uplink target is <= 100 kB/s per vehicle at 30 Hz). Tracks the distributed
+benchmark's sequence in process, takes every keyframe of the map with its image and
+depth, and measures per keyframe:
 
-* today: the KEYFRAME message as the vehicle sends it (image PNG + depth PNG + the
-  matches, search counts and pose), split into its parts;
-* compact (a design, not sent by anything yet): what the server's mapper reads of the
+* lossless (``--keyframe-codec lossless``): PNG grey image + 16-bit PNG depth, as
+  ``encode_keyframe`` sends them;
+* compact (the default codec, as ``encode_keyframe`` sends it): the WebP image at
+  COMPACT_IMAGE_QUALITY and the sparse depth (zlib of the units kept at the corners'
+  3x3 neighbourhoods and the (3.12) subsampling pixels), the encoding CPU time, and
+  what the loss does to what the server reads: grey-level error, the corners of the
+  decoded image against the original's (same position at the same level), and the
+  zero-mean SSD per pixel of the 8x8 patches at the original corners between the
+  decoded and the original image (the tracker accepts a match under
+  ``max_zmssd_per_pixel``); the same for other WebP qualities (``--qualities``);
+* patch designs (measured earlier, not built): what the server's mapper reads of the
   frame, i.e. the corners of every pyramid level (the candidates of new points and
   of the epipolar search), the depth at each corner (points from depth), a window
   of 12x12 level pixels around each corner (the 8x8 patch plus the margin its
@@ -115,7 +123,71 @@ def lossless_parts(image: np.ndarray, depth: np.ndarray, factor: float) -> dict[
     return out
 
 
-def measure(frames: int) -> tuple[list[dict[str, Any]], float]:
+def corner_match(a: np.ndarray, b: np.ndarray) -> float:
+    """Fraction of corners ``a`` (x, y, level) with a corner of ``b`` at the same level
+    within 0.5 level-0 pixels."""
+    if not len(a):
+        return 1.0
+    keys = {(int(c[2]), int(round(2 * c[0])), int(round(2 * c[1]))) for c in b}
+    hits = 0
+    for x, y, lv in a[:, :3]:
+        near = [(int(lv), int(round(2 * x)) + i, int(round(2 * y)) + j) for i in (-1, 0, 1)
+                for j in (-1, 0, 1)]  # fmt: skip
+        hits += any(k in keys for k in near)
+    return hits / len(a)
+
+
+def patch_zmssd(original: np.ndarray, decoded: np.ndarray, corners: np.ndarray) -> float:
+    """Median zero-mean SSD per pixel between the 8x8 level-0 patches of the two images
+    at the level-0 corners (as the tracker scores a match)."""
+    values = []
+    h, w = original.shape
+    for x, y in np.round(corners[corners[:, 2] == 0, :2]).astype(int):
+        if 4 <= x < w - 4 and 4 <= y < h - 4:
+            p = original[y - 4 : y + 4, x - 4 : x + 4].astype(np.float64)
+            q = decoded[y - 4 : y + 4, x - 4 : x + 4].astype(np.float64)
+            d = (p - p.mean()) - (q - q.mean())
+            values.append(float(np.mean(d * d)))
+    return float(np.median(values)) if values else float("nan")
+
+
+def codec_parts(
+    candidate: dict[str, Any], factor: float, options: Any, qualities: list[int]
+) -> dict[str, float]:
+    """Sizes (bytes), CPU ms and effects of both codecs on one keyframe."""
+    import time
+
+    import cv2
+    from mavcore import _core
+    from mavcore.net import messages as msg
+
+    out: dict[str, float] = {}
+    for codec in msg.KEYFRAME_CODECS:
+        start = time.process_time()
+        payload = msg.encode_keyframe("uav1", 1, candidate, factor, codec=codec,
+                                      corner_options=options)  # fmt: skip
+        out[f"{codec}_encode_cpu_ms"] = 1000.0 * (time.process_time() - start)
+        meta, fields = msg.decode_keyframe(payload)
+        out[f"{codec}_image"] = meta["packed"]["image"][1].size
+        out[f"{codec}_depth"] = meta["packed"]["depth"][1].size
+        if codec == "compact":
+            out["compact_depth_kept"] = float(np.mean(fields["depth"] > 0))
+    image = candidate["image"]
+    corners = np.asarray(_core.detect_corners(image, options))
+    for q in qualities:
+        blob = msg._webp(image, q)
+        decoded = cv2.imdecode(blob, cv2.IMREAD_GRAYSCALE)
+        mine = np.asarray(_core.detect_corners(decoded, options))
+        diff = np.abs(decoded.astype(int) - image)
+        out[f"webp{q}_bytes"] = blob.size
+        out[f"webp{q}_error_mean"] = float(diff.mean())
+        out[f"webp{q}_corners_kept"] = corner_match(corners, mine)
+        out[f"webp{q}_corners_new"] = 1.0 - corner_match(mine, corners)
+        out[f"webp{q}_patch_zmssd_px"] = patch_zmssd(image, decoded, corners)
+    return out
+
+
+def measure(frames: int, qualities: list[int]) -> tuple[list[dict[str, Any]], float]:
     from distributed_bench import sequence
     from mavcore import _core
     from mavcore.io.sequence import open_sequence
@@ -148,6 +220,9 @@ def measure(frames: int) -> tuple[list[dict[str, Any]], float]:
             )
         )
         row.update(lossless_parts(image, depth, seq.camera.depth_factor))
+        i = int(np.flatnonzero(state["kf_id"] == kf)[0])
+        candidate = {"image": image, "depth": depth, "camera": state["kf_camera"][i]}
+        row.update(codec_parts(candidate, seq.camera.depth_factor, options, qualities))
         rows.append(row)
     duration = float(np.ptp(seq.timestamps))
     return rows, duration
@@ -156,13 +231,15 @@ def measure(frames: int) -> tuple[list[dict[str, Any]], float]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--frames", type=int, default=150)
+    ap.add_argument("--qualities", type=int, nargs="*", default=[75, 85, 90, 95])
     args = ap.parse_args()
-    rows, duration = measure(args.frames)
+    rows, duration = measure(args.frames, args.qualities)
     n = len(rows)
     mean = {k: float(np.mean([r[k] for r in rows])) for k in rows[0] if k != "keyframe"}
     rate = n / duration
     designs = {
-        "today: image PNG + 16-bit depth PNG": ["image_png", "depth_png"],
+        "built, lossless codec: image PNG + 16-bit depth PNG": ["lossless_image", "lossless_depth"],
+        "built, compact codec: image WebP + sparse depth": ["compact_image", "compact_depth"],
         "A: every corner (table, depth, 12x12 window) + small image": [
             "corners", "corner_depths", "windows", "small_image",
         ],
@@ -179,7 +256,23 @@ def main() -> None:
     print("| part (mean per keyframe) | value |")
     print("|---|---|")
     for k, v in mean.items():
-        print(f"| {k} | {v:.0f} |")
+        if not k.startswith("webp"):
+            print(f"| {k} | {v:.4g} |")
+    from mavcore.slam.config import SlamConfig
+
+    limit = SlamConfig().tracker.max_zmssd_per_pixel
+    print(
+        "\n| WebP quality | image bytes | mean grey error | corners kept | corners new "
+        f"| median patch ZMSSD / px (tracker accepts < {limit:g}) |"
+    )
+    print("|---|---|---|---|---|---|")
+    for q in args.qualities:
+        m = {k: mean[f"webp{q}_{k}"] for k in
+             ("bytes", "error_mean", "corners_kept", "corners_new", "patch_zmssd_px")}  # fmt: skip
+        print(
+            f"| {q} | {m['bytes']:.0f} | {m['error_mean']:.2f} | {m['corners_kept']:.3f} "
+            f"| {m['corners_new']:.3f} | {m['patch_zmssd_px']:.1f} |"
+        )
     # The distributed vehicles propose fewer (at most one more while one waits for
     # the server): 2.0-2.2 keyframes/s in distributed_bench on this sequence.
     remote = 2.2

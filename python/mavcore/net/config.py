@@ -2,7 +2,8 @@
 SLAM options (as for ``mavcore slam --config``) plus an optional ``net:`` section
 (:class:`mavcore.net.transport.NetConfig`: endpoints, user, password,
 credentials_file, lease_ms, tls_root_ca_certificate, tls_certificate,
-tls_private_key, tls_mutual; file paths relative to the configuration file)."""
+tls_private_key, tls_mutual, keyframe_codec; file paths relative to the configuration
+file)."""
 
 from __future__ import annotations
 

@@ -377,6 +377,16 @@ def decode_keyframe(payload: bytes) -> tuple[dict[str, Any], dict[str, Any]]:
     return m.meta, fields
 
 
+def keyframe_parts(payload: bytes) -> dict[str, int]:
+    """Bytes of a KEYFRAME message by part: its image and depth streams, the rest
+    (header, matches, search counts, pose)."""
+    m = decode(payload)
+    parts = {name: int(m.arrays[name + ".z"].size) for name in ("image", "depth")
+             if name + ".z" in m.arrays}  # fmt: skip
+    parts["other"] = len(payload) - sum(parts.values())
+    return parts
+
+
 def _is_int(v: Any) -> bool:
     return isinstance(v, int) and not isinstance(v, bool)
 

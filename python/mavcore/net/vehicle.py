@@ -44,6 +44,10 @@ class LinkStats:
     snapshots: int = 0
     uplink_bytes: int = 0
     downlink_bytes: int = 0
+    # Of the keyframe messages sent first (not resent), by part (messages.keyframe_parts;
+    # "messages": their count), and of the pose messages.
+    keyframe_bytes: dict[str, int] = field(default_factory=dict)
+    pose_bytes: int = 0
     ack_ms: list[float] = field(default_factory=list)  # send -> acknowledged map applied
 
 
@@ -115,15 +119,16 @@ class Vehicle:
     ) -> SlamEstimate:
         est = SlamEstimate.from_core(self.tracker.track(image, depth, float(t)))
         seqs = [self._send(c) for c in self.tracker.take_candidates()]
-        self._pose_pub.put(
-            encode(
-                Message(
-                    MessageType.POSE,
-                    {"vehicle": self.name, "t": float(t), "state": est.state},
-                    {"T_world_cam": est.T_world_cam},
-                )
+        pose = encode(
+            Message(
+                MessageType.POSE,
+                {"vehicle": self.name, "t": float(t), "state": est.state},
+                {"T_world_cam": est.T_world_cam},
             )
         )
+        self._pose_pub.put(pose)
+        with self._lock:
+            self.stats.pose_bytes += len(pose)
         if self.wait_for_acks and seqs:
             self.wait_acknowledged(seqs[-1], self.ack_timeout_s)
         return est
@@ -137,6 +142,9 @@ class Vehicle:
             self.tracker.set_in_flight(len(self._unacked))
             self.stats.keyframes_sent += 1
             self.stats.uplink_bytes += len(payload)
+            sizes = self.stats.keyframe_bytes
+            for part, n in {**msg.keyframe_parts(payload), "messages": 1}.items():
+                sizes[part] = sizes.get(part, 0) + n
         self._kf_pub.put(payload)
         return seq
 
@@ -302,6 +310,9 @@ class Vehicle:
                 "refused_messages": s.refused_messages,
                 "uplink_bytes": s.uplink_bytes,
                 "downlink_bytes": s.downlink_bytes,
+                "keyframe_codec": self.codec,
+                "keyframe_bytes": dict(s.keyframe_bytes),
+                "pose_bytes": s.pose_bytes,
                 "keyframe_ack_ms_p50": round(float(np.percentile(ack, 50)), 2)
                 if len(ack)
                 else None,
