@@ -202,7 +202,9 @@ def compact_candidate(rows: int = 120, cols: int = 160) -> dict:
     depth = (units.astype(np.float32) / np.float32(5000.0)).astype(np.float32)
     depth[:10, :10] = 0.0
     camera = np.array([120.0, 120.0, cols / 2 - 0.5, rows / 2 - 0.5, cols, rows])
-    return {"image": image, "depth": depth, "camera": camera, "timestamp": 1.0}
+    searches = np.column_stack([np.arange(40) * 3, rng.integers(0, 9, (40, 2))])
+    return {"image": image, "depth": depth, "camera": camera, "timestamp": 1.0,
+            "match_uv": rng.random((40, 2)) * 100, "searches": searches.astype(np.int32)}  # fmt: skip
 
 
 def corner_options():
@@ -223,6 +225,8 @@ def test_compact_keyframe_keeps_exact_depth_where_the_server_reads_it() -> None:
     )
     meta, fields = decode_keyframe(payload)
     assert meta["codec"] == "compact" and meta["images"]["image"][2] == "webp"
+    assert set(meta["zipped"]) == {"match_uv", "searches"}
+    np.testing.assert_array_equal(fields["searches"], c["searches"])
     assert meta["images"]["depth"][2:] == ["zlib", 5000.0]
     assert len(payload) < 0.8 * len(lossless)  # a smooth image: PNG does well
     # Lossy image, bounded: measured mean 1.1, max 13 grey levels at quality 90.
@@ -351,3 +355,62 @@ def test_fuzzed_compact_keyframes_decode_or_raise_wire_error(flips, cut) -> None
         decode_keyframe(bytes(data))
     except WireError:
         pass
+
+
+def test_zipped_arrays_round_trip_exactly_and_bad_ones_are_refused() -> None:
+    import zlib
+
+    from mavcore.net.messages import _fields, _message
+
+    rng = np.random.default_rng(5)
+    fields = {
+        "uv": rng.random((50, 2)) * 640,
+        "ids": rng.permutation(3000)[:40].astype(np.int32),
+        "searches": rng.integers(0, 9, (300, 3)).astype(np.int32),
+        "big_endian": rng.random(20).astype(">f8"),
+        "empty": np.zeros((0, 3), np.int32),
+        "small": np.arange(3, dtype=np.int32),  # under 64 bytes: sent as it is
+    }
+    payload = _message(MessageType.KEYFRAME, {"vehicle": "a", "seq": 1}, fields, zipped=True)
+    m = decode(payload)
+    assert set(m.meta["zipped"]) == {"uv", "ids", "searches", "big_endian"}
+    out = _fields(m)
+    for name, a in fields.items():
+        np.testing.assert_array_equal(out[name], a)
+        assert out[name].dtype == a.dtype.newbyteorder("<") and out[name].shape == a.shape
+    assert len(payload) < sum(a.nbytes for a in fields.values())
+
+    def refused(change, reason: str) -> None:
+        bad = decode(payload)
+        change(bad)
+        with pytest.raises(WireError, match=reason):
+            _fields(bad)
+
+    def dtype(m: Message) -> None:
+        m.meta["zipped"]["uv"][1] = "object"
+
+    def shape(m: Message) -> None:
+        m.meta["zipped"]["uv"][0] = [50, -2]
+
+    def huge(m: Message) -> None:
+        m.meta["zipped"]["uv"][0] = [2**31, 2**20]
+
+    def short(m: Message) -> None:
+        m.arrays["uv.zip"] = np.frombuffer(zlib.compress(bytes(80)), np.uint8)
+
+    def missing(m: Message) -> None:
+        del m.arrays["ids.zip"]
+
+    def twice(m: Message) -> None:
+        m.arrays["ids"] = m.arrays["small"]
+
+    def not_a_mapping(m: Message) -> None:
+        m.meta["zipped"] = [1]
+
+    refused(dtype, "bad zipped shape or dtype")
+    refused(shape, "bad zipped shape or dtype")
+    refused(huge, "too large")
+    refused(short, "80 bytes inflated, 800 expected")
+    refused(missing, "missing zipped data")
+    refused(twice, "'ids' twice")
+    refused(not_a_mapping, "zipped is not a mapping")

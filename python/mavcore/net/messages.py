@@ -22,7 +22,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mavcore.net.wire import Message, MessageType, WireError, decode, encode, require
+from mavcore.net.wire import (
+    MAX_MESSAGE_BYTES,
+    Message,
+    MessageType,
+    WireError,
+    decode,
+    encode,
+    require,
+)
 
 PREFIX = "mavcore/slam"
 MAP_KEY = f"{PREFIX}/map"  # MAP_UPDATE, AdvancedPublisher with a cache of 1
@@ -208,7 +216,9 @@ def packed_images(message: Message) -> Packed:
 
 def _unpack_images(message: Message) -> dict[str, Any]:
     shapes = _image_specs(message)
-    arrays: dict[str, Any] = {k: v for k, v in message.arrays.items() if not k.endswith(".z")}
+    arrays: dict[str, Any] = {
+        k: v for k, v in message.arrays.items() if not k.endswith((".z", ".zip"))
+    }
     for name, spec in shapes.items():
         try:
             (rows, cols), dtype_name, codec, factor = spec
@@ -250,15 +260,60 @@ def _unpack_images(message: Message) -> dict[str, Any]:
     return arrays
 
 
-def _message(kind: MessageType, meta: dict[str, Any], fields: dict[str, Any]) -> bytes:
-    """Scalars of ``fields`` go to meta, arrays to the buffers."""
+_ZIP_DTYPES: dict[str, np.dtype[Any]] = {
+    name: np.dtype(name).newbyteorder("<") for name in ("int32", "int64", "float32", "float64")
+}
+
+
+def _zip(a: NDArray[Any]) -> tuple[list[Any], NDArray[np.uint8]]:
+    """([shape, dtype], stream) of a numeric array, losslessly: the columns of a 2-D
+    array one after the other, each element's bytes split into byte planes (the
+    high bytes of small counts and ids, and of coordinates' exponents, are runs),
+    zlib level 6. A keyframe's search counts: 36 -> 7 kB."""
+    dt = np.dtype(a.dtype.str.replace(">", "<"))
+    cols = np.ascontiguousarray((a.T if a.ndim == 2 else a), dtype=dt)
+    planes = cols.reshape(-1).view(np.uint8).reshape(-1, dt.itemsize).T
+    blob = zlib.compress(np.ascontiguousarray(planes).tobytes(), 6)
+    return [list(a.shape), dt.name], np.frombuffer(blob, np.uint8)
+
+
+def _unzip(name: str, spec: Any, blob: NDArray[Any] | None) -> NDArray[Any]:
+    try:
+        shape, dtype_name = spec
+        dt = _ZIP_DTYPES[dtype_name]
+        shape = [int(s) for s in shape]
+        if not 1 <= len(shape) <= 2 or min(shape) < 0 or any(int(s) != s for s in spec[0]):
+            raise ValueError(shape)
+    except (TypeError, ValueError, KeyError):
+        raise WireError(f"array {name!r}: bad zipped shape or dtype {spec!r}") from None
+    count = int(np.prod(shape, dtype=np.int64))
+    if count * dt.itemsize > MAX_MESSAGE_BYTES:
+        raise WireError(f"array {name!r}: {shape} too large")
+    if blob is None or blob.dtype != np.uint8 or blob.ndim != 1:
+        raise WireError(f"array {name!r}: missing zipped data")
+    raw = _inflate(name, blob.tobytes(), count * dt.itemsize)
+    planes = np.frombuffer(raw, np.uint8).reshape(dt.itemsize, count)
+    cols = np.ascontiguousarray(planes.T).view(dt).reshape(-1)
+    if len(shape) == 2:
+        return np.ascontiguousarray(cols.reshape(shape[1], shape[0]).T)
+    return cols.reshape(shape)
+
+
+def _message(
+    kind: MessageType, meta: dict[str, Any], fields: dict[str, Any], zipped: bool = False
+) -> bytes:
+    """Scalars of ``fields`` go to meta, arrays to the buffers (``zipped``: the
+    numeric ones of at least 64 bytes as :func:`_zip` streams, listed in meta)."""
     meta = dict(meta)
     arrays = {}
     for k, v in fields.items():
         if k == "__images__":
             meta["images"] = v
         elif isinstance(v, np.ndarray):
-            arrays[k] = v
+            if zipped and v.nbytes >= 64 and v.ndim in (1, 2) and v.dtype.name in _ZIP_DTYPES:
+                meta.setdefault("zipped", {})[k], arrays[k + ".zip"] = _zip(v)
+            else:
+                arrays[k] = v
         else:
             meta.setdefault("fields", {})[k] = v.item() if hasattr(v, "item") else v
     return encode(Message(kind, meta, arrays))
@@ -269,6 +324,13 @@ def _fields(message: Message) -> dict[str, Any]:
     if not isinstance(fields, dict):
         raise WireError("fields is not a mapping")
     out = _unpack_images(message)
+    zipped = message.meta.get("zipped", {})
+    if not isinstance(zipped, dict):
+        raise WireError("zipped is not a mapping")
+    for name, spec in zipped.items():
+        if name in out:
+            raise WireError(f"array {name!r} twice")
+        out[name] = _unzip(name, spec, message.arrays.get(name + ".zip"))
     for k, v in fields.items():
         if not isinstance(v, (int, float, bool)):
             raise WireError(f"field {k!r} is not a number")
@@ -357,7 +419,7 @@ def encode_keyframe(
         sparse=("depth",) if codec == "compact" else (),
     )
     meta = {"vehicle": vehicle, "seq": seq, "epoch": epoch, "sent": time.time(), "codec": codec}
-    return _message(MessageType.KEYFRAME, meta, packed)
+    return _message(MessageType.KEYFRAME, meta, packed, zipped=codec == "compact")
 
 
 def decode_keyframe(payload: bytes) -> tuple[dict[str, Any], dict[str, Any]]:
