@@ -203,8 +203,9 @@ def compact_candidate(rows: int = 120, cols: int = 160) -> dict:
     depth[:10, :10] = 0.0
     camera = np.array([120.0, 120.0, cols / 2 - 0.5, rows / 2 - 0.5, cols, rows])
     searches = np.column_stack([np.arange(40) * 3, rng.integers(0, 9, (40, 2))])
+    matches = rng.random((40, 2)) * 100
     return {"image": image, "depth": depth, "camera": camera, "timestamp": 1.0,
-            "match_uv": rng.random((40, 2)) * 100, "searches": searches.astype(np.int32)}  # fmt: skip
+            "match_uv": matches, "searches": searches.astype(np.int32)}  # fmt: skip
 
 
 def corner_options():
