@@ -372,7 +372,7 @@ def test_zipped_arrays_round_trip_exactly_and_bad_ones_are_refused() -> None:
         "empty": np.zeros((0, 3), np.int32),
         "small": np.arange(3, dtype=np.int32),  # under 64 bytes: sent as it is
     }
-    payload = _message(MessageType.KEYFRAME, {"vehicle": "a", "seq": 1}, fields, zipped=True)
+    payload = _message(MessageType.KEYFRAME, {"vehicle": "a", "seq": 1}, fields, zipped=6)
     m = decode(payload)
     assert set(m.meta["zipped"]) == {"uv", "ids", "searches", "big_endian"}
     out = _fields(m)

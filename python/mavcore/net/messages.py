@@ -265,15 +265,16 @@ _ZIP_DTYPES: dict[str, np.dtype[Any]] = {
 }
 
 
-def _zip(a: NDArray[Any]) -> tuple[list[Any], NDArray[np.uint8]]:
+def _zip(a: NDArray[Any], level: int) -> tuple[list[Any], NDArray[np.uint8]]:
     """([shape, dtype], stream) of a numeric array, losslessly: the columns of a 2-D
     array one after the other, each element's bytes split into byte planes (the
     high bytes of small counts and ids, and of coordinates' exponents, are runs),
-    zlib level 6. A keyframe's search counts: 36 -> 7 kB."""
+    zlib at ``level``. A keyframe's search counts: 36 -> 7 kB (level 6); a map of 40
+    keyframes and 10k points: 1.35 -> 0.55 MB in 19 ms (level 1)."""
     dt = np.dtype(a.dtype.str.replace(">", "<"))
     cols = np.ascontiguousarray((a.T if a.ndim == 2 else a), dtype=dt)
     planes = cols.reshape(-1).view(np.uint8).reshape(-1, dt.itemsize).T
-    blob = zlib.compress(np.ascontiguousarray(planes).tobytes(), 6)
+    blob = zlib.compress(np.ascontiguousarray(planes).tobytes(), level)
     return [list(a.shape), dt.name], np.frombuffer(blob, np.uint8)
 
 
@@ -300,10 +301,11 @@ def _unzip(name: str, spec: Any, blob: NDArray[Any] | None) -> NDArray[Any]:
 
 
 def _message(
-    kind: MessageType, meta: dict[str, Any], fields: dict[str, Any], zipped: bool = False
+    kind: MessageType, meta: dict[str, Any], fields: dict[str, Any], zipped: int = 0
 ) -> bytes:
-    """Scalars of ``fields`` go to meta, arrays to the buffers (``zipped``: the
-    numeric ones of at least 64 bytes as :func:`_zip` streams, listed in meta)."""
+    """Scalars of ``fields`` go to meta, arrays to the buffers (``zipped``: a zlib
+    level, the numeric ones of at least 64 bytes as :func:`_zip` streams, listed in
+    meta; 0: raw)."""
     meta = dict(meta)
     arrays = {}
     for k, v in fields.items():
@@ -311,7 +313,7 @@ def _message(
             meta["images"] = v
         elif isinstance(v, np.ndarray):
             if zipped and v.nbytes >= 64 and v.ndim in (1, 2) and v.dtype.name in _ZIP_DTYPES:
-                meta.setdefault("zipped", {})[k], arrays[k + ".zip"] = _zip(v)
+                meta.setdefault("zipped", {})[k], arrays[k + ".zip"] = _zip(v, zipped)
             else:
                 arrays[k] = v
         else:
@@ -419,7 +421,7 @@ def encode_keyframe(
         sparse=("depth",) if codec == "compact" else (),
     )
     meta = {"vehicle": vehicle, "seq": seq, "epoch": epoch, "sent": time.time(), "codec": codec}
-    return _message(MessageType.KEYFRAME, meta, packed, zipped=codec == "compact")
+    return _message(MessageType.KEYFRAME, meta, packed, zipped=6 if codec == "compact" else 0)
 
 
 def decode_keyframe(payload: bytes) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -459,16 +461,17 @@ def encode_map(
     state: dict[str, Any],
     received: dict[int, Packed] | None = None,
 ) -> bytes:
-    """A MAP_UPDATE or SNAPSHOT message of an exported map state. The image and depth
-    of a keyframe in ``received`` (keyframe id: the streams its KEYFRAME message
-    brought) are forwarded as they came; the others are compressed losslessly."""
+    """A MAP_UPDATE or SNAPSHOT message of an exported map state, its arrays zipped
+    (zlib level 1: the server sends one after each batch). The image and depth of a
+    keyframe in ``received`` (keyframe id: the streams its KEYFRAME message brought)
+    are forwarded as they came; the others are compressed losslessly."""
     images = [k for k in state if k.startswith(("image_", "depth_"))]
     packed: Packed = {}
     for kf, parts in (received or {}).items():
         for part, stream in parts.items():
             if f"{part}_{kf}" in state:
                 packed[f"{part}_{kf}"] = stream
-    return _message(kind, meta, _pack_images(state, images, packed=packed))
+    return _message(kind, meta, _pack_images(state, images, packed=packed), zipped=1)
 
 
 def decode_map(payload: bytes) -> tuple[dict[str, Any], dict[str, Any]]:
