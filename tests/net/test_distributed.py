@@ -24,6 +24,7 @@ from distributed_harness import (
 )
 from mavcore.io.sequence import open_sequence
 from mavcore.io.trajectory import read_tum_trajectory
+from mavcore.net.config import load_configs
 from mavcore.slam.config import SlamConfig
 from mavcore.slam.run import run_slam, run_slam_vehicles
 
@@ -56,10 +57,11 @@ def positions(path: Path) -> np.ndarray:
     return read_tum_trajectory(path).positions
 
 
+@pytest.mark.parametrize("codec", ["lossless", "compact"])
 def test_one_vehicle_tracks_as_in_process(
-    xyz_clean: Path, endpoint: str, tmp_path: Path, processes: Processes
+    codec: str, xyz_clean: Path, endpoint: str, tmp_path: Path, processes: Processes
 ) -> None:
-    config = sync_config(tmp_path / "sync.yaml")
+    config = sync_config(tmp_path / "sync.yaml", f"net:\n  keyframe_codec: {codec}\n")
     server = start_server(processes, endpoint, tmp_path / "map", config)
     v = processes.start("uav1", *vehicle_args(xyz_clean, endpoint, "uav1", tmp_path / "v1", config))
     finish(processes, v)
@@ -71,10 +73,18 @@ def test_one_vehicle_tracks_as_in_process(
     status = read_yaml(tmp_path / "map" / "status.yaml")
     assert status["vehicles"]["uav1"]["keyframes_received"] == metrics["keyframes_sent"]
     assert status["vehicles"]["uav1"]["duplicates"] == 0
+    assert metrics["keyframe_codec"] == codec
 
-    local = run_slam(open_sequence(xyz_clean), SlamConfig.load(config), progress=False)
+    slam_config = load_configs(config)[0]
+    local = run_slam(open_sequence(xyz_clean), slam_config, progress=False)
     remote = read_tum_trajectory(tmp_path / "v1" / "trajectory.txt")
     np.testing.assert_array_equal(remote.timestamps, local.trajectory.timestamps)
+    if codec == "compact":
+        # The server's keyframes are the decoded WebP images (their corners and
+        # patches differ a little from the vehicle's): measured, coordinates up to 1.4 mm apart.
+        error = np.linalg.norm(remote.positions - local.trajectory.positions, axis=1)
+        assert error.max() < 0.004, error.max()
+        return
     # The replica is the server's map bit for bit and the keyframes are mapped in the
     # same order with the same search counts: the same poses.
     # (trajectory.txt has 9 decimals.)
