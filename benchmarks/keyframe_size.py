@@ -151,6 +151,25 @@ def patch_zmssd(original: np.ndarray, decoded: np.ndarray, corners: np.ndarray) 
     return float(np.median(values)) if values else float("nan")
 
 
+def planner_points(
+    full: np.ndarray, sparse: np.ndarray, camera: np.ndarray
+) -> dict[str, float]:
+    """The (3.12) samples the server's planner maps take of the compact keyframe's
+    sparse depth against those of the full depth: counts, and the share of the full
+    ones found at the same pixel with the same depth."""
+    from mavcore.camera import PinholeCamera
+    from mavcore.mapping.cloud import depth_to_cloud
+
+    fx, fy, cx, cy, w, h = (float(c) for c in camera)
+    cam = PinholeCamera(fx, fy, cx, cy, int(w), int(h))
+    a = depth_to_cloud(full, cam, np.eye(4)).points
+    b = depth_to_cloud(sparse, cam, np.eye(4)).points
+    same = {tuple(p) for p in np.asarray(b).tolist()}
+    found = sum(tuple(p) in same for p in np.asarray(a).tolist())
+    return {"planner_points_full": len(a), "planner_points_compact": len(b),
+            "planner_points_same": found / max(1, len(a))}  # fmt: skip
+
+
 def codec_parts(
     candidate: dict[str, Any], factor: float, options: Any, qualities: list[int]
 ) -> dict[str, float]:
@@ -172,6 +191,7 @@ def codec_parts(
         out[f"{codec}_depth"] = meta["packed"]["depth"][1].size
         if codec == "compact":
             out["compact_depth_kept"] = float(np.mean(fields["depth"] > 0))
+            out.update(planner_points(candidate["depth"], fields["depth"], candidate["camera"]))
     image = candidate["image"]
     corners = np.asarray(_core.detect_corners(image, options))
     for q in qualities:
