@@ -151,9 +151,7 @@ def patch_zmssd(original: np.ndarray, decoded: np.ndarray, corners: np.ndarray) 
     return float(np.median(values)) if values else float("nan")
 
 
-def planner_points(
-    full: np.ndarray, sparse: np.ndarray, camera: np.ndarray
-) -> dict[str, float]:
+def planner_points(full: np.ndarray, sparse: np.ndarray, camera: np.ndarray) -> dict[str, float]:
     """The (3.12) samples the server's planner maps take of the compact keyframe's
     sparse depth against those of the full depth: counts, and the share of the full
     ones found at the same pixel with the same depth."""

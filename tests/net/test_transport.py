@@ -138,3 +138,12 @@ def test_mutual_tls_refuses_a_vehicle_without_a_certificate(endpoint: str, tls_f
         )
         with pytest.raises(TransportError):
             Transport(anonymous)
+
+
+def test_keyframe_codec_is_compact_by_default_and_checked() -> None:
+    from mavcore.errors import DataFormatError
+
+    assert NetConfig().keyframe_codec == "compact"
+    assert NetConfig.from_mapping({"keyframe_codec": "lossless"}).keyframe_codec == "lossless"
+    with pytest.raises(DataFormatError, match="keyframe_codec 'jpeg': choose compact or lossless"):
+        NetConfig.from_mapping({}, keyframe_codec="jpeg")
