@@ -302,7 +302,7 @@ def main() -> None:
     for name, parts in designs.items():
         size = sum(mean[p] for p in parts) + (2 * mean["n_points"] if name[0] == "B" else 0)
         print(f"| {name} | {size:.0f} | {size * rate / 1000:.0f} | {size * remote / 1000:.0f} |")
-    print("(plus matches, search counts and pose, the same in each: see distributed_bench)")
+    print("(plus matches, search counts and pose, zipped in the compact codec: distributed_bench)")
 
 
 if __name__ == "__main__":

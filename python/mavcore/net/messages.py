@@ -70,8 +70,11 @@ def valid_vehicle_name(name: str) -> bool:
 _IMAGE_DTYPES = {"uint8": np.uint8, "float32": np.float32}
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 KEYFRAME_CODECS = ("compact", "lossless")
-#: WebP quality of compact keyframe images; measured on the distributed benchmark's
-#: sequence (benchmarks/keyframe_size.py, distributed_bench.py): see the README table.
+#: WebP quality of compact keyframe images. Measured on the distributed benchmark's
+#: sequence (benchmarks/keyframe_size.py): 50 kB a keyframe (PNG: 177 kB), mean grey
+#: error 1.25, median 8x8 patch ZMSSD 3.5 per pixel (the tracker accepts < 400), 77 %
+#: of the corners found again (quality 75: 25 kB, 2.3, 13.4, 59 %); distributed ATE
+#: 0.00500 m against 0.00506 m in process (distributed_bench.py, 600 frames).
 COMPACT_IMAGE_QUALITY = 90
 #: Packed image parts: name -> ([rows, cols], dtype, codec, depth factor) and the stream.
 Packed = dict[str, tuple[list[Any], NDArray[np.uint8]]]
