@@ -4,6 +4,9 @@
 // lose tracking or publish wrong poses.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <stdexcept>
+
 #include "slam/system.h"
 #include "slam/test_scene.h"
 
@@ -175,6 +178,55 @@ TEST(SlamMapMotion, SlowBundleAdjustmentDoesNotStarveTheTracker) {
   EXPECT_EQ(ok, static_cast<int>(seq.gray.size()));
   EXPECT_LT(worst, 0.02);  // 0.010 without the gate (exact data, 69 degree pan)
   EXPECT_GT(slam.mapper_stats().ba_stopped_early, 0);
+}
+
+// A map server a network round trip away, made exact: the tracker's keyframe
+// candidates wait here until the test delivers them (the map start goes through).
+class HeldSink : public KeyFrameSink {
+ public:
+  explicit HeldSink(Mapper* mapper) : mapper_(mapper) {}
+  int InitializeFromDepth(KeyFrameCandidate keyframe) override {
+    return mapper_->InitializeFromDepth(std::move(keyframe));
+  }
+  void InitializeFromTwoViews(KeyFrameCandidate, KeyFrameCandidate,
+                              const std::vector<PointSeed>&) override {
+    throw std::logic_error("not used");
+  }
+  void Submit(KeyFrameCandidate keyframe) override { held.push_back(std::move(keyframe)); }
+  int Pending() const override { return static_cast<int>(held.size()); }
+  std::vector<KeyFrameCandidate> held;
+
+ private:
+  Mapper* mapper_;
+};
+
+TEST(SlamMapMotion, AViewOnItsWayToTheMapIsNotProposedAgain) {
+  // A 1 deg/frame pan for 20 frames, then 20 frames still: the keyframe rule wants a
+  // new view every 8 deg (the room is 3 m away, 8 % of it is beyond the sidestep).
+  std::vector<Pose> truth;
+  for (int i = 0; i < 40; ++i) truth.push_back(testing::Looking(std::min(i, 20), 0, {0, 0, 0}));
+  const Sequence seq = Render(truth);
+  SlamOptions options;
+  options.mode = DepthMode::kRgbd;
+  options.mapper.synchronous = false;  // the tracker's view: keyframes take a while
+  SlamOptions inline_mapper = options;
+  inline_mapper.mapper.synchronous = true;
+  auto map = std::make_shared<Map>();
+  Mapper mapper(map, inline_mapper);
+  HeldSink sink(&mapper);
+  Tracker tracker(0, map, &sink, testing::TestCamera(), options);
+  for (size_t i = 0; i < seq.gray.size(); ++i) {
+    ASSERT_EQ(tracker.Track(seq.gray[i], seq.depth[i], i / 30.0).state, TrackingState::kOk) << i;
+  }
+  // Two may wait (as PTAM: one more while one waits), but not two of the same view:
+  // before, the second came 5 frames (5 deg) after the first, since only the map's
+  // keyframe counted (9 and 14 deg from it).
+  ASSERT_EQ(sink.held.size(), 2u);
+  const Pose& a = sink.held[0].T_world_cam;
+  const Pose& b = sink.held[1].T_world_cam;
+  const double turn_deg =
+      Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle() * 180.0 / M_PI;
+  EXPECT_GT(turn_deg, options.mapper.keyframe_angle_deg);
 }
 
 }  // namespace

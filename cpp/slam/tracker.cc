@@ -787,14 +787,22 @@ bool Tracker::DecideKeyFrame(const FrameWork& w, const FineResult& fine, int sea
   const Eigen::Vector3d centre = state_.T_world_cam.translation();
   const Eigen::Matrix3d R_world_cam = state_.T_world_cam.linear();
   const double max_angle = mo.keyframe_angle_deg * M_PI / 180.0;
+  auto covers = [&](const Pose& T_world_kf, double mean_depth) {
+    return (T_world_kf.translation() - centre).norm() <= mo.keyframe_distance_ratio * mean_depth &&
+           Eigen::AngleAxisd(T_world_kf.linear().transpose() * R_world_cam).angle() <= max_angle;
+  };
+  // A view proposed but not in the map yet counts as a keyframe too: otherwise, while
+  // the mapper (or the map server, a network round trip and a batch away) still works
+  // on it, every later frame near it is "new" again and is proposed as soon as the
+  // queue allows (distributed: 16-30 keyframes in 600 frames, 13 synchronously).
+  const size_t pending = static_cast<size_t>(std::max(mapper_->Pending(), 0));
+  while (proposed_views_.size() > pending) proposed_views_.pop_front();
   const bool moved =
-      std::none_of(w.keyframes.begin(), w.keyframes.end(), [&](const KeyFrameRef& kf) {
-        const Pose T_world_kf = kf.T_cam_world.inverse();
-        return (T_world_kf.translation() - centre).norm() <=
-                   mo.keyframe_distance_ratio * kf.mean_depth &&
-               Eigen::AngleAxisd(T_world_kf.linear().transpose() * R_world_cam).angle() <=
-                   max_angle;
-      });
+      std::none_of(
+          w.keyframes.begin(), w.keyframes.end(),
+          [&](const KeyFrameRef& kf) { return covers(kf.T_cam_world.inverse(), kf.mean_depth); }) &&
+      std::none_of(proposed_views_.begin(), proposed_views_.end(),
+                   [&](const ProposedView& v) { return covers(v.T_world_cam, v.mean_depth); });
   // Weak: the map covers the view poorly, judged as ORB-SLAM does (Mur-Artal et al.
   // 2015, V.E: fewer points tracked than a fraction of the reference keyframe's),
   // here fewer inliers than keyframe_min_match_ratio x those of the tracker's last
@@ -818,13 +826,25 @@ bool Tracker::DecideKeyFrame(const FrameWork& w, const FineResult& fine, int sea
       options_.mode == DepthMode::kRgbd || options_.mode == DepthMode::kDepthEveryFrame;
   kf.reference_keyframe = state_.reference_keyframe;
   kf.reference_T_world_kf = state_.reference_T_world_kf;
+  // Its mean depth as the mapper will compute it: of the matched points.
+  const Pose T_cam_world = state_.T_world_cam.inverse();
+  double depth_sum = 0.0;
+  int depth_count = 0;
   for (size_t i = 0; i < fine.matches.size(); ++i) {
     if (!fine.est.inlier[i]) continue;
     const Match& m = fine.matches[i];
     kf.matches.emplace_back(w.candidates[m.candidate].point,
                             Observation{-1, m.level, m.uv, fine.measurements[i].depth});
+    const double z = (T_cam_world * w.candidates[m.candidate].position).z();
+    if (z > 0) {
+      depth_sum += z;
+      ++depth_count;
+    }
   }
   mapper_->Submit(std::move(kf));
+  if (!mo.synchronous && depth_count > 0) {
+    proposed_views_.push_back({state_.T_world_cam, depth_sum / depth_count});
+  }
   state_.frames_since_keyframe = 0;
   state_.keyframe_inliers = fine.est.num_inliers;
   return true;

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <deque>
 #include <memory>
 #include <opencv2/core.hpp>
 #include <vector>
@@ -254,6 +255,14 @@ class Tracker {
   SlamOptions options_;
   Relocalizer relocalizer_;
   TrackerState state_;
+  // Views this tracker proposed as keyframes that the map does not hold yet (queued in
+  // the mapper, or sent to the map server and not yet in the replica), oldest first;
+  // only the newest mapper_->Pending() of them are still on their way. Not saved.
+  struct ProposedView {
+    Pose T_world_cam;
+    double mean_depth;
+  };
+  std::deque<ProposedView> proposed_views_;
 
   // Monocular initialization: reference frame and corners tracked by KLT.
   std::shared_ptr<Frame> init_reference_;
