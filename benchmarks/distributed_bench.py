@@ -14,7 +14,13 @@ keyframe and map messages.
 The vehicles fly one generated sequence (preset xyz, Kinect-like noise, 30 Hz), vehicle
 k from frame k * frames / (2 * vehicles) on; they track as fast as they can (not
 paced), so frames/s compares tracking throughput and bytes/s is per second of
-sequence time (what a 30 Hz camera would send)."""
+sequence time (what a 30 Hz camera would send). fps_tracking is frames per second of
+wall time in the tracking call, which on a shared machine includes waiting for a core
+(here the server and the other vehicles compete for 2 cores); fps_cpu is frames per
+CPU-second of the tracker itself (its thread's CPU in the tracking call), against the
+same in process; fps_step_cpu is per CPU-second of the vehicle's whole step on the
+tracking thread (tracking, the Python call, the pose message; keyframes are encoded on
+the uplink thread)."""
 
 from __future__ import annotations
 
@@ -80,7 +86,10 @@ def in_process(seqs: list[Path]) -> list[dict[str, Any]]:
             # Interleaved in one thread: a vehicle's own rate is its frames over the
             # time spent tracking them.
             fps = len(run.estimates) / (run.tracking_ms().sum() / 1000.0)
-            out.append({"ate_rmse_m": m["ate_rmse_m"], "fps": fps})
+            cpu_s = sum(e.timings["cpu_ms"] for e in run.estimates) / 1000.0
+            out.append(
+                {"ate_rmse_m": m["ate_rmse_m"], "fps": fps, "fps_cpu": len(run.estimates) / cpu_s}
+            )
     return out
 
 
@@ -125,6 +134,8 @@ def distributed(seqs: list[Path], work: Path, config: Path) -> dict[str, Any]:
             {
                 **m,
                 "fps_tracking": len(timings) / (timings["total_ms"].sum() / 1000.0),
+                "fps_tracking_cpu": len(timings) / (timings["cpu_ms"].sum() / 1000.0),
+                "fps_step_cpu": len(timings) / (timings["vehicle_cpu_ms"].sum() / 1000.0),
                 "duration_s": duration,
                 "uplink_Bps": m["uplink_bytes"] / duration,
                 "downlink_Bps": m["downlink_bytes"] / duration,
@@ -168,6 +179,9 @@ def throughput(frames: int, counts: list[int], work: Path) -> list[dict[str, Any
                     "fps_wall": remote["frames_per_second"],
                     "fps_tracking": remote["fps_tracking"],
                     "fps_tracking_in_process": ref["fps"],
+                    "fps_cpu": remote["fps_tracking_cpu"],
+                    "fps_cpu_in_process": ref["fps_cpu"],
+                    "fps_step_cpu": remote["fps_step_cpu"],
                     "ate_m": remote["ate_rmse_m"],
                     "ate_in_process_m": ref["ate_rmse_m"],
                 }

@@ -96,6 +96,10 @@ class Vehicle:
         self._applied_seq = -1
         self._server_alive = False
         self._inbox: queue.Queue[bytes | None] = queue.Queue()
+        # Candidates taken from the tracker, waiting for the uplink thread to encode
+        # (WebP: ~60 ms of CPU each) and send them, so the tracking thread never does.
+        self._outbox: queue.Queue[tuple[int, dict[str, Any]] | None] = queue.Queue()
+        self._encoding: set[int] = set()
         self.transport = Transport(net)
         self._closed = False
         try:
@@ -108,6 +112,10 @@ class Vehicle:
             self.tracker.set_initializer(self._initialize)
             self._worker = threading.Thread(target=self._work, name=f"link-{name}", daemon=True)
             self._worker.start()
+            self._uplink = threading.Thread(
+                target=self._send_encoded, name=f"uplink-{name}", daemon=True
+            )
+            self._uplink.start()
             self._fetch_snapshot(timeout_s=5.0)
         except BaseException:
             self.close()
@@ -117,6 +125,7 @@ class Vehicle:
     def track(
         self, image: NDArray[np.uint8], depth: NDArray[np.float32] | None, t: float
     ) -> SlamEstimate:
+        cpu_start = time.thread_time()
         est = SlamEstimate.from_core(self.tracker.track(image, depth, float(t)))
         seqs = [self._send(c) for c in self.tracker.take_candidates()]
         pose = encode(
@@ -129,24 +138,55 @@ class Vehicle:
         self._pose_pub.put(pose)
         with self._lock:
             self.stats.pose_bytes += len(pose)
+        # The whole step's CPU on this thread (tracking, keyframe encoding, the pose
+        # message): what the vehicle pays per frame, beside the tracker's own cpu_ms.
+        est.timings["vehicle_cpu_ms"] = 1000.0 * (time.thread_time() - cpu_start)
         if self.wait_for_acks and seqs:
             self.wait_acknowledged(seqs[-1], self.ack_timeout_s)
         return est
 
     def _send(self, candidate: dict[str, Any]) -> int:
+        """Numbers the candidate and hands it to the uplink thread; it counts as in
+        flight (for the tracker's keyframe rule) from now on."""
         with self._lock:
             seq = self._next_seq
             self._next_seq += 1
-            payload = self._encode(seq, candidate)
-            self._unacked[seq] = (payload, time.monotonic())
-            self.tracker.set_in_flight(len(self._unacked))
-            self.stats.keyframes_sent += 1
-            self.stats.uplink_bytes += len(payload)
-            sizes = self.stats.keyframe_bytes
-            for part, n in {**msg.keyframe_parts(payload), "messages": 1}.items():
-                sizes[part] = sizes.get(part, 0) + n
-        self._kf_pub.put(payload)
+            self._encoding.add(seq)
+            self._set_in_flight()
+        self._outbox.put((seq, candidate))
         return seq
+
+    def _set_in_flight(self) -> None:
+        """(Under the lock.) Sent or being encoded, not yet in the replica."""
+        self.tracker.set_in_flight(len(self._unacked) + len(self._encoding))
+
+    def _send_encoded(self) -> None:
+        """The uplink thread: encodes the candidates in order and publishes them."""
+        while True:
+            item = self._outbox.get()
+            if item is None:
+                return
+            seq, candidate = item
+            try:
+                payload = self._encode(seq, candidate)
+            except Exception:  # a bug, not a network fault: say so and drop it
+                log.exception("keyframe %d could not be encoded; dropped", seq)
+                with self._acked:
+                    self._encoding.discard(seq)
+                    self._set_in_flight()
+                    self._acked.notify_all()
+                continue
+            with self._acked:
+                self._encoding.discard(seq)
+                self._unacked[seq] = (payload, time.monotonic())
+                self._set_in_flight()
+                self.stats.keyframes_sent += 1
+                self.stats.uplink_bytes += len(payload)
+                sizes = self.stats.keyframe_bytes
+                for part, n in {**msg.keyframe_parts(payload), "messages": 1}.items():
+                    sizes[part] = sizes.get(part, 0) + n
+                self._acked.notify_all()
+            self._kf_pub.put(payload)
 
     def _encode(self, seq: int, candidate: dict[str, Any]) -> bytes:
         return msg.encode_keyframe(
@@ -162,7 +202,7 @@ class Vehicle:
     def wait_acknowledged(self, seq: int, timeout_s: float) -> None:
         end = time.monotonic() + timeout_s
         with self._acked:
-            while seq in self._unacked:
+            while seq in self._unacked or seq in self._encoding:
                 left = end - time.monotonic()
                 if left <= 0:
                     raise TimeoutError(
@@ -172,7 +212,7 @@ class Vehicle:
 
     def unacknowledged(self) -> int:
         with self._lock:
-            return len(self._unacked)
+            return len(self._unacked) + len(self._encoding)
 
     # -- the map from the server -----------------------------------------------------
     def _initialize(self, candidate: dict[str, Any]) -> int:
@@ -243,7 +283,7 @@ class Vehicle:
                 _, sent = self._unacked.pop(seq)
                 self.stats.keyframes_acknowledged += 1
                 self.stats.ack_ms.append(1000.0 * (now - sent))
-            self.tracker.set_in_flight(len(self._unacked))
+            self._set_in_flight()
             self._acked.notify_all()
         return meta
 
@@ -304,7 +344,7 @@ class Vehicle:
                 "keyframes_sent": s.keyframes_sent,
                 "keyframes_acknowledged": s.keyframes_acknowledged,
                 "keyframes_resent": s.keyframes_resent,
-                "keyframes_unacknowledged": len(self._unacked),
+                "keyframes_unacknowledged": len(self._unacked) + len(self._encoding),
                 "map_updates_applied": s.updates_applied,
                 "map_snapshots": s.snapshots,
                 "refused_messages": s.refused_messages,
@@ -333,6 +373,10 @@ class Vehicle:
             return
         self._closed = True
         self._inbox.put(None)
+        if hasattr(self, "_uplink"):
+            self._outbox.put(None)
+            # What is queued is encoded and published before the session closes.
+            self._uplink.join(timeout=10.0)
         self.transport.close()
 
     def __enter__(self) -> Vehicle:
