@@ -119,14 +119,25 @@ def join_errors(
     return worst_m, worst_deg
 
 
-def _ate_alone(seq: RgbdSequence, config: SlamConfig) -> float | None:
+def _ate_alone(
+    seq: RgbdSequence, config: SlamConfig, together: Trajectory
+) -> tuple[float | None, float | None]:
+    """ATE of ``seq`` tracked alone: over all its tracked frames, and over those the
+    cooperative run tracked too (``together``: a joining vehicle has no pose before
+    it joins, while alone it starts its own map at its first frame, so only the
+    common frames compare the two trajectories' quality)."""
     from mavcore.eval import ate
 
     run = run_slam_vehicles([seq], config, progress=False)
     traj: Trajectory = run.runs[0].trajectory
     if seq.groundtruth is None or len(traj) < 3:
-        return None
-    return float(ate(seq.groundtruth, traj, align="se3").rmse)
+        return None, None
+    common = np.isin(traj.timestamps, together.timestamps)
+    same = None
+    if common.sum() >= 3:
+        same = Trajectory(traj.timestamps[common], traj.poses[common])
+        same = float(ate(seq.groundtruth, same, align="se3").rmse)
+    return float(ate(seq.groundtruth, traj, align="se3").rmse), same
 
 
 def run_experiment(
@@ -140,6 +151,7 @@ def run_experiment(
         for v in range(2)
     ]
     overlap = first_overlap_frame(seqs[1], seqs[0])
+    together: list[Trajectory] = []
     for column, mode in MODES.items():
         config = SlamConfig(mode=mode)  # type: ignore[arg-type]
         # Deterministic: the same seed, the same table (a field generated from C++).
@@ -161,6 +173,7 @@ def run_experiment(
                     else "map start"
                 )
         if column == "continuous":
+            together = [r.trajectory for r in run.runs]
             rows[1]["first_overlap_frame"] = overlap
             first = rows[1]["first_pose_frame"]
             rows[1]["join_frames"] = (
@@ -171,7 +184,9 @@ def run_experiment(
         for v, seq in enumerate(seqs):
             alone_config = SlamConfig(mode="rgbd")
             alone_config.mapper.synchronous = True
-            rows[v]["ate_alone_m"] = _ate_alone(seq, alone_config)
+            rows[v]["ate_alone_m"], rows[v]["ate_alone_same_frames_m"] = _ate_alone(
+                seq, alone_config, together[v]
+            )
     return rows
 
 
@@ -264,6 +279,9 @@ def table_3_3(rows: list[dict[str, Any]]) -> TableData:
                 "ours RGB+Depth [m]": _mean([r.get("ate_continuous_m") for r in mine]),
                 "ours shared frame [m]": _mean([r.get("ate_shared_continuous_m") for r in mine]),
                 "alone [m]": _mean([r.get("ate_alone_m") for r in mine]),
+                # Alone over the frames tracked together (vehicle 2 before joining has
+                # no pose): what the issue's "within 10 % of alone" compares with.
+                "alone, same frames [m]": _mean([r.get("ate_alone_same_frames_m") for r in mine]),
                 "first pose [s]": _mean([r.get("first_pose_s") for r in mine]),
                 "join frames (max)": max((j for j in joins if j is not None), default=None),
                 "joined": f"{sum(j is not None for j in joins)}/{len(joins)}"
