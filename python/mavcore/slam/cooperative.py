@@ -135,8 +135,8 @@ def _ate_alone(
     common = np.isin(traj.timestamps, together.timestamps)
     same = None
     if common.sum() >= 3:
-        same = Trajectory(traj.timestamps[common], traj.poses[common])
-        same = float(ate(seq.groundtruth, same, align="se3").rmse)
+        shared = Trajectory(traj.timestamps[common], traj.poses[common])
+        same = float(ate(seq.groundtruth, shared, align="se3").rmse)
     return float(ate(seq.groundtruth, traj, align="se3").rmse), same
 
 
