@@ -100,6 +100,10 @@ class Vehicle:
         # (WebP: ~60 ms of CPU each) and send them, so the tracking thread never does.
         self._outbox: queue.Queue[tuple[int, dict[str, Any]] | None] = queue.Queue()
         self._encoding: set[int] = set()
+        # An encoding failure is a bug, not a network fault: the server takes keyframes
+        # in sequence, so skipping one would stall every later one. The uplink thread
+        # stops and the next track() raises it.
+        self._uplink_error: BaseException | None = None
         self.transport = Transport(net)
         self._closed = False
         try:
@@ -125,6 +129,10 @@ class Vehicle:
     def track(
         self, image: NDArray[np.uint8], depth: NDArray[np.float32] | None, t: float
     ) -> SlamEstimate:
+        if self._uplink_error is not None:
+            raise RuntimeError(
+                f"vehicle {self.name}: a keyframe could not be encoded"
+            ) from self._uplink_error
         cpu_start = time.thread_time()
         est = SlamEstimate.from_core(self.tracker.track(image, depth, float(t)))
         seqs = [self._send(c) for c in self.tracker.take_candidates()]
@@ -169,13 +177,12 @@ class Vehicle:
             seq, candidate = item
             try:
                 payload = self._encode(seq, candidate)
-            except Exception:  # a bug, not a network fault: say so and drop it
-                log.exception("keyframe %d could not be encoded; dropped", seq)
+            except Exception as exc:
+                log.exception("keyframe %d of %s could not be encoded", seq, self.name)
                 with self._acked:
-                    self._encoding.discard(seq)
-                    self._set_in_flight()
+                    self._uplink_error = exc
                     self._acked.notify_all()
-                continue
+                return
             with self._acked:
                 self._encoding.discard(seq)
                 self._unacked[seq] = (payload, time.monotonic())
@@ -203,6 +210,10 @@ class Vehicle:
         end = time.monotonic() + timeout_s
         with self._acked:
             while seq in self._unacked or seq in self._encoding:
+                if self._uplink_error is not None:
+                    raise RuntimeError(
+                        f"vehicle {self.name}: keyframe {seq} could not be encoded"
+                    ) from self._uplink_error
                 left = end - time.monotonic()
                 if left <= 0:
                     raise TimeoutError(
