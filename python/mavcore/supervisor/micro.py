@@ -8,6 +8,7 @@ starts: a fine scan is shaped by the wall the coarse scan estimated.
 
 from __future__ import annotations
 
+import abc
 import time
 from collections.abc import Callable
 from typing import Union
@@ -110,8 +111,9 @@ class _Tracking(MicroAction):
     tolerance = 0.1
     monitored = True
 
-    def trajectory(self) -> QuinticTrajectory:  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abc.abstractmethod
+    def trajectory(self) -> QuinticTrajectory:
+        """The trajectory to stream (a plan's, or one through given waypoints)."""
 
     hold_yaw = False  # keep the camera on target_yaw instead of the direction of motion
 
