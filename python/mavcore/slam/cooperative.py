@@ -19,6 +19,7 @@ from mavcore.report import TableData
 from mavcore.slam.config import SlamConfig
 from mavcore.slam.report import shared_frame_ate, tracking_summary, write_vehicle_outputs
 from mavcore.slam.run import VehiclesRun, run_slam_vehicles
+from mavcore.slam.system import Slam
 
 EXPERIMENTS = ("coop_a", "coop_b", "coop_c", "coop_d")
 
@@ -119,25 +120,62 @@ def join_errors(
     return worst_m, worst_deg
 
 
-def _ate_alone(
+def keyframes_ate(slam: Slam, gt: Trajectory, tracker: int) -> float | None:
+    """ATE of the keyframes tracker ``tracker`` added, at their poses in the final map
+    (after the mapper's latest bundle adjustment; None for fewer than 3): the map's
+    own accuracy where that vehicle flew, which its online poses only approach."""
+    from mavcore.eval import ate
+
+    mine = sorted((k for k in slam.keyframes() if k.tracker == tracker), key=lambda k: k.timestamp)
+    if len(mine) < 3:
+        return None
+    stamps = np.array([k.timestamp for k in mine])
+    return float(ate(gt, Trajectory(stamps, np.array([k.T_world_cam for k in mine]))).rmse)
+
+
+def _ate_over(gt: Trajectory, traj: Trajectory, frames: Trajectory) -> float | None:
+    """ATE of ``traj`` over the frames ``frames`` has too (None for fewer than 3)."""
+    from mavcore.eval import ate
+
+    common = np.isin(traj.timestamps, frames.timestamps)
+    if common.sum() < 3:
+        return None
+    return float(ate(gt, Trajectory(traj.timestamps[common], traj.poses[common])).rmse)
+
+
+def _track_alone(
     seq: RgbdSequence, config: SlamConfig, together: Trajectory
-) -> tuple[float | None, float | None]:
-    """ATE of ``seq`` tracked alone: over all its tracked frames, and over those the
+) -> tuple[dict[str, float | None], Slam]:
+    """``seq`` tracked alone: its ATE over all its tracked frames and over those the
     cooperative run tracked too (``together``: a joining vehicle has no pose before
     it joins, while alone it starts its own map at its first frame, so only the
-    common frames compare the two trajectories' quality)."""
+    common frames compare the two trajectories' quality), its final keyframes' ATE;
+    and the map it built."""
     from mavcore.eval import ate
 
     run = run_slam_vehicles([seq], config, progress=False)
     traj: Trajectory = run.runs[0].trajectory
-    if seq.groundtruth is None or len(traj) < 3:
-        return None, None
-    common = np.isin(traj.timestamps, together.timestamps)
-    same = None
-    if common.sum() >= 3:
-        shared = Trajectory(traj.timestamps[common], traj.poses[common])
-        same = float(ate(seq.groundtruth, shared, align="se3").rmse)
-    return float(ate(seq.groundtruth, traj, align="se3").rmse), same
+    out: dict[str, float | None] = dict.fromkeys(
+        ("ate_alone_m", "ate_alone_same_frames_m", "ate_keyframes_alone_m")
+    )
+    if seq.groundtruth is not None and len(traj) >= 3:
+        out["ate_alone_m"] = float(ate(seq.groundtruth, traj).rmse)
+        out["ate_alone_same_frames_m"] = _ate_over(seq.groundtruth, traj, together)
+        out["ate_keyframes_alone_m"] = keyframes_ate(run.slam, seq.groundtruth, 0)
+    return out, run.slam
+
+
+def _ate_on_finished_map(
+    joiner: RgbdSequence, finished: Slam, together: Trajectory
+) -> float | None:
+    """ATE of ``joiner`` joining the map ``finished`` (vehicle 1's, built alone over its
+    whole flight) over the frames it was tracked in the cooperative run: what is left
+    of the gap to "alone" once the map it joins is complete, i.e. the drift of the map
+    it inherits rather than the map's being built while it flies."""
+    if joiner.groundtruth is None:
+        return None
+    run = run_slam_vehicles([joiner], slam=finished, progress=False)
+    return _ate_over(joiner.groundtruth, run.runs[0].trajectory, together)
 
 
 def run_experiment(
@@ -174,6 +212,9 @@ def run_experiment(
                 )
         if column == "continuous":
             together = [r.trajectory for r in run.runs]
+            for v, (row, seq) in enumerate(zip(rows, seqs)):
+                if seq.groundtruth is not None:
+                    row["ate_keyframes_m"] = keyframes_ate(run.slam, seq.groundtruth, v)
             rows[1]["first_overlap_frame"] = overlap
             first = rows[1]["first_pose_frame"]
             rows[1]["join_frames"] = (
@@ -181,12 +222,14 @@ def run_experiment(
             )
             rows[1]["join_error_m"], rows[1]["join_error_deg"] = join_errors(run, seqs)
     if alone:
+        alone_config = SlamConfig(mode="rgbd")
+        alone_config.mapper.synchronous = True
+        maps = []
         for v, seq in enumerate(seqs):
-            alone_config = SlamConfig(mode="rgbd")
-            alone_config.mapper.synchronous = True
-            rows[v]["ate_alone_m"], rows[v]["ate_alone_same_frames_m"] = _ate_alone(
-                seq, alone_config, together[v]
-            )
+            measured, slam = _track_alone(seq, alone_config, together[v])
+            rows[v].update(measured)
+            maps.append(slam)
+        rows[1]["ate_on_finished_map_m"] = _ate_on_finished_map(seqs[1], maps[0], together[1])
     return rows
 
 
@@ -257,6 +300,10 @@ def _mean(values: list[Any]) -> float | None:
     return float(np.mean(v)) if v else None
 
 
+def _ratio(a: float | None, b: float | None) -> float | None:
+    return a / b if a is not None and b else None
+
+
 def table_3_3(rows: list[dict[str, Any]]) -> TableData:
     """Thesis Table 3.3 beside ours (means over the seeds), with vehicle 2's joining."""
     out = []
@@ -282,6 +329,16 @@ def table_3_3(rows: list[dict[str, Any]]) -> TableData:
                 # Alone over the frames tracked together (vehicle 2 before joining has
                 # no pose): what the issue's "within 10 % of alone" compares with.
                 "alone, same frames [m]": _mean([r.get("ate_alone_same_frames_m") for r in mine]),
+                "together / alone": _ratio(
+                    _mean([r.get("ate_continuous_m") for r in mine]),
+                    _mean([r.get("ate_alone_same_frames_m") for r in mine]),
+                ),
+                # Vehicle 2 on vehicle 1's map once it is complete (same frames): the part
+                # of the gap that is the drift of the map it inherits.
+                "on finished map [m]": _mean([r.get("ate_on_finished_map_m") for r in mine]),
+                # The vehicle's keyframes in the final map, together and alone.
+                "keyframes [m]": _mean([r.get("ate_keyframes_m") for r in mine]),
+                "keyframes alone [m]": _mean([r.get("ate_keyframes_alone_m") for r in mine]),
                 "first pose [s]": _mean([r.get("first_pose_s") for r in mine]),
                 "join frames (max)": max((j for j in joins if j is not None), default=None),
                 "joined": f"{sum(j is not None for j in joins)}/{len(joins)}"
