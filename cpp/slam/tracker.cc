@@ -7,6 +7,7 @@
 #include <ctime>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/video/tracking.hpp>
+#include <optional>
 #include <unordered_map>
 
 #include "common/check.h"
@@ -443,9 +444,21 @@ TrackingResult Tracker::Recover(FrameWork& w, TrackingResult result, bool has_la
       has_last_pose ? LostReason::kFewVisiblePoints : LostReason::kNotRegistered;
   int best_inliers = -1;
   bool descriptors_tried = false;
+  // Every start is tried and the accepted pose with the most inliers wins, not the
+  // first accepted: a pose shifted by a period of a repeating texture (a floor grid)
+  // can pass the checks with the grid's matches, and the true pose, from another
+  // start, explains more of the view (measured: 51 against 96 inliers).
+  struct Accepted {
+    FrameWork verify;
+    FineResult fine;
+    TrackingResult candidate;
+    RecoverySource source;
+    int keyframe;
+  };
+  std::optional<Accepted> best;
   for (size_t k = 0;; ++k) {
     if (k == starts.size()) {
-      // The appearance stages failed: descriptors + PnP, from farther viewpoints.
+      // After the appearance stages: descriptors + PnP, from farther viewpoints.
       if (descriptors_tried || !ro.enabled || !ro.use_descriptors || ranked.empty()) break;
       descriptors_tried = true;
       const auto c = relocalizer_.DescriptorCandidate(*map_, *w.frame, camera_, ranked);
@@ -477,22 +490,27 @@ TrackingResult Tracker::Recover(FrameWork& w, TrackingResult result, bool has_la
         best_inliers = fine.est.num_inliers, best_reason = reason;
       continue;
     }
+    if (!best || fine.est.num_inliers > best->fine.est.num_inliers) {
+      best = Accepted{std::move(verify), fine, candidate, s.source, s.keyframe};
+    }
+  }
+  if (best) {
     // Recovered: publish, with the motion model restarted and no keyframe from this
     // frame (the next frames confirm the pose first).
-    RecordSearchStatistics(verify, fine, true);
-    verify.lost = true;  // no velocity from a recovered pose
-    UpdateMotion(verify, fine);
+    RecordSearchStatistics(best->verify, best->fine, true);
+    best->verify.lost = true;  // no velocity from a recovered pose
+    UpdateMotion(best->verify, best->fine);
     state_.sigma_translation = TrackerState{}.sigma_translation;
     state_.sigma_rotation = TrackerState{}.sigma_rotation;
     state_.frames_since_keyframe = 0;
     state_.keyframe_inliers = 0;  // measured again on the next frame
-    result = candidate;
+    result = best->candidate;
     result.state = TrackingState::kOk;
     result.reason = LostReason::kNone;
-    result.recovered_by = s.source;
-    result.recovered_keyframe = s.keyframe;
+    result.recovered_by = best->source;
+    result.recovered_keyframe = best->keyframe;
     result.T_world_cam = state_.T_world_cam;
-    result.covariance = fine.est.covariance;
+    result.covariance = best->fine.est.covariance;
     result.timings.relocalization_ms = MillisSince(start);
     return result;
   }
@@ -695,15 +713,18 @@ LostReason Tracker::Accept(const FrameWork& w, const FineResult& fine, bool reco
   if (recovering) {
     // Recovery (after LOST, a rejected frame, or a relocalizer guess) is where false
     // locks happen: the normal-radius search around the found pose must give twice
-    // the inliers tracking needs and, with depth, a scale consistent with the metric
-    // map within 5%; without depth (mono) a clear majority of the matches. The motion
-    // model is not consulted: the camera may really have jumped (kidnapped, or a
-    // blackout), so the evidence must carry the decision alone.
+    // the inliers tracking needs, explain a clear majority of its matches and, with
+    // depth, a scale consistent with the metric map within 5%. The majority matters
+    // with depth too: a pose shifted by a period of a repeating texture on a plane (a
+    // floor grid) has the right scale and explains the grid's matches but not the
+    // rest (a 0.49 m false join had 84 inliers of 181 matches; 99 % of the tracked
+    // frames of the real Kinect sequence keep >= 66 %). The motion model is not
+    // consulted: the camera may really have jumped (kidnapped, or a blackout), so the
+    // evidence must carry the decision alone.
     const bool depth_checked = !mono && w.frame->HasDepth();
     const bool strong =
-        est.num_inliers >= 2 * to.min_inliers &&
-        (depth_checked ? result->scale_inliers >= 10 && std::abs(result->scale - 1.0) < 0.05
-                       : est.num_inliers >= 0.5 * result->matched);
+        est.num_inliers >= 2 * to.min_inliers && est.num_inliers >= 0.5 * result->matched &&
+        (!depth_checked || (result->scale_inliers >= 10 && std::abs(result->scale - 1.0) < 0.05));
     return strong ? LostReason::kNone : LostReason::kRecoveryCheck;
   }
   if (!MotionIsPlausible(est.T_cam_world, w.T_cw_last, w.timestamp)) {
