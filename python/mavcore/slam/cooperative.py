@@ -145,12 +145,12 @@ def _ate_over(gt: Trajectory, traj: Trajectory, frames: Trajectory) -> float | N
 
 def _track_alone(
     seq: RgbdSequence, config: SlamConfig, together: Trajectory
-) -> tuple[dict[str, float | None], Slam]:
+) -> tuple[dict[str, float | None], VehiclesRun]:
     """``seq`` tracked alone: its ATE over all its tracked frames and over those the
     cooperative run tracked too (``together``: a joining vehicle has no pose before
     it joins, while alone it starts its own map at its first frame, so only the
     common frames compare the two trajectories' quality), its final keyframes' ATE;
-    and the map it built."""
+    and the run (its map)."""
     from mavcore.eval import ate
 
     run = run_slam_vehicles([seq], config, progress=False)
@@ -162,20 +162,30 @@ def _track_alone(
         out["ate_alone_m"] = float(ate(seq.groundtruth, traj).rmse)
         out["ate_alone_same_frames_m"] = _ate_over(seq.groundtruth, traj, together)
         out["ate_keyframes_alone_m"] = keyframes_ate(run.slam, seq.groundtruth, 0)
-    return out, run.slam
+    return out, run
 
 
-def _ate_on_finished_map(
-    joiner: RgbdSequence, finished: Slam, together: Trajectory
-) -> float | None:
-    """ATE of ``joiner`` joining the map ``finished`` (vehicle 1's, built alone over its
-    whole flight) over the frames it was tracked in the cooperative run: what is left
-    of the gap to "alone" once the map it joins is complete, i.e. the drift of the map
-    it inherits rather than the map's being built while it flies."""
-    if joiner.groundtruth is None:
-        return None
-    run = run_slam_vehicles([joiner], slam=finished, progress=False)
-    return _ate_over(joiner.groundtruth, run.runs[0].trajectory, together)
+def _on_finished_map(
+    seqs: list[RgbdSequence], finished: VehiclesRun, together: Trajectory
+) -> dict[str, float | None]:
+    """Vehicle 2 (``seqs[1]``) joining the map vehicle 1 (``seqs[0]``) built alone over
+    its whole flight (``finished``, the alone run): its ATE over the frames it was
+    tracked in the cooperative run (what is left of the gap to "alone" once the map
+    it joins is complete: the drift of the map it inherits, not the map's being built
+    while it flies), and its join error as :func:`join_errors` measures it (on a
+    complete map a vehicle can join from farther, e.g. from its pad)."""
+    joiner = seqs[1]
+    out: dict[str, float | None] = dict.fromkeys(
+        ("ate_on_finished_map_m", "finished_join_error_m", "finished_join_error_deg")
+    )
+    if joiner.groundtruth is None or seqs[0].groundtruth is None:
+        return out
+    run = run_slam_vehicles([joiner], slam=finished.slam, progress=False)
+    out["ate_on_finished_map_m"] = _ate_over(joiner.groundtruth, run.runs[0].trajectory, together)
+    if any(e.ok for e in run.runs[0].estimates):
+        both = VehiclesRun(finished.slam, [finished.runs[0], run.runs[0]], 0.0)
+        out["finished_join_error_m"], out["finished_join_error_deg"] = join_errors(both, seqs)
+    return out
 
 
 def run_experiment(
@@ -224,12 +234,12 @@ def run_experiment(
     if alone:
         alone_config = SlamConfig(mode="rgbd")
         alone_config.mapper.synchronous = True
-        maps = []
+        alone_runs = []
         for v, seq in enumerate(seqs):
-            measured, slam = _track_alone(seq, alone_config, together[v])
+            measured, alone_run = _track_alone(seq, alone_config, together[v])
             rows[v].update(measured)
-            maps.append(slam)
-        rows[1]["ate_on_finished_map_m"] = _ate_on_finished_map(seqs[1], maps[0], together[1])
+            alone_runs.append(alone_run)
+        rows[1].update(_on_finished_map(seqs, alone_runs[0], together[1]))
     return rows
 
 
@@ -339,6 +349,13 @@ def table_3_3(rows: list[dict[str, Any]]) -> TableData:
                 # The vehicle's keyframes in the final map, together and alone.
                 "keyframes [m]": _mean([r.get("ate_keyframes_m") for r in mine]),
                 "keyframes alone [m]": _mean([r.get("ate_keyframes_alone_m") for r in mine]),
+                "wrong joins on finished map": sum(
+                    (r.get("finished_join_error_m") or 0.0) > _WRONG_M
+                    or (r.get("finished_join_error_deg") or 0.0) > _WRONG_DEG
+                    for r in joiners
+                )
+                if vehicle == 2 and any("finished_join_error_m" in r for r in joiners)
+                else "-",
                 "first pose [s]": _mean([r.get("first_pose_s") for r in mine]),
                 "join frames (max)": max((j for j in joins if j is not None), default=None),
                 "joined": f"{sum(j is not None for j in joins)}/{len(joins)}"
