@@ -133,7 +133,7 @@ def _assert_optimal_and_free(grid, planner, start, goal, brute):
         assert brute - 1e-9 <= path.grid_cost_m <= planner.epsilon * brute + 1e-9
     assert path.length <= path.grid_cost_m + 1e-9  # shortcuts only shorten
     for a, b in zip(path.waypoints[:-1], path.waypoints[1:]):
-        assert grid.segment_free(a, b, step=0.01)
+        assert grid.segment_free(a, b)
     return path
 
 
@@ -198,7 +198,7 @@ def test_grid_planner_repairs_its_search_when_an_obstacle_appears():
     fresh = GridPlanner().plan(grid, [0.55, 0.65, 0.35], goal)
     assert second.grid_cost_m == pytest.approx(fresh.grid_cost_m, abs=1e-9)
     for a, b in zip(second.waypoints[:-1], second.waypoints[1:]):
-        assert grid.segment_free(a, b, step=0.01)
+        assert grid.segment_free(a, b)
 
 
 def test_planners_refuse_blocked_endpoints():
@@ -222,4 +222,4 @@ def test_rrt_connect_path_is_collision_free_around_a_wall():
     assert np.allclose(path.waypoints[0], [0.5, 1.0, 0.5])
     assert np.allclose(path.waypoints[-1], [3.0, 1.0, 0.75])
     for a, b in zip(path.waypoints[:-1], path.waypoints[1:]):
-        assert grid.segment_free(a, b, step=0.01)
+        assert grid.segment_free(a, b)

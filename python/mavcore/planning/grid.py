@@ -34,6 +34,8 @@ from mavcore.mapping.cubes import CubeMap, CubeState
 from mavcore.planning.config import VehicleShape
 
 BLOCKING = (CubeState.OBSTACLE, CubeState.TARGET)
+# the 8 sign combinations (-1 / +1 per axis) that nudge a point into each cell around it
+_CORNER_NUDGES = np.array(np.meshgrid(*[[-1.0, 1.0]] * 3, indexing="ij")).reshape(3, -1).T
 
 
 def inflation_cells(vehicle: VehicleShape, cube_size: float) -> tuple[int, int, int]:
@@ -186,13 +188,45 @@ class PlanningGrid:
         out[ok] = ~mask[tuple(cells[ok].T)]
         return out
 
-    def segment_free(self, a: ArrayLike, b: ArrayLike, step: float | None = None) -> bool:
-        """Samples every quarter cube (or ``step``) along the segment."""
-        a, b = np.asarray(a, float), np.asarray(b, float)
-        h = step or 0.25 * self.cube_size
-        n = max(int(np.ceil(np.linalg.norm(b - a) / h)), 1)
-        u = np.linspace(0.0, 1.0, n + 1)[:, None]
-        return bool(self.is_free(a + u * (b - a)).all())
+    def segment_cells(self, a: ArrayLike, b: ArrayLike) -> NDArray[np.int64]:
+        """Every cell the straight segment from ``a`` to ``b`` passes through, exactly
+        (no sampling step to slip between): the cells of ``a``, of ``b`` and of the
+        midpoint of every stretch between two crossings of a cell boundary plane, and
+        where it crosses an edge or a corner of cells, every cell meeting there (as the
+        C++ planner's ``LineOfSight`` does). A segment lying in a boundary plane gets the
+        cells :meth:`is_free` gives its points. Cells may lie outside the grid."""
+        ga = (np.asarray(a, float).reshape(3) - self.lo) / self.cube_size
+        gb = (np.asarray(b, float).reshape(3) - self.lo) / self.cube_size
+        d = gb - ga
+        crossings = [np.zeros(0)]
+        for k in range(3):
+            if abs(d[k]) > 1e-12:
+                lo, hi = sorted((ga[k], gb[k]))
+                planes = np.arange(np.floor(lo) + 1.0, np.ceil(hi))
+                crossings.append((planes - ga[k]) / d[k])
+        t = np.unique(np.concatenate(crossings))
+        t = t[(t > 1e-12) & (t < 1.0 - 1e-12)]
+        knots = np.concatenate([[0.0], t, [1.0]])
+        mids = 0.5 * (knots[:-1] + knots[1:])
+        # each crossing point nudged a hair both ways along the axes it crosses a plane
+        # of (several at an edge or corner): the cells meeting there
+        cross = ga + t[:, None] * d
+        crossed = (np.abs(cross - np.round(cross)) < 1e-9) & (np.abs(d) > 1e-12)
+        at = cross[:, None, :] + 1e-7 * _CORNER_NUDGES[None] * crossed[:, None, :]
+        pts = np.concatenate([ga[None], gb[None], ga + mids[:, None] * d, at.reshape(-1, 3)])
+        return np.unique(np.floor(pts).astype(np.int64), axis=0)
+
+    def segment_blocked(self, a: ArrayLike, b: ArrayLike) -> NDArray[np.int64]:
+        """The cells of :meth:`segment_cells` that are blocked (grown) or outside."""
+        cells = self.segment_cells(a, b)
+        ok = self.inside(cells)
+        ok[ok] = ~self.blocked[tuple(cells[ok].T)]
+        return cells[~ok]
+
+    def segment_free(self, a: ArrayLike, b: ArrayLike) -> bool:
+        """The straight segment from ``a`` to ``b`` crosses only free cells of the grown
+        mask, inside the workspace (exact: :meth:`segment_cells`)."""
+        return len(self.segment_blocked(a, b)) == 0
 
     def nearest_free(self, point: ArrayLike, max_cells: int = 20) -> NDArray[np.float64] | None:
         """Centre of the free cell nearest to ``point`` (None within ``max_cells``)."""

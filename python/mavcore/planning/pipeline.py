@@ -33,9 +33,11 @@ def free_trajectory(
 ) -> QuinticTrajectory:
     """Quintic trajectory through the waypoints whose samples (every quarter cube) all lie
     in free cells: a segment whose curve leaves the free space gets its midpoint as an
-    extra waypoint (the straight segment is free, so the curve is pulled onto it), then
-    the trajectory is fitted again. The first segment keeps the start velocity, which
-    may carry it off the path: that overshoot is checked like the rest."""
+    extra waypoint, then the trajectory is fitted again. The refined curve approaches
+    the straight segments between the waypoints, so those must be free: a waypoint or
+    segment that is not (waypoints planned on an older map, or not planned at all)
+    raises at once, naming it. The first segment keeps the start velocity, which may
+    carry it off the path: that overshoot is checked like the rest."""
     P = np.asarray(waypoints, float)
     v0 = np.asarray(start_velocity, float).reshape(3)
     if np.linalg.norm(v0) > 0.05 and len(P) >= 2:
@@ -46,6 +48,7 @@ def free_trajectory(
         q = P[0] + 0.5 * v0
         if grid.segment_free(P[0], q) and grid.segment_free(q, P[1]):
             P = np.insert(P, 1, q, axis=0)
+    _check_polyline(P, grid)
     for _ in range(rounds):
         traj = QuinticTrajectory.through(
             P, config.v_max, config.v_min, start_velocity, start_acceleration, t0
@@ -60,6 +63,24 @@ def free_trajectory(
         mids = 0.5 * (traj.waypoints[segs] + traj.waypoints[segs + 1])
         P = np.insert(traj.waypoints, segs + 1, mids, axis=0)
     raise PlanningError(f"trajectory still leaves the free space after {rounds} refinements")
+
+
+def _check_polyline(P: np.ndarray, grid: PlanningGrid) -> None:
+    """Raise unless every waypoint and every straight segment between two is free."""
+    for i, a in enumerate(P):
+        if not grid.is_free(a[None])[0]:
+            raise PlanningError(
+                f"waypoint {i} of {len(P)} {np.round(a, 3).tolist()} is in a blocked cube "
+                f"{grid.cell_of(a)[0].tolist()}: no trajectory through it is free"
+            )
+    for i, (a, b) in enumerate(zip(P[:-1], P[1:])):
+        bad = grid.segment_blocked(a, b)
+        if len(bad):
+            raise PlanningError(
+                f"the straight segment from waypoint {i} {np.round(a, 3).tolist()} to "
+                f"{i + 1} {np.round(b, 3).tolist()} crosses blocked cubes "
+                f"{bad[:4].tolist()}: refining the trajectory onto it cannot free it"
+            )
 
 
 class PathPlanner:

@@ -57,6 +57,23 @@ def _endpoints_free(grid: PlanningGrid, start: FloatArray, goal: FloatArray) -> 
         raise PlanningError(f"goal {np.round(goal, 3).tolist()} is inside a grown obstacle")
 
 
+def _exact_ends(
+    grid: PlanningGrid, centres: FloatArray, start: FloatArray, goal: FloatArray
+) -> FloatArray:
+    """The shortcut path's cell centres with the exact start and goal in place of their
+    cells' centres. The shortcut saw the lines between centres only: a line from the
+    exact start (goal) can cross a blocked cell that the line from its cell's centre
+    misses (the start 5 cm off its centre, the next waypoint diagonally past a grown
+    corner), and a trajectory refined onto a blocked line never frees itself. Such an
+    end keeps its cell's centre as a waypoint: inside one free cell the line is free."""
+    if len(centres) == 1:  # start and goal in one cell
+        return np.stack([start, goal])
+    inner = list(centres[1:-1])
+    head = [start] if grid.segment_free(start, (inner or [goal])[0]) else [start, centres[0]]
+    tail = [goal] if grid.segment_free((inner or head)[-1], goal) else [centres[-1], goal]
+    return np.stack(head + inner + tail)
+
+
 class GridPlanner:
     """D* Lite on the grown grid; see the module docstring."""
 
@@ -96,9 +113,7 @@ class GridPlanner:
         cells = planner.plan(s_cell)
         if len(cells) == 0:
             raise PlanningError("no collision-free path from start to goal in the grown grid")
-        short = planner.shortcut(cells)
-        waypoints = grid.centre_of(short)
-        waypoints[0], waypoints[-1] = start, goal
+        waypoints = _exact_ends(grid, grid.centre_of(planner.shortcut(cells)), start, goal)
         return PlannedPath(
             waypoints,
             self.method,

@@ -1,0 +1,89 @@
+"""Straight segments on the grown grid: the exact cell traversal, the planner's paths
+between exact (off-centre) endpoints, and the trajectory refinement's precondition."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from mavcore.planning import (
+    GridPlanner,
+    PlannerConfig,
+    PlanningError,
+    PlanningGrid,
+    VehicleShape,
+    free_trajectory,
+)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_segment_cells_are_every_cell_the_segment_passes_through(seed):
+    rng = np.random.default_rng(seed)
+    grid = PlanningGrid.from_mask(np.zeros((12, 12, 6), bool), [-0.3, 0.2, 0.0], 0.1)
+    for _ in range(50):
+        a, b = rng.uniform([-0.3, 0.2, 0.0], [0.9, 1.4, 0.6], (2, 3))
+        if rng.random() < 0.3:  # through cell edges and corners: between cell centres
+            a, b = grid.centre_of(grid.cell_of(np.stack([a, b])))
+        cells = {tuple(c) for c in grid.segment_cells(a, b)}
+        u = np.linspace(0.0, 1.0, 20001)[:, None]
+        dense = a + u * (b - a)
+        assert {tuple(c) for c in grid.cell_of(dense)} <= cells
+        # and nothing else: every cell returned is within a hair of the segment
+        step = np.linalg.norm(b - a) / 20000
+        for c in cells:
+            lo = grid.lo + np.array(c) * grid.cube_size
+            gap = np.maximum(np.maximum(lo - dense, dense - lo - grid.cube_size), 0.0)
+            assert np.linalg.norm(gap, axis=1).min() <= step + 1e-9
+
+
+def test_segment_free_sees_a_corner_that_quarter_cube_samples_step_over():
+    blocked = np.zeros((4, 4, 1), bool)
+    blocked[2, 1, 0] = True
+    grid = PlanningGrid(np.zeros(3), 1.0, blocked, blocked)
+    # slope 1, 0.01 cube below the blocked cell's corner (2, 2): clips a 0.01 triangle
+    a, b = np.array([0.5, 0.49, 0.5]), np.array([3.5, 3.49, 0.5])
+    samples = a + np.linspace(0.0, 1.0, 18)[:, None] * (b - a)  # every quarter cube
+    assert grid.is_free(samples).all()
+    assert not grid.segment_free(a, b)
+    assert grid.segment_blocked(a, b).tolist() == [[2, 1, 0]]
+    assert grid.segment_free(a + [0.0, 0.02, 0.0], b + [0.0, 0.02, 0.0])  # 0.01 above
+
+
+@pytest.mark.parametrize("growth", ["box", "cylinder"])
+def test_grid_paths_between_off_centre_endpoints_are_free_segments(growth):
+    # The shortcut sees lines between cell centres; the path's ends are the exact start
+    # and goal. Before, the segment from the exact start (goal) to its neighbour was not
+    # checked: with the cylinder growth 8 of these 186 paths crossed blocked cubes
+    # (worlds 11, 13, 15, 20, 23, 25, 32, 38; with the box growth world 10 first), and a
+    # trajectory refined onto such a segment never became free ("trajectory still leaves
+    # the free space after 6 refinements", the inspection scenario's failure).
+    plans = 0
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        obstacles = np.zeros((30, 30, 3), bool)
+        for _ in range(3):
+            c = rng.integers(5, 25, 2)
+            obstacles[c[0] : c[0] + rng.integers(1, 5), c[1] : c[1] + rng.integers(1, 5), :] = True
+        grid = PlanningGrid.from_mask(obstacles, [0, 0, 0], 0.1, VehicleShape(), growth=growth)
+        for _ in range(10):
+            start, goal = rng.uniform([0.05, 0.05, 0.1], [2.95, 2.95, 0.2], (2, 3))
+            try:
+                path = GridPlanner().plan(grid, start, goal)
+            except PlanningError:
+                continue
+            plans += 1
+            w = path.waypoints
+            assert np.array_equal(w[0], start) and np.array_equal(w[-1], goal)
+            assert all(grid.segment_free(a, b) for a, b in zip(w[:-1], w[1:])), seed
+            free_trajectory(w, grid, PlannerConfig(v_max=0.4))  # refines onto free lines
+    assert plans > 150
+
+
+def test_free_trajectory_names_a_blocked_segment_instead_of_refining_it():
+    obstacles = np.zeros((30, 30, 3), bool)
+    obstacles[14:16, 10:20, :] = True
+    grid = PlanningGrid.from_mask(obstacles, [0, 0, 0], 0.1)
+    through = [[0.55, 1.45, 0.15], [2.55, 1.45, 0.15]]  # straight through the pillar
+    with pytest.raises(PlanningError, match=r"segment from waypoint 0 .* crosses blocked cubes"):
+        free_trajectory(through, grid, PlannerConfig())
+    with pytest.raises(PlanningError, match=r"waypoint 1 of 2 .* is in a blocked cube"):
+        free_trajectory([[0.55, 1.45, 0.15], [1.45, 1.45, 0.15]], grid, PlannerConfig())
