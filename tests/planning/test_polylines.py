@@ -12,6 +12,7 @@ from mavcore.planning import (
     PlanningGrid,
     VehicleShape,
     free_trajectory,
+    route_through,
 )
 
 
@@ -87,3 +88,27 @@ def test_free_trajectory_names_a_blocked_segment_instead_of_refining_it():
         free_trajectory(through, grid, PlannerConfig())
     with pytest.raises(PlanningError, match=r"waypoint 1 of 2 .* is in a blocked cube"):
         free_trajectory([[0.55, 1.45, 0.15], [1.45, 1.45, 0.15]], grid, PlannerConfig())
+
+
+def test_route_through_leaves_out_blocked_points_and_detours_blocked_segments():
+    obstacles = np.zeros((30, 30, 3), bool)
+    obstacles[14:16, 8:22, :] = True  # a pillar
+    obstacles[0:13, 17, :] = obstacles[12, 17:30, :] = True  # walls round a free pocket
+    grid = PlanningGrid.from_mask(obstacles, [0, 0, 0], 0.1, growth="cylinder")
+    start = [0.47, 0.43, 0.15]
+    points = [
+        [2.52, 1.53, 0.15],  # behind the pillar: detour
+        [1.49, 1.53, 0.15],  # inside the grown pillar: left out
+        [0.31, 2.81, 0.15],  # free, in the pocket no path reaches: left out
+        [2.52, 0.47, 0.15],  # from the last point kept, not from the unreachable one
+    ]
+    assert grid.is_free(points).tolist() == [True, False, True, True]
+    route = route_through(start, points, grid)
+    assert np.array_equal(route[0], start) and np.array_equal(route[-1], points[3])
+    kept = [p for p in points if any(np.array_equal(p, r) for r in route)]
+    assert kept == [points[0], points[3]]
+    assert len(route) > 3  # the detour's waypoints
+    assert all(grid.segment_free(a, b) for a, b in zip(route[:-1], route[1:]))
+    free_trajectory(route, grid, PlannerConfig(v_max=0.4))
+    with pytest.raises(PlanningError, match="route start"):
+        route_through(points[1], points, grid)

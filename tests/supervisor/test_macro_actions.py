@@ -222,3 +222,42 @@ def test_manipulate_is_refused_before_docking():
     _fly(loop, Manipulate("panel", (3, 2, 1), [[(0, 0), (0, 0.1)]]))
     assert loop.ps.failed and loop.ctx.notes.get("tool_done") is None
     assert loop.cm.mode == Mode.HOVER
+
+
+@pytest.mark.parametrize("growth", ["box", "cylinder"])
+def test_a_scan_route_blocked_after_it_was_made_is_flown_around_the_new_obstacle(growth):
+    # The route (serpentine and detours) is made when the scan starts; an obstacle seen
+    # before the Serpentine begins blocks the middle row's straight segment (its ends
+    # stay free). Before, the Serpentine's free_trajectory refined onto the blocked row
+    # ("still leaves the free space after 6 refinements") and the route was flown
+    # unchecked into the obstacle until the monitor made it replan.
+    from mavcore.mapping import PointCloud
+
+    config = LoopConfig(
+        cubes=CubeConfig(cube_size=0.1),
+        planner=PlannerConfig(v_max=0.4, growth=growth),
+        monitor=MonitorConfig(horizon=2.0),
+    )
+    loop = ClosedLoop(config, (2.0, 2.0, 1.2), 0.0, None, Mode.HOVER)
+    # rows from y = 1.52 to 2.52 (their ends 2 cm clear of the grown obstacle's faces)
+    wall = Surface((3.5, 2.02, 1.2), (0, -1, 0), (0, 0, 1), (1.0, 0.5), (-1, 0, 0))
+    loop.user.submit(Scan(wall, standoff=1.0, step=0.25, speed=0.3))
+    while not loop.ctx.started("FollowPlan"):  # the route is made
+        loop.step()
+    obstacle = np.array([2.55, 2.05, 1.25])
+    pts = np.repeat(obstacle[None].astype(np.float32), 50, axis=0)
+    loop.cubes.insert(PointCloud(pts, None, np.zeros(3)), loop.t)
+    loop._map_dirty = True
+    while not loop.ctx.started("Serpentine"):
+        loop.step()
+    grid = loop.grid()
+    assert grid.obstacles[25, 20, 12]
+    traj = loop.ts.pending or loop.ts.trajectory
+    # checked (at free_trajectory's quarter cube) and around it: no more the straight row
+    assert grid.is_free(traj.sample(traj.times(0.25 * 0.1 / traj.v_max))).all()
+    loop.run(120.0)
+    assert loop.ps.done and not loop.ps.failed
+    assert [e[2] for e in loop.ctx.events if e[1] == "Serpentine"] == ["start", "success"]
+    s = loop.states[loop.states[:, 0] >= loop.ctx.started("Serpentine")[0]]
+    gap = np.maximum(np.abs(s[:, 1:4] - obstacle) - 0.05, 0.0)
+    assert np.all((np.hypot(gap[:, 0], gap[:, 1]) > 0.3) | (gap[:, 2] > 0.08))

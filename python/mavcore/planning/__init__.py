@@ -7,6 +7,7 @@
 - :class:`QuinticTrajectory`: concatenated fifth-order polynomials through the
   waypoints, C2 at the joins, within v_max;
 - :class:`PathPlanner`: both in one call, the trajectory checked against the grid;
+  :func:`route_through`: a waypoint route made free on the current grid (detours);
 - :class:`PathMonitor`: the trajectory against the updated map within a visibility
   horizon: clear, replan, brake or escape.
 """
@@ -16,7 +17,7 @@ from __future__ import annotations
 from mavcore.planning.config import MonitorConfig, PlannerConfig, VehicleShape
 from mavcore.planning.grid import PlanningGrid, inflation_cells
 from mavcore.planning.monitor import MonitorReport, PathMonitor, Verdict
-from mavcore.planning.pipeline import PathPlanner, Plan, free_trajectory
+from mavcore.planning.pipeline import PathPlanner, Plan, free_trajectory, route_through
 from mavcore.planning.planners import (
     GridPlanner,
     PlannedPath,
@@ -44,4 +45,5 @@ __all__ = [
     "free_trajectory",
     "inflation_cells",
     "make_planner",
+    "route_through",
 ]

@@ -11,7 +11,13 @@ from numpy.typing import ArrayLike
 
 from mavcore.planning.config import PlannerConfig
 from mavcore.planning.grid import PlanningGrid
-from mavcore.planning.planners import PlannedPath, PlanningError, make_planner
+from mavcore.planning.planners import (
+    GridPlanner,
+    PlannedPath,
+    PlanningError,
+    SamplingPlanner,
+    make_planner,
+)
 from mavcore.planning.quintic import QuinticTrajectory
 
 
@@ -63,6 +69,36 @@ def free_trajectory(
         mids = 0.5 * (traj.waypoints[segs] + traj.waypoints[segs + 1])
         P = np.insert(traj.waypoints, segs + 1, mids, axis=0)
     raise PlanningError(f"trajectory still leaves the free space after {rounds} refinements")
+
+
+def route_through(
+    start: ArrayLike,
+    points: ArrayLike,
+    grid: PlanningGrid,
+    planner: GridPlanner | SamplingPlanner | None = None,
+) -> np.ndarray:
+    """A waypoint route from ``start`` through ``points`` (n, 3) whose straight segments
+    are all free on ``grid``, as :func:`free_trajectory` needs: points in blocked cells
+    are left out, and a blocked segment between two kept points is replaced by a path
+    of ``planner`` (D* Lite by default) around what blocks it; a point no path reaches
+    is left out too. Routes (scan serpentines, the rest of a route being replanned) are
+    made on the map of one moment: pass them through this on the map of the moment they
+    are flown, which has grown (or lost obstacles cleared round the vehicle's position).
+    Raises PlanningError when ``start`` itself is blocked."""
+    planner = planner or GridPlanner()
+    route = [np.asarray(start, float).reshape(3)]
+    if not grid.is_free(route[0][None])[0]:
+        raise PlanningError(f"route start {np.round(route[0], 3).tolist()} is blocked")
+    pts = np.asarray(points, float).reshape(-1, 3)
+    for b in pts[grid.is_free(pts)]:
+        if grid.segment_free(route[-1], b):
+            route.append(b)
+            continue
+        try:
+            route.extend(planner.plan(grid, route[-1], b).waypoints[1:])
+        except PlanningError:
+            continue  # unreachable point: leave it out
+    return np.array(route)
 
 
 def _check_polyline(P: np.ndarray, grid: PlanningGrid) -> None:

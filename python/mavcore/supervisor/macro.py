@@ -231,25 +231,14 @@ class Scan(MacroAction):
     def route(self, ctx: FlightContext) -> np.ndarray:
         """The serpentine with detours: waypoints inside a grown obstacle (something on
         the surface) are dropped and a blocked row is replaced by a planned path around
-        the obstacle; the rest keeps the constant distance."""
-        if "route" in self._cache:
-            return self._cache["route"]
-        from mavcore.planning.planners import GridPlanner, PlanningError
+        the obstacle; the rest keeps the constant distance. Made on the map when the scan
+        starts; the Serpentine passes it through route_through again when it is flown."""
+        if "route" not in self._cache:
+            from mavcore.planning.pipeline import route_through
 
-        grid = ctx.grid()
-        pts = self.path(ctx)
-        pts = pts[grid.is_free(pts)]
-        route = [pts[0]] if len(pts) else []
-        for a, b in zip(pts[:-1], pts[1:]):
-            if grid.segment_free(a, b):
-                route.append(b)
-                continue
-            try:
-                route.extend(GridPlanner().plan(grid, a, b).waypoints[1:])
-            except PlanningError:
-                continue  # unreachable row end: skip it
-            self._cache["detours"] = self._cache.get("detours", 0) + 1
-        self._cache["route"] = np.array(route)
+            pts = self.path(ctx)
+            pts = pts[ctx.grid().is_free(pts)]
+            self._cache["route"] = route_through(pts[0], pts[1:], ctx.grid()) if len(pts) else pts
         return self._cache["route"]
 
     def micro(self, ctx):

@@ -19,7 +19,7 @@ from numpy.typing import ArrayLike
 from py_trees.common import Status
 
 from mavcore.planning.monitor import Verdict
-from mavcore.planning.pipeline import free_trajectory
+from mavcore.planning.pipeline import free_trajectory, route_through
 from mavcore.planning.planners import PlanningError
 from mavcore.planning.quintic import QuinticTrajectory
 from mavcore.supervisor.context import Failure, FlightContext
@@ -165,7 +165,8 @@ class _Tracking(MicroAction):
     keep_waypoints = False  # a waypoint route (scan rows) keeps its remaining waypoints
 
     def _replan_through(self, traj, t_switch, p, v, a):
-        """A path to the next free waypoint still ahead, then the remaining ones."""
+        """The waypoints still ahead that are free, with paths around what blocks the
+        straight segments between them (:func:`route_through`)."""
         t0 = time.perf_counter()
         grid = self.ctx.grid()
         seg = int(
@@ -173,12 +174,10 @@ class _Tracking(MicroAction):
                 np.searchsorted(traj.knots, t_switch, side="right") - 1, 0, len(traj.waypoints) - 2
             )
         )
-        rest = traj.waypoints[seg + 1 :]
-        rest = rest[grid.is_free(rest)]
-        if len(rest) == 0:
+        # the rest of the route, made free on this map: it was made on an older one
+        pts = route_through(p, traj.waypoints[seg + 1 :], grid, self.ctx.planner.planner)
+        if len(pts) < 2:
             raise PlanningError("no free waypoint left on the route")
-        path = self.ctx.planner.planner.plan(grid, p, rest[0])
-        pts = np.vstack([path.waypoints, rest[1:]])
         cfg = self.ctx.planner.config.model_copy(update={"v_max": traj.v_max, "v_min": 0.0})
         new = free_trajectory(pts, grid, cfg, v, a, t_switch)
         return new, 1e3 * (time.perf_counter() - t0)
@@ -227,10 +226,16 @@ class FollowWaypoints(_Tracking):
             self.ctx.ts.target_yaw = self.yaw
         cfg = self.ctx.planner.config.model_copy(update={"v_max": self.speed, "v_min": 0.0})
         if self.free_check:
+            grid = self.ctx.grid()
             try:
-                return free_trajectory(pts, self.ctx.grid(), cfg, v, a, self.ctx.t)
+                # free on this map (the waypoints may have been made on an older one)
+                # and still ending at the last waypoint
+                route = route_through(p, pts[1:], grid)
+                if np.array_equal(route[-1], pts[-1]):
+                    return free_trajectory(route, grid, cfg, v, a, self.ctx.t)
             except PlanningError:
-                pass  # followed unchecked: the monitor still watches it
+                pass
+            # followed unchecked: the monitor still watches it
         return QuinticTrajectory.through(pts, self.speed, 0.0, v, a, self.ctx.t)
 
     def start(self) -> None:
