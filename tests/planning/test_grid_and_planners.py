@@ -9,6 +9,8 @@ import pytest
 from mavcore.mapping import CubeConfig, CubeMap, PointCloud
 from mavcore.planning import (
     GridPlanner,
+    PathPlanner,
+    PlannerConfig,
     PlanningError,
     PlanningGrid,
     SamplingPlanner,
@@ -78,20 +80,33 @@ def test_growth_blocks_exactly_the_cubes_the_vehicle_cylinder_reaches(cube, seed
     np.testing.assert_array_equal(grid.blocked, expected)
 
 
-def test_boundary_margin_blocks_the_slabs_along_the_faces_except_around_the_vehicle():
-    vehicle = VehicleShape()  # radius 0.354 m -> 4 cubes of 10 cm, half-height 1 cube
+def test_boundary_margin_keeps_the_centre_exactly_the_radius_inside_the_faces():
+    vehicle = VehicleShape()  # radius 0.354 m = 3.54 cubes of 10 cm, half-height 1 cube
     empty = np.zeros((20, 16, 10), bool)
     assert not PlanningGrid.from_mask(empty, [0, 0, 0], 0.1, vehicle).blocked.any()
     grid = PlanningGrid.from_mask(empty, [0, 0, 0], 0.1, vehicle, boundary_margin=True)
+    # blocked: the cubes wholly within the margin (3 along x and y, 1 at floor and
+    # ceiling); the 4th cube from a side face is partly inside (an edge cube): a whole-
+    # cube margin blocked it, which closed the docking scenario's way along its wall
     free = np.argwhere(~grid.blocked)
-    assert free.min(axis=0).tolist() == [4, 4, 1]
-    assert free.max(axis=0).tolist() == [15, 11, 8]
-    assert len(free) == 12 * 8 * 8  # the inner box, nothing else
-    # every free cube's volume is the radius (half-height) clear of the faces
-    lo, hi = free * 0.1, (free + 1) * 0.1
-    wall = np.minimum(lo, np.array(grid.hi) - hi)
-    assert (wall[:, :2] >= vehicle.horizontal_radius).all()
-    assert (wall[:, 2] >= vehicle.half_height - 1e-12).all()
+    assert free.min(axis=0).tolist() == [3, 3, 1]
+    assert free.max(axis=0).tolist() == [16, 12, 8]
+    assert len(free) == 14 * 10 * 8
+    edge = np.argwhere(grid.edge)
+    assert len(edge) == 14 * 10 * 8 - 12 * 8 * 8
+    assert np.all((edge[:, 0] % 13 == 3) | (edge[:, 1] % 9 == 3))
+    # a point is free exactly when its centre is the radius (half-height) from the faces
+    rng = np.random.default_rng(0)
+    p = rng.uniform([0, 0, 0], [2.0, 1.6, 1.0], (20000, 3))
+    wall = np.minimum(p, np.array([2.0, 1.6, 1.0]) - p)
+    inside = (wall[:, :2] >= vehicle.horizontal_radius).all(axis=1) & (wall[:, 2] >= 0.1)
+    np.testing.assert_array_equal(grid.is_free(p), inside)
+    # an edge cube's waypoint is the centre of its part inside: 0.377 m, not 0.35 m
+    r = vehicle.horizontal_radius
+    assert grid.centre_of([[3, 5, 5]])[0] == pytest.approx([0.5 * (0.4 + r), 0.55, 0.55])
+    # segments: inside the inner box only, also through edge cubes
+    assert grid.segment_free([r + 1e-6, 0.5, 0.5], [r + 1e-6, 1.1, 0.5])
+    assert not grid.segment_free([r + 0.04, 0.5, 0.5], [r - 0.01, 1.1, 0.5])
     # a vehicle inside the margin (0.25 m from the x = 0 wall) can plan its way out
     here = [0.25, 0.8, 0.5]
     grid = PlanningGrid.from_mask(
@@ -100,6 +115,27 @@ def test_boundary_margin_blocks_the_slabs_along_the_faces_except_around_the_vehi
     assert grid.is_free([here])[0] and not grid.is_free([[0.25, 0.2, 0.5]])[0]
     path = GridPlanner().plan(grid, here, [1.0, 0.8, 0.5])
     assert all(grid.segment_free(a, b) for a, b in zip(path.waypoints[:-1], path.waypoints[1:]))
+
+
+@pytest.mark.parametrize("growth", ["box", "cylinder"])
+def test_boundary_margin_leaves_the_way_between_a_box_and_a_wall_that_the_vehicle_fits(growth):
+    # The docking scenario's geometry: a box whose cubes start at y = 0.8 m beside the
+    # y = 0 face; the centre must keep y in [0.354, 0.446] m (the radius from both): a
+    # 9.2 cm band across the cube boundary y = 0.4, so no whole cube is free in it and
+    # the whole-cube margin had no path. The exact margin flies it at 0.377 m.
+    obstacles = np.zeros((40, 40, 20), bool)
+    obstacles[6:10, 8:12, :] = True  # x 0.6-1.0, y 0.8-1.2
+    start, goal = np.array([0.3, 0.3, 0.5]), np.array([1.6, 0.6, 0.5])
+    grid = PlanningGrid.from_mask(
+        obstacles, [0, 0, 0], 0.1, free_around=[start], boundary_margin=True, growth=growth
+    )
+    plan = PathPlanner(PlannerConfig(growth=growth, boundary_margin=True)).plan(grid, start, goal)
+    p = plan.trajectory.sample(plan.trajectory.times(0.01))
+    # beside the box, beyond the cubes cleared round the start (4 from its cube, x < 0.8)
+    passing = (p[:, 0] > 0.8) & (p[:, 0] < 1.0 + 0.354)
+    assert passing.any()
+    r = VehicleShape().horizontal_radius
+    assert p[passing, 1].min() >= r - 1e-9 and p[passing, 1].max() <= 0.8 - r + 1e-9
 
 
 def _brute_force_cost(blocked: np.ndarray, start, goal) -> float:

@@ -47,18 +47,16 @@ class PlannerConfig(ConfigModel):
     )
     boundary_margin: bool = Field(
         False,
-        description="the workspace box's faces count as obstacles when growing: the "
-        "vehicle's centre keeps its radius from the walls (half-height from floor and "
-        "ceiling), except where the vehicle is (it can plan its way out of the margin). "
-        "Off by default: at 10 cm cubes the docking scenario's way between its box and "
-        "the wall (0.85 m for the 0.71 m wide vehicle) closes once both are grown",
+        description="the workspace box's faces count as obstacles: the vehicle's "
+        "centre keeps its radius from the walls (half-height from floor and ceiling), "
+        "exactly, not by whole cubes (see mavcore.planning.grid), except where the "
+        "vehicle is (it can plan its way out of the margin). Off by default",
     )
     growth: Literal["box", "cylinder"] = Field(
         "box",
         description="obstacles grown by the vehicle's bounding box (cubes within the "
         "radius along each axis) or by its cylinder (Euclidean in x-y: reaches goals "
-        "diagonally clear of an obstacle; the inspection scenario fails with it at "
-        "0.4 m/s); see mavcore.planning.grid",
+        "diagonally clear of an obstacle); see mavcore.planning.grid",
     )
     block_unknown: bool = Field(
         False, description="unknown cubes (never observed, or vanished) count as obstacles"

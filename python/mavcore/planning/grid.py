@@ -16,10 +16,22 @@ thesis' outlier filter) and IGNORED cubes are flyable. Growing (``growth``):
   volume than the horizontal radius (Euclidean, in x-y) while also closer than the
   half-height in z: the Minkowski sum of the cube with the vertical cylinder that holds
   the vehicle in any yaw, grown as the union of a few boxes (separable maximum
-  filters). Same guarantee, less space lost; not the default because the inspection
-  scenario then fails at 0.4 m/s (the quintic through a detour round the box on the
-  wall keeps leaving the tighter free space: "trajectory still leaves the free space
-  after 6 refinements", then escapes), where the box growth succeeds.
+  filters). Same guarantee, less space lost. (The inspection scenario failed with it
+  at 0.4 m/s, "trajectory still leaves the free space after 6 refinements": not the
+  growth, but waypoint routes whose straight segments were blocked, which refining
+  cannot fix: the planner's exact ends were unchecked, and scan routes made on an
+  older map were flown on a newer one; see GridPlanner and route_through.)
+
+``boundary_margin``: the workspace box's faces count as obstacles, exactly: the vehicle's
+centre stays in the inner box, the radius inside the side faces and the half-height
+inside floor and ceiling. Cubes wholly outside it are blocked; a cube partly outside it
+(an *edge* cube) stays free in the mask, and :meth:`PlanningGrid.is_free`,
+:meth:`PlanningGrid.segment_blocked` and :meth:`PlanningGrid.centre_of` keep points,
+segments and waypoints in it inside the inner box. Blocking whole cubes there lost up
+to a cube along each face: at 10 cm the 0.354 m radius blocked 4 cubes (0.4 m) where the
+exact margin leaves the 4th cube's outer 4.6 cm free, and the docking scenario's way
+between its box (cubes from y = 0.8 m) and the wall, a 9.2 cm band of centres across
+the cube boundary y = 0.4 m, had no whole cube.
 """
 
 from __future__ import annotations
@@ -72,12 +84,16 @@ def inflation_boxes(
 @dataclass
 class PlanningGrid:
     """``blocked[ix, iy, iz]`` for the cube whose lower corner is ``lo + i cube_size``;
-    ``obstacles`` is the mask before growing."""
+    ``obstacles`` is the mask before growing. With the boundary margin, ``inner`` is the
+    box (rows lo, hi) the vehicle's centre must stay in and ``edge`` marks the cubes
+    partly outside it (not around the vehicle): a point there is free only inside."""
 
     lo: NDArray[np.float64]
     cube_size: float
     obstacles: NDArray[np.bool_]
     blocked: NDArray[np.bool_]
+    inner: NDArray[np.float64] | None = None
+    edge: NDArray[np.bool_] | None = None
 
     @property
     def shape(self) -> tuple[int, int, int]:
@@ -125,18 +141,30 @@ class PlanningGrid:
             size = (2 * w + 1, 2 * j + 1, 2 * kz + 1)
             blocked |= ndimage.maximum_filter(src, size=size, mode="constant", cval=0) > 0
         if boundary_margin:
-            # The outside grown by the cylinder: a slab of k cubes inside each face (the
-            # cube k cubes in is k x cube_size >= the radius / half-height away).
-            margin = np.zeros(src.shape, bool)
-            for axis, kk in enumerate(k):
-                index: list[slice] = [slice(None)] * 3
-                index[axis] = slice(0, kk)
-                margin[tuple(index)] = True
-                index[axis] = slice(max(src.shape[axis] - kk, 0), None)
-                margin[tuple(index)] = True
+            # The outside grown by the vehicle, exactly: the centre stays in the inner box,
+            # the radius (half-height) inside the side faces (floor and ceiling). A cube
+            # wholly outside it is blocked; one partly outside (the 0.3-0.4 m cube for the
+            # 0.354 m radius at 10 cm: a whole-cube margin would block it) is an edge cube,
+            # free inside the inner box only (is_free, segment_blocked, centre_of).
+            reach = np.array([vehicle.horizontal_radius] * 2 + [vehicle.half_height])
+            inner = np.stack([grid.lo + reach, grid.hi - reach])
+            out = np.zeros(src.shape, bool)
+            edge = np.zeros(src.shape, bool)
+            for axis in range(3):
+                c_lo = grid.lo[axis] + cube_size * np.arange(src.shape[axis])
+                c_hi = c_lo + cube_size
+                tol = 1e-9 * cube_size
+                out_k = (c_hi <= inner[0, axis] + tol) | (c_lo >= inner[1, axis] - tol)
+                part_k = ~out_k & ((c_lo < inner[0, axis] - tol) | (c_hi > inner[1, axis] + tol))
+                shape = [1, 1, 1]
+                shape[axis] = -1
+                out |= out_k.reshape(shape)
+                edge |= part_k.reshape(shape)
+            edge &= ~out
             for sl in around:
-                margin[sl] = False
-            blocked |= margin
+                out[sl] = edge[sl] = False
+            blocked |= out
+            grid.inner, grid.edge = inner, edge & ~blocked
         grid.blocked = blocked
         return grid
 
@@ -173,8 +201,30 @@ class PlanningGrid:
         return np.floor((p - self.lo) / self.cube_size).astype(np.int64)
 
     def centre_of(self, cells: ArrayLike) -> NDArray[np.float64]:
+        """Cell centres; of an edge cube (boundary margin), the centre of its part inside
+        the inner box (its own centre may be outside: 0.35 m for the 0.354 m radius)."""
         c = np.asarray(cells, float).reshape(-1, 3)
-        return self.lo + (c + 0.5) * self.cube_size
+        out = self.lo + (c + 0.5) * self.cube_size
+        on_edge = self._on_edge(c.astype(np.int64))
+        if on_edge.any():
+            assert self.inner is not None
+            lo = np.maximum(self.lo + c[on_edge] * self.cube_size, self.inner[0])
+            hi = np.minimum(self.lo + (c[on_edge] + 1) * self.cube_size, self.inner[1])
+            out[on_edge] = 0.5 * (lo + hi)
+        return out
+
+    def _on_edge(self, cells: NDArray[np.int64]) -> NDArray[np.bool_]:
+        out = np.zeros(len(cells), bool)
+        if self.edge is not None:
+            ok = self.inside(cells)
+            out[ok] = self.edge[tuple(cells[ok].T)]
+        return out
+
+    def _in_inner(self, points: NDArray[np.float64]) -> NDArray[np.bool_]:
+        if self.inner is None:
+            return np.ones(len(points), bool)
+        tol = 1e-9 * self.cube_size
+        return np.all((points >= self.inner[0] - tol) & (points <= self.inner[1] + tol), axis=1)
 
     def inside(self, cells: NDArray[np.int64]) -> NDArray[np.bool_]:
         return np.all((cells >= 0) & (cells < np.array(self.shape)), axis=1)
@@ -186,6 +236,9 @@ class PlanningGrid:
         mask = self.blocked if grown else self.obstacles
         out = np.zeros(len(cells), bool)
         out[ok] = ~mask[tuple(cells[ok].T)]
+        if grown:  # an edge cube of the boundary margin: inside the inner box only
+            p = np.asarray(points, float).reshape(-1, 3)
+            out &= ~self._on_edge(cells) | self._in_inner(p)
         return out
 
     def segment_cells(self, a: ArrayLike, b: ArrayLike) -> NDArray[np.int64]:
@@ -195,8 +248,15 @@ class PlanningGrid:
         where it crosses an edge or a corner of cells, every cell meeting there (as the
         C++ planner's ``LineOfSight`` does). A segment lying in a boundary plane gets the
         cells :meth:`is_free` gives its points. Cells may lie outside the grid."""
-        ga = (np.asarray(a, float).reshape(3) - self.lo) / self.cube_size
-        gb = (np.asarray(b, float).reshape(3) - self.lo) / self.cube_size
+        return np.unique(np.concatenate(self._traversal(a, b)[:2]), axis=0)
+
+    def _traversal(
+        self, a: ArrayLike, b: ArrayLike
+    ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+        """(cells of the stretches between plane crossings, cells at the crossings and
+        the ends, points (m + 1, 3) bounding the m stretches)."""
+        pa, pb = np.asarray(a, float).reshape(3), np.asarray(b, float).reshape(3)
+        ga, gb = (pa - self.lo) / self.cube_size, (pb - self.lo) / self.cube_size
         d = gb - ga
         crossings = [np.zeros(0)]
         for k in range(3):
@@ -213,15 +273,23 @@ class PlanningGrid:
         cross = ga + t[:, None] * d
         crossed = (np.abs(cross - np.round(cross)) < 1e-9) & (np.abs(d) > 1e-12)
         at = cross[:, None, :] + 1e-7 * _CORNER_NUDGES[None] * crossed[:, None, :]
-        pts = np.concatenate([ga[None], gb[None], ga + mids[:, None] * d, at.reshape(-1, 3)])
-        return np.unique(np.floor(pts).astype(np.int64), axis=0)
+        stretches = np.floor(ga + mids[:, None] * d).astype(np.int64)
+        touched = np.floor(np.concatenate([ga[None], gb[None], at.reshape(-1, 3)]))
+        return stretches, touched.astype(np.int64), pa + knots[:, None] * (pb - pa)
 
     def segment_blocked(self, a: ArrayLike, b: ArrayLike) -> NDArray[np.int64]:
-        """The cells of :meth:`segment_cells` that are blocked (grown) or outside."""
-        cells = self.segment_cells(a, b)
+        """The cells of :meth:`segment_cells` that are blocked (grown) or outside the
+        grid, and the edge cubes (boundary margin) it crosses outside the inner box."""
+        stretches, touched, ends = self._traversal(a, b)
+        cells = np.unique(np.concatenate([stretches, touched]), axis=0)
         ok = self.inside(cells)
         ok[ok] = ~self.blocked[tuple(cells[ok].T)]
-        return cells[~ok]
+        if self.edge is None:
+            return cells[~ok]
+        # a stretch lies inside the (convex) inner box when both its ends do
+        out = ~(self._in_inner(ends[:-1]) & self._in_inner(ends[1:]))
+        edge_out = stretches[out & self._on_edge(stretches)]
+        return np.unique(np.concatenate([cells[~ok], edge_out]), axis=0)
 
     def segment_free(self, a: ArrayLike, b: ArrayLike) -> bool:
         """The straight segment from ``a`` to ``b`` crosses only free cells of the grown

@@ -57,6 +57,25 @@ def _endpoints_free(grid: PlanningGrid, start: FloatArray, goal: FloatArray) -> 
         raise PlanningError(f"goal {np.round(goal, 3).tolist()} is inside a grown obstacle")
 
 
+def _shortcut_centres(
+    grid: PlanningGrid, cells: NDArray[np.int32], planner: _core.DStarLite
+) -> FloatArray:
+    """Centres of the shortcut path's cells. The shortcut joins cube centres; with the
+    boundary margin an edge cube's centre is that of its part inside the inner box, so
+    those lines are checked again and a blocked one gives way to the cells it skipped."""
+    short = planner.shortcut(cells)
+    if grid.edge is None or not grid.edge.any():
+        return grid.centre_of(short)
+    at = [0]  # positions of the shortcut's cells along the cell path (a subsequence)
+    for c in short[1:]:
+        at.append(next(i for i in range(at[-1] + 1, len(cells)) if np.array_equal(cells[i], c)))
+    centres = grid.centre_of(cells)
+    keep = [0]
+    for i, j in zip(at[:-1], at[1:]):
+        keep += [j] if grid.segment_free(centres[i], centres[j]) else list(range(i + 1, j + 1))
+    return centres[keep]
+
+
 def _exact_ends(
     grid: PlanningGrid, centres: FloatArray, start: FloatArray, goal: FloatArray
 ) -> FloatArray:
@@ -113,7 +132,7 @@ class GridPlanner:
         cells = planner.plan(s_cell)
         if len(cells) == 0:
             raise PlanningError("no collision-free path from start to goal in the grown grid")
-        waypoints = _exact_ends(grid, grid.centre_of(planner.shortcut(cells)), start, goal)
+        waypoints = _exact_ends(grid, _shortcut_centres(grid, cells, planner), start, goal)
         return PlannedPath(
             waypoints,
             self.method,
@@ -162,7 +181,7 @@ class SamplingPlanner:
             bounds.setHigh(k, float(hi[k]) - 1e-9)
         space.setBounds(bounds)
         setup = og.SimpleSetup(space)
-        blocked, cs, origin = grid.blocked, grid.cube_size, grid.lo
+        blocked, cs, origin, edge = grid.blocked, grid.cube_size, grid.lo, grid.edge
         shape = np.array(grid.shape)
 
         def valid(state) -> bool:
@@ -171,6 +190,8 @@ class SamplingPlanner:
             k = int((state[2] - origin[2]) // cs)
             if i < 0 or j < 0 or k < 0 or i >= shape[0] or j >= shape[1] or k >= shape[2]:
                 return False
+            if edge is not None and edge[i, j, k]:  # boundary margin: inside the inner box
+                return bool(grid.is_free(np.array([[state[0], state[1], state[2]]]))[0])
             return not blocked[i, j, k]
 
         setup.setStateValidityChecker(valid)
