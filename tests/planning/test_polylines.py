@@ -24,16 +24,30 @@ def test_segment_cells_are_every_cell_the_segment_passes_through(seed):
         a, b = rng.uniform([-0.3, 0.2, 0.0], [0.9, 1.4, 0.6], (2, 3))
         if rng.random() < 0.3:  # through cell edges and corners: between cell centres
             a, b = grid.centre_of(grid.cell_of(np.stack([a, b])))
-        cells = {tuple(c) for c in grid.segment_cells(a, b)}
+        cells = grid.segment_cells(a, b)
+        lo = grid.lo + cells * grid.cube_size  # (m, 3) lower corners
         u = np.linspace(0.0, 1.0, 20001)[:, None]
         dense = a + u * (b - a)
-        assert {tuple(c) for c in grid.cell_of(dense)} <= cells
-        # and nothing else: every cell returned is within a hair of the segment
-        step = np.linalg.norm(b - a) / 20000
-        for c in cells:
-            lo = grid.lo + np.array(c) * grid.cube_size
-            gap = np.maximum(np.maximum(lo - dense, dense - lo - grid.cube_size), 0.0)
-            assert np.linalg.norm(gap, axis=1).min() <= step + 1e-9
+        # every point of the segment lies in (the closed volume of) a cell returned
+        inside = np.all(
+            (dense[:, None] >= lo[None] - 1e-9) & (dense[:, None] <= lo[None] + 0.1 + 1e-9),
+            axis=2,
+        )
+        assert inside.any(axis=1).all()
+        # and every cell returned holds more than a point of it: a stretch of the segment
+        strictly = np.all((dense[:, None] > lo[None]) & (dense[:, None] < lo[None] + 0.1), axis=2)
+        assert strictly.any(axis=0).all() or len(cells) == 1
+
+
+def test_segment_cells_leave_out_the_cells_a_diagonal_only_touches_at_a_corner():
+    grid = PlanningGrid(np.zeros(3), 1.0, np.zeros((3, 3, 1), bool), np.zeros((3, 3, 1), bool))
+    cells = grid.segment_cells([0.5, 1.5, 0.5], [1.5, 0.5, 0.5])  # through the corner (1, 1)
+    assert cells.tolist() == [[0, 1, 0], [1, 0, 0]]
+    blocked = np.zeros((3, 3, 1), bool)
+    blocked[1, 1, 0] = blocked[0, 0, 0] = True
+    grid = PlanningGrid(np.zeros(3), 1.0, blocked, blocked)
+    assert grid.segment_free([0.5, 1.5, 0.5], [1.5, 0.5, 0.5])
+    assert not grid.segment_free([0.5, 1.5, 0.5], [1.5, 0.6, 0.5])  # through (1, 1)
 
 
 def test_segment_free_sees_a_corner_that_quarter_cube_samples_step_over():

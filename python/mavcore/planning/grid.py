@@ -46,8 +46,6 @@ from mavcore.mapping.cubes import CubeMap, CubeState
 from mavcore.planning.config import VehicleShape
 
 BLOCKING = (CubeState.OBSTACLE, CubeState.TARGET)
-# the 8 sign combinations (-1 / +1 per axis) that nudge a point into each cell around it
-_CORNER_NUDGES = np.array(np.meshgrid(*[[-1.0, 1.0]] * 3, indexing="ij")).reshape(3, -1).T
 
 
 def inflation_cells(vehicle: VehicleShape, cube_size: float) -> tuple[int, int, int]:
@@ -242,19 +240,23 @@ class PlanningGrid:
         return out
 
     def segment_cells(self, a: ArrayLike, b: ArrayLike) -> NDArray[np.int64]:
-        """Every cell the straight segment from ``a`` to ``b`` passes through, exactly
-        (no sampling step to slip between): the cells of ``a``, of ``b`` and of the
-        midpoint of every stretch between two crossings of a cell boundary plane, and
-        where it crosses an edge or a corner of cells, every cell meeting there (as the
-        C++ planner's ``LineOfSight`` does). A segment lying in a boundary plane gets the
-        cells :meth:`is_free` gives its points. Cells may lie outside the grid."""
-        return np.unique(np.concatenate(self._traversal(a, b)[:2]), axis=0)
+        """Every cell whose inside the straight segment from ``a`` to ``b`` passes
+        through, exactly (no sampling step to slip between), and the cells of its ends:
+        the cells of the stretches between two crossings of cell boundary planes. A cell
+        the segment only touches, at an edge or corner where it passes from one cell to a
+        diagonal neighbour, does not count: the closed volumes of the cells it passes
+        through keep the vehicle's clearance, and the C++ planner's ``LineOfSight``
+        (the shortcut) accepts such a line whenever rounding breaks the tie of its
+        crossings. A segment lying in a boundary plane gets the cells :meth:`is_free`
+        gives its points. Cells may lie outside the grid."""
+        stretches, ends, _ = self._traversal(a, b)
+        return np.unique(np.concatenate([stretches, ends]), axis=0)
 
     def _traversal(
         self, a: ArrayLike, b: ArrayLike
     ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
-        """(cells of the stretches between plane crossings, cells at the crossings and
-        the ends, points (m + 1, 3) bounding the m stretches)."""
+        """(cells of the m stretches between plane crossings, cells of the two ends,
+        points (m + 1, 3) bounding the stretches)."""
         pa, pb = np.asarray(a, float).reshape(3), np.asarray(b, float).reshape(3)
         ga, gb = (pa - self.lo) / self.cube_size, (pb - self.lo) / self.cube_size
         d = gb - ga
@@ -264,24 +266,23 @@ class PlanningGrid:
                 lo, hi = sorted((ga[k], gb[k]))
                 planes = np.arange(np.floor(lo) + 1.0, np.ceil(hi))
                 crossings.append((planes - ga[k]) / d[k])
-        t = np.unique(np.concatenate(crossings))
-        t = t[(t > 1e-12) & (t < 1.0 - 1e-12)]
-        knots = np.concatenate([[0.0], t, [1.0]])
+        t = np.concatenate([[0.0], np.sort(np.concatenate(crossings)), [1.0]])
+        # crossings a rounding error apart are one (through an edge or a corner)
+        keep = np.concatenate([[True], np.diff(t) > 1e-9])
+        keep[-1] = True
+        knots = t[keep]
+        if len(knots) > 2 and knots[-1] - knots[-2] <= 1e-9:
+            knots = np.delete(knots, -2)
         mids = 0.5 * (knots[:-1] + knots[1:])
-        # each crossing point nudged a hair both ways along the axes it crosses a plane
-        # of (several at an edge or corner): the cells meeting there
-        cross = ga + t[:, None] * d
-        crossed = (np.abs(cross - np.round(cross)) < 1e-9) & (np.abs(d) > 1e-12)
-        at = cross[:, None, :] + 1e-7 * _CORNER_NUDGES[None] * crossed[:, None, :]
         stretches = np.floor(ga + mids[:, None] * d).astype(np.int64)
-        touched = np.floor(np.concatenate([ga[None], gb[None], at.reshape(-1, 3)]))
-        return stretches, touched.astype(np.int64), pa + knots[:, None] * (pb - pa)
+        ends = np.floor(np.stack([ga, gb])).astype(np.int64)
+        return stretches, ends, pa + knots[:, None] * (pb - pa)
 
     def segment_blocked(self, a: ArrayLike, b: ArrayLike) -> NDArray[np.int64]:
         """The cells of :meth:`segment_cells` that are blocked (grown) or outside the
         grid, and the edge cubes (boundary margin) it crosses outside the inner box."""
-        stretches, touched, ends = self._traversal(a, b)
-        cells = np.unique(np.concatenate([stretches, touched]), axis=0)
+        stretches, end_cells, ends = self._traversal(a, b)
+        cells = np.unique(np.concatenate([stretches, end_cells]), axis=0)
         ok = self.inside(cells)
         ok[ok] = ~self.blocked[tuple(cells[ok].T)]
         if self.edge is None:
