@@ -67,10 +67,10 @@ def test_segment_free_sees_a_corner_that_quarter_cube_samples_step_over():
 def test_grid_paths_between_off_centre_endpoints_are_free_segments(growth):
     # The shortcut sees lines between cell centres; the path's ends are the exact start
     # and goal. Before, the segment from the exact start (goal) to its neighbour was not
-    # checked: with the cylinder growth 8 of these 186 paths crossed blocked cubes
-    # (worlds 11, 13, 15, 20, 23, 25, 32, 38; with the box growth world 10 first), and a
-    # trajectory refined onto such a segment never became free ("trajectory still leaves
-    # the free space after 6 refinements", the inspection scenario's failure).
+    # checked and crossed blocked cubes (first in world 10 with the box growth, world 11
+    # with the cylinder), and a trajectory refined onto such a segment never became free
+    # ("trajectory still leaves the free space after 6 refinements", the inspection
+    # scenario's failure).
     plans = 0
     for seed in range(40):
         rng = np.random.default_rng(seed)
