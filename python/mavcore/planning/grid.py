@@ -16,10 +16,22 @@ thesis' outlier filter) and IGNORED cubes are flyable. Growing (``growth``):
   volume than the horizontal radius (Euclidean, in x-y) while also closer than the
   half-height in z: the Minkowski sum of the cube with the vertical cylinder that holds
   the vehicle in any yaw, grown as the union of a few boxes (separable maximum
-  filters). Same guarantee, less space lost; not the default because the inspection
-  scenario then fails at 0.4 m/s (the quintic through a detour round the box on the
-  wall keeps leaving the tighter free space: "trajectory still leaves the free space
-  after 6 refinements", then escapes), where the box growth succeeds.
+  filters). Same guarantee, less space lost. (The inspection scenario failed with it
+  at 0.4 m/s, "trajectory still leaves the free space after 6 refinements": not the
+  growth, but waypoint routes whose straight segments were blocked, which refining
+  cannot fix: the planner's exact ends were unchecked, and scan routes made on an
+  older map were flown on a newer one; see GridPlanner and route_through.)
+
+``boundary_margin``: the workspace box's faces count as obstacles, exactly: the vehicle's
+centre stays in the inner box, the radius inside the side faces and the half-height
+inside floor and ceiling. Cubes wholly outside it are blocked; a cube partly outside it
+(an *edge* cube) stays free in the mask, and :meth:`PlanningGrid.is_free`,
+:meth:`PlanningGrid.segment_blocked` and :meth:`PlanningGrid.centre_of` keep points,
+segments and waypoints in it inside the inner box. Blocking whole cubes there lost up
+to a cube along each face: at 10 cm the 0.354 m radius blocked 4 cubes (0.4 m) where the
+exact margin leaves the 4th cube's outer 4.6 cm free, and the docking scenario's way
+between its box (cubes from y = 0.8 m) and the wall, a 9.2 cm band of centres across
+the cube boundary y = 0.4 m, had no whole cube.
 """
 
 from __future__ import annotations
@@ -70,12 +82,16 @@ def inflation_boxes(
 @dataclass
 class PlanningGrid:
     """``blocked[ix, iy, iz]`` for the cube whose lower corner is ``lo + i cube_size``;
-    ``obstacles`` is the mask before growing."""
+    ``obstacles`` is the mask before growing. With the boundary margin, ``inner`` is the
+    box (rows lo, hi) the vehicle's centre must stay in and ``edge`` marks the cubes
+    partly outside it (not around the vehicle): a point there is free only inside."""
 
     lo: NDArray[np.float64]
     cube_size: float
     obstacles: NDArray[np.bool_]
     blocked: NDArray[np.bool_]
+    inner: NDArray[np.float64] | None = None
+    edge: NDArray[np.bool_] | None = None
 
     @property
     def shape(self) -> tuple[int, int, int]:
@@ -123,18 +139,30 @@ class PlanningGrid:
             size = (2 * w + 1, 2 * j + 1, 2 * kz + 1)
             blocked |= ndimage.maximum_filter(src, size=size, mode="constant", cval=0) > 0
         if boundary_margin:
-            # The outside grown by the cylinder: a slab of k cubes inside each face (the
-            # cube k cubes in is k x cube_size >= the radius / half-height away).
-            margin = np.zeros(src.shape, bool)
-            for axis, kk in enumerate(k):
-                index: list[slice] = [slice(None)] * 3
-                index[axis] = slice(0, kk)
-                margin[tuple(index)] = True
-                index[axis] = slice(max(src.shape[axis] - kk, 0), None)
-                margin[tuple(index)] = True
+            # The outside grown by the vehicle, exactly: the centre stays in the inner box,
+            # the radius (half-height) inside the side faces (floor and ceiling). A cube
+            # wholly outside it is blocked; one partly outside (the 0.3-0.4 m cube for the
+            # 0.354 m radius at 10 cm: a whole-cube margin would block it) is an edge cube,
+            # free inside the inner box only (is_free, segment_blocked, centre_of).
+            reach = np.array([vehicle.horizontal_radius] * 2 + [vehicle.half_height])
+            inner = np.stack([grid.lo + reach, grid.hi - reach])
+            out = np.zeros(src.shape, bool)
+            edge = np.zeros(src.shape, bool)
+            for axis in range(3):
+                c_lo = grid.lo[axis] + cube_size * np.arange(src.shape[axis])
+                c_hi = c_lo + cube_size
+                tol = 1e-9 * cube_size
+                out_k = (c_hi <= inner[0, axis] + tol) | (c_lo >= inner[1, axis] - tol)
+                part_k = ~out_k & ((c_lo < inner[0, axis] - tol) | (c_hi > inner[1, axis] + tol))
+                shape = [1, 1, 1]
+                shape[axis] = -1
+                out |= out_k.reshape(shape)
+                edge |= part_k.reshape(shape)
+            edge &= ~out
             for sl in around:
-                margin[sl] = False
-            blocked |= margin
+                out[sl] = edge[sl] = False
+            blocked |= out
+            grid.inner, grid.edge = inner, edge & ~blocked
         grid.blocked = blocked
         return grid
 
@@ -171,8 +199,30 @@ class PlanningGrid:
         return np.floor((p - self.lo) / self.cube_size).astype(np.int64)
 
     def centre_of(self, cells: ArrayLike) -> NDArray[np.float64]:
+        """Cell centres; of an edge cube (boundary margin), the centre of its part inside
+        the inner box (its own centre may be outside: 0.35 m for the 0.354 m radius)."""
         c = np.asarray(cells, float).reshape(-1, 3)
-        return self.lo + (c + 0.5) * self.cube_size
+        out = self.lo + (c + 0.5) * self.cube_size
+        on_edge = self._on_edge(c.astype(np.int64))
+        if on_edge.any():
+            assert self.inner is not None
+            lo = np.maximum(self.lo + c[on_edge] * self.cube_size, self.inner[0])
+            hi = np.minimum(self.lo + (c[on_edge] + 1) * self.cube_size, self.inner[1])
+            out[on_edge] = 0.5 * (lo + hi)
+        return out
+
+    def _on_edge(self, cells: NDArray[np.int64]) -> NDArray[np.bool_]:
+        out = np.zeros(len(cells), bool)
+        if self.edge is not None:
+            ok = self.inside(cells)
+            out[ok] = self.edge[tuple(cells[ok].T)]
+        return out
+
+    def _in_inner(self, points: NDArray[np.float64]) -> NDArray[np.bool_]:
+        if self.inner is None:
+            return np.ones(len(points), bool)
+        tol = 1e-9 * self.cube_size
+        return np.all((points >= self.inner[0] - tol) & (points <= self.inner[1] + tol), axis=1)
 
     def inside(self, cells: NDArray[np.int64]) -> NDArray[np.bool_]:
         return np.all((cells >= 0) & (cells < np.array(self.shape)), axis=1)
@@ -184,15 +234,68 @@ class PlanningGrid:
         mask = self.blocked if grown else self.obstacles
         out = np.zeros(len(cells), bool)
         out[ok] = ~mask[tuple(cells[ok].T)]
+        if grown:  # an edge cube of the boundary margin: inside the inner box only
+            p = np.asarray(points, float).reshape(-1, 3)
+            out &= ~self._on_edge(cells) | self._in_inner(p)
         return out
 
-    def segment_free(self, a: ArrayLike, b: ArrayLike, step: float | None = None) -> bool:
-        """Samples every quarter cube (or ``step``) along the segment."""
-        a, b = np.asarray(a, float), np.asarray(b, float)
-        h = step or 0.25 * self.cube_size
-        n = max(int(np.ceil(np.linalg.norm(b - a) / h)), 1)
-        u = np.linspace(0.0, 1.0, n + 1)[:, None]
-        return bool(self.is_free(a + u * (b - a)).all())
+    def segment_cells(self, a: ArrayLike, b: ArrayLike) -> NDArray[np.int64]:
+        """Every cell whose inside the straight segment from ``a`` to ``b`` passes
+        through, exactly (no sampling step to slip between), and the cells of its ends:
+        the cells of the stretches between two crossings of cell boundary planes. A cell
+        the segment only touches, at an edge or corner where it passes from one cell to a
+        diagonal neighbour, does not count: the closed volumes of the cells it passes
+        through keep the vehicle's clearance, and the C++ planner's ``LineOfSight``
+        (the shortcut) accepts such a line whenever rounding breaks the tie of its
+        crossings. A segment lying in a boundary plane gets the cells :meth:`is_free`
+        gives its points. Cells may lie outside the grid."""
+        stretches, ends, _ = self._traversal(a, b)
+        return np.unique(np.concatenate([stretches, ends]), axis=0)
+
+    def _traversal(
+        self, a: ArrayLike, b: ArrayLike
+    ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+        """(cells of the m stretches between plane crossings, cells of the two ends,
+        points (m + 1, 3) bounding the stretches)."""
+        pa, pb = np.asarray(a, float).reshape(3), np.asarray(b, float).reshape(3)
+        ga, gb = (pa - self.lo) / self.cube_size, (pb - self.lo) / self.cube_size
+        d = gb - ga
+        crossings = [np.zeros(0)]
+        for k in range(3):
+            if abs(d[k]) > 1e-12:
+                lo, hi = sorted((ga[k], gb[k]))
+                planes = np.arange(np.floor(lo) + 1.0, np.ceil(hi))
+                crossings.append((planes - ga[k]) / d[k])
+        t = np.concatenate([[0.0], np.sort(np.concatenate(crossings)), [1.0]])
+        # crossings a rounding error apart are one (through an edge or a corner)
+        keep = np.concatenate([[True], np.diff(t) > 1e-9])
+        keep[-1] = True
+        knots = t[keep]
+        if len(knots) > 2 and knots[-1] - knots[-2] <= 1e-9:
+            knots = np.delete(knots, -2)
+        mids = 0.5 * (knots[:-1] + knots[1:])
+        stretches = np.floor(ga + mids[:, None] * d).astype(np.int64)
+        ends = np.floor(np.stack([ga, gb])).astype(np.int64)
+        return stretches, ends, pa + knots[:, None] * (pb - pa)
+
+    def segment_blocked(self, a: ArrayLike, b: ArrayLike) -> NDArray[np.int64]:
+        """The cells of :meth:`segment_cells` that are blocked (grown) or outside the
+        grid, and the edge cubes (boundary margin) it crosses outside the inner box."""
+        stretches, end_cells, ends = self._traversal(a, b)
+        cells = np.unique(np.concatenate([stretches, end_cells]), axis=0)
+        ok = self.inside(cells)
+        ok[ok] = ~self.blocked[tuple(cells[ok].T)]
+        if self.edge is None:
+            return cells[~ok]
+        # a stretch lies inside the (convex) inner box when both its ends do
+        out = ~(self._in_inner(ends[:-1]) & self._in_inner(ends[1:]))
+        edge_out = stretches[out & self._on_edge(stretches)]
+        return np.unique(np.concatenate([cells[~ok], edge_out]), axis=0)
+
+    def segment_free(self, a: ArrayLike, b: ArrayLike) -> bool:
+        """The straight segment from ``a`` to ``b`` crosses only free cells of the grown
+        mask, inside the workspace (exact: :meth:`segment_cells`)."""
+        return len(self.segment_blocked(a, b)) == 0
 
     def nearest_free(self, point: ArrayLike, max_cells: int = 20) -> NDArray[np.float64] | None:
         """Centre of the free cell nearest to ``point`` (None within ``max_cells``)."""
