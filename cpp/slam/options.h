@@ -102,14 +102,10 @@ struct MapperOptions {
   double min_depth = 0.2;
   double max_depth = 8.0;
   // Local bundle adjustment over this many newest keyframes; global BA every
-  // global_ba_interval keyframes (0 = never). 1 is PTAM's rule, a global BA whenever
-  // the mapper is idle (it waits for an empty queue and yields to the next keyframe):
-  // a vehicle joining the map of another tracks against it soon after it was made,
-  // and every 10 keyframes left it unrefined there (experiment (a) of thesis 3.4:
-  // joiner's ATE 1.48x its ATE alone over 4 seeds, 1.15x with 1).
+  // global_ba_interval keyframes (0 = never).
   int local_ba_keyframes = 6;
   int local_ba_iterations = 8;
-  int global_ba_interval = 1;
+  int global_ba_interval = 10;
   int global_ba_iterations = 10;
   double huber_pixels = 2.0;
   // Culling: points outlier in more than half of their observations are removed;
