@@ -6,14 +6,18 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from mavcore.io.sequence import open_sequence
+from mavcore.slam.config import SlamConfig
 from mavcore.slam.cooperative import (
     THESIS_TABLE_3_3,
     CooperativeSetup,
     generate_experiment,
+    join_errors,
     run_cooperative,
     run_experiment,
     table_3_3,
 )
+from mavcore.slam.run import VehiclesRun, run_slam_vehicles
 
 
 def test_vehicle_2_joins_on_its_first_view_of_the_map(tmp_path: Path) -> None:
@@ -48,3 +52,21 @@ def test_worker_processes_give_the_same_rows(tmp_path: Path) -> None:
     assert row["joined within 1 frame"] == "1/1" and row["wrong joins"] == "0"
     with pytest.raises(ValueError, match="jobs"):
         run_cooperative(tmp_path, [0], setup, False, ("coop_b",), jobs=0)
+
+
+def test_a_vehicle_joining_a_finished_map_rejects_a_floor_grid_alias(tmp_path: Path) -> None:
+    # Experiment (a), seed 11: vehicle 2 climbing over its pad sees the edge of the map
+    # vehicle 1 finished alone. Descriptors + PnP found a pose 0.49 m off there (a
+    # floor-grid period, the right scale from depth, 84 inliers of 181 matches), which
+    # the recovery accepted; a recovered pose must now explain a clear majority of its
+    # matches (the true join, 15 frames later: 6.4 mm / 0.59 deg).
+    folder = generate_experiment("coop_a", 11, tmp_path / "data", CooperativeSetup())
+    seqs = [open_sequence(folder / "vehicle1"), open_sequence(folder / "vehicle2")]
+    config = SlamConfig(mode="rgbd")
+    config.mapper.synchronous = True
+    alone = run_slam_vehicles(seqs[:1], config, progress=False)
+    joined = run_slam_vehicles(seqs[1:], slam=alone.slam, progress=False)
+    error_m, error_deg = join_errors(
+        VehiclesRun(alone.slam, [alone.runs[0], joined.runs[0]], 0.0), seqs
+    )
+    assert error_m < 0.01 and error_deg < 1.0
