@@ -12,12 +12,12 @@ from mavcore.slam.cooperative import (
     THESIS_TABLE_3_3,
     CooperativeSetup,
     generate_experiment,
-    join_errors,
+    join_finished_map,
     run_cooperative,
     run_experiment,
     table_3_3,
 )
-from mavcore.slam.run import VehiclesRun, run_slam_vehicles
+from mavcore.slam.run import run_slam_vehicles
 
 
 def test_vehicle_2_joins_on_its_first_view_of_the_map(tmp_path: Path) -> None:
@@ -64,9 +64,7 @@ def test_a_vehicle_joining_a_finished_map_rejects_a_floor_grid_alias(tmp_path: P
     seqs = [open_sequence(folder / "vehicle1"), open_sequence(folder / "vehicle2")]
     config = SlamConfig(mode="rgbd")
     config.mapper.synchronous = True
-    alone = run_slam_vehicles(seqs[:1], config, progress=False)
-    joined = run_slam_vehicles(seqs[1:], slam=alone.slam, progress=False)
-    error_m, error_deg = join_errors(
-        VehiclesRun(alone.slam, [alone.runs[0], joined.runs[0]], 0.0), seqs
-    )
+    joined = join_finished_map(seqs, run_slam_vehicles(seqs[:1], config, progress=False))
+    error_m, error_deg = joined["finished_join_error_m"], joined["finished_join_error_deg"]
+    assert error_m is not None and error_deg is not None
     assert error_m < 0.01 and error_deg < 1.0

@@ -165,15 +165,15 @@ def _track_alone(
     return out, run
 
 
-def _on_finished_map(
-    seqs: list[RgbdSequence], finished: VehiclesRun, together: Trajectory
+def join_finished_map(
+    seqs: list[RgbdSequence], finished: VehiclesRun, together: Trajectory | None = None
 ) -> dict[str, float | None]:
     """Vehicle 2 (``seqs[1]``) joining the map vehicle 1 (``seqs[0]``) built alone over
-    its whole flight (``finished``, the alone run): its ATE over the frames it was
-    tracked in the cooperative run (what is left of the gap to "alone" once the map
-    it joins is complete: the drift of the map it inherits, not the map's being built
-    while it flies), and its join error as :func:`join_errors` measures it (on a
-    complete map a vehicle can join from farther, e.g. from its pad)."""
+    its whole flight (``finished``, the alone run): its ATE (over the frames of
+    ``together``, the cooperative run, when given: what is left of the gap to "alone"
+    once the map it joins is complete, the drift of the map it inherits rather than
+    the map's being built while it flies), and its join error as :func:`join_errors`
+    measures it (on a complete map a vehicle can join from farther, e.g. its pad)."""
     joiner = seqs[1]
     out: dict[str, float | None] = dict.fromkeys(
         ("ate_on_finished_map_m", "finished_join_error_m", "finished_join_error_deg")
@@ -181,7 +181,8 @@ def _on_finished_map(
     if joiner.groundtruth is None or seqs[0].groundtruth is None:
         return out
     run = run_slam_vehicles([joiner], slam=finished.slam, progress=False)
-    out["ate_on_finished_map_m"] = _ate_over(joiner.groundtruth, run.runs[0].trajectory, together)
+    traj = run.runs[0].trajectory
+    out["ate_on_finished_map_m"] = _ate_over(joiner.groundtruth, traj, together or traj)
     if any(e.ok for e in run.runs[0].estimates):
         both = VehiclesRun(finished.slam, [finished.runs[0], run.runs[0]], 0.0)
         out["finished_join_error_m"], out["finished_join_error_deg"] = join_errors(both, seqs)
@@ -239,7 +240,7 @@ def run_experiment(
             measured, alone_run = _track_alone(seq, alone_config, together[v])
             rows[v].update(measured)
             alone_runs.append(alone_run)
-        rows[1].update(_on_finished_map(seqs, alone_runs[0], together[1]))
+        rows[1].update(join_finished_map(seqs, alone_runs[0], together[1]))
     return rows
 
 
@@ -314,6 +315,14 @@ def _ratio(a: float | None, b: float | None) -> float | None:
     return a / b if a is not None and b else None
 
 
+def _wrong_joins(rows: list[dict[str, Any]], error: str) -> int:
+    """Rows whose join error (``<error>_m``, ``<error>_deg``) is a wrong registration."""
+    return sum(
+        (r.get(f"{error}_m") or 0.0) > _WRONG_M or (r.get(f"{error}_deg") or 0.0) > _WRONG_DEG
+        for r in rows
+    )
+
+
 def table_3_3(rows: list[dict[str, Any]]) -> TableData:
     """Thesis Table 3.3 beside ours (means over the seeds), with vehicle 2's joining."""
     out = []
@@ -349,11 +358,7 @@ def table_3_3(rows: list[dict[str, Any]]) -> TableData:
                 # The vehicle's keyframes in the final map, together and alone.
                 "keyframes [m]": _mean([r.get("ate_keyframes_m") for r in mine]),
                 "keyframes alone [m]": _mean([r.get("ate_keyframes_alone_m") for r in mine]),
-                "wrong joins on finished map": sum(
-                    (r.get("finished_join_error_m") or 0.0) > _WRONG_M
-                    or (r.get("finished_join_error_deg") or 0.0) > _WRONG_DEG
-                    for r in joiners
-                )
+                "wrong joins on finished map": _wrong_joins(joiners, "finished_join_error")
                 if vehicle == 2 and any("finished_join_error_m" in r for r in joiners)
                 else "-",
                 "first pose [s]": _mean([r.get("first_pose_s") for r in mine]),
@@ -369,13 +374,7 @@ def table_3_3(rows: list[dict[str, Any]]) -> TableData:
                 else "-",
                 "join error max [m]": max(errors_m, default=None),
                 "join error max [deg]": max(errors_deg, default=None),
-                "wrong joins": sum(
-                    (r.get("join_error_m") or 0.0) > _WRONG_M
-                    or (r.get("join_error_deg") or 0.0) > _WRONG_DEG
-                    for r in joiners
-                )
-                if vehicle == 2
-                else "-",
+                "wrong joins": _wrong_joins(joiners, "join_error") if vehicle == 2 else "-",
             }
         )
     return TableData.from_dicts(
