@@ -5,8 +5,9 @@ every frame tracked, 27 keyframes, ATE 0.0406 m, worst frame 0.0831 m (peers on 
 ORB-SLAM2 0.035-0.050 m, Open3D RGB-D odometry 0.035-0.041 m).
 
 The 500-frame run is made once (a module fixture; the tests share one xdist group so
-they run in the same worker) and serves both the tracking test and the join test,
-where a vehicle 2 flying frames 250-499 starts from the saved map without a pose."""
+they run in the same worker) and serves the tracking test and the join tests, where a
+vehicle 2 flying frames 250-499, or seeing any of 20 places first, starts from the saved
+map without a pose."""
 
 from __future__ import annotations
 
@@ -79,3 +80,30 @@ def test_a_vehicle_joins_the_saved_redkitchen_map_within_one_frame(
     # Measured: joined on frame 0 (small image), 8.6 mm from vehicle 1, 250/250 tracked.
     assert gaps and max(gaps) < 0.015, gaps
     assert sum(e.ok for e in est) == len(est)
+
+
+def test_a_vehicle_joins_the_saved_redkitchen_map_from_anywhere_along_the_flight(
+    redkitchen: tuple[RgbdSequence, VehiclesRun], tmp_path: Path
+) -> None:
+    """The join test above, from 20 places: a new tracker on the saved map sees frame k
+    first (k = 0, 25, ..., 475) and must be tracked on that frame or the next, where
+    vehicle 1 was. Each start is a view the map has, from another position along the
+    flight (measured: 14 found by the small images, 6 by descriptors + PnP)."""
+    seq, built = redkitchen
+    loaded = Slam.load(built.slam.save(tmp_path / "redkitchen.mavmap"))
+    by_time = {e.timestamp: e.T_world_cam for e in built.runs[0].estimates if e.ok}
+    delays, gaps = [], []
+    for start in range(0, len(seq), 25):
+        tracker = loaded.add_tracker(seq.camera)
+        for i in range(start, start + 2):
+            t, image, depth = seq.load(i)
+            est = loaded.track(image, depth, t, tracker)
+            if est.ok:
+                delays.append(i - start)
+                gaps.append(float(np.linalg.norm(est.T_world_cam[:3, 3] - by_time[t][:3, 3])))
+                break
+        else:
+            delays.append(None)
+    assert delays == [0] * 20, delays  # measured: every start joins on its first frame
+    # Measured: 0.5-14.5 mm from vehicle 1 (median 4.8 mm), the same on the live map.
+    assert max(gaps) < 0.02, np.round(gaps, 4)
