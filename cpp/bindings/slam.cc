@@ -219,10 +219,9 @@ void BindSlam(py::module_& m) {
                      "3D point correspondences a keyframe needs to count as verified")
       .def_readwrite("inlier_distance", &MergeOptions::inlier_distance,
                      "3D distance (m) of a correspondence consistent with the transform")
-      .def_readwrite("max_pose_disagreement_m", &MergeOptions::max_pose_disagreement_m,
-                     "PnP pose vs transformed keyframe pose, position (m)")
-      .def_readwrite("max_pose_disagreement_deg", &MergeOptions::max_pose_disagreement_deg,
-                     "PnP pose vs transformed keyframe pose, rotation (degrees)")
+      .def_readwrite("min_reprojected_fraction", &MergeOptions::min_reprojected_fraction,
+                     "a keyframe's transformed pose must reproject this fraction of its "
+                     "correspondences within the PnP threshold")
       .def_readwrite("estimate_scale", &MergeOptions::estimate_scale,
                      "Sim(3) instead of SE(3) (a map that is not metric)")
       .def_readwrite("fuse_radius", &MergeOptions::fuse_radius,

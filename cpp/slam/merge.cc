@@ -38,6 +38,7 @@ Pose ApplyToPose(const Sim3& S, const Pose& T_b_cam) {
 
 struct Correspondence {
   Eigen::Vector3d x_b, x_a;
+  Eigen::Vector2d uv_b;  // the B point's measurement in the B keyframe (level-0 pixels)
 };
 
 // Umeyama's least-squares similarity (or rigid motion) from B to A points.
@@ -118,7 +119,7 @@ std::optional<Pose> LocateInA(const KeyFrame& kb, const std::map<int, MapPoint>&
     object.emplace_back(static_cast<float>(x_a.x()), static_cast<float>(x_a.y()),
                         static_cast<float>(x_a.z()));
     image.emplace_back(static_cast<float>(seen->uv.x()), static_cast<float>(seen->uv.y()));
-    pairs.push_back(Correspondence{bp->second.position, x_a});
+    pairs.push_back(Correspondence{bp->second.position, x_a, seen->uv});
   }
   std::vector<int> inliers;
   const auto T_a_cam = SolvePnpRansac(object, image, kb.camera, ro, &inliers);
@@ -279,13 +280,17 @@ MergeReport MergeMapsInto(Map* a, const Map& b, const SlamOptions& slam,
     std::vector<int> inliers;
     m.S = RobustFit(m.correspondences, options.estimate_scale, options.inlier_distance, &inliers);
     if (static_cast<int>(inliers.size()) < options.min_correspondences) continue;
-    // The keyframe moved by its own transform must sit where PnP put it.
-    const Pose moved = ApplyToPose(m.S, kb.T_world_cam);
-    const double dt = (moved.translation() - T_a_cam->translation()).norm();
-    const double dr = Eigen::AngleAxisd(moved.linear().transpose() * T_a_cam->linear()).angle();
-    if (dt > options.max_pose_disagreement_m ||
-        dr > options.max_pose_disagreement_deg * M_PI / 180.0)
-      continue;
+    // The keyframe moved by its own transform must explain its image: a majority of
+    // the kept A points reprojected onto the keyframe's measurements.
+    const Pose T_cam_a = ApplyToPose(m.S, kb.T_world_cam).inverse();
+    size_t reprojected = 0;
+    for (int i : inliers) {
+      const Correspondence& c = m.correspondences[i];
+      const Eigen::Vector3d p = T_cam_a * c.x_a;
+      reprojected +=
+          p.z() > 1e-6 && (kb.camera.Project(p) - c.uv_b).norm() <= ranking.pnp_reprojection_px;
+    }
+    if (reprojected < options.min_reprojected_fraction * inliers.size()) continue;
     std::vector<Correspondence> kept;
     for (int i : inliers) kept.push_back(m.correspondences[i]);
     m.correspondences = std::move(kept);

@@ -6,7 +6,11 @@
 //    descriptors (the keyframe signatures) matched with those of A's best-ranked
 //    keyframes' points, then PnP RANSAC (the relocalizer's stage 2). A keyframe counts
 //    only with enough PnP inliers, an Umeyama fit of those 3D pairs that keeps them,
-//    and its pose moved by that fit agreeing with the PnP pose.
+//    and its pose moved by that fit reprojecting a majority of the kept A points onto
+//    the keyframe's measurements (within the PnP threshold): the image evidence
+//    itself. Comparing the moved pose with the PnP pose instead fails on a narrow
+//    overlap, where PnP trades rotation for translation (measured: 28 cm and 5.4 deg
+//    apart for a keyframe whose 69 pairs all fit within 3 cm).
 // 2. Alignment: one SE(3) (metric maps) or Sim(3) (`estimate_scale`) T_a_b by Umeyama
 //    over the 3D point correspondences, the hypotheses of the verified keyframes
 //    scored against all correspondences (RANSAC over keyframes): keyframes that
@@ -38,9 +42,9 @@ struct MergeOptions {
   int min_correspondences = 20;
   // 3D distance (A frame, m) of a correspondence consistent with a transform.
   double inlier_distance = 0.03;
-  // A keyframe's PnP pose and its pose moved by the keyframe's own transform must agree.
-  double max_pose_disagreement_m = 0.05;
-  double max_pose_disagreement_deg = 2.0;
+  // A keyframe's pose moved by its own transform must reproject this fraction of its
+  // kept correspondences' A points within the relocalizer's pnp_reprojection_px.
+  double min_reprojected_fraction = 0.5;
   // Sim(3) instead of SE(3): when either map is not metric (mono, depth-first-frame).
   bool estimate_scale = false;
   // Duplicate points: an A point within this distance (A frame, m) of an aligned B

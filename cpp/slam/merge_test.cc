@@ -116,7 +116,9 @@ TEST(MergeMaps, AlignsTwoOverlappingMapsAndFusesTheirSharedPoints) {
     b_points = static_cast<int>(b.slam->map()->points.size());
   }
   const MergeReport report = a.slam->MergeFrom(*b.slam, MergeOptions{});
-  EXPECT_GE(report.keyframes_matched, 2);
+  // Measured: all 6 keyframes tried verify (2 when the check compared the moved pose
+  // with the PnP pose, which the narrow overlap leaves 7-34 cm uncertain).
+  EXPECT_GE(report.keyframes_matched, 5);
   EXPECT_EQ(report.keyframes_rejected, 0);
   EXPECT_EQ(report.keyframes_added, b_keyframes);
   EXPECT_EQ(report.points_added + report.points_fused, b_points);
@@ -135,8 +137,8 @@ TEST(MergeMaps, AlignsTwoOverlappingMapsAndFusesTheirSharedPoints) {
       report.points_fused, 1e3 * t_err, r_err, report.total_ms, report.overlap_ms, report.fuse_ms,
       report.seam_ba_ms);
   EXPECT_NEAR(report.scale, 1.0, 1e-12);  // SE(3) for metric maps
-  EXPECT_LT(t_err, 0.008);                // measured 4.1-4.5 mm
-  EXPECT_LT(r_err, 0.2);                  // measured 0.09 deg
+  EXPECT_LT(t_err, 0.008);                // measured 4.9-5.0 mm (6/6 keyframes)
+  EXPECT_LT(r_err, 0.2);                  // measured 0.10 deg
 
   const Map& map = *a.slam->map();
   auto lock = map.ReadLock();
