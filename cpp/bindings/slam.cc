@@ -262,6 +262,11 @@ void BindSlam(py::module_& m) {
       .def_readonly("keyframe_added", &TrackingResult::keyframe_added)
       .def_readonly("scale", &TrackingResult::scale)
       .def_readonly("scale_inliers", &TrackingResult::scale_inliers)
+      .def_readonly("reference_keyframe", &TrackingResult::reference_keyframe,
+                    "the keyframe a tracked pose was tracked against (-1: not tracked)")
+      .def_property_readonly(
+          "T_keyframe_cam", [](const TrackingResult& r) { return ToMatrix(r.T_keyframe_cam); },
+          "the pose relative to reference_keyframe, as the map had that keyframe then")
       .def_property_readonly("timings",
                              [](const TrackingResult& r) { return TimingsDict(r.timings); });
 

@@ -299,6 +299,10 @@ std::vector<Tracker::Match> Tracker::Search(const Frame& frame,
 TrackingResult Tracker::Track(const cv::Mat& gray, const cv::Mat& depth, double timestamp) {
   const double cpu_start = ThreadCpuMs();
   TrackingResult result = TrackImpl(gray, depth, timestamp);
+  if (result.state == TrackingState::kOk && state_.reference_keyframe >= 0) {
+    result.reference_keyframe = state_.reference_keyframe;
+    result.T_keyframe_cam = state_.reference_T_world_kf.inverse() * result.T_world_cam;
+  }
   result.timings.cpu_ms = ThreadCpuMs() - cpu_start;
   return result;
 }

@@ -76,6 +76,12 @@ struct TrackingResult {
   // Algorithm 1 scale ratio (visual / depth distances) of this frame, 0 when not computed.
   double scale = 0.0;
   int scale_inliers = 0;
+  // A tracked pose relative to the keyframe it was tracked against, as the map had
+  // that keyframe then (-1 / identity when not tracked). Composed with the
+  // keyframe's pose after the map's last BA, it is the frame's pose in the finished
+  // map (ORB-SLAM saves its trajectories this way).
+  int reference_keyframe = -1;
+  Pose T_keyframe_cam = Pose::Identity();
   StageTimings timings;
 };
 

@@ -94,6 +94,38 @@ def test_black_frames_are_lost_not_guessed(xyz_clean: Path) -> None:
         assert est.covariance[0, 0] > 1.0
 
 
+def test_each_pose_is_given_relative_to_the_keyframe_it_was_tracked_against(
+    xyz_noisy: Path,
+) -> None:
+    # Synchronous mapper: the map changes only inside a keyframe frame's track(), so a
+    # frame that adds none returns a pose equal to its reference keyframe's current pose
+    # composed with T_keyframe_cam, exactly.
+    seq = open_sequence(xyz_noisy)
+    config = SlamConfig()
+    config.mapper.synchronous = True
+    config.mapper.keyframe_distance_ratio = 0.02  # several keyframes, local BAs moving them
+    run = run_slam(seq, config, progress=False)
+    slam = Slam(seq.camera, config)
+    checked = 0
+    for i in range(len(seq)):
+        t, rgb, depth = seq.load(i)
+        est = slam.track(rgb, depth, t)
+        assert est.ok == (est.reference_keyframe >= 0 and est.T_keyframe_cam is not None)
+        if est.ok and not est.keyframe_added:
+            kf = {k.id: k.T_world_cam for k in slam.keyframes()}[est.reference_keyframe]
+            np.testing.assert_allclose(kf @ est.T_keyframe_cam, est.T_world_cam, atol=1e-9)
+            checked += 1
+    assert checked > len(seq) // 2
+    # The refined trajectory composes the same relative poses with the final keyframes.
+    refined = run.refined_trajectory()
+    final = {k.id: k.T_world_cam for k in run.slam.keyframes()}
+    ok = [e for e in run.estimates if e.ok]
+    assert run.unrefined_frames() == 0 and len(refined) == len(ok)
+    for e, T in zip(ok, refined.poses):
+        assert e.T_keyframe_cam is not None
+        np.testing.assert_allclose(T, final[e.reference_keyframe] @ e.T_keyframe_cam, atol=1e-12)
+
+
 def test_save_load_continue_gives_the_same_poses(xyz_clean: Path, tmp_path: Path) -> None:
     seq = open_sequence(xyz_clean)
     config = SlamConfig()

@@ -149,18 +149,27 @@ def _track_alone(
     """``seq`` tracked alone: its ATE over all its tracked frames and over those the
     cooperative run tracked too (``together``: a joining vehicle has no pose before
     it joins, while alone it starts its own map at its first frame, so only the
-    common frames compare the two trajectories' quality), its final keyframes' ATE;
-    and the run (its map)."""
+    common frames compare the two trajectories' quality), the same for its refined
+    trajectory (:meth:`SlamRun.refined_trajectory`), its final keyframes' ATE; and the
+    run (its map)."""
     from mavcore.eval import ate
 
     run = run_slam_vehicles([seq], config, progress=False)
     traj: Trajectory = run.runs[0].trajectory
     out: dict[str, float | None] = dict.fromkeys(
-        ("ate_alone_m", "ate_alone_same_frames_m", "ate_keyframes_alone_m")
+        (
+            "ate_alone_m",
+            "ate_alone_same_frames_m",
+            "ate_refined_alone_same_frames_m",
+            "ate_keyframes_alone_m",
+        )
     )
     if seq.groundtruth is not None and len(traj) >= 3:
         out["ate_alone_m"] = float(ate(seq.groundtruth, traj).rmse)
         out["ate_alone_same_frames_m"] = _ate_over(seq.groundtruth, traj, together)
+        out["ate_refined_alone_same_frames_m"] = _ate_over(
+            seq.groundtruth, run.runs[0].refined_trajectory(), together
+        )
         out["ate_keyframes_alone_m"] = keyframes_ate(run.slam, seq.groundtruth, 0)
     return out, run
 
@@ -226,6 +235,9 @@ def run_experiment(
             for v, (row, seq) in enumerate(zip(rows, seqs)):
                 if seq.groundtruth is not None:
                     row["ate_keyframes_m"] = keyframes_ate(run.slam, seq.groundtruth, v)
+                    row["ate_refined_m"] = _ate_over(
+                        seq.groundtruth, run.runs[v].refined_trajectory(), together[v]
+                    )
             rows[1]["first_overlap_frame"] = overlap
             first = rows[1]["first_pose_frame"]
             rows[1]["join_frames"] = (
@@ -355,6 +367,16 @@ def table_3_3(rows: list[dict[str, Any]]) -> TableData:
                 # Vehicle 2 on vehicle 1's map once it is complete (same frames): the part
                 # of the gap that is the drift of the map it inherits.
                 "on finished map [m]": _mean([r.get("ate_on_finished_map_m") for r in mine]),
+                # The same frames at their poses in the finished map (each frame moved
+                # with the keyframe it was tracked against), together and alone.
+                "refined [m]": _mean([r.get("ate_refined_m") for r in mine]),
+                "refined alone, same frames [m]": _mean(
+                    [r.get("ate_refined_alone_same_frames_m") for r in mine]
+                ),
+                "refined together / alone": _ratio(
+                    _mean([r.get("ate_refined_m") for r in mine]),
+                    _mean([r.get("ate_refined_alone_same_frames_m") for r in mine]),
+                ),
                 # The vehicle's keyframes in the final map, together and alone.
                 "keyframes [m]": _mean([r.get("ate_keyframes_m") for r in mine]),
                 "keyframes alone [m]": _mean([r.get("ate_keyframes_alone_m") for r in mine]),

@@ -158,6 +158,9 @@ class SubMapVehicle:
                     sub,
                     T_world_cam=apply_transform(report.T_a_b, sub.T_world_cam),
                     covariance=J @ sub.covariance @ J.T,
+                    # The sub-map's keyframes have new ids in the shared map.
+                    reference_keyframe=-1,
+                    T_keyframe_cam=None,
                 )
         self.submap = None
         self._sub_estimates = {}

@@ -54,6 +54,31 @@ class SlamRun:
             np.array([e.T_world_cam for e in ok]).reshape(-1, 4, 4),
         )
 
+    def refined_trajectory(self) -> Trajectory:
+        """The tracked frames' poses in the finished map: each frame's pose relative to
+        the keyframe it was tracked against, composed with that keyframe's pose after
+        the map's latest bundle adjustment (how ORB-SLAM saves its trajectories).
+        :attr:`trajectory` holds the poses the vehicle had while flying; this one gains
+        every later refinement of the map. A frame whose keyframe has been culled since
+        keeps its online pose (:meth:`unrefined_frames` counts them)."""
+        final = {k.id: k.T_world_cam for k in self.slam.keyframes()}
+        ok = [e for e in self.estimates if e.ok]
+        poses = [
+            final[e.reference_keyframe] @ e.T_keyframe_cam
+            if e.T_keyframe_cam is not None and e.reference_keyframe in final
+            else e.T_world_cam
+            for e in ok
+        ]
+        return Trajectory(np.array([e.timestamp for e in ok]), np.array(poses).reshape(-1, 4, 4))
+
+    def unrefined_frames(self) -> int:
+        """Tracked frames that :meth:`refined_trajectory` leaves at their online pose."""
+        final = {k.id for k in self.slam.keyframes()}
+        return sum(
+            e.ok and (e.T_keyframe_cam is None or e.reference_keyframe not in final)
+            for e in self.estimates
+        )
+
     @property
     def frames_per_second(self) -> float:
         return len(self.estimates) / self.wall_seconds if self.wall_seconds > 0 else 0.0

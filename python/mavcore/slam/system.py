@@ -59,7 +59,10 @@ class SlamEstimate:
     where it came from in ``recovered_by`` (``last_pose``, ``small_image`` or
     ``descriptors``; ``none`` otherwise) and ``recovered_keyframe``. ``scale`` is
     Algorithm 1's visual/depth distance ratio
-    (1 on a metric map; 0 when not computed). ``timings`` are per stage, in ms.
+    (1 on a metric map; 0 when not computed). A tracked pose also gives the keyframe it
+    was tracked against (``reference_keyframe``) and the pose relative to it as the map
+    had that keyframe then (``T_keyframe_cam``): see :meth:`SlamRun.refined_trajectory`.
+    ``timings`` are per stage, in ms.
     """
 
     timestamp: float
@@ -75,6 +78,8 @@ class SlamEstimate:
     scale: float
     recovered_by: str = "none"
     recovered_keyframe: int = -1
+    reference_keyframe: int = -1
+    T_keyframe_cam: NDArray[np.float64] | None = None
     timings: dict[str, float] = field(default_factory=dict)
 
     @property
@@ -97,6 +102,8 @@ class SlamEstimate:
             recovered_by=r.recovered_by,
             recovered_keyframe=r.recovered_keyframe,
             scale=r.scale,
+            reference_keyframe=r.reference_keyframe,
+            T_keyframe_cam=np.array(r.T_keyframe_cam) if r.reference_keyframe >= 0 else None,
             timings=dict(r.timings),
         )
 
