@@ -143,7 +143,9 @@ def test_cli_tracks_two_vehicles_in_one_map(xyz_clean: Path, tmp_path: Path) -> 
         v = metrics["vehicles"][name]
         assert v["tracked"] == 30 and v["first_pose_frame"] == 0
         assert v["ate_shared_frame_m"] < 0.005
-        for f in ("trajectory.txt", "timings.csv", "metrics.yaml"):
+        # In the finished map every frame keeps its keyframe (none culled in 30 frames).
+        assert v["unrefined_frames"] == 0 and v["ate_refined_rmse_m"] < 0.005
+        for f in ("trajectory.txt", "trajectory_refined.txt", "timings.csv", "metrics.yaml"):
             assert (out / name / f).is_file()
     assert (out / "vehicles.md").is_file() and (out / "trajectories.png").is_file()
     assert len(Slam.load(out / "map.mavmap").cameras) == 2

@@ -148,8 +148,9 @@ def write_timings(run: SlamRun, path: Path) -> Path:
 
 
 def write_outputs(run: SlamRun, seq: RgbdSequence, out: Path) -> dict[str, Any]:
-    """Trajectory (TUM), per-frame timings (CSV), config, and with ground truth the
-    ATE/RPE (YAML) and a trajectory plot (PNG). Returns the metrics."""
+    """Trajectory (TUM; online, and refined in the finished map: see
+    :meth:`SlamRun.refined_trajectory`), per-frame timings (CSV), config, and with
+    ground truth the ATE/RPE (YAML) and a trajectory plot (PNG). Returns the metrics."""
     out.mkdir(parents=True, exist_ok=True)
     config = run.slam.config
     traj = run.trajectory
@@ -157,6 +158,12 @@ def write_outputs(run: SlamRun, seq: RgbdSequence, out: Path) -> dict[str, Any]:
         out / "trajectory.txt",
         traj,
         header=f"mavcore slam {seq.name} mode {config.mode}: T_world_cam",
+    )
+    refined = run.refined_trajectory()
+    write_tum_trajectory(
+        out / "trajectory_refined.txt",
+        refined,
+        header=f"mavcore slam {seq.name} mode {config.mode}: T_world_cam in the finished map",
     )
     config.to_yaml(out / "config.yaml")
     write_timings(run, out / "timings.csv")
@@ -171,6 +178,10 @@ def write_outputs(run: SlamRun, seq: RgbdSequence, out: Path) -> dict[str, Any]:
         # The worst single frame: a wrong pose published once hides in the RMSE.
         metrics["ate_max_m"] = float(ev.ate.max)
         metrics["rpe_frame_rmse_m"] = float(ev.rpe_frame.rmse)
+        metrics["ate_refined_rmse_m"] = float(
+            evaluate(seq.groundtruth, refined, align=align).ate.rmse
+        )
+        metrics["unrefined_frames"] = run.unrefined_frames()
         if ev.rpe_second is not None:
             metrics["rpe_second_rmse_m"] = float(ev.rpe_second.rmse)
         plot_evaluation(
