@@ -79,7 +79,8 @@ def test_trajectories_must_match_the_sequences(two_vehicles) -> None:
 
 def test_cli_maps_two_vehicles_tracked_in_one_slam_map(two_vehicles, tmp_path) -> None:
     """`mavcore map V1 V2 --slam`: both tracked in one SLAM map (vehicle 2 joins by
-    relocalization), each vehicle's frames placed by its own SLAM poses."""
+    relocalization), each vehicle's frames placed by its own SLAM poses in the finished
+    map (its refined trajectory)."""
     out = tmp_path / "map"
     args = ["map", *map(str, two_vehicles), "--slam", "--no-progress", "--out", str(out)]
     result = CliRunner().invoke(app, args)
@@ -89,7 +90,7 @@ def test_cli_maps_two_vehicles_tracked_in_one_slam_map(two_vehicles, tmp_path) -
         assert (out / name).is_file()
     # Into the true world by the SLAM's origin, vehicle 1's first camera (positions
     # alone fix the orientation poorly over this short motion): the dense map of both
-    # vehicles lies on the true surfaces (measured p95 2.2 / 2.9 mm, max 6 mm; placed
+    # vehicles lies on the true surfaces (measured p95 2.6 mm, max 5 mm; placed
     # by positions-only alignment 1-1.3 cm; a frame seen through the other camera is
     # off by centimetres).
     seqs = [TumSequence(p) for p in two_vehicles]

@@ -171,7 +171,9 @@ def map_command(
 
 def _run_slam(seqs: list, progress: bool) -> tuple[list[Trajectory], np.ndarray]:
     """The RGB-D SLAM over the sequences (several: one map, thesis 3.1.3): each
-    vehicle's trajectory and the map points, all in the SLAM's world."""
+    vehicle's trajectory and the map points, all in the SLAM's world and in the same
+    state, the finished map's (the refined trajectories: each pose moved with its
+    keyframe by the bundle adjustments after it was tracked, as the points were)."""
     from mavcore.slam import SlamConfig
     from mavcore.slam.run import run_slam_vehicles
 
@@ -181,7 +183,7 @@ def _run_slam(seqs: list, progress: bool) -> tuple[list[Trajectory], np.ndarray]
         console.print(f"slam {seq.name}: {tracked} of {len(vehicle.estimates)} frames tracked")
         if tracked < 2:
             raise ValueError(f"{seq.path}: the SLAM tracked {tracked} frames, too few to map")
-    return [vehicle.trajectory for vehicle in run.runs], run.slam.points()
+    return [vehicle.refined_trajectory() for vehicle in run.runs], run.slam.points()
 
 
 def merge_command(

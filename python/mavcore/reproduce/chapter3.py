@@ -195,7 +195,8 @@ def real_slam(ctx: ItemContext) -> ItemOutput:
     ctx.advance(0.6, "maps")
     figures = ["slam/trajectory.png"] if (ctx.out / "slam" / "trajectory.png").is_file() else []
     if run.count("ok") >= 2:
-        builder = build_from_sequence(seq, run.trajectory, progress=False)
+        # The finished map's poses, in the same state as its points.
+        builder = build_from_sequence(seq, run.refined_trajectory(), progress=False)
         paths = builder.write(ctx.out / "map", run.slam.points(), up=FIRST_CAMERA.up)
         figures.append(str(paths["picture"].relative_to(ctx.out)))
         metrics.update({f"map_{k}": v for k, v in builder.stats.as_dict().items()})
