@@ -90,13 +90,14 @@ double SmallImageDistance(const SmallImage& query, const SmallImage& kf) {
   return d / (kf.width() * kf.height());
 }
 
-// B keyframe `kb` located in A (its pose T_a_cam) from its own map points: their
-// descriptors matched with those of the points of A's best keyframes, PnP RANSAC on
-// the A points and the B points' measurements in kb. The PnP inliers are the 3D
-// correspondences (B point, A point).
-std::optional<Pose> LocateInA(const KeyFrame& kb, const std::map<int, MapPoint>& b_points,
-                              const Map& a, const std::vector<int>& ranked,
-                              const RelocalizerOptions& ro, std::vector<Correspondence>* out) {
+// B keyframe `kb` located in A from its own map points: their descriptors matched
+// with those of the points of A's best keyframes, PnP RANSAC on the A points and the
+// B points' measurements in kb. The PnP inliers are the 3D correspondences (B point,
+// A point, its measurement); false when PnP finds no pose. The pose itself is not
+// kept: the 3D fit of the correspondences is checked against the image instead.
+bool LocateInA(const KeyFrame& kb, const std::map<int, MapPoint>& b_points, const Map& a,
+               const std::vector<int>& ranked, const RelocalizerOptions& ro,
+               std::vector<Correspondence>* out) {
   out->clear();
   const KeyFrameSignature& sb = *kb.signature;
   MapPointDescriptors a_side;
@@ -122,10 +123,9 @@ std::optional<Pose> LocateInA(const KeyFrame& kb, const std::map<int, MapPoint>&
     pairs.push_back(Correspondence{bp->second.position, x_a, seen->uv});
   }
   std::vector<int> inliers;
-  const auto T_a_cam = SolvePnpRansac(object, image, kb.camera, ro, &inliers);
-  if (!T_a_cam) return std::nullopt;
+  if (!SolvePnpRansac(object, image, kb.camera, ro, &inliers)) return false;
   for (int i : inliers) out->push_back(pairs[i]);
-  return T_a_cam;
+  return true;
 }
 
 // The affine map from target-level pixel offsets (the view of `T_world_target`, level
@@ -274,8 +274,7 @@ MergeReport MergeMapsInto(Map* a, const Map& b, const SlamOptions& slam,
     KeyFrameMatch m;
     m.b_keyframe = kb.id;
     m.a_keyframe = q.ranked.front();
-    const auto T_a_cam = LocateInA(kb, b_points, *a, q.ranked, ranking, &m.correspondences);
-    if (!T_a_cam) continue;
+    if (!LocateInA(kb, b_points, *a, q.ranked, ranking, &m.correspondences)) continue;
     if (static_cast<int>(m.correspondences.size()) < options.min_correspondences) continue;
     std::vector<int> inliers;
     m.S = RobustFit(m.correspondences, options.estimate_scale, options.inlier_distance, &inliers);
