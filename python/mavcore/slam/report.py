@@ -169,7 +169,7 @@ def write_outputs(run: SlamRun, seq: RgbdSequence, out: Path) -> dict[str, Any]:
     write_timings(run, out / "timings.csv")
     metrics = slam_metrics(run, seq)
     if seq.groundtruth is not None and len(traj) >= 3:
-        from mavcore.eval import evaluate, plot_evaluation
+        from mavcore.eval import ate, evaluate, plot_evaluation
 
         align = alignment_for(config.mode)
         ev = evaluate(seq.groundtruth, traj, align=align)
@@ -178,9 +178,7 @@ def write_outputs(run: SlamRun, seq: RgbdSequence, out: Path) -> dict[str, Any]:
         # The worst single frame: a wrong pose published once hides in the RMSE.
         metrics["ate_max_m"] = float(ev.ate.max)
         metrics["rpe_frame_rmse_m"] = float(ev.rpe_frame.rmse)
-        metrics["ate_refined_rmse_m"] = float(
-            evaluate(seq.groundtruth, refined, align=align).ate.rmse
-        )
+        metrics["ate_refined_rmse_m"] = float(ate(seq.groundtruth, refined, align=align).rmse)
         metrics["unrefined_frames"] = run.unrefined_frames()
         if ev.rpe_second is not None:
             metrics["rpe_second_rmse_m"] = float(ev.rpe_second.rmse)

@@ -61,23 +61,24 @@ class SlamRun:
         :attr:`trajectory` holds the poses the vehicle had while flying; this one gains
         every later refinement of the map. A frame whose keyframe has been culled since
         keeps its online pose (:meth:`unrefined_frames` counts them)."""
-        final = {k.id: k.T_world_cam for k in self.slam.keyframes()}
         ok = [e for e in self.estimates if e.ok]
-        poses = [
-            final[e.reference_keyframe] @ e.T_keyframe_cam
-            if e.T_keyframe_cam is not None and e.reference_keyframe in final
-            else e.T_world_cam
-            for e in ok
-        ]
+        poses = [e.T_world_cam if T is None else T for e, T in zip(ok, self._refined_poses(ok))]
         return Trajectory(np.array([e.timestamp for e in ok]), np.array(poses).reshape(-1, 4, 4))
 
     def unrefined_frames(self) -> int:
         """Tracked frames that :meth:`refined_trajectory` leaves at their online pose."""
-        final = {k.id for k in self.slam.keyframes()}
-        return sum(
-            e.ok and (e.T_keyframe_cam is None or e.reference_keyframe not in final)
-            for e in self.estimates
-        )
+        ok = [e for e in self.estimates if e.ok]
+        return sum(T is None for T in self._refined_poses(ok))
+
+    def _refined_poses(self, ok: list[SlamEstimate]) -> list[NDArray[np.float64] | None]:
+        """Each estimate's pose in the finished map, None where its keyframe is gone."""
+        final = {k.id: k.T_world_cam for k in self.slam.keyframes()}
+        return [
+            final[e.reference_keyframe] @ e.T_keyframe_cam
+            if e.T_keyframe_cam is not None and e.reference_keyframe in final
+            else None
+            for e in ok
+        ]
 
     @property
     def frames_per_second(self) -> float:
