@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import sys
 
 import numpy as np
 import pytest
@@ -19,6 +20,13 @@ from mavcore.planning import (
 )
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
+
+# mavcore depends on OMPL from Python 3.10 on (its wheels start there), so RRT-Connect is
+# there on every supported Python but 3.9; a missing OMPL elsewhere fails these tests.
+NEEDS_OMPL = pytest.mark.skipif(
+    sys.version_info < (3, 10),
+    reason="OMPL has no wheels below Python 3.10 (mavcore needs it from 3.10)",
+)
 
 
 def _cube_map_with_obstacle(centre, n_points=20) -> CubeMap:
@@ -237,8 +245,8 @@ def test_grid_planner_repairs_its_search_when_an_obstacle_appears():
         assert grid.segment_free(a, b)
 
 
+@NEEDS_OMPL
 def test_planners_refuse_blocked_endpoints():
-    pytest.importorskip("ompl", reason="OMPL wheels need Python >= 3.10")
     obstacles = np.zeros((10, 10, 10), bool)
     obstacles[5, 5, 5] = True
     grid = PlanningGrid.from_mask(obstacles, [0, 0, 0], 0.1)
@@ -249,8 +257,8 @@ def test_planners_refuse_blocked_endpoints():
             planner.plan(grid, [0.55, 0.55, 0.55], [0.05, 0.05, 0.05])
 
 
+@NEEDS_OMPL
 def test_rrt_connect_path_is_collision_free_around_a_wall():
-    pytest.importorskip("ompl", reason="OMPL wheels need Python >= 3.10")
     obstacles = np.zeros((40, 40, 30), bool)
     obstacles[12:16, 0:30, 0:25] = True  # a wall with a gap at large y and above
     grid = PlanningGrid.from_mask(obstacles, [0, 0, 0], 0.1)
